@@ -1,0 +1,57 @@
+"""The model layer: joint stiffness, damping, mass properties and the exact
+transient of the docked chaser.
+
+Plain floats and arrays in SI inside (H in Shore A, eps_r a fraction); this
+package imports nothing from ``optimise``, ``uq`` or ``reports``.
+"""
+
+from .chi import DOFS, K0, K_3D, Stiffness, modifiers, stiffness, youngs_modulus
+from .damping import PRESETS, KCPreset, LossFactor, damping
+from .design import BOUNDS, PARAMETERS, JointDesign
+from .errors import DesignRangeError, DesignValueError, MassPropertiesError, ModelError
+from .mass import MassProperties, box_inertia
+from .simulate import (
+    B_LC,
+    DOF_SETS,
+    FIDELITIES,
+    LOADS,
+    Conditions,
+    TimeHistory,
+    TransientResult,
+    simulate,
+    time_response,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BOUNDS",
+    "B_LC",
+    "DOFS",
+    "DOF_SETS",
+    "FIDELITIES",
+    "K0",
+    "K_3D",
+    "LOADS",
+    "PARAMETERS",
+    "PRESETS",
+    "Conditions",
+    "DesignRangeError",
+    "DesignValueError",
+    "JointDesign",
+    "KCPreset",
+    "LossFactor",
+    "MassProperties",
+    "MassPropertiesError",
+    "ModelError",
+    "Stiffness",
+    "TimeHistory",
+    "TransientResult",
+    "box_inertia",
+    "damping",
+    "modifiers",
+    "simulate",
+    "stiffness",
+    "time_response",
+    "youngs_modulus",
+]

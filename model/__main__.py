@@ -1,0 +1,49 @@
+"""``python -m model``: reproduce the paper's printed model figures.
+
+Prints the chi-estimator's stiffness at the Table 1 nominal and Table 2
+prototype designs beside Eq. 12 / Eq. 19, and the exact transient's peak
+loads for both printed (k, c) sets under the Eq. 18 conditions.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from . import PRESETS, JointDesign, MassProperties, simulate, stiffness
+
+
+def main(argv: list[str] | None = None) -> int:
+    rows = [
+        ("nominal (Table 1)", JointDesign.nominal(), PRESETS["nominal"]),
+        ("prototype (Table 2)", JointDesign.prototype(), PRESETS["prototype"]),
+    ]
+    print("Joint stiffness: chi-estimator (Eq. 13-16) vs printed (Eq. 12 / Eq. 19)")
+    print(f"{'design':22s} {'k':8s} {'model':>10s} {'paper':>10s} {'diff':>8s}")
+    for name, d, pre in rows:
+        k = stiffness(d)
+        for label, model_v, paper_v in (
+            ("k_x", k.k_x[0], pre.k_x),
+            ("k_z", k.k_z[0], pre.k_z),
+            ("k_theta", k.k_theta[0], pre.k_theta),
+        ):
+            print(
+                f"{name:22s} {label:8s} {model_v:10.4g} {paper_v:10.4g} "
+                f"{100 * (model_v / paper_v - 1):+7.2f}%"
+            )
+    print()
+    print("Transient after latch, Eq. 18 conditions, FEM mock-up, printed (k, c) sets")
+    fem = MassProperties.fem_mockup()
+    for fid in ("paper", "rigid-body"):
+        for name, _, pre in rows:
+            r = simulate(pre, fem, fidelity=fid)
+            print(
+                f"{fid:10s} {name:22s} peak F_z {r.peak('F_z')[0]:.4f} N, "
+                f"peak T_y {1e3 * r.peak('T_y')[0]:.2f} mN m, "
+                f"t50(F_z) {r.envelope_time('F_z', 0.5)[0]:.3f} s, "
+                f"f = {', '.join(f'{f:.2f}' for f in r.frequencies[0])} Hz"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,245 @@
+"""The exact transient solution against a reference integrator and itself."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from model import (
+    Conditions,
+    JointDesign,
+    MassProperties,
+    Stiffness,
+    simulate,
+    stiffness,
+    time_response,
+)
+from model._kernels import modal_stats
+from model.reference import reference_peaks
+
+NOMINAL = JointDesign.nominal()
+OFFSET_MASS = MassProperties(
+    3.1, [[0.02, 0.001, 0.0], [0.001, 0.03, 0.002], [0.0, 0.002, 0.025]], [0.012, -0.008, -0.09]
+)
+
+CASES = [
+    # (fidelity, dofs, loss factor, mass, conditions)
+    ("paper", "planar", 0.15, None, None),
+    ("rigid-body", "planar", 0.15, None, None),
+    ("paper", "planar", 3.0, None, None),  # overdamped, zeta = 1.5
+    ("paper", "planar", 2.0, None, None),  # critically damped
+    ("rigid-body", "planar", 3.0, None, None),  # overdamped coupled modes
+    ("paper", "planar", 1e-4, None, None),  # nearly undamped
+    ("rigid-body", "planar", 1e-3, None, None),  # nearly undamped, coupled
+    (
+        "rigid-body",
+        "6dof",
+        0.15,
+        OFFSET_MASS,
+        Conditions(velocity=[0.004, -0.003, 0.012, 0.1, 0.4, -0.05], force=[0.0, 0.0, 0.076]),
+    ),
+    (
+        "paper",
+        "6dof",
+        0.15,
+        OFFSET_MASS,
+        Conditions(
+            velocity=[0.004, -0.003, 0.012, 0.1, 0.4, -0.05],
+            displacement=[1e-4, 0, -2e-4, 0, 0.01, 0],
+            torque=[0.0, 0.002, 0.0],
+        ),
+    ),
+]
+
+
+@pytest.mark.parametrize("fidelity,dofs,eta,mass,cond", CASES)
+def test_exact_peaks_match_solve_ivp_within_1e6(fidelity, dofs, eta, mass, cond):
+    horizon = 3.0
+    kw = dict(fidelity=fidelity, dofs=dofs, loss_factor=eta)
+    r = simulate(NOMINAL, mass, cond, horizon=horizon, **kw)
+    ref = reference_peaks(NOMINAL, mass, cond, t_end=horizon, **kw)
+    np.testing.assert_allclose(r.peak_load, ref["peak_load"], rtol=1e-6)
+    np.testing.assert_allclose(r.peak_deflection, ref["peak_deflection"], rtol=1e-6)
+
+
+def test_vectorised_batch_equals_one_by_one():
+    rng = np.random.default_rng(3)
+    x = np.tile(NOMINAL.to_array(), (6, 1))
+    x[:, 3] = rng.uniform(0.0015, 0.0045, 6)
+    x[:, 4] = rng.uniform(53, 73, 6)
+    for fid in ("paper", "rigid-body"):
+        batch = simulate(x, fidelity=fid)
+        for i in (0, 5):
+            one = simulate(x[i], fidelity=fid)
+            np.testing.assert_allclose(batch.peak_load[i], one.peak_load[0], rtol=1e-13)
+            np.testing.assert_allclose(batch.frequencies[i], one.frequencies[0], rtol=1e-12)
+
+
+def test_modal_kernel_equals_closed_form_on_sdof():
+    # one oscillator written in modal form, through the generic kernel
+    m, k, c, v0 = 2.3, 1573.0, 6.0, 0.012
+    sigma, wd = c / (2 * m), np.sqrt(k / m - (c / (2 * m)) ** 2)
+    lam = np.array([[-sigma + 1j * wd, -sigma - 1j * wd]])
+    # y = k q + c q', q = v0/wd e^{-sigma t} sin(wd t) = Re(R e^{lam t}) * 2 with R = v0/(2j wd)
+    Rq = v0 / (2j * wd)
+    res = (k + c * lam) * Rq
+    out = modal_stats(lam, res, np.array([[2.0, 0.0]]), np.zeros(1), np.array([0.5, 0.1]), 5.0, 16)
+    mp = MassProperties(m, [0.01, 0.02, 0.02], [0, 0, 0])
+    r = simulate(
+        Stiffness.from_array([[1e4, 1e4, k, 1, 1, 1]]),
+        mp,
+        Conditions(velocity=[0, 0, v0, 0, 0, 0]),
+        damping_coefficients=[1, 1, c, 1, 1, 1],
+    )
+    assert out[0, 0] == pytest.approx(r.peak("F_z")[0], rel=1e-12)
+    assert out[0, 5] == pytest.approx(r.envelope_time("F_z", 0.5)[0], rel=1e-10)
+    assert out[0, 6] == pytest.approx(r.envelope_time("F_z", 0.1)[0], rel=1e-10)
+
+
+@pytest.mark.parametrize("fidelity", ["paper", "rigid-body"])
+def test_time_response_consistent_with_peaks(fidelity):
+    t = np.linspace(0, 3, 30001)
+    h = time_response(NOMINAL, t=t, fidelity=fidelity)
+    r = simulate(NOMINAL, fidelity=fidelity)
+    for j in range(3):
+        grid_max = np.abs(h.load[0, j]).max()
+        assert grid_max <= r.peak_load[0, j] * (1 + 1e-12)
+        assert grid_max == pytest.approx(r.peak_load[0, j], rel=1e-4)
+    # load-cell channels invert Eq. 20
+    F0, F1 = h.signal("F_ch0"), h.signal("F_ch1")
+    np.testing.assert_allclose(F0 + F1, h.signal("F_z"), atol=1e-12)
+    np.testing.assert_allclose(0.138 / 2 * (F0 - F1), h.signal("T_y"), atol=1e-12)
+    df = h.to_pandas()
+    assert {"t_s", "F_z", "T_y", "F_ch0", "F_ch1", "theta"} <= set(df.columns)
+
+
+def test_envelope_time_holds_after_tp():
+    t = np.linspace(0, 5, 50001)
+    for fid in ("paper", "rigid-body"):
+        h = time_response(NOMINAL, t=t, fidelity=fid)
+        r = simulate(NOMINAL, fidelity=fid)
+        for load, j in (("F_z", 1), ("T_y", 2)):
+            for p in (0.5, 0.1):
+                tp = r.envelope_time(load, p)[0]
+                after = np.abs(h.load[0, j, t > tp])
+                assert after.max() <= p * r.peak(load)[0] * (1 + 1e-9)
+        assert r.envelope_time("F_z", 0.1)[0] > r.envelope_time("F_z", 0.5)[0]
+
+
+def test_sdof_envelope_times_closed_form():
+    # underdamped, no load: t_p = ln(A / (p peak)) / sigma
+    r = simulate(NOMINAL)
+    m, k = 2.293, stiffness(NOMINAL).k_z[0]
+    c = 0.15 * np.sqrt(k * m)
+    sigma = c / (2 * m)
+    assert np.log(2) / sigma < r.envelope_time("F_z", 0.5)[0] < np.log(2) / sigma + 0.1
+
+
+def test_frequencies_and_damping_ratios():
+    r = simulate(NOMINAL, fidelity="paper")
+    mp = MassProperties.fem_mockup()
+    k = stiffness(NOMINAL)
+    expect = np.sort(
+        [
+            np.sqrt(k.k_x[0] / mp.mass),
+            np.sqrt(k.k_z[0] / mp.mass),
+            np.sqrt(k.k_theta[0] / mp.inertia_cj()[1, 1]),
+        ]
+    ) / (2 * np.pi)
+    np.testing.assert_allclose(r.frequencies[0], expect, rtol=1e-12)
+    np.testing.assert_allclose(r.damping_ratios[0], 0.075, rtol=1e-12)  # Eq. 7
+    rb = simulate(NOMINAL, fidelity="rigid-body")
+    # CM offset couples x and theta: the low mode drops below the paper's f_theta
+    assert rb.frequencies[0, 0] < r.frequencies[0, 0]
+    assert rb.frequencies[0, 1] == pytest.approx(r.frequencies[0, 1])  # axial unchanged
+
+
+def test_rigid_body_equals_paper_when_cm_at_joint_centre():
+    mp = MassProperties(2.3, [0.004, 0.004, 0.004], [0, 0, 0])
+    a = simulate(NOMINAL, mp, fidelity="paper", dofs="6dof")
+    b = simulate(NOMINAL, mp, fidelity="rigid-body", dofs="6dof")
+    np.testing.assert_allclose(a.peak_load, b.peak_load, rtol=1e-12)
+
+
+def test_constant_load_steady_state():
+    cond = Conditions(velocity=np.zeros(6), force=[0.0, 0.0, 0.076])
+    r = simulate(NOMINAL, MassProperties.bench_mockup(), cond)
+    # a step load drives the deflection to (1 + exp(-zeta pi / sqrt(1 - zeta^2))) f / k
+    z, k_z = 0.075, stiffness(NOMINAL).k_z[0]
+    overshoot = 1 + np.exp(-z * np.pi / np.sqrt(1 - z * z))
+    assert r.deflection("z")[0] == pytest.approx(0.076 / k_z * overshoot, rel=1e-12)
+    assert r.peak_time[0, 1] > 0 and r.peak("F_z")[0] > 0.076
+
+
+def test_result_accessors_and_dataframe():
+    r = simulate([NOMINAL, JointDesign.prototype()], fidelity="rigid-body")
+    assert len(r) == 2
+    assert r.extrapolated.tolist() == [False, True]
+    np.testing.assert_allclose(r.normalised_peak("F_z"), r.peak("F_z") / 0.013)
+    df = r.to_pandas()
+    assert {"peak_F_z", "peak_T_y_hat", "t50_F_z", "t10_T_y", "f1_Hz"} <= set(df.columns)
+    with pytest.raises(KeyError, match="T_x"):
+        r.peak("T_x")
+
+
+def test_bad_inputs():
+    with pytest.raises(ValueError, match="fidelity"):
+        simulate(NOMINAL, fidelity="fem")
+    with pytest.raises(ValueError, match="dofs"):
+        simulate(NOMINAL, dofs="3d")
+    with pytest.raises(ValueError, match="batch"):
+        simulate(
+            np.tile(NOMINAL.to_array(), (3, 1)),
+            conditions=Conditions(velocity=np.ones((2, 6)) * 0.01),
+        )
+
+
+# ---------------------------------------------------------------- properties
+
+designs = st.tuples(
+    st.floats(0.060, 0.090),
+    st.floats(0.030, 0.055),
+    st.floats(0.0135, 0.0195),
+    st.floats(0.0015, 0.0045),
+    st.floats(53, 73),
+    st.floats(0, 0.015),
+).filter(lambda d: d[1] < d[0] - 1e-3)
+fidelities = st.sampled_from(["paper", "rigid-body"])
+
+
+@settings(max_examples=25, deadline=None)
+@given(designs, fidelities, st.floats(0.1, 10.0))
+def test_loads_scale_linearly_with_initial_velocity(d, fid, s):
+    c1 = Conditions()
+    c2 = Conditions(velocity=c1.velocity * s)
+    a = simulate(np.array(d), conditions=c1, fidelity=fid)
+    b = simulate(np.array(d), conditions=c2, fidelity=fid)
+    np.testing.assert_allclose(b.peak_load, s * a.peak_load, rtol=1e-9)
+    np.testing.assert_allclose(b.normalised_peak("T_y"), a.normalised_peak("T_y"), rtol=1e-9)
+
+
+@settings(max_examples=15, deadline=None)
+@given(designs, fidelities)
+def test_energy_never_grows(d, fid):
+    from model.simulate import _assemble
+
+    t = np.linspace(0, 2, 4001)
+    h = time_response(np.array(d), t=t, fidelity=fid)
+    sys = _assemble(np.array(d), None, None, fid, "planar", None, 0.15)
+    M, k = sys.M[0], sys.k[0]
+    q, v = h.deflection[0], h.velocity[0]
+    E = 0.5 * np.einsum("it,ij,jt->t", v, M, v) + 0.5 * np.einsum("i,it->t", k, q * q)
+    assert np.all(np.diff(E) <= 1e-12 * E[0])
+
+
+@settings(max_examples=25, deadline=None)
+@given(designs, st.floats(1.01, 3.0), st.sampled_from([0, 2, 4]))
+def test_stiffer_joint_never_lowers_undamped_peak(d, s, j):
+    k = stiffness(np.array(d)).as_array()
+    k2 = k.copy()
+    k2[0, j] *= s
+    zero_c = np.zeros(6)
+    a = simulate(Stiffness.from_array(k), damping_coefficients=zero_c)
+    b = simulate(Stiffness.from_array(k2), damping_coefficients=zero_c)
+    col = {0: 0, 2: 1, 4: 2}[j]
+    assert b.peak_load[0, col] >= a.peak_load[0, col] * (1 - 1e-12)
