@@ -54,75 +54,83 @@ def _u(sigma, Delta, P, beta, t):
     return math.exp(-sigma * t) * (P * C + beta * S)
 
 
-@njit(cache=True)
-def _sdof_output(sigma, Delta, P, D, yss, ps, out, o):
+@njit(cache=True, inline="always")
+def _sdof_output(sigma, Delta, w, rho, P, D, yss):
     """Peak statistics of y = yss + u(t), u the free response with u(0)=P, u'(0)=D.
 
-    Writes into ``out[o:o+4+len(ps)]``: peak |y|, its time, first local max of
-    |y|, its time, then t_p for each p in ``ps``.
+    ``w = sqrt(|Delta|)`` and ``rho = exp(-sigma pi / w)`` (underdamped) are
+    shared by every output of one oscillator. Returns peak |y|, its time, the
+    first local maximum of |y|, its time, the transient peak max|u| and beta
+    (for the envelope).
     """
     beta = D + sigma * P
     E = -sigma * beta - Delta * P
     y0 = yss + P
-    # first critical point t1 (> 0) of u, and the next one t2 (underdamped only)
-    t1 = -1.0
+    t1 = -1.0  # first critical point of u after t = 0 (none if < 0)
+    u1 = 0.0
+    u2 = 0.0
     t2 = -1.0
     if Delta > 0.0:
-        w = math.sqrt(Delta)
-        phi = math.atan2(-D * w, E)
-        if phi <= 0.0:
-            phi += math.pi
-        if phi <= 0.0:
-            phi += math.pi
+        # u' = e^{-sigma t} (D cos wt + E sin wt / w) = 0 at tan(wt) = -D w / E
+        a, b = E, -D * w
+        r = math.hypot(a, b)
+        if r == 0.0:  # u is identically zero
+            cphi, sphi, phi = -1.0, 0.0, math.pi
+        else:
+            phi = math.atan2(b, a)
+            cphi, sphi = a / r, b / r
+            if phi <= 0.0:
+                phi += math.pi
+                cphi, sphi = -cphi, -sphi
         t1 = phi / w
+        u1 = math.exp(-sigma * t1) * (P * cphi + beta * sphi / w)
         t2 = t1 + math.pi / w
+        u2 = -rho * u1  # the next extremum, half a period later
     elif Delta < 0.0:
-        kk = math.sqrt(-Delta)
         if E != 0.0:
-            r = -D * kk / E
-            if 0.0 < r < 1.0:
-                t1 = math.atanh(r) / kk
+            rr = -D * w / E
+            if 0.0 < rr < 1.0:
+                t1 = math.atanh(rr) / w
+                u1 = _u(sigma, Delta, P, beta, t1)
     else:
         if E != 0.0 and -D / E > 0.0:
             t1 = -D / E
+            u1 = _u(sigma, Delta, P, beta, t1)
     peak = abs(y0)
     tpk = 0.0
     if t1 > 0.0:
-        v = abs(yss + _u(sigma, Delta, P, beta, t1))
+        v = abs(yss + u1)
         if v > peak:
             peak, tpk = v, t1
     if t2 > 0.0:
-        v = abs(yss + _u(sigma, Delta, P, beta, t2))
+        v = abs(yss + u2)
         if v > peak:
             peak, tpk = v, t2
     if abs(yss) > peak:  # supremum approached as t -> infinity
         peak, tpk = abs(yss), math.inf
-    # first local maximum of |y|: at t = 0 if |y| is not increasing there
+    # first local maximum of |y|: at t = 0 unless |y| is increasing there
     if (y0 * D > 0.0 or (y0 == 0.0 and D != 0.0)) and t1 > 0.0:
-        first, tfirst = abs(yss + _u(sigma, Delta, P, beta, t1)), t1
+        first, tfirst = abs(yss + u1), t1
     else:
         first, tfirst = abs(y0), 0.0
-    out[o] = peak
-    out[o + 1] = tpk
-    out[o + 2] = first
-    out[o + 3] = tfirst
-    # transient peak (reference of the envelope times)
+    # transient peak, the reference of the envelope times (|u2| < |u1|)
     ptr = abs(P)
     if t1 > 0.0:
-        ptr = max(ptr, abs(_u(sigma, Delta, P, beta, t1)))
-    if t2 > 0.0:
-        ptr = max(ptr, abs(_u(sigma, Delta, P, beta, t2)))
-    for j in range(len(ps)):
-        target = ps[j] * ptr
-        if ptr == 0.0:
-            out[o + 4 + j] = 0.0
-        elif sigma <= 0.0:
-            out[o + 4 + j] = math.inf
-        elif Delta > 0.0:
-            A = math.sqrt(P * P + beta * beta / Delta)
-            out[o + 4 + j] = max(0.0, math.log(A / target) / sigma)
-        else:
-            out[o + 4 + j] = _bisect_envelope(sigma, Delta, P, beta, target)
+        ptr = max(ptr, abs(u1))
+    return peak, tpk, first, tfirst, ptr, beta
+
+
+@njit(cache=True, inline="always")
+def _sdof_tp(sigma, Delta, P, beta, ptr, logp):
+    """Time after which the envelope of u stays below p * ptr."""
+    if ptr == 0.0:
+        return 0.0
+    if sigma <= 0.0:
+        return math.inf
+    if Delta > 0.0:
+        A = math.sqrt(P * P + beta * beta / Delta)
+        return max(0.0, (math.log(A / ptr) - logp) / sigma)
+    return _bisect_envelope(sigma, Delta, P, beta, math.exp(logp) * ptr)
 
 
 @njit(cache=True)
@@ -158,45 +166,159 @@ def _bisect_envelope(sigma, Delta, P, beta, target):
 
 
 @njit(parallel=True, cache=True)
-def sdof_stats(m, c, k, q0, v0, f, ps):
-    """Exact statistics of N independent damped oscillators.
+def sdof_stats(m, c, k, q0, v0, f, cols, ps, peak, tpk, first, tfirst, env, pdef, init, fn, zeta):
+    """Exact statistics of independent damped oscillators, written in place.
 
     Parameters
     ----------
-    m, c, k, q0, v0, f : float arrays (N,)
-        Mass, damping, stiffness, initial deflection and velocity, constant
-        generalised load.
+    m, c, k, q0, v0, f : float arrays (N or 1, n)
+        Mass, damping, stiffness, initial deflection and velocity and constant
+        generalised load of the n DoFs of N cases; a single row is shared by
+        every case (no copy is made of broadcast inputs).
+    cols : int array
+        The DoF columns to treat (the uncoupled ones).
     ps : float array (P,)
         Envelope fractions (e.g. 0.5, 0.1).
-
-    Returns
-    -------
-    out : (N, 10 + 2 P) float array
-        Load y = k q + c q' block: peak, t_peak, first peak, t_first, t_p...;
-        then the deflection block (same layout); then y(0), f_n [Hz], zeta.
+    peak, tpk, first, tfirst, pdef, init, fn, zeta : float arrays (N, n)
+        Outputs: load peak and its time, first load peak and its time, peak
+        deflection, load at t = 0, natural frequency [Hz], damping ratio.
+    env : float array (N, n, P)
+        Output: t_p of the load for each p.
     """
-    n = m.shape[0]
+    N = peak.shape[0]
+    logps = np.log(ps)
     npp = ps.shape[0]
-    w = 4 + npp
-    out = np.empty((n, 2 * w + 3))
-    for i in prange(n):
-        mi, ci, ki = m[i], c[i], k[i]
-        sigma = 0.5 * ci / mi
-        wn2 = ki / mi
-        Delta = wn2 - sigma * sigma
-        if abs(Delta) <= _CRIT_TOL * wn2:
-            Delta = 0.0
-        a0 = (f[i] - ci * v0[i] - ki * q0[i]) / mi
-        # load y = k q + c q'
-        yl0 = ki * q0[i] + ci * v0[i]
-        _sdof_output(sigma, Delta, yl0 - f[i], ki * v0[i] + ci * a0, f[i], ps, out[i], 0)
-        # deflection q
-        _sdof_output(sigma, Delta, q0[i] - f[i] / ki, v0[i], f[i] / ki, ps, out[i], w)
-        out[i, 2 * w] = yl0
-        wn = math.sqrt(wn2)
-        out[i, 2 * w + 1] = wn / (2.0 * math.pi)
-        out[i, 2 * w + 2] = sigma / wn
+    sm = 1 if m.shape[0] > 1 else 0  # row strides: 0 for a row shared by all cases
+    sc = 1 if c.shape[0] > 1 else 0
+    sk = 1 if k.shape[0] > 1 else 0
+    sf = 1 if f.shape[0] > 1 else 0
+    sq = 1 if q0.shape[0] > 1 else 0
+    sv = 1 if v0.shape[0] > 1 else 0
+    for i in prange(N):
+        for jj in range(cols.shape[0]):
+            j = cols[jj]
+            mi = m[i * sm, j]
+            ci = c[i * sc, j]
+            ki = k[i * sk, j]
+            fi = f[i * sf, j]
+            qi = q0[i * sq, j]
+            vi = v0[i * sv, j]
+            sigma = 0.5 * ci / mi
+            wn2 = ki / mi
+            Delta = wn2 - sigma * sigma
+            if abs(Delta) <= _CRIT_TOL * wn2:
+                Delta = 0.0
+            w = math.sqrt(abs(Delta))
+            rho = math.exp(-sigma * math.pi / w) if Delta > 0.0 else 0.0
+            a0 = (fi - ci * vi - ki * qi) / mi
+            yl0 = ki * qi + ci * vi
+            P = yl0 - fi
+            pk, tp, fs, tf, ptr, beta = _sdof_output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
+            peak[i, j], tpk[i, j], first[i, j], tfirst[i, j] = pk, tp, fs, tf
+            for p in range(npp):
+                env[i, j, p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
+            pdef[i, j] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
+            init[i, j] = yl0
+            wn = math.sqrt(wn2)
+            fn[i, j] = wn / (2.0 * math.pi)
+            zeta[i, j] = sigma / wn
+
+
+@njit(parallel=True, cache=True)
+def sort_rows_by(key, other):
+    """Sort each row of ``key`` ascending in place, permuting ``other`` alike."""
+    N, n = key.shape
+    for i in prange(N):
+        for a in range(1, n):  # insertion sort: rows are short (3 or 6)
+            kv, ov = key[i, a], other[i, a]
+            b = a - 1
+            while b >= 0 and key[i, b] > kv:
+                key[i, b + 1] = key[i, b]
+                other[i, b + 1] = other[i, b]
+                b -= 1
+            key[i, b + 1] = kv
+            other[i, b + 1] = ov
+
+
+@njit(parallel=True, cache=True)
+def chi_stiffness(x, k0x, k0z, k0t, kpsi_scale):
+    """Eq. 13-16 (errata E1, E2) and the k_psi formula, fused; (N, 6) -> (N, 6).
+
+    Compiled twin of :func:`model.chi.stiffness` (which is the plain-numpy
+    reference the tests compare it with).
+    """
+    N = x.shape[0]
+    out = np.empty((N, 6))
+    for i in prange(N):
+        de, di, b, t, H, er = x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4], x[i, 5]
+        lnH = math.log(H)
+        chix = (
+            (5.298e-5 * de**-3.598 + 0.528)
+            * (0.262 * math.exp(33.3 * di) + 7.48e-6 * math.exp(178.1 * di))
+            * (b / 0.0165) ** 0.914
+            * (668.7 * t)
+            * (3.27e-7 * math.exp(3.444 * lnH) + 0.1465)
+        )
+        epsx = 4.922 * er + 1.0
+        chiz = (
+            (3.844e6 * math.exp(-228.9 * de) + 108.1 * math.exp(-59.08 * de))
+            * (0.056 * math.exp(70.86 * di) + 4.341e-6 * math.exp(235.9 * di))
+            * (1.596e7 * t**2.523 - 0.1985)
+            * (3.438e-7 * math.exp(3.432 * lnH) + 0.145)
+            * (346.7 * er**0.9688 + 1.0)
+        )
+        chit = (
+            (4.062e-6 * de**-4.556 + 0.5945)
+            * (0.211 * math.exp(37.28 * di) + 1.137e-4 * math.exp(158.2 * di))
+            * (2197.0 * b**1.872)
+            * (1.688e4 * t**1.545 + 0.269)
+            * (1.167e-6 * math.exp(3.157 * lnH) + 0.110)
+            * (19.35 * er**0.9073 + 1.0)
+        )
+        kx = k0x * chix * epsx
+        kt = k0t * chit
+        out[i, 0] = kx
+        out[i, 1] = kx
+        out[i, 2] = k0z * chiz
+        out[i, 3] = kt
+        out[i, 4] = kt
+        # torsion of two annular membranes, G = E(H)/3 (Eq. 5), see chi.k_psi_membrane
+        g = _erfinv(H / 100.0) / 3.186e-4
+        G = g * g / 3.0
+        out[i, 5] = kpsi_scale * 8.0 * math.pi * G * t / (4.0 / (di * di) - 4.0 / (de * de)) * epsx
     return out
+
+
+@njit(cache=True)
+def _erfinv(y):
+    """Inverse error function on (-1, 1): Giles' approximation + two Newton steps."""
+    w = -math.log((1.0 - y) * (1.0 + y))
+    if w < 5.0:
+        w -= 2.5
+        p = 2.81022636e-08
+        p = 3.43273939e-07 + p * w
+        p = -3.5233877e-06 + p * w
+        p = -4.39150654e-06 + p * w
+        p = 0.00021858087 + p * w
+        p = -0.00125372503 + p * w
+        p = -0.00417768164 + p * w
+        p = 0.246640727 + p * w
+        p = 1.50140941 + p * w
+    else:
+        w = math.sqrt(w) - 3.0
+        p = -0.000200214257
+        p = 0.000100950558 + p * w
+        p = 0.00134934322 + p * w
+        p = -0.00367342844 + p * w
+        p = 0.00573950773 + p * w
+        p = -0.0076224613 + p * w
+        p = 0.00943887047 + p * w
+        p = 1.00167406 + p * w
+        p = 2.83297682 + p * w
+    x = p * y
+    for _ in range(2):  # Newton on erf(x) - y
+        x -= (math.erf(x) - y) / (2.0 / math.sqrt(math.pi) * math.exp(-x * x))
+    return x
 
 
 # --------------------------------------------------------------------------
@@ -219,6 +341,20 @@ def _eval(lam, res, wgt, yss, t, order):
     return s
 
 
+@njit(cache=True, inline="always")
+def _eval_d12(lam, res, wgt, t):
+    """(y'(t), y''(t)) sharing one exponential per mode."""
+    d1 = 0.0
+    d2 = 0.0
+    for k in range(lam.shape[0]):
+        if wgt[k] == 0.0:
+            continue
+        z = res[k] * np.exp(lam[k] * t) * lam[k]
+        d1 += wgt[k] * z.real
+        d2 += wgt[k] * (z * lam[k]).real
+    return d1, d2
+
+
 @njit(cache=True)
 def _refine(lam, res, wgt, yss, a, b):
     """Maximum of |y| on [a, b] given that a sampled local maximum lies inside.
@@ -239,14 +375,13 @@ def _refine(lam, res, wgt, yss, a, b):
     dlo = da
     t = 0.5 * (a + b)
     for _ in range(100):
-        d = _eval(lam, res, wgt, yss, t, 1)
+        d, d2 = _eval_d12(lam, res, wgt, t)
         if d == 0.0:
             break
         if (d > 0.0) == (dlo > 0.0):
             lo, dlo = t, d
         else:
             hi = t
-        d2 = _eval(lam, res, wgt, yss, t, 2)
         tn = t - d / d2 if d2 != 0.0 else 0.5 * (lo + hi)
         if not (lo < tn < hi):
             tn = 0.5 * (lo + hi)
@@ -274,8 +409,12 @@ def _envelope(lam, res, wgt, t, order):
 
 
 @njit(cache=True)
-def _modal_peak(lam, res, wgt, yss, horizon, ppp):
-    """(peak, t_peak, first, t_first) of |y| on [0, horizon]."""
+def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr):
+    """(peak, t_peak, first, t_first) of |y| on [0, horizon].
+
+    ``zc`` (2, K) complex and ``zr`` (2, K) float are scratch space, so that
+    the kernel allocates nothing per signal.
+    """
     K = lam.shape[0]
     fastest = 0.0
     for k in range(K):
@@ -285,11 +424,13 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp):
     if fastest == 0.0:
         return abs(y0), 0.0, abs(y0), 0.0
     dt = 2.0 * math.pi / (fastest * ppp)
-    z = np.empty(K, np.complex128)
-    step = np.empty(K, np.complex128)
+    z, step = zc[0], zc[1]
+    env, estep = zr[0], zr[1]  # w_k |R_k| e^{Re(lam_k) t}, advanced by recurrence
     for k in range(K):
         z[k] = res[k]
         step[k] = np.exp(lam[k] * dt)
+        env[k] = wgt[k] * abs(res[k])
+        estep[k] = math.exp(lam[k].real * dt)
     best, tbest = abs(y0), 0.0
     first, tfirst = -1.0, 0.0
     ym2 = 0.0
@@ -299,17 +440,21 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp):
         i += 1
         t = i * dt
         s = yss
+        bound = abs(yss)
         for k in range(K):
-            z[k] = z[k] * step[k]
             if wgt[k] != 0.0:
+                z[k] = z[k] * step[k]
                 s += wgt[k] * z[k].real
+                env[k] *= estep[k]
+                bound += env[k]
         yi = abs(s)
         tm1 = (i - 1) * dt
-        is_max = ym1 >= yi and (i == 1 or ym1 >= ym2)
-        if is_max:
+        if ym1 >= yi and (i == 1 or ym1 >= ym2):  # a sampled local maximum at t - dt
             a = tm1 - dt if i > 1 else 0.0
+            # the true maximum is within dt/2 of a sample, so the sample is
+            # at most max|y''| dt^2 / 8 below it
             curv = _envelope(lam, res, wgt, a, 2)
-            if first < 0.0 or ym1 + curv * dt * dt >= best:
+            if first < 0.0 or ym1 + 0.125 * curv * dt * dt >= best:
                 v, tv = _refine(lam, res, wgt, yss, a, t)
                 if first < 0.0:
                     first, tfirst = v, tv
@@ -320,7 +465,7 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp):
             best, tbest = yi, t
         if t >= horizon:
             break
-        if first >= 0.0 and abs(yss) + _envelope(lam, res, wgt, t, 0) < best:
+        if first >= 0.0 and bound < best:  # no later value can exceed the best
             break
     if first < 0.0:
         first, tfirst = best, tbest
@@ -335,16 +480,20 @@ def envelope_time(lam, res, wgt, target):
     for k in range(lam.shape[0]):
         if wgt[k] != 0.0 and res[k] != 0.0 and lam[k].real >= 0.0:
             return math.inf
-    # B is a positive sum of decaying exponentials: convex and decreasing, so
-    # Newton from the left converges monotonically.
+    # log B is a log-sum-exp of linear functions of t: convex and decreasing,
+    # so Newton on log B - log target from the left converges monotonically,
+    # and fast, since log B is nearly linear once the fastest modes are gone.
     t = 0.0
+    lt = math.log(target)
     for _ in range(200):
-        B = _envelope(lam, res, wgt, t, 0) - target
+        B = 0.0
         dB = 0.0
         for k in range(lam.shape[0]):
             if wgt[k] != 0.0:
-                dB += wgt[k] * abs(res[k]) * lam[k].real * math.exp(lam[k].real * t)
-        tn = t - B / dB
+                a = wgt[k] * abs(res[k]) * math.exp(lam[k].real * t)
+                B += a
+                dB += a * lam[k].real
+        tn = t - (math.log(B) - lt) * B / dB
         if abs(tn - t) <= 1e-14 * max(tn, 1e-300):
             return tn
         t = tn
@@ -379,8 +528,11 @@ def modal_stats(lam, res, wgt, yss, ps, horizon, ppp):
     n = lam.shape[0]
     npp = ps.shape[0]
     out = np.empty((n, 5 + npp))
+    K = lam.shape[1]
     for i in prange(n):
-        pk, tpk, fst, tfst = _modal_peak(lam[i], res[i], wgt[i], yss[i], horizon, ppp)
+        zc = np.empty((2, K), np.complex128)
+        zr = np.empty((2, K))
+        pk, tpk, fst, tfst = _modal_peak(lam[i], res[i], wgt[i], yss[i], horizon, ppp, zc, zr)
         out[i, 0] = pk
         out[i, 1] = tpk
         out[i, 2] = fst
@@ -389,7 +541,201 @@ def modal_stats(lam, res, wgt, yss, ps, horizon, ppp):
         if yss[i] == 0.0:
             ptr = pk
         else:
-            ptr = _modal_peak(lam[i], res[i], wgt[i], 0.0, horizon, ppp)[0]
+            ptr = _modal_peak(lam[i], res[i], wgt[i], 0.0, horizon, ppp, zc, zr)[0]
         for j in range(npp):
             out[i, 5 + j] = envelope_time(lam[i], res[i], wgt[i], ps[j] * ptr)
     return out
+
+
+# --------------------------------------------------------------------------
+# two coupled DoFs (lateral translation + tilt through the CM offset)
+
+
+@njit(cache=True)
+def _quartic_roots(a4, a3, a2, a1, a0, guess):
+    """All four roots of a4 s^4 + ... + a0 by Aberth-Ehrlich iteration.
+
+    ``guess`` (4 complex) must be distinct; the iteration converges cubically
+    to simple roots. The result is polished by one Newton step per root.
+    """
+    z = guess.copy()
+    for _ in range(200):
+        worst = 0.0
+        for k in range(4):
+            zk = z[k]
+            p = (((a4 * zk + a3) * zk + a2) * zk + a1) * zk + a0
+            dp = ((4.0 * a4 * zk + 3.0 * a3) * zk + 2.0 * a2) * zk + a1
+            if p == 0:
+                continue
+            ratio = p / dp
+            s = 0j
+            for m in range(4):
+                if m != k:
+                    s += 1.0 / (zk - z[m])
+            step = ratio / (1.0 - ratio * s)
+            z[k] = zk - step
+            worst = max(worst, abs(step) / max(abs(z[k]), 1e-300))
+        if worst < 1e-15:
+            break
+    return z
+
+
+@njit(cache=True)
+def _two_dof(m11, m12, m22, k1, k2, c1, c2, q1, q2, v1, v2, lam, rq, rf, wgt):
+    """Eigenvalues and modal residues of one 2-DoF block (closed form + Aberth).
+
+    Free response of the deflections about their steady values, with
+    D(s) = s^2 M + s C + K and b(s) = M (s q0 + v0) + C q0:
+    Q(s) = adj D(s) b(s) / det D(s), so the residue at a simple root l is
+    adj D(l) b(l) / det'(l). Writes lam (4,), deflection residues rq (2, 4),
+    load residues rf (2, 4) and weights wgt (4,); returns the two undamped
+    natural frequencies squared (ascending).
+    """
+    a4 = m11 * m22 - m12 * m12
+    a3 = m11 * c2 + m22 * c1
+    a2 = m11 * k2 + m22 * k1 + c1 * c2
+    a1 = c1 * k2 + c2 * k1
+    a0 = k1 * k2
+    # undamped: a4 w^4 - (m11 k2 + m22 k1) w^2 + k1 k2 = 0
+    bq = m11 * k2 + m22 * k1
+    disc = math.sqrt(max(bq * bq - 4.0 * a4 * a0, 0.0))
+    w2hi = (bq + disc) / (2.0 * a4)
+    w2lo = a0 / (a4 * w2hi)
+    guess = np.empty(4, np.complex128)
+    scale_c = (c1 / m11 + c2 / m22) * 0.25
+    for j, w2 in enumerate((w2lo, w2hi)):
+        w = math.sqrt(w2)
+        zeta = min(scale_c / w, 0.9) + 0.01 * (j + 1)
+        guess[2 * j] = complex(-zeta * w, w * math.sqrt(1.0 - zeta * zeta))
+        guess[2 * j + 1] = complex(-zeta * w, -w * math.sqrt(1.0 - zeta * zeta)) * 1.0001
+    z = _quartic_roots(a4, a3, a2, a1, a0, guess)
+    for k in range(4):
+        l = z[k]
+        if abs(l.imag) <= 1e-9 * abs(l):
+            l = complex(l.real, 0.0)
+            wgt[k] = 1.0
+        elif l.imag > 0.0:
+            wgt[k] = 2.0
+        else:
+            wgt[k] = 0.0
+        lam[k] = l
+        d11 = (m11 * l + c1) * l + k1
+        d22 = (m22 * l + c2) * l + k2
+        d12 = m12 * l * l
+        b1 = m11 * (l * q1 + v1) + m12 * (l * q2 + v2) + c1 * q1
+        b2 = m12 * (l * q1 + v1) + m22 * (l * q2 + v2) + c2 * q2
+        ddet = ((4.0 * a4 * l + 3.0 * a3) * l + 2.0 * a2) * l + a1
+        r1 = (d22 * b1 - d12 * b2) / ddet
+        r2 = (d11 * b2 - d12 * b1) / ddet
+        rq[0, k] = r1
+        rq[1, k] = r2
+        rf[0, k] = (k1 + c1 * l) * r1
+        rf[1, k] = (k2 + c2 * l) * r2
+    return w2lo, w2hi
+
+
+@njit(parallel=True, cache=True)
+def two_dof_stats(
+    M,
+    k,
+    c,
+    q0,
+    v0,
+    f,
+    cols,
+    ps,
+    horizon,
+    ppp,
+    peak,
+    tpk,
+    first,
+    tfirst,
+    env,
+    pdef,
+    init,
+    fn,
+    zeta,
+):
+    """Exact statistics of the 2-DoF coupled block ``cols`` (2 ints), in place.
+
+    Inputs are (N or 1, n, n) for M and (N or 1, n) for the rest, as in
+    :func:`sdof_stats`; outputs likewise. ``fn`` receives the two undamped
+    natural frequencies [Hz] (ascending) and ``zeta`` the damping ratio of
+    each mode in the same order.
+    """
+    N = peak.shape[0]
+    a, b = cols[0], cols[1]
+    sM = 1 if M.shape[0] > 1 else 0
+    sk = 1 if k.shape[0] > 1 else 0
+    sc = 1 if c.shape[0] > 1 else 0
+    sq = 1 if q0.shape[0] > 1 else 0
+    sv = 1 if v0.shape[0] > 1 else 0
+    sf = 1 if f.shape[0] > 1 else 0
+    npp = ps.shape[0]
+    for i in prange(N):
+        m11, m12, m22 = M[i * sM, a, a], M[i * sM, a, b], M[i * sM, b, b]
+        k1, k2 = k[i * sk, a], k[i * sk, b]
+        c1, c2 = c[i * sc, a], c[i * sc, b]
+        qs1, qs2 = f[i * sf, a] / k1, f[i * sf, b] / k2
+        lam = np.empty(4, np.complex128)
+        rq = np.empty((2, 4), np.complex128)
+        rf = np.empty((2, 4), np.complex128)
+        wgt = np.empty(4)
+        zc = np.empty((2, 4), np.complex128)
+        zr = np.empty((2, 4))
+        w2lo, w2hi = _two_dof(
+            m11,
+            m12,
+            m22,
+            k1,
+            k2,
+            c1,
+            c2,
+            q0[i * sq, a] - qs1,
+            q0[i * sq, b] - qs2,
+            v0[i * sv, a],
+            v0[i * sv, b],
+            lam,
+            rq,
+            rf,
+            wgt,
+        )
+        for jj in range(2):
+            j = cols[jj]
+            yss = f[i * sf, j]
+            pk, tp, fs, tf = _modal_peak(lam, rf[jj], wgt, yss, horizon, ppp, zc, zr)
+            peak[i, j], tpk[i, j], first[i, j], tfirst[i, j] = pk, tp, fs, tf
+            init[i, j] = _eval(lam, rf[jj], wgt, yss, 0.0, 0)
+            ptr = pk
+            if yss != 0.0:
+                ptr = _modal_peak(lam, rf[jj], wgt, 0.0, horizon, ppp, zc, zr)[0]
+            for p in range(npp):
+                env[i, j, p] = envelope_time(lam, rf[jj], wgt, ps[p] * ptr)
+            qss = qs1 if jj == 0 else qs2
+            pdef[i, j] = _modal_peak(lam, rq[jj], wgt, qss, horizon, ppp, zc, zr)[0]
+        # modal damping: complex pairs, or real roots paired in sorted order
+        wn = np.empty(2)
+        zt = np.empty(2)
+        nm = 0
+        reals = np.empty(4)
+        nr = 0
+        for kk in range(4):
+            if wgt[kk] == 2.0:
+                wn[nm] = abs(lam[kk])
+                zt[nm] = -lam[kk].real / abs(lam[kk])
+                nm += 1
+            elif wgt[kk] == 1.0:
+                reals[nr] = lam[kk].real
+                nr += 1
+        rs = np.sort(reals[:nr])
+        for r in range(0, nr - 1, 2):
+            w0 = math.sqrt(rs[r] * rs[r + 1])
+            wn[nm] = w0
+            zt[nm] = -(rs[r] + rs[r + 1]) / (2.0 * w0)
+            nm += 1
+        if nm == 2 and wn[1] < wn[0]:
+            zt[0], zt[1] = zt[1], zt[0]
+        fn[i, a] = math.sqrt(w2lo) / (2.0 * math.pi)
+        fn[i, b] = math.sqrt(w2hi) / (2.0 * math.pi)
+        zeta[i, a] = zt[0]
+        zeta[i, b] = zt[1]

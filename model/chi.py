@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import erfinv
 
+from . import _kernels
 from .design import PARAMETERS, as_design_array
 
 __all__ = [
@@ -145,6 +146,13 @@ def k_psi_membrane(x: np.ndarray) -> np.ndarray:
 
 _NOMINAL_X = np.array([[0.080, 0.040, 0.0165, 0.0015, 73.0, 0.0]])
 _K_PSI_SCALE = K_3D["psi"] / float(k_psi_membrane(_NOMINAL_X)[0])
+_ANCHOR = np.array(
+    [
+        float(np.prod([_modifiers(_NOMINAL_X)[d][p][0] for p in PARAMETERS]))
+        for d in ("x", "x", "z", "theta", "theta")
+    ]
+    + [1.0]
+)
 
 
 @dataclass(frozen=True)
@@ -240,22 +248,18 @@ def stiffness(designs, extrapolate: bool = False, anchor: bool = False) -> Stiff
     1573
     """
     x, flags = as_design_array(designs, extrapolate=extrapolate)
+    k = _kernels.chi_stiffness(np.ascontiguousarray(x), K0["x"], K0["z"], K0["theta"], _K_PSI_SCALE)
+    if anchor:
+        k = k / _ANCHOR
+    return Stiffness(*(k[:, j] for j in range(6)), extrapolated=flags)
+
+
+def stiffness_reference(designs, extrapolate: bool = False) -> np.ndarray:
+    """Plain-numpy Eq. 13 (N, 6), the reference for the compiled :func:`stiffness`."""
+    x, _ = as_design_array(designs, extrapolate=extrapolate)
     chi = _modifiers(x)
     prod = {d: np.prod(np.stack([chi[d][p] for p in PARAMETERS]), axis=0) for d in chi}
-    if anchor:
-        chi0 = _modifiers(_NOMINAL_X)
-        for d in prod:
-            prod[d] = prod[d] / float(np.prod([chi0[d][p][0] for p in PARAMETERS]))
     k_x = K0["x"] * prod["x"]
-    k_z = K0["z"] * prod["z"]
     k_t = K0["theta"] * prod["theta"]
     k_psi = _K_PSI_SCALE * k_psi_membrane(x) * chi["x"]["eps_r"]
-    return Stiffness(
-        k_x=k_x,
-        k_y=k_x.copy(),
-        k_z=k_z,
-        k_phi=k_t.copy(),
-        k_theta=k_t,
-        k_psi=k_psi,
-        extrapolated=flags,
-    )
+    return np.stack([k_x, k_x, K0["z"] * prod["z"], k_t, k_t, k_psi], axis=-1)

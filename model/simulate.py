@@ -122,6 +122,14 @@ class _System:
     v_i: np.ndarray  # (N,)
     extrapolated: np.ndarray  # (N,)
     blocks: list[np.ndarray]
+    # the same inputs without broadcasting (1 or N rows), for the kernels
+    M_rows: np.ndarray | None = None
+    Mdiag: np.ndarray | None = None
+    k_rows: np.ndarray | None = None
+    c_rows: np.ndarray | None = None
+    q0_rows: np.ndarray | None = None
+    v0_rows: np.ndarray | None = None
+    Q_rows: np.ndarray | None = None
 
 
 def _rows(a: np.ndarray, n: int, name: str) -> np.ndarray:
@@ -158,7 +166,8 @@ def _assemble(k_in, mass, conditions, fidelity, dofs, c_in, loss_factor) -> _Sys
     force = np.atleast_2d(conditions.force)
     torque = np.atleast_2d(conditions.torque)
     cm = np.atleast_2d(mass.cm)
-    sizes = [len(k6), len(Mfull), len(vel), len(disp), len(force), len(torque)]
+    m6 = np.atleast_2d(m6)
+    sizes = [len(k6), len(Mfull), len(vel), len(disp), len(force), len(torque), len(cm)]
     if c_in is not None:
         c6 = np.atleast_2d(np.asarray(c_in, float))
         if c6.shape[-1] != 6:
@@ -170,38 +179,46 @@ def _assemble(k_in, mass, conditions, fidelity, dofs, c_in, loss_factor) -> _Sys
     bad = [s for s in sizes if s not in (1, N)]
     if bad:
         raise ValueError(f"inputs have incompatible batch sizes {sizes}; each must be 1 or {N}")
-    k6 = _rows(k6, N, "stiffness")
-    m6 = _rows(m6, N, "mass")
-    if c_in is None:
-        c6 = preset_c if preset_c is not None else damping(k6, m6, loss_factor)
-    c6 = _rows(c6, N, "damping")
     sel = DOF_SETS[dofs]
     ix = np.array(sel)
-    M = _rows(Mfull, N, "mass")[:, ix][:, :, ix]
+    if c_in is None and preset_c is not None:
+        c6 = preset_c
+    if c_in is None and preset_c is None:  # Eq. 8, for the selected DoFs only
+        c6 = np.zeros((max(len(k6), len(m6)), 6))
+        c6[:, ix] = damping(k6[:, ix], m6[:, ix], loss_factor)
+    M = Mfull[:, ix][:, :, ix]  # (1 or N, n, n), selected before broadcasting
     if fidelity == "paper":
-        M = np.einsum("nij,ij->nij", M, np.eye(len(sel)))
-    Fv = _rows(force, N, "force")
-    Tv = _rows(torque, N, "torque") + np.cross(_rows(cm, N, "cm"), Fv)
-    Q6 = np.concatenate([Fv, Tv], axis=1)
-    v0 = _rows(vel, N, "velocity")
+        M = M * np.eye(len(sel))
     # connected components of the coupling pattern over the whole batch
-    off = np.abs(M) > 1e-12 * np.sqrt(
-        np.abs(np.einsum("nii->ni", M))[:, :, None] * np.abs(np.einsum("nii->ni", M))[:, None, :]
-    )
-    pattern = off.any(axis=0)
-    ncomp, labels = connected_components(pattern, directed=False)
+    dg = np.abs(np.einsum("nii->ni", M))
+    off = np.abs(M) > 1e-12 * np.sqrt(dg[:, :, None] * dg[:, None, :])
+    ncomp, labels = connected_components(off.any(axis=0), directed=False)
     blocks = [np.flatnonzero(labels == b) for b in range(ncomp)]
+    Q6 = np.concatenate(
+        np.broadcast_arrays(force, torque + np.cross(cm, force)), axis=1
+    )  # generalised load at CJ: force, and torque plus the force's moment about CJ
+    rows = {
+        "M_rows": np.ascontiguousarray(M),
+        "Mdiag": np.ascontiguousarray(dg),
+        "k_rows": np.ascontiguousarray(k6[:, ix]),
+        "c_rows": np.ascontiguousarray(c6[:, ix]),
+        "q0_rows": np.ascontiguousarray(disp[:, ix]),
+        "v0_rows": np.ascontiguousarray(vel[:, ix]),
+        "Q_rows": np.ascontiguousarray(Q6[:, ix]),
+    }
+    n = len(sel)
     return _System(
         sel=sel,
-        M=np.ascontiguousarray(M),
-        k=np.ascontiguousarray(k6[:, ix]),
-        c=np.ascontiguousarray(c6[:, ix]),
-        q0=np.ascontiguousarray(_rows(disp, N, "displacement")[:, ix]),
-        v0=np.ascontiguousarray(v0[:, ix]),
-        Q=np.ascontiguousarray(Q6[:, ix]),
-        v_i=np.linalg.norm(v0[:, :3], axis=1),
-        extrapolated=_rows(extrap, N, "extrapolated").copy(),
+        M=np.broadcast_to(M, (N, n, n)),
+        k=np.broadcast_to(rows["k_rows"], (N, n)),
+        c=np.broadcast_to(rows["c_rows"], (N, n)),
+        q0=np.broadcast_to(rows["q0_rows"], (N, n)),
+        v0=np.broadcast_to(rows["v0_rows"], (N, n)),
+        Q=np.broadcast_to(rows["Q_rows"], (N, n)),
+        v_i=np.broadcast_to(np.linalg.norm(vel[:, :3], axis=1), (N,)),
+        extrapolated=np.broadcast_to(extrap, (N,)).copy(),
         blocks=blocks,
+        **rows,
     )
 
 
@@ -398,28 +415,15 @@ def _block_damping(lam: np.ndarray, n: int):
     return wn, zt
 
 
-def _frequencies(sys: _System):
-    """Undamped natural frequencies [Hz] (N, n), ascending, and the damping
-    ratio of each mode (N, n) in the same order."""
-    L = np.linalg.cholesky(sys.M)
-    Li = np.linalg.inv(L)
-    w2 = np.linalg.eigvalsh(Li * sys.k[:, None, :] @ np.swapaxes(Li, 1, 2))
-    f = np.sqrt(np.maximum(w2, 0.0)) / (2 * np.pi)
-    ws, zs = [], []
-    for idx in sys.blocks:
-        if len(idx) == 1:
-            j = idx[0]
-            m, k, c = sys.M[:, j, j], sys.k[:, j], sys.c[:, j]
-            ws.append(np.sqrt(k / m)[:, None])
-            zs.append((c / (2 * np.sqrt(k * m)))[:, None])
-        else:
-            lam = np.linalg.eigvals(_state_matrix(sys, idx)).astype(complex)
-            w, z = _block_damping(lam, len(idx))
-            ws.append(w)
-            zs.append(z)
-    W = np.concatenate(ws, axis=1)
-    Z = np.concatenate(zs, axis=1)
-    return f, np.take_along_axis(Z, np.argsort(W, axis=1), axis=1)
+def _block_frequencies(sys: _System, idx: np.ndarray, lam: np.ndarray):
+    """Undamped natural frequencies [Hz] of one coupled block, ascending (N, nb),
+    and the damping ratio of each mode (from the eigenvalues ``lam``) in the
+    same order."""
+    M = sys.M[:, idx][:, :, idx]
+    Li = np.linalg.inv(np.linalg.cholesky(M))
+    w2 = np.linalg.eigvalsh(Li * sys.k[:, idx][:, None, :] @ np.swapaxes(Li, 1, 2))
+    _, z = _block_damping(lam, len(idx))
+    return np.sqrt(np.maximum(w2, 0.0)) / (2 * np.pi), z
 
 
 def simulate(
@@ -433,7 +437,7 @@ def simulate(
     loss_factor: float | LossFactor = 0.15,
     envelope: tuple[float, ...] = (0.5, 0.1),
     horizon: float = 20.0,
-    points_per_period: int = 16,
+    points_per_period: int = 12,
 ) -> TransientResult:
     """Exact transient after latch for one or N cases, vectorised.
 
@@ -476,24 +480,53 @@ def simulate(
     init = np.empty((N, n))
     env = np.empty((N, n, P))
     pdef = np.empty((N, n))
+    single = np.array([idx[0] for idx in sys.blocks if len(idx) == 1], dtype=np.int64)
+    sdof_f = np.empty((N, n))
+    sdof_z = np.empty((N, n))
+    if single.size:
+        _kernels.sdof_stats(
+            sys.Mdiag,
+            sys.c_rows,
+            sys.k_rows,
+            sys.q0_rows,
+            sys.v0_rows,
+            sys.Q_rows,
+            single,
+            ps,
+            peak,
+            tpk,
+            first,
+            tfirst,
+            env,
+            pdef,
+            init,
+            sdof_f,
+            sdof_z,
+        )
     for idx in sys.blocks:
-        if len(idx) == 1:
-            j = idx[0]
-            o = _kernels.sdof_stats(
-                np.ascontiguousarray(sys.M[:, j, j]),
-                sys.c[:, j].copy(),
-                sys.k[:, j].copy(),
-                sys.q0[:, j].copy(),
-                sys.v0[:, j].copy(),
-                sys.Q[:, j].copy(),
+        if len(idx) == 2:
+            _kernels.two_dof_stats(
+                sys.M_rows,
+                sys.k_rows,
+                sys.c_rows,
+                sys.q0_rows,
+                sys.v0_rows,
+                sys.Q_rows,
+                idx.astype(np.int64),
                 ps,
+                float(horizon),
+                int(points_per_period),
+                peak,
+                tpk,
+                first,
+                tfirst,
+                env,
+                pdef,
+                init,
+                sdof_f,
+                sdof_z,
             )
-            w = 4 + P
-            peak[:, j], tpk[:, j], first[:, j], tfirst[:, j] = o[:, 0], o[:, 1], o[:, 2], o[:, 3]
-            env[:, j, :] = o[:, 4:w]
-            pdef[:, j] = o[:, w]
-            init[:, j] = o[:, 2 * w]
-        else:
+        elif len(idx) > 2:
             lam, Rf, Rq, wgt, qss = _modes(sys, idx)
             for jj, j in enumerate(idx):
                 o = _kernels.modal_stats(
@@ -523,7 +556,9 @@ def simulate(
                     int(points_per_period),
                 )
                 pdef[:, j] = od[:, 0]
-    f, zeta = _frequencies(sys)
+            sdof_f[:, idx], sdof_z[:, idx] = _block_frequencies(sys, idx, lam)
+    f, zeta = sdof_f, sdof_z
+    _kernels.sort_rows_by(f, zeta)
     return TransientResult(
         dofs=tuple(DOFS[i] for i in sys.sel),
         fidelity=fidelity,

@@ -119,3 +119,14 @@ def test_vectorised_matches_single():
         np.testing.assert_allclose(stiffness(x[i]).as_array()[0], K[i], rtol=1e-15)
     df = stiffness(x).to_pandas()
     assert list(df.columns)[:6] == ["k_x", "k_y", "k_z", "k_phi", "k_theta", "k_psi"]
+
+
+def test_compiled_estimator_equals_numpy_reference():
+    from model.chi import stiffness_reference
+
+    rng = np.random.default_rng(1)
+    lo = np.array([BOUNDS[p][0] for p in PARAMETERS])
+    hi = np.array([BOUNDS[p][1] for p in PARAMETERS])
+    x = lo + (hi - lo) * rng.random((2000, 6))
+    x[:, 1] = np.minimum(x[:, 1], x[:, 0] - 0.005)
+    np.testing.assert_allclose(stiffness(x).as_array(), stiffness_reference(x), rtol=1e-13)
