@@ -19,6 +19,7 @@ from .simulate import (
     TimeHistory,
     TransientResult,
     simulate,
+    simulate_chunks,
     time_response,
 )
 
@@ -50,7 +51,7 @@ __all__ = [
     "box_inertia",
     "damping",
     "modifiers",
-    "simulate",
+    "simulate", "simulate_chunks",
     "stiffness",
     "time_response",
     "youngs_modulus",

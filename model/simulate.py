@@ -48,6 +48,7 @@ __all__ = [
     "TransientResult",
     "TimeHistory",
     "simulate",
+    "simulate_chunks",
     "time_response",
     "B_LC",
 ]
@@ -575,6 +576,22 @@ def simulate(
         contact_velocity=sys.v_i,
         extrapolated=sys.extrapolated,
     )
+
+
+def simulate_chunks(designs, chunk_size: int = 1 << 17, **kwargs):
+    """Evaluate a large design array in chunks, bounding memory.
+
+    Yields ``(start, TransientResult)`` for consecutive slices of ``designs``
+    ((N, 6) array, SI) of at most ``chunk_size`` rows; ``kwargs`` go to
+    :func:`simulate` (mass properties and conditions must then be shared by
+    every design, i.e. carry a single row). The caller reduces each chunk's
+    result (keeps the columns it needs) before asking for the next.
+    """
+    x = np.asarray(designs, float)
+    extrapolate = kwargs.pop("extrapolate", False)
+    for start in range(0, len(x), chunk_size):
+        k = stiffness(x[start : start + chunk_size], extrapolate=extrapolate)
+        yield start, simulate(k, **kwargs)
 
 
 @dataclass(frozen=True)
