@@ -67,8 +67,10 @@ def main() -> None:
         t_ivp = (time.perf_counter() - t0) / len(few)
         rate = n / t_exact
         rows.append((fid, n, t_exact, rate, 1 / t_ivp, rate * t_ivp))
-    print(f"{'fidelity':12s} {'designs':>9s} {'time s':>8s} {'designs/s':>11s} "
-          f"{'ivp cases/s':>12s} {'speed-up':>9s}")
+    print(
+        f"{'fidelity':12s} {'designs':>9s} {'time s':>8s} {'designs/s':>11s} "
+        f"{'ivp cases/s':>12s} {'speed-up':>9s}"
+    )
     for fid, n, t, rate, ivp, ratio in rows:
         print(f"{fid:12s} {n:9d} {t:8.3f} {rate:11.3g} {ivp:12.3g} {ratio:9.3g}")
 
@@ -82,9 +84,11 @@ def main() -> None:
             best = min(best, float(r.normalised_peak("F_z").min()))
     dt = time.perf_counter() - t0
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"chunked: {n_big} paper-fidelity designs in {dt:.1f} s "
-          f"({n_big / dt:.3g} designs/s), peak RSS {peak_mib:.0f} MiB; "
-          f"best F_z/v_i {best:.2f} N s/m")
+    print(
+        f"chunked: {n_big} paper-fidelity designs in {dt:.1f} s "
+        f"({n_big / dt:.3g} designs/s), peak RSS {peak_mib:.0f} MiB; "
+        f"best F_z/v_i {best:.2f} N s/m"
+    )
 
 
 if __name__ == "__main__":
