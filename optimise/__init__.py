@@ -1,0 +1,21 @@
+"""Study files and the constrained optimiser of the joint design.
+
+``python -m optimise run studies/sroc.yaml`` is the workbench's main job.
+"""
+
+from .errors import InputFileError, StudyError
+from .problem import CONSTRAINTS, Evaluation, Problem
+from .run import run_study
+from .study import Study, load_study, parse_study
+
+__all__ = [
+    "CONSTRAINTS",
+    "Evaluation",
+    "InputFileError",
+    "Problem",
+    "Study",
+    "StudyError",
+    "load_study",
+    "parse_study",
+    "run_study",
+]

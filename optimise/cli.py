@@ -1,0 +1,122 @@
+"""Command line: ``python -m optimise SUBCOMMAND``.
+
+Subcommands
+-----------
+run STUDY        optimise a study, write summary.json (the main job)
+validate STUDY   check a study file and print its resolved values
+evaluate STUDY   objective, constraints and loads of one design
+
+Exit status: 0 success, 2 bad input (the message names file, key, value and
+what is allowed), 130 interrupted (rerun the same command to resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .errors import InputFileError
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m optimise", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="optimise a study")
+    r.add_argument("study")
+    r.add_argument("--out", help="output folder (default results/<study name>/)")
+    r.add_argument("--trials", type=int, help="override search.trials")
+    r.add_argument("--check-samples", type=int, help="override search.check_samples")
+    r.add_argument("--fresh", action="store_true", help="discard a previous run in --out")
+    r.add_argument("--quiet", action="store_true")
+    v = sub.add_parser("validate", help="check a study file")
+    v.add_argument("study")
+    e = sub.add_parser("evaluate", help="evaluate one design of a study")
+    e.add_argument("study")
+    e.add_argument(
+        "--design",
+        default="nominal",
+        help="nominal, prototype, or comma list d_e=80mm,d_i=40mm,...",
+    )
+    return ap
+
+
+def _design_arg(study, text: str):
+    import model
+
+    from .study import _PINT, _SI, DESIGN_UNITS
+    from .units import QuantityError, to_si
+
+    if text in ("nominal", "prototype"):
+        return getattr(model.JointDesign, text)().to_array()
+    x = study.baseline().to_array()
+    for item in text.split(","):
+        if "=" not in item:
+            raise InputFileError("--design", item, ..., "expected name=value, e.g. d_e=80mm")
+        k, val = (s.strip() for s in item.split("=", 1))
+        if k not in model.PARAMETERS:
+            raise InputFileError(
+                "--design", k, ..., f"unknown parameter; valid: {model.PARAMETERS}"
+            )
+        u = DESIGN_UNITS[k]
+        try:
+            x[model.PARAMETERS.index(k)] = to_si(val, _PINT[u], _SI[u])
+        except QuantityError as exc:
+            raise InputFileError("--design", k, val, str(exc)) from None
+    return x
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        from .study import load_study
+
+        if args.cmd == "validate":
+            s = load_study(args.study)
+            print(json.dumps(s.model_dump(mode="json", by_alias=True), indent=2))
+            print(f"{args.study}: valid", file=sys.stderr)
+            return 0
+        if args.cmd == "evaluate":
+            from .problem import Problem
+
+            s = load_study(args.study)
+            print(json.dumps(Problem(s).describe(_design_arg(s, args.design)), indent=2))
+            return 0
+        if args.cmd == "run":
+            from .run import run_study
+
+            s = load_study(args.study)
+            for name in ("trials", "check_samples"):
+                v = getattr(args, name)
+                if v is not None and v < (1 if name == "trials" else 0):
+                    raise InputFileError(
+                        "command line",
+                        f"--{name.replace('_', '-')}",
+                        v,
+                        "must be >= 1" if name == "trials" else "must be >= 0",
+                    )
+            run_study(
+                s,
+                args.out,
+                trials=args.trials,
+                check_samples=args.check_samples,
+                fresh=args.fresh,
+                progress=None if args.quiet else _print,
+            )
+            return 0
+    except InputFileError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            "interrupted: finished trials are saved; rerun the same command to resume",
+            file=sys.stderr,
+        )
+        return 130
+    return 1  # pragma: no cover
+
+
+def _print(line: str) -> None:
+    print(line, flush=True)

@@ -1,0 +1,194 @@
+"""The optimisation problem of a study, evaluated for many designs at once.
+
+Objective (Eq. 21): the peak normalised axial force F^_z = max|F_z| / v_i and
+torque T^_y = max|T_y| / v_i after latch, each divided by the baseline
+design's value, combined as the study says (weighted mean or minimax), or
+both kept (Pareto).
+
+Constraints, each written ``g <= 0`` and normalised by its limit:
+
+=============  ===============================================================
+``f_min``      lowest natural frequency >= min (attitude-loop separation)
+``f_max``      highest of the ``max_modes`` lowest frequencies <= max (Sec. 3)
+``lateral``    approach lateral budget + peak lateral deflection <= capture
+``angular``    approach angular budget + peak tilt deflection <= capture
+``axial``      peak axial deflection <= allowed stroke
+``annulus``    ring width (d_e - d_i) / 2 >= study minimum
+=============  ===============================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+import model
+from model.design import PARAMETERS
+
+from .study import DESIGN_UNITS, Study
+from .units import from_si
+
+__all__ = ["Problem", "Evaluation", "CONSTRAINTS"]
+
+CONSTRAINTS = ("f_min", "f_max", "lateral", "angular", "axial", "annulus")
+_DISPLAY = {"mm": ("m", "mm"), "ShA": ("shore_A", "shore_A"), "%": ("dimensionless", "percent")}
+
+
+def design_display(x: np.ndarray) -> dict[str, float]:
+    """A design (SI) in study units (mm, Shore A, %)."""
+    return {
+        p: float(f"{from_si(float(x[j]), *_DISPLAY[DESIGN_UNITS[p]]):.10g}")
+        for j, p in enumerate(PARAMETERS)
+    }
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Objective and constraints of N designs.
+
+    Attributes
+    ----------
+    x : (N, 6) designs, SI.
+    objective : (N,) scalar objective (inf where the design cannot be evaluated).
+    objectives : (N, 2) normalised F^_z and T^_y (each over the baseline).
+    constraints : (N, 6) g values in :data:`CONSTRAINTS` order, feasible when <= 0.
+    result : TransientResult or None (rows of the evaluable designs only).
+    valid : (N,) bool, designs the model could evaluate (d_i < d_e).
+    """
+
+    x: np.ndarray
+    objective: np.ndarray
+    objectives: np.ndarray
+    constraints: np.ndarray
+    result: model.TransientResult | None
+    valid: np.ndarray
+
+    @property
+    def feasible(self) -> np.ndarray:
+        return self.valid & np.all(self.constraints <= 0.0, axis=1)
+
+    @property
+    def violation(self) -> np.ndarray:
+        """Sum of positive constraint values (0 when feasible)."""
+        return np.where(self.valid, np.clip(self.constraints, 0, None).sum(axis=1), np.inf)
+
+
+class Problem:
+    """Vectorised objective and constraints of a study."""
+
+    def __init__(self, study: Study):
+        self.study = study
+        self.mass = study.chaser.mass_properties()
+        self.conditions = study.docking.conditions()
+        self.loss = study.model.loss_factor.build()
+        self.lo, self.hi = study.bounds()
+        base = self._simulate(study.baseline().to_array()[None, :], extrapolate=True)
+        self.ref = np.array([base.normalised_peak("F_z")[0], base.normalised_peak("T_y")[0]])
+        if not np.all(np.isfinite(self.ref) & (self.ref > 0)):
+            raise ValueError(
+                f"{study.source}: docking: the baseline design has zero normalised loads "
+                f"({self.ref}); the docking conditions must give a non-zero contact velocity"
+            )
+
+    def _simulate(self, x: np.ndarray, extrapolate: bool | None = None) -> model.TransientResult:
+        ex = self.study.model.extrapolate if extrapolate is None else extrapolate
+        return model.simulate(
+            model.stiffness(x, extrapolate=ex),
+            self.mass,
+            self.conditions,
+            fidelity=self.study.model.fidelity,
+            dofs=self.study.model.dofs,
+            loss_factor=self.loss,
+        )
+
+    def evaluate(self, x, extrapolate: bool | None = None) -> Evaluation:
+        """Evaluate designs (N, 6) in SI."""
+        x = np.atleast_2d(np.asarray(x, float))
+        N = len(x)
+        valid = x[:, 1] < x[:, 0]
+        cons = np.full((N, len(CONSTRAINTS)), np.inf)
+        objs = np.full((N, 2), np.inf)
+        c = self.study.constraints
+        width = 0.5 * (x[:, 0] - x[:, 1])
+        cons[:, 5] = (c.annulus_min_width - width) / c.annulus_min_width
+        res = None
+        if valid.any():
+            xv = x[valid]
+            res = self._simulate(xv, extrapolate)
+            objs[valid, 0] = res.normalised_peak("F_z") / self.ref[0]
+            objs[valid, 1] = res.normalised_peak("T_y") / self.ref[1]
+            f = res.frequencies
+            g = np.full((len(xv), 5), -1.0)
+            if c.frequency.min is not None:
+                g[:, 0] = (c.frequency.min - f[:, 0]) / c.frequency.min
+            if c.frequency.max is not None:
+                top = f[:, min(c.frequency.max_modes, f.shape[1]) - 1]
+                g[:, 1] = (top - c.frequency.max) / c.frequency.max
+            m = c.misalignment
+            g[:, 2] = (m.approach_lateral + res.lateral_deflection - m.capture_lateral) / (
+                m.capture_lateral
+            )
+            g[:, 3] = (m.approach_angular + res.angular_deflection - m.capture_angular) / (
+                m.capture_angular
+            )
+            if c.axial_stroke is not None:
+                g[:, 4] = (res.axial_deflection - c.axial_stroke) / c.axial_stroke
+            cons[valid, :5] = g
+        w = self.study.objective.weights
+        wv = np.array([w.F_z, w.T_y])
+        if self.study.objective.mode == "minimax":
+            obj = np.max(np.where(wv > 0, objs, -np.inf), axis=1)
+        else:
+            obj = objs @ wv / wv.sum()
+        return Evaluation(x, obj, objs, cons, res, valid)
+
+    # -- descriptions for the summary ---------------------------------------
+    def describe(self, x) -> dict:
+        """Everything the summary reports about one design (SI and display units)."""
+        x = np.asarray(x, float)
+        ev = self.evaluate(x[None, :], extrapolate=True)
+        d = {
+            "design_si": {p: float(x[j]) for j, p in enumerate(PARAMETERS)},
+            "design": design_display(x),
+            "design_units": DESIGN_UNITS,
+            "in_table1_bounds": bool(model.JointDesign.from_array(x, extrapolate=True).in_bounds),
+            "objective": float(ev.objective[0]),
+            "objectives": {"F_z": float(ev.objectives[0, 0]), "T_y": float(ev.objectives[0, 1])},
+            "feasible": bool(ev.feasible[0]),
+            "constraints": {
+                name: {"g": float(ev.constraints[0, j]), "margin": float(-ev.constraints[0, j])}
+                for j, name in enumerate(CONSTRAINTS)
+            },
+        }
+        r = ev.result
+        if r is not None:
+            k = model.stiffness(x, extrapolate=True)
+            d |= {
+                "stiffness": {
+                    f"k_{n}": float(v) for n, v in zip(model.DOFS, k.as_array()[0], strict=True)
+                },
+                "frequencies_Hz": r.frequencies[0].tolist(),
+                "damping_ratios": r.damping_ratios[0].tolist(),
+                "peak_loads": {"F_z_N": float(r.peak("F_z")[0]), "T_y_Nm": float(r.peak("T_y")[0])},
+                "normalised_loads": {
+                    "F_z_Ns_per_m": float(r.normalised_peak("F_z")[0]),
+                    "T_y_Nms_per_m": float(r.normalised_peak("T_y")[0]),
+                    "F_z_initial_Ns_per_m": float(r.normalised_first_peak("F_z")[0]),
+                    "T_y_initial_Nms_per_m": float(r.normalised_first_peak("T_y")[0]),
+                },
+                "t50_s": {
+                    "F_z": float(r.envelope_time("F_z", 0.5)[0]),
+                    "T_y": float(r.envelope_time("T_y", 0.5)[0]),
+                },
+                "t10_s": {
+                    "F_z": float(r.envelope_time("F_z", 0.1)[0]),
+                    "T_y": float(r.envelope_time("T_y", 0.1)[0]),
+                },
+                "peak_deflections": {
+                    "lateral_mm": float(r.lateral_deflection[0] * 1e3),
+                    "axial_mm": float(r.axial_deflection[0] * 1e3),
+                    "angular_deg": float(np.rad2deg(r.angular_deflection[0])),
+                },
+            }
+        return d

@@ -1,0 +1,429 @@
+"""Study files: schema, units and the one loader used by the CLI, API and tests.
+
+A study (YAML) describes one mission's docking case and optimisation
+problem. Every quantity accepts a unit string (``"80 mm"``, ``"0.25 %"``,
+``"23 deg/s"``) or a bare number in the field's default unit, listed in
+``docs/studies.md``. Bad input raises :class:`optimise.errors.StudyError`
+naming the file, the key path, the value and what is allowed; unknown keys
+are refused with the closest valid name suggested.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import types
+import typing
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+import model
+from model.design import BOUNDS, PARAMETERS
+
+from .errors import StudyError
+from .units import QuantityError, to_si
+
+__all__ = ["Study", "load_study", "parse_study", "DESIGN_UNITS"]
+
+#: Default (display) unit of each design parameter in study files and reports.
+DESIGN_UNITS = {"d_e": "mm", "d_i": "mm", "b": "mm", "t": "mm", "H": "ShA", "eps_r": "%"}
+_SI = {"mm": "m", "ShA": "shore_A", "%": "dimensionless"}
+_PINT = {"mm": "mm", "ShA": "shore_A", "%": "percent"}
+
+
+def _q(default: str, si: str):
+    def conv(v):
+        try:
+            return to_si(v, default, si)
+        except QuantityError as e:
+            raise ValueError(str(e)) from None
+
+    return BeforeValidator(conv)
+
+
+def _v3(default: str, si: str):
+    def conv(v):
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and v == 0:
+            return [0.0, 0.0, 0.0]
+        if not isinstance(v, (list, tuple)) or len(v) != 3:
+            raise ValueError(f"expected a list of 3 values in {default} (x, y, z), got {v!r}")
+        try:
+            return [to_si(x, default, si) for x in v]
+        except QuantityError as e:
+            raise ValueError(str(e)) from None
+
+    return BeforeValidator(conv)
+
+
+Mass = Annotated[float, _q("kg", "kg")]
+Length = Annotated[float, _q("m", "m")]
+LengthMM = Annotated[float, _q("mm", "m")]
+Angle = Annotated[float, _q("deg", "rad")]
+Freq = Annotated[float, _q("Hz", "Hz")]
+Vec3Length = Annotated[list[float], _v3("m", "m")]
+Vec3Velocity = Annotated[list[float], _v3("m/s", "m/s")]
+Vec3Rate = Annotated[list[float], _v3("deg/s", "rad/s")]
+Vec3Angle = Annotated[list[float], _v3("deg", "rad")]
+Vec3Force = Annotated[list[float], _v3("N", "N")]
+Vec3Torque = Annotated[list[float], _v3("N*m", "N*m")]
+Vec3Inertia = Annotated[list[float], _v3("kg*m^2", "kg*m^2")]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+class Chaser(_Strict):
+    """The docked moving object (chaser + joint part B), joint frame."""
+
+    mass: Mass
+    inertia_cm: Vec3Inertia
+    cm_offset: Vec3Length
+
+    @field_validator("mass")
+    @classmethod
+    def _pos(cls, v):
+        if not v > 0:
+            raise ValueError("mass must be > 0 kg")
+        return v
+
+    def mass_properties(self) -> model.MassProperties:
+        return model.MassProperties(self.mass, self.inertia_cm, self.cm_offset)
+
+
+class Docking(_Strict):
+    """State at latch and constant loads after it (default: Eq. 18)."""
+
+    velocity: Vec3Velocity = [0.005, 0.0, 0.012]
+    angular_rate: Vec3Rate = [0.0, float(np.deg2rad(23.0)), 0.0]
+    displacement: Vec3Length = [0.0, 0.0, 0.0]
+    angle: Vec3Angle = [0.0, 0.0, 0.0]
+    force: Vec3Force = [0.0, 0.0, 0.0]
+    torque: Vec3Torque = [0.0, 0.0, 0.0]
+
+    def conditions(self) -> model.Conditions:
+        return model.Conditions(
+            velocity=np.r_[self.velocity, self.angular_rate],
+            displacement=np.r_[self.displacement, self.angle],
+            force=self.force,
+            torque=self.torque,
+        )
+
+
+class LossFactorCfg(_Strict):
+    eta: float = Field(0.15, ge=0.0, le=2.0)
+    frequency_dependent: bool = False
+    f_1: Freq = 1.0
+    eta_1: float = Field(0.15, ge=0.0)
+    f_2: Freq = 10.0
+    eta_2: float = Field(0.24, ge=0.0)
+
+    def build(self) -> model.LossFactor:
+        return model.LossFactor(**self.model_dump())
+
+
+class ModelCfg(_Strict):
+    fidelity: Literal["paper", "rigid-body"] = "rigid-body"
+    dofs: Literal["planar", "6dof"] = "planar"
+    loss_factor: LossFactorCfg = LossFactorCfg()
+    extrapolate: bool = False
+
+
+def _design_value(name: str):
+    unit = DESIGN_UNITS[name]
+    return Annotated[float, _q(_PINT[unit], _SI[unit])]
+
+
+class DesignBounds(_Strict):
+    d_e: list[_design_value("d_e")] | None = None
+    d_i: list[_design_value("d_i")] | None = None
+    b: list[_design_value("b")] | None = None
+    t: list[_design_value("t")] | None = None
+    H: list[_design_value("H")] | None = None
+    eps_r: list[_design_value("eps_r")] | None = None
+
+
+class DesignFixed(_Strict):
+    d_e: _design_value("d_e") | None = None
+    d_i: _design_value("d_i") | None = None
+    b: _design_value("b") | None = None
+    t: _design_value("t") | None = None
+    H: _design_value("H") | None = None
+    eps_r: _design_value("eps_r") | None = None
+
+
+class DesignSpace(_Strict):
+    """Search space: Table 1 bounds, narrowed per parameter, some frozen."""
+
+    bounds: DesignBounds = DesignBounds()
+    fixed: DesignFixed = DesignFixed()
+    baseline: Literal["nominal", "prototype"] = "nominal"
+
+
+class Weights(_Strict):
+    F_z: float = Field(1.0, ge=0.0)
+    T_y: float = Field(1.0, ge=0.0)
+
+
+class ObjectiveCfg(_Strict):
+    """Peak normalised loads (Eq. 21), each divided by the baseline design's value."""
+
+    mode: Literal["weighted", "minimax", "pareto"] = "weighted"
+    weights: Weights = Weights()
+
+    @model_validator(mode="after")
+    def _w(self):
+        if self.weights.F_z + self.weights.T_y <= 0:
+            raise ValueError("objective.weights: at least one weight must be > 0")
+        return self
+
+
+class FrequencyCfg(_Strict):
+    """Band for the docked system's natural frequencies.
+
+    ``min`` bounds the lowest mode (separation from the attitude controller);
+    ``max`` bounds the highest of the ``max_modes`` lowest modes (Sec. 3: the
+    constant loss factor holds for the first two modes below ~10 Hz).
+    """
+
+    min: Freq | None = None
+    max: Freq | None = None
+    max_modes: int = Field(2, ge=1, le=6)
+
+
+class MisalignmentCfg(_Strict):
+    """Capture envelope of the probe-drogue (Sec. 5.1) and the approach budget."""
+
+    approach_lateral: LengthMM = 0.0
+    approach_angular: Angle = 0.0
+    capture_lateral: LengthMM = 0.020
+    capture_angular: Angle = float(np.deg2rad(5.0))
+
+
+class ConstraintsCfg(_Strict):
+    frequency: FrequencyCfg = FrequencyCfg()
+    misalignment: MisalignmentCfg = MisalignmentCfg()
+    axial_stroke: LengthMM | None = None
+    annulus_min_width: LengthMM = 0.005
+
+
+class SearchCfg(_Strict):
+    trials: int = Field(300, ge=1, le=100000)
+    batch: int = Field(8, ge=1, le=1024)
+    seed: int = Field(0, ge=0)
+    sampler: Literal["tpe", "nsga2"] = "tpe"
+    polish: bool = True
+    check_samples: int = Field(1_000_000, ge=0)
+
+
+class Study(_Strict):
+    """A validated study; every number in SI."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
+    description: str = ""
+    chaser: Chaser
+    docking: Docking = Docking()
+    model: ModelCfg = Field(ModelCfg(), alias="model")
+    design: DesignSpace = DesignSpace()
+    objective: ObjectiveCfg = ObjectiveCfg()
+    constraints: ConstraintsCfg = ConstraintsCfg()
+    search: SearchCfg = SearchCfg()
+    # filled in by the loader
+    source: str = ""
+    sha256: str = ""
+
+    # -- derived -------------------------------------------------------
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) of the six parameters in SI, after narrowing and fixing."""
+        lo = np.array([BOUNDS[p][0] for p in PARAMETERS])
+        hi = np.array([BOUNDS[p][1] for p in PARAMETERS])
+        for j, p in enumerate(PARAMETERS):
+            b = getattr(self.design.bounds, p)
+            if b is not None:
+                lo[j], hi[j] = b
+            f = getattr(self.design.fixed, p)
+            if f is not None:
+                lo[j] = hi[j] = f
+        return lo, hi
+
+    def free(self) -> np.ndarray:
+        lo, hi = self.bounds()
+        return hi > lo
+
+    def baseline(self) -> model.JointDesign:
+        return getattr(model.JointDesign, self.design.baseline)()
+
+
+# ----------------------------------------------------------------------------
+# unknown keys, with suggestions
+
+
+def _model_of(annotation) -> type[BaseModel] | None:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    origin = typing.get_origin(annotation)
+    if origin in (typing.Union, types.UnionType):
+        for a in typing.get_args(annotation):
+            m = _model_of(a)
+            if m is not None:
+                return m
+    return None
+
+
+def _check_keys(data: Any, cls: type[BaseModel], path: str, file: str) -> None:
+    if not isinstance(data, dict):
+        return
+    names = {}
+    for fname, info in cls.model_fields.items():
+        if fname in ("source", "sha256"):
+            continue
+        names[info.alias or fname] = info
+    for key, val in data.items():
+        if not isinstance(key, str) or key not in names:
+            close = difflib.get_close_matches(str(key), list(names), n=1, cutoff=0.5)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise StudyError(
+                file, f"{path}{key}", ..., f"unknown key{hint} Valid keys here: {sorted(names)}"
+            )
+        sub = _model_of(names[key].annotation)
+        if sub is not None:
+            _check_keys(val, sub, f"{path}{key}.", file)
+
+
+def _range_checks(study: Study, file: str) -> None:
+    for p in PARAMETERS:
+        lo_t, hi_t = BOUNDS[p]
+        unit = DESIGN_UNITS[p]
+        scale = {"mm": 1e3, "ShA": 1.0, "%": 100.0}[unit]
+        b = getattr(study.design.bounds, p)
+        if b is not None:
+            if len(b) != 2 or not b[0] < b[1]:
+                raise StudyError(
+                    file,
+                    f"design.bounds.{p}",
+                    [v * scale for v in b],
+                    f"a [low, high] pair with low < high, in {unit}",
+                )
+            if b[0] < lo_t * (1 - 1e-9) or b[1] > hi_t * (1 + 1e-9):
+                raise StudyError(
+                    file,
+                    f"design.bounds.{p}",
+                    [round(v * scale, 6) for v in b],
+                    f"bounds may only narrow Table 1: [{lo_t * scale:g}, {hi_t * scale:g}] {unit}",
+                )
+        f = getattr(study.design.fixed, p)
+        if f is not None:
+            lo, hi = b if b is not None else (lo_t, hi_t)
+            if not (lo * (1 - 1e-9) <= f <= hi * (1 + 1e-9)):
+                raise StudyError(
+                    file,
+                    f"design.fixed.{p}",
+                    round(f * scale, 6),
+                    f"must lie in [{lo * scale:g}, {hi * scale:g}] {unit}",
+                )
+    lo, hi = study.bounds()
+    w = study.constraints.annulus_min_width
+    if hi[0] - lo[1] < 2 * w:
+        raise StudyError(
+            file,
+            "constraints.annulus_min_width",
+            f"{w * 1e3:g} mm",
+            f"no design is possible: the largest annulus width (d_e,max - d_i,min)/2 is "
+            f"{(hi[0] - lo[1]) / 2 * 1e3:g} mm",
+        )
+    fc = study.constraints.frequency
+    if fc.min is not None and fc.max is not None and not fc.min < fc.max:
+        raise StudyError(
+            file, "constraints.frequency", {"min": fc.min, "max": fc.max}, "min must be < max"
+        )
+    for key, v in (("min", fc.min), ("max", fc.max)):
+        if v is not None and not v > 0:
+            raise StudyError(file, f"constraints.frequency.{key}", v, "a frequency > 0 Hz")
+    m = study.constraints.misalignment
+    for key in ("approach_lateral", "approach_angular"):
+        if getattr(m, key) < 0:
+            raise StudyError(file, f"constraints.misalignment.{key}", getattr(m, key), ">= 0")
+    if m.approach_lateral >= m.capture_lateral:
+        raise StudyError(
+            file,
+            "constraints.misalignment.approach_lateral",
+            f"{m.approach_lateral * 1e3:g} mm",
+            f"must be below the capture envelope {m.capture_lateral * 1e3:g} mm",
+        )
+    if m.approach_angular >= m.capture_angular:
+        raise StudyError(
+            file,
+            "constraints.misalignment.approach_angular",
+            f"{np.rad2deg(m.approach_angular):g} deg",
+            f"must be below the capture envelope {np.rad2deg(m.capture_angular):g} deg",
+        )
+    if study.constraints.axial_stroke is not None and not study.constraints.axial_stroke > 0:
+        raise StudyError(file, "constraints.axial_stroke", study.constraints.axial_stroke, "> 0")
+    try:
+        study.chaser.mass_properties()
+    except model.MassPropertiesError as e:
+        raise StudyError(file, "chaser", ..., str(e)) from None
+    if study.objective.mode == "pareto" and study.search.sampler != "nsga2":
+        raise StudyError(
+            file,
+            "search.sampler",
+            study.search.sampler,
+            "objective.mode 'pareto' needs sampler 'nsga2'",
+        )
+
+
+def _fmt_loc(loc) -> str:
+    return ".".join(str(x) for x in loc if not isinstance(x, int)) + "".join(
+        f"[{x}]" for x in loc if isinstance(x, int)
+    )
+
+
+def parse_study(data: Any, file: str = "<study>", sha256: str = "") -> Study:
+    """Validate a study given as a dict (e.g. parsed YAML); raise StudyError."""
+    if not isinstance(data, dict):
+        raise StudyError(file, "", type(data).__name__, "a study file must be a YAML mapping")
+    _check_keys(data, Study, "", file)
+    try:
+        study = Study.model_validate({**data, "source": str(file), "sha256": sha256})
+    except ValidationError as e:
+        err = e.errors()[0]
+        loc = _fmt_loc(err["loc"])
+        value = err.get("input", ...)
+        if err["type"] == "missing":
+            value = ...
+        msg = err["msg"].removeprefix("Value error, ")
+        raise StudyError(file, loc, value, msg) from None
+    _range_checks(study, file)
+    return study
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and validate a study file (YAML). The one loader of the project."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise StudyError(str(p), "", ..., "file not found") from None
+    except OSError as e:
+        raise StudyError(str(p), "", ..., f"cannot read: {e.strerror}") from None
+    try:
+        data = yaml.safe_load(raw)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise StudyError(
+            str(p), where, ..., f"not valid YAML: {getattr(e, 'problem', e)}"
+        ) from None
+    return parse_study(data, str(p), hashlib.sha256(raw).hexdigest())

@@ -1,0 +1,50 @@
+# The paper's own bench (Sec. 5.1): 2U mock-up on air bearings docking to a
+# fixed drogue through the joint; Eq. 18 conditions at latch. Used to check the
+# optimiser on the paper's case.
+name: lab
+description: Air-bearing bench of the paper with the Eq. 18 latch conditions.
+
+chaser:
+  mass: 2.3 kg                 # Sec. 5.1: vehicle mass
+  # Sec. 5.1: 10 x 10 x 20 cm box, 20 cm vertical (y); uniform density (assumption)
+  inertia_cm: [0.009583 kg m^2, 0.003833 kg m^2, 0.009583 kg m^2]
+  cm_offset: [0 mm, 0 mm, -85 mm]   # errata item 7: from k_theta = 12.88 N m/rad at f_theta = 4.00 Hz (Table 3)
+
+docking:
+  velocity: [5 mm/s, 0 mm/s, 12 mm/s]   # Eq. 18
+  angular_rate: [0, 23 deg/s, 0]        # Eq. 18
+  force: [0, 0, 0]             # fan thrust (76 mN, Sec. 5.1) left out, as in the paper's simulations
+
+model:
+  fidelity: rigid-body
+  dofs: planar
+  loss_factor: {eta: 0.15}     # Sec. 3
+
+design:
+  baseline: nominal
+  bounds: {}
+
+objective:
+  mode: weighted
+  weights: {F_z: 1.0, T_y: 1.0}
+
+constraints:
+  frequency:
+    min: 1.0 Hz                # assumption: a decade above a 0.1 Hz attitude loop
+    max: 10 Hz                 # Sec. 3
+    max_modes: 2
+  misalignment:
+    approach_lateral: 10.2 mm  # Fig. 10b: rough docking, misalignment at first contact
+    approach_angular: 4.1 deg  # Fig. 10b (the smooth case, Fig. 10a, had 5.2 mm and 2.7 deg)
+    capture_lateral: 20 mm     # Sec. 5.1
+    capture_angular: 5 deg     # Sec. 5.1
+  axial_stroke: 3 mm           # assumption
+  annulus_min_width: 5 mm      # assumption
+
+search:
+  trials: 240
+  batch: 8
+  seed: 7
+  sampler: tpe
+  polish: true
+  check_samples: 1000000

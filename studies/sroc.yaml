@@ -1,0 +1,56 @@
+# Space Rider Observer Cube (SROC): a 12U CubeSat that docks back to its
+# mothership with a probe-drogue interface and this kind of elastomeric joint.
+# No SROC mission data is public in the paper; every mission number below is an
+# ASSUMPTION, stated as such with its reason. Paper values cite their section.
+name: sroc
+description: >
+  12U chaser latching to a fixed (much heavier) target; size the joint for low
+  peak loads while keeping the docked modes clear of the attitude loop and the
+  drogue inside its capture envelope.
+
+chaser:
+  mass: 20 kg                  # assumption: loaded 12U (CubeSat spec allows up to 24 kg)
+  # assumption: uniform 226 x 226 x 340 mm box (12U = 2 x 2 x 3 U), z along the long side
+  inertia_cm: [0.278 kg m^2, 0.278 kg m^2, 0.170 kg m^2]
+  # assumption: CM at the box centre, 170 mm behind the docking face, joint
+  # centre 40 mm ahead of the face (the bench's is ~35 mm, errata item 7)
+  cm_offset: [0 mm, 0 mm, -210 mm]
+
+docking:                       # state at latch (the simulation starts at hard docking)
+  velocity: [2 mm/s, 0 mm/s, 10 mm/s]   # assumption: GNC-controlled closing, cf. 12 mm/s on the bench (Eq. 18)
+  angular_rate: [0, 0.5 deg/s, 0]        # assumption: controlled attitude; the bench's 23 deg/s was uncontrolled
+  force: [0, 0, 0]             # assumption: thrusters off at latch (the bench's fans push 76 mN, Sec. 5.1)
+
+model:
+  fidelity: rigid-body         # CM is 210 mm behind the joint: lateral/tilt coupling matters (errata item 7)
+  dofs: planar
+  loss_factor: {eta: 0.15}     # Sec. 3: neoprene at 1 Hz, room temperature
+
+design:
+  baseline: nominal            # Table 1 nominal design, the reference of the objective
+  bounds: {}                   # Table 1 ranges (Sec. 4.1)
+
+objective:
+  mode: weighted               # peak F_z / v_i and T_y / v_i (Eq. 21), each over the baseline's value
+  weights: {F_z: 1.0, T_y: 1.0}
+
+constraints:
+  frequency:
+    min: 0.30 Hz               # assumption: 12U attitude loop bandwidth ~0.03 Hz; keep a decade of separation
+    max: 10 Hz                 # Sec. 3: constant loss factor valid for the first two modes below ~10 Hz
+    max_modes: 2
+  misalignment:
+    approach_lateral: 10 mm    # assumption: GNC lateral accuracy at contact
+    approach_angular: 2 deg    # assumption: GNC attitude accuracy at contact
+    capture_lateral: 20 mm     # Sec. 5.1: probe-drogue tolerates > +-20 mm
+    capture_angular: 5 deg     # Sec. 5.1: and +-5 deg
+  axial_stroke: 2 mm           # assumption: free axial travel of the drogue before hard stops
+  annulus_min_width: 5 mm      # assumption: narrowest ring that can be cut and clamped reliably
+
+search:
+  trials: 240                  # Optuna trials (TPE), in batches
+  batch: 8
+  seed: 20261213
+  sampler: tpe
+  polish: true                 # SLSQP from the best feasible trial
+  check_samples: 1000000       # optimality check: Sobol-sequence designs through the vectorised model
