@@ -505,8 +505,8 @@ def simulate(
             sdof_z,
         )
     for idx in sys.blocks:
-        if len(idx) == 2:
-            _kernels.two_dof_stats(
+        if len(idx) in (2, 3):
+            _kernels.block_stats(
                 sys.M_rows,
                 sys.k_rows,
                 sys.c_rows,

@@ -29,7 +29,7 @@ from model.design import PARAMETERS
 from .study import DESIGN_UNITS, Study
 from .units import from_si
 
-__all__ = ["Problem", "Evaluation", "CONSTRAINTS"]
+__all__ = ["Problem", "Evaluation", "Overrides", "CONSTRAINTS"]
 
 CONSTRAINTS = ("f_min", "f_max", "lateral", "angular", "axial", "annulus")
 _DISPLAY = {"mm": ("m", "mm"), "ShA": ("shore_A", "shore_A"), "%": ("dimensionless", "percent")}
@@ -74,8 +74,41 @@ class Evaluation:
         return np.where(self.valid, np.clip(self.constraints, 0, None).sum(axis=1), np.inf)
 
 
+@dataclass(frozen=True)
+class Overrides:
+    """Per-sample replacements of the study's nominal inputs (N rows each).
+
+    Attributes
+    ----------
+    mass : MassProperties with N samples, optional
+    conditions : Conditions with N rows, optional
+    k_factor : (N, 6) multiplicative error of the stiffness estimate, optional
+    loss_factor : (N,) constant loss factor per sample, optional (Eq. 8)
+    """
+
+    mass: model.MassProperties | None = None
+    conditions: model.Conditions | None = None
+    k_factor: np.ndarray | None = None
+    loss_factor: np.ndarray | None = None
+
+
+def _override_rows(o: Overrides) -> int:
+    sizes = [1]
+    if o.k_factor is not None:
+        sizes.append(len(np.atleast_2d(o.k_factor)))
+    if o.loss_factor is not None:
+        sizes.append(len(np.atleast_1d(o.loss_factor)))
+    if o.mass is not None:
+        sizes.append(o.mass.size)
+    if o.conditions is not None:
+        sizes.append(len(np.atleast_2d(o.conditions.velocity)))
+    return max(sizes)
+
+
 class Problem:
     """Vectorised objective and constraints of a study."""
+
+    constraint_names = CONSTRAINTS
 
     def __init__(self, study: Study):
         self.study = study
@@ -91,20 +124,41 @@ class Problem:
                 f"({self.ref}); the docking conditions must give a non-zero contact velocity"
             )
 
-    def _simulate(self, x: np.ndarray, extrapolate: bool | None = None) -> model.TransientResult:
+    def _simulate(
+        self, x: np.ndarray, extrapolate: bool | None = None, overrides: Overrides | None = None
+    ) -> model.TransientResult:
         ex = self.study.model.extrapolate if extrapolate is None else extrapolate
+        o = overrides or Overrides()
+        k = model.stiffness(x, extrapolate=ex)
+        mass = self.mass if o.mass is None else o.mass
+        c = None
+        if o.k_factor is not None:
+            k = model.Stiffness.from_array(k.as_array() * o.k_factor, k.extrapolated)
+        if o.loss_factor is not None:  # Eq. 8 with a per-sample constant eta
+            m6 = np.atleast_2d(mass.modal_masses())
+            c = np.asarray(o.loss_factor, float)[:, None] * np.sqrt(k.as_array() * m6)
         return model.simulate(
-            model.stiffness(x, extrapolate=ex),
-            self.mass,
-            self.conditions,
+            k,
+            mass,
+            self.conditions if o.conditions is None else o.conditions,
             fidelity=self.study.model.fidelity,
             dofs=self.study.model.dofs,
             loss_factor=self.loss,
+            damping_coefficients=c,
         )
 
-    def evaluate(self, x, extrapolate: bool | None = None) -> Evaluation:
-        """Evaluate designs (N, 6) in SI."""
+    def evaluate(
+        self, x, extrapolate: bool | None = None, overrides: Overrides | None = None
+    ) -> Evaluation:
+        """Evaluate designs (N, 6) in SI, optionally under per-sample ``overrides``.
+
+        With overrides of N samples, ``x`` may be one design (broadcast) or N.
+        """
         x = np.atleast_2d(np.asarray(x, float))
+        if overrides is not None:
+            n = _override_rows(overrides)
+            if len(x) == 1 and n > 1:
+                x = np.repeat(x, n, axis=0)
         N = len(x)
         valid = x[:, 1] < x[:, 0]
         cons = np.full((N, len(CONSTRAINTS)), np.inf)
@@ -115,7 +169,9 @@ class Problem:
         res = None
         if valid.any():
             xv = x[valid]
-            res = self._simulate(xv, extrapolate)
+            if overrides is not None and not valid.all():
+                raise ValueError("designs evaluated under overrides must all have d_i < d_e")
+            res = self._simulate(xv, extrapolate, overrides)
             objs[valid, 0] = res.normalised_peak("F_z") / self.ref[0]
             objs[valid, 1] = res.normalised_peak("T_y") / self.ref[1]
             f = res.frequencies

@@ -103,8 +103,8 @@ def _rank(ev, i=None):
     return (0, ev.objective[i]) if ev.feasible[i] else (1, ev.violation[i])
 
 
-def _tell(ost, trial, ev, i, multi: bool):
-    for j, name in enumerate(CONSTRAINTS):
+def _tell(ost, trial, ev, i, multi: bool, names=CONSTRAINTS):
+    for j, name in enumerate(names):
         g = float(ev.constraints[i, j])
         trial.set_constraint(name, g if math.isfinite(g) else 1e6)
     trial.set_user_attr("x", [float(v) for v in ev.x[i]])
@@ -117,7 +117,7 @@ def _tell(ost, trial, ev, i, multi: bool):
     ost.tell(trial, vals)
 
 
-def _run_optuna(problem, space, storage, n_trials, progress, stop_after=None):
+def _run_optuna(problem, space, storage, n_trials, progress, stop_after=None, name=None):
     s = problem.study.search
     multi = problem.study.objective.mode == "pareto"
     if s.sampler == "nsga2":
@@ -131,7 +131,8 @@ def _run_optuna(problem, space, storage, n_trials, progress, stop_after=None):
         )
     kw = {"directions": ["minimize", "minimize"]} if multi else {"direction": "minimize"}
     ost = optuna.create_study(
-        storage=storage, sampler=sampler, study_name=problem.study.name, load_if_exists=True, **kw
+        storage=storage, sampler=sampler, study_name=name or problem.study.name,
+        load_if_exists=True, **kw
     )
     # trials in flight when a previous run was killed: mark them failed (their
     # evaluation never finished); every completed trial is kept
@@ -153,7 +154,7 @@ def _run_optuna(problem, space, storage, n_trials, progress, stop_after=None):
         u = np.array([[t.suggest_float(f"u_{n}", 0.0, 1.0) for n in space.names] for t in trials])
         ev = problem.evaluate(space.to_design(u))
         for i, t in enumerate(trials):
-            _tell(ost, t, ev, i, multi)
+            _tell(ost, t, ev, i, multi, problem.constraint_names)
         n_done += nb
         asked += nb
         if progress:
@@ -248,6 +249,7 @@ def _check(problem, space, n, seed, chunk=1 << 16):
     """Best feasible design among >= n scrambled-Sobol designs."""
     if n <= 0:
         return {"samples": 0}
+    chunk = max(1, chunk // getattr(problem, "rows_per_design", 1))
     m = max(0, math.ceil(math.log2(n)))
     sob = qmc.Sobol(d=max(space.dim, 1), scramble=True, seed=seed)
     best_f, best_x, n_feas, total = np.inf, None, 0, 0
@@ -295,6 +297,7 @@ def optimise(
     check_samples: int | None = None,
     progress: Callable[[str], None] | None = print,
     stop_after: int | None = None,
+    name: str | None = None,
 ) -> SearchResult:
     """Run the three stages on ``problem``; Optuna state lives in ``storage``."""
     s = problem.study.search
@@ -303,7 +306,7 @@ def optimise(
     space = Space(problem)
     times = {}
     t0 = time.perf_counter()
-    ost, resumed = _run_optuna(problem, space, storage, n_trials, progress, stop_after)
+    ost, resumed = _run_optuna(problem, space, storage, n_trials, progress, stop_after, name)
     times["optuna_s"] = time.perf_counter() - t0
     complete = [t for t in ost.trials if t.state == optuna.trial.TrialState.COMPLETE]
     if stop_after is not None and len(complete) < n_trials:

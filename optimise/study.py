@@ -35,7 +35,7 @@ from model.design import BOUNDS, PARAMETERS
 from .errors import StudyError
 from .units import QuantityError, to_si
 
-__all__ = ["Study", "load_study", "parse_study", "DESIGN_UNITS"]
+__all__ = ["Study", "load_study", "parse_study", "DESIGN_UNITS", "UNCERTAIN_INPUTS"]
 
 #: Default (display) unit of each design parameter in study files and reports.
 DESIGN_UNITS = {"d_e": "mm", "d_i": "mm", "b": "mm", "t": "mm", "H": "ShA", "eps_r": "%"}
@@ -228,6 +228,144 @@ class SearchCfg(_Strict):
     check_samples: int = Field(1_000_000, ge=0)
 
 
+#: Uncertain inputs a study may declare: name -> (default unit, SI unit, kind).
+#: ``kind`` "abs" inputs default their centre to the study's nominal value;
+#: "factor" inputs multiply a nominal value and default to 1.
+UNCERTAIN_INPUTS: dict[str, tuple[str, str, str]] = {
+    "mass": ("kg", "kg", "abs"),
+    "inertia_scale": ("dimensionless", "dimensionless", "factor"),
+    "inertia_x": ("dimensionless", "dimensionless", "factor"),
+    "inertia_y": ("dimensionless", "dimensionless", "factor"),
+    "inertia_z": ("dimensionless", "dimensionless", "factor"),
+    "cm_x": ("mm", "m", "abs"),
+    "cm_y": ("mm", "m", "abs"),
+    "cm_z": ("mm", "m", "abs"),
+    "loss_factor": ("dimensionless", "dimensionless", "abs"),
+    "k_x": ("dimensionless", "dimensionless", "factor"),
+    "k_z": ("dimensionless", "dimensionless", "factor"),
+    "k_theta": ("dimensionless", "dimensionless", "factor"),
+    "k_psi": ("dimensionless", "dimensionless", "factor"),
+    "velocity_x": ("mm/s", "m/s", "abs"),
+    "velocity_y": ("mm/s", "m/s", "abs"),
+    "velocity_z": ("mm/s", "m/s", "abs"),
+    "rate_x": ("deg/s", "rad/s", "abs"),
+    "rate_y": ("deg/s", "rad/s", "abs"),
+    "rate_z": ("deg/s", "rad/s", "abs"),
+}
+
+
+class Distribution(_Strict):
+    """One uncertain input: ``dist`` and its parameters in the input's unit.
+
+    normal: mean (default: nominal), std. truncnorm: mean, std, low, high.
+    uniform: low, high. lognormal: median (default: nominal), sigma (of log).
+    """
+
+    dist: Literal["normal", "truncnorm", "uniform", "lognormal"]
+    mean: float | str | None = None
+    median: float | str | None = None
+    std: float | str | None = None
+    low: float | str | None = None
+    high: float | str | None = None
+    sigma: float | None = Field(None, gt=0.0)
+
+    def frozen(self, name: str, nominal: float, file: str = "<study>"):
+        """The scipy.stats distribution of input ``name`` in SI."""
+        from scipy import stats
+
+        unit, si, kind = UNCERTAIN_INPUTS[name]
+        key = f"uncertainty.inputs.{name}"
+
+        def val(field, default=None):
+            v = getattr(self, field)
+            if v is None:
+                if default is None:
+                    raise StudyError(file, f"{key}.{field}", ..., f"required for dist {self.dist!r}")
+                return default
+            try:
+                return to_si(v, unit, si)
+            except QuantityError as e:
+                raise StudyError(file, f"{key}.{field}", v, str(e)) from None
+
+        centre = 1.0 if kind == "factor" else nominal
+        if self.dist == "normal":
+            mu, sd = val("mean", centre), val("std")
+            if not sd > 0:
+                raise StudyError(file, f"{key}.std", self.std, "must be > 0")
+            d = stats.norm(mu, sd)
+        elif self.dist == "truncnorm":
+            mu, sd, lo, hi = val("mean", centre), val("std"), val("low"), val("high")
+            if not sd > 0 or not lo < hi:
+                raise StudyError(file, key, self.model_dump(exclude_none=True),
+                                 "needs std > 0 and low < high")
+            d = stats.truncnorm((lo - mu) / sd, (hi - mu) / sd, loc=mu, scale=sd)
+        elif self.dist == "uniform":
+            lo, hi = val("low"), val("high")
+            if not lo < hi:
+                raise StudyError(file, key, self.model_dump(exclude_none=True), "needs low < high")
+            d = stats.uniform(lo, hi - lo)
+        else:
+            med = val("median", centre)
+            if self.sigma is None:
+                raise StudyError(file, f"{key}.sigma", ..., "required for dist 'lognormal'")
+            if not med > 0:
+                raise StudyError(file, f"{key}.median", self.median, "must be > 0")
+            d = stats.lognorm(self.sigma, scale=med)
+        positive = name == "mass" or name == "loss_factor" or kind == "factor"
+        if positive and d.ppf(1e-7) <= 0:
+            raise StudyError(
+                file, key, self.model_dump(exclude_none=True),
+                f"{name} must stay > 0: this distribution puts probability on values <= 0 "
+                "(use truncnorm or lognormal)",
+            )
+        return d
+
+
+class SensitivityCfg(_Strict):
+    base_samples: int = Field(4096, ge=64)
+    bootstrap: int = Field(200, ge=10)
+    confidence: float = Field(0.95, gt=0.5, lt=1.0)
+    convergence_tol: float = Field(0.05, gt=0.0)
+    design_space: bool = True
+    seed: int = Field(0, ge=0)
+
+    @field_validator("base_samples")
+    @classmethod
+    def _pow2(cls, v):
+        if v & (v - 1):
+            raise ValueError(f"must be a power of two (e.g. {1 << (v.bit_length() - 1)})")
+        return v
+
+
+class RobustnessCfg(_Strict):
+    samples: int = Field(100_000, ge=100)
+    seed: int = Field(0, ge=0)
+
+
+class RobustCfg(_Strict):
+    enabled: bool = False
+    quantile: float = Field(0.95, gt=0.5, lt=1.0)
+    max_violation_probability: float = Field(0.05, gt=0.0, lt=0.5)
+    samples: int = Field(512, ge=32)
+    trials: int = Field(160, ge=8)
+    check_samples: int = Field(2048, ge=0)
+
+
+class BackendCfg(_Strict):
+    name: Literal["loky", "sequential", "dask", "ray"] = "loky"
+    workers: int = Field(2, ge=1)
+    chunk: int = Field(1 << 15, ge=256)
+    scheduler: str | None = None  # dask scheduler address; None starts a LocalCluster
+
+
+class UncertaintyCfg(_Strict):
+    inputs: dict[str, Distribution]
+    sensitivity: SensitivityCfg | None = SensitivityCfg()
+    robustness: RobustnessCfg | None = RobustnessCfg()
+    robust: RobustCfg = RobustCfg()
+    backend: BackendCfg = BackendCfg()
+
+
 class Study(_Strict):
     """A validated study; every number in SI."""
 
@@ -240,6 +378,7 @@ class Study(_Strict):
     objective: ObjectiveCfg = ObjectiveCfg()
     constraints: ConstraintsCfg = ConstraintsCfg()
     search: SearchCfg = SearchCfg()
+    uncertainty: UncertaintyCfg | None = None
     # filled in by the loader
     source: str = ""
     sha256: str = ""
@@ -297,7 +436,22 @@ def _check_keys(data: Any, cls: type[BaseModel], path: str, file: str) -> None:
             raise StudyError(
                 file, f"{path}{key}", ..., f"unknown key{hint} Valid keys here: {sorted(names)}"
             )
-        sub = _model_of(names[key].annotation)
+        ann = names[key].annotation
+        if typing.get_origin(ann) is dict and isinstance(val, dict):
+            vcls = typing.get_args(ann)[1]
+            if key == "inputs":
+                from_vocab = list(UNCERTAIN_INPUTS)
+                for k2, v2 in val.items():
+                    if k2 not in UNCERTAIN_INPUTS:
+                        close = difflib.get_close_matches(str(k2), from_vocab, n=1, cutoff=0.5)
+                        hint = f"; did you mean {close[0]!r}?" if close else ""
+                        raise StudyError(
+                            file, f"{path}{key}.{k2}", ...,
+                            f"unknown uncertain input{hint} Valid inputs: {from_vocab}",
+                        )
+                    _check_keys(v2, vcls, f"{path}{key}.{k2}.", file)
+            continue
+        sub = _model_of(ann)
         if sub is not None:
             _check_keys(val, sub, f"{path}{key}.", file)
 
@@ -375,6 +529,16 @@ def _range_checks(study: Study, file: str) -> None:
         study.chaser.mass_properties()
     except model.MassPropertiesError as e:
         raise StudyError(file, "chaser", ..., str(e)) from None
+    if study.uncertainty is not None:
+        if not study.uncertainty.inputs:
+            raise StudyError(file, "uncertainty.inputs", {}, "declare at least one uncertain input")
+        for name, dist in study.uncertainty.inputs.items():
+            dist.frozen(name, nominal_input(study, name), file)
+        if "inertia_scale" in study.uncertainty.inputs and any(
+            f"inertia_{a}" in study.uncertainty.inputs for a in "xyz"
+        ):
+            raise StudyError(file, "uncertainty.inputs.inertia_scale", ...,
+                             "give either inertia_scale or per-axis inertia_x/y/z, not both")
     if study.objective.mode == "pareto" and study.search.sampler != "nsga2":
         raise StudyError(
             file,
@@ -382,6 +546,22 @@ def _range_checks(study: Study, file: str) -> None:
             study.search.sampler,
             "objective.mode 'pareto' needs sampler 'nsga2'",
         )
+
+
+def nominal_input(study: Study, name: str) -> float:
+    """The study's nominal value of uncertain input ``name`` (SI; 1 for factors)."""
+    kind = UNCERTAIN_INPUTS[name][2]
+    if kind == "factor":
+        return 1.0
+    if name == "mass":
+        return study.chaser.mass
+    if name.startswith("cm_"):
+        return study.chaser.cm_offset["xyz".index(name[-1])]
+    if name == "loss_factor":
+        return study.model.loss_factor.eta
+    if name.startswith("velocity_"):
+        return study.docking.velocity["xyz".index(name[-1])]
+    return study.docking.angular_rate["xyz".index(name[-1])]
 
 
 def _fmt_loc(loc) -> str:

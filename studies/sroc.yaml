@@ -54,3 +54,39 @@ search:
   sampler: tpe
   polish: true                 # SLSQP from the best feasible trial
   check_samples: 1000000       # optimality check: Sobol-sequence designs through the vectorised model
+
+uncertainty:
+  inputs:                      # all ASSUMPTIONS unless a paper section is cited
+    mass: {dist: normal, std: 1.0 kg}                   # +-5 % (1 sigma) on the 20 kg estimate
+    inertia_x: {dist: uniform, low: 0.85, high: 1.15}   # +-15 % on each principal moment
+    inertia_y: {dist: uniform, low: 0.85, high: 1.15}
+    inertia_z: {dist: uniform, low: 0.85, high: 1.15}
+    cm_x: {dist: normal, std: 5 mm}                     # CM position knowledge, 5 mm (1 sigma) per axis
+    cm_y: {dist: normal, std: 5 mm}
+    cm_z: {dist: normal, std: 10 mm}
+    loss_factor: {dist: uniform, low: 0.12, high: 0.24} # Sec. 3: 0.15 at 1 Hz, 0.24 at 10 Hz
+    k_x: {dist: lognormal, sigma: 0.08}                 # estimator error: prototype k_x +8 % (Eq. 19 vs chi)
+    k_z: {dist: lognormal, sigma: 0.08}                 # assumption: same spread on the other fits
+    k_theta: {dist: lognormal, sigma: 0.08}
+    velocity_z: {dist: truncnorm, std: 3 mm/s, low: 2 mm/s, high: 20 mm/s}  # closing-speed dispersion
+  sensitivity:
+    base_samples: 4096         # power of two; indices are also computed at 2N for the convergence check
+    bootstrap: 200
+    confidence: 0.95
+    convergence_tol: 0.05
+    design_space: true         # global version of the paper's one-at-a-time appendix study
+    seed: 11
+  robustness:
+    samples: 100000            # Monte Carlo, common random numbers for every design
+    seed: 12
+  robust:
+    enabled: true
+    quantile: 0.95             # minimise the P95 objective
+    max_violation_probability: 0.05
+    samples: 256
+    trials: 120
+    check_samples: 1024
+  backend:
+    name: loky                 # or sequential, dask (LocalCluster or scheduler: tcp://...), ray
+    workers: 2
+    chunk: 32768

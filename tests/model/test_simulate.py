@@ -31,6 +31,10 @@ CASES = [
     ("rigid-body", "planar", 3.0, None, None),  # overdamped coupled modes
     ("paper", "planar", 1e-4, None, None),  # nearly undamped
     ("rigid-body", "planar", 1e-3, None, None),  # nearly undamped, coupled
+    # CM off the axis in x: x, z and theta form one 3-DoF block
+    ("rigid-body", "planar", 0.15, OFFSET_MASS, Conditions(force=[0.01, 0.0, 0.076])),
+    ("rigid-body", "planar", 2.5, OFFSET_MASS, None),  # overdamped 3-DoF block
+    ("rigid-body", "planar", 1e-3, OFFSET_MASS, None),  # nearly undamped 3-DoF block
     (
         "rigid-body",
         "6dof",

@@ -1,0 +1,104 @@
+"""Chunked evaluation through joblib, on loky, Dask or Ray.
+
+Samples are generated up front (seeded) and cut into fixed-size chunks that
+do not depend on the number of workers or the backend; chunks are evaluated
+independently and concatenated in order, so results are identical, bit for
+bit, whichever backend and however many workers run them.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from contextlib import contextmanager
+
+import numpy as np
+from joblib import Parallel, delayed, parallel_backend
+
+__all__ = ["map_chunks", "backend"]
+
+
+@contextmanager
+def backend(name: str, workers: int, scheduler: str | None = None):
+    """Context in which joblib runs on ``name`` (loky, sequential, dask, ray)."""
+    if name == "dask":
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError as e:  # pragma: no cover
+            raise RuntimeError("backend 'dask' needs: pip install 'dask[distributed]'") from e
+        if scheduler:
+            client = Client(scheduler)
+            cluster = None
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        try:
+            with parallel_backend("dask"):
+                yield workers
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    elif name == "ray":
+        try:
+            import ray
+            from ray.util.joblib import register_ray
+        except ImportError as e:
+            raise RuntimeError("backend 'ray' needs: pip install 'ray[default]'") from e
+        register_ray()
+        if not ray.is_initialized():
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        with parallel_backend("ray"):
+            yield workers
+    elif name == "sequential":
+        yield 1
+    else:
+        with parallel_backend("loky", n_jobs=workers):
+            yield workers
+
+
+def _run(fn, args, single_thread: bool):
+    if single_thread:  # one numba thread per worker process: no oversubscription
+        import numba
+
+        numba.set_num_threads(1)
+    return fn(*args)
+
+
+def map_chunks(
+    fn: Callable,
+    arrays: list[np.ndarray],
+    *,
+    chunk: int,
+    backend_name: str = "loky",
+    workers: int = 2,
+    scheduler: str | None = None,
+    label: str = "",
+    progress: Callable[[str], None] | None = None,
+    extra: tuple = (),
+) -> list:
+    """Apply ``fn(*extra, *chunk_arrays)`` to fixed-size row chunks, in order."""
+    n = len(arrays[0])
+    starts = list(range(0, n, chunk))
+    t0 = time.perf_counter()
+    if backend_name == "sequential" or len(starts) == 1:
+        out = []
+        for i, s in enumerate(starts):
+            out.append(fn(*extra, *(a[s : s + chunk] for a in arrays)))
+            if progress and (i + 1) % max(1, len(starts) // 4) == 0:
+                done = min(n, s + chunk)
+                rate = done / max(time.perf_counter() - t0, 1e-9)
+                progress(f"  {label}: {done}/{n} evaluations ({rate:.3g}/s)")
+        return out
+    with backend(backend_name, workers, scheduler) as nj:
+        out = Parallel(n_jobs=nj, return_as="list")(
+            delayed(_run)(fn, (*extra, *(a[s : s + chunk] for a in arrays)), True) for s in starts
+        )
+    if progress:
+        dt = time.perf_counter() - t0
+        progress(
+            f"  {label}: {n}/{n} evaluations on {backend_name} x{nj} in {dt:.1f} s "
+            f"({n / dt:.3g}/s)"
+        )
+    return out
