@@ -575,8 +575,14 @@ def _det_poly(n, Dq, out):
         for i in range(5):
             out[i] = t1[i] - t2[i]
         return
-    perms = ((0, 1, 2, 1.0), (1, 2, 0, 1.0), (2, 0, 1, 1.0),
-             (0, 2, 1, -1.0), (2, 1, 0, -1.0), (1, 0, 2, -1.0))
+    perms = (
+        (0, 1, 2, 1.0),
+        (1, 2, 0, 1.0),
+        (2, 0, 1, 1.0),
+        (0, 2, 1, -1.0),
+        (2, 1, 0, -1.0),
+        (1, 0, 2, -1.0),
+    )
     for p in perms:
         _pmul(Dq[0, p[0]], 3, Dq[1, p[1]], 3, t1)
         _pmul(t1, 5, Dq[2, p[2]], 3, t2)
@@ -727,8 +733,25 @@ def _cofactor(A, n, i, j):
 
 @njit(parallel=True, cache=True)
 def block_stats(
-    M, k, c, q0, v0, f, cols, ps, horizon, ppp,
-    peak, tpk, first, tfirst, env, pdef, init, fn, zeta,
+    M,
+    k,
+    c,
+    q0,
+    v0,
+    f,
+    cols,
+    ps,
+    horizon,
+    ppp,
+    peak,
+    tpk,
+    first,
+    tfirst,
+    env,
+    pdef,
+    init,
+    fn,
+    zeta,
 ):
     """Exact statistics of one coupled block of 2 or 3 DoFs ``cols``, in place.
 

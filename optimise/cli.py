@@ -2,7 +2,9 @@
 
 Subcommands
 -----------
-run STUDY        optimise a study, write summary.json (the main job)
+run STUDY        optimise a study, run its UQ steps, write summary.json and reports
+sensitivity STUDY  Sobol indices only (design space; inputs at the baseline)
+robustness STUDY   Monte-Carlo robustness of the baseline only
 validate STUDY   check a study file and print its resolved values
 evaluate STUDY   objective, constraints and loads of one design
 
@@ -31,6 +33,19 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--check-samples", type=int, help="override search.check_samples")
     r.add_argument("--fresh", action="store_true", help="discard a previous run in --out")
     r.add_argument("--quiet", action="store_true")
+    r.add_argument("--no-uq", action="store_true", help="skip the study's uncertainty steps")
+    r.add_argument("--no-reports", action="store_true", help="skip the HTML reports")
+    r.add_argument(
+        "--backend",
+        choices=["loky", "sequential", "dask", "ray"],
+        help="override uncertainty.backend.name",
+    )
+    for name in ("sensitivity", "robustness"):
+        q = sub.add_parser(name, help=f"{name} step alone")
+        q.add_argument("study")
+        q.add_argument("--out", help="output folder (default results/<study name>/)")
+        q.add_argument("--backend", choices=["loky", "sequential", "dask", "ray"])
+        q.add_argument("--design", default="nominal", help="as for evaluate")
     v = sub.add_parser("validate", help="check a study file")
     v.add_argument("study")
     e = sub.add_parser("evaluate", help="evaluate one design of a study")

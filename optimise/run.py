@@ -6,6 +6,7 @@ import platform
 import time
 from pathlib import Path
 
+import numpy as np
 import optuna
 
 import model
@@ -53,6 +54,9 @@ def run_study(
     fresh: bool = False,
     progress=print,
     stop_after: int | None = None,
+    uq: bool = True,
+    backend: str | None = None,
+    reports: bool = True,
 ) -> Path:
     """Optimise ``study``; write ``summary.json`` and ``trials.csv`` to ``out``.
 
@@ -136,6 +140,9 @@ def run_study(
         "pareto_front": res.pareto,
         "timings_s": res.timings | {"total": time.perf_counter() - t_start},
     }
+    if uq and study.uncertainty is not None:
+        summary["uq"] = _run_uq(problem, study, storage, out, base, best, backend, progress)
+    summary["timings_s"]["total"] = time.perf_counter() - t_start
     hist = res.check.get("histogram")
     write_json(out / "check_histogram.json", hist or {})
     lines = ["number,objective,feasible,F_z,T_y"] + [
@@ -158,4 +165,61 @@ def run_study(
                 f"best {chk['best_objective']:.4f}; {chk.get('verdict', '')}"
             )
         progress(f"summary: {path}")
+    if reports:
+        from reports import write_reports
+
+        index = write_reports(out)
+        if progress:
+            progress(f"reports: {index}")
     return path
+
+
+def _run_uq(problem, study, storage, out, base, best, backend, progress) -> dict:
+    """Robust optimum, Sobol sensitivity and Monte-Carlo robustness of a study."""
+    from uq.run import robust_optimum, robustness, sensitivity
+
+    t0 = time.perf_counter()
+    u = study.uncertainty
+    designs = {
+        "baseline": np.array(list(base["design_si"].values())),
+        "optimum": np.array(list(best["design_si"].values())),
+    }
+    result: dict = {"inputs": list(u.inputs)}
+    if u.robust.enabled:
+        r = robust_optimum(problem, storage, progress=progress)
+        designs["robust"] = np.array(r["x"])
+        r["design"] = problem.describe(designs["robust"])
+        result["robust_optimum"] = r
+    if u.sensitivity is not None:
+        if progress:
+            progress(f"Sobol sensitivity: base N = {u.sensitivity.base_samples} (and 2N)")
+        sens = sensitivity(
+            problem, {k: v for k, v in designs.items() if k != "robust"}, out, backend, progress
+        )
+        result["sensitivity"] = {
+            "file": "sensitivity.json",
+            "convergence": {k: v["convergence"] for k, v in sens["inputs"].items()}
+            | (
+                {"design_space": sens["design_space"]["convergence"]}
+                if sens["design_space"]
+                else {}
+            ),
+            "seconds": sens["seconds"],
+        }
+    if u.robustness is not None:
+        if progress:
+            progress(f"Monte-Carlo robustness: {u.robustness.samples} paired samples")
+        rob = robustness(problem, designs, out, backend, progress)
+        result["robustness"] = {
+            "file": "robustness.json",
+            "P95_objective": {
+                d: v["outputs"]["objective"]["p95"] for d, v in rob["designs"].items()
+            },
+            "P95_F_z_hat": {d: v["outputs"]["F_z_hat"]["p95"] for d, v in rob["designs"].items()},
+            "P95_T_y_hat": {d: v["outputs"]["T_y_hat"]["p95"] for d, v in rob["designs"].items()},
+            "violation_probability": {d: v["violation"]["any"] for d, v in rob["designs"].items()},
+            "paired": rob["paired"],
+            "seconds": rob["seconds"],
+        }
+    result["seconds"] = time.perf_counter() - t0
+    return result

@@ -131,8 +131,11 @@ def _run_optuna(problem, space, storage, n_trials, progress, stop_after=None, na
         )
     kw = {"directions": ["minimize", "minimize"]} if multi else {"direction": "minimize"}
     ost = optuna.create_study(
-        storage=storage, sampler=sampler, study_name=name or problem.study.name,
-        load_if_exists=True, **kw
+        storage=storage,
+        sampler=sampler,
+        study_name=name or problem.study.name,
+        load_if_exists=True,
+        **kw,
     )
     # trials in flight when a previous run was killed: mark them failed (their
     # evaluation never finished); every completed trial is kept
@@ -348,7 +351,12 @@ def optimise(
 
     def try_polish(x_start):
         nonlocal best_x, best_f, best_feasible, source
-        u, info = _polish(problem, space, space.to_unit(x_start[None])[0])
+        u, info = _polish(
+            problem,
+            space,
+            space.to_unit(x_start[None])[0],
+            maxiter=getattr(problem, "polish_maxiter", 100),
+        )
         xp = _project(problem, space.to_design(u[None])[0])
         evp = problem.evaluate(xp[None])
         info |= {"objective": float(evp.objective[0]), "feasible": bool(evp.feasible[0])}

@@ -280,7 +280,9 @@ class Distribution(_Strict):
             v = getattr(self, field)
             if v is None:
                 if default is None:
-                    raise StudyError(file, f"{key}.{field}", ..., f"required for dist {self.dist!r}")
+                    raise StudyError(
+                        file, f"{key}.{field}", ..., f"required for dist {self.dist!r}"
+                    )
                 return default
             try:
                 return to_si(v, unit, si)
@@ -296,8 +298,9 @@ class Distribution(_Strict):
         elif self.dist == "truncnorm":
             mu, sd, lo, hi = val("mean", centre), val("std"), val("low"), val("high")
             if not sd > 0 or not lo < hi:
-                raise StudyError(file, key, self.model_dump(exclude_none=True),
-                                 "needs std > 0 and low < high")
+                raise StudyError(
+                    file, key, self.model_dump(exclude_none=True), "needs std > 0 and low < high"
+                )
             d = stats.truncnorm((lo - mu) / sd, (hi - mu) / sd, loc=mu, scale=sd)
         elif self.dist == "uniform":
             lo, hi = val("low"), val("high")
@@ -314,7 +317,9 @@ class Distribution(_Strict):
         positive = name == "mass" or name == "loss_factor" or kind == "factor"
         if positive and d.ppf(1e-7) <= 0:
             raise StudyError(
-                file, key, self.model_dump(exclude_none=True),
+                file,
+                key,
+                self.model_dump(exclude_none=True),
                 f"{name} must stay > 0: this distribution puts probability on values <= 0 "
                 "(use truncnorm or lognormal)",
             )
@@ -446,7 +451,9 @@ def _check_keys(data: Any, cls: type[BaseModel], path: str, file: str) -> None:
                         close = difflib.get_close_matches(str(k2), from_vocab, n=1, cutoff=0.5)
                         hint = f"; did you mean {close[0]!r}?" if close else ""
                         raise StudyError(
-                            file, f"{path}{key}.{k2}", ...,
+                            file,
+                            f"{path}{key}.{k2}",
+                            ...,
                             f"unknown uncertain input{hint} Valid inputs: {from_vocab}",
                         )
                     _check_keys(v2, vcls, f"{path}{key}.{k2}.", file)
@@ -537,8 +544,12 @@ def _range_checks(study: Study, file: str) -> None:
         if "inertia_scale" in study.uncertainty.inputs and any(
             f"inertia_{a}" in study.uncertainty.inputs for a in "xyz"
         ):
-            raise StudyError(file, "uncertainty.inputs.inertia_scale", ...,
-                             "give either inertia_scale or per-axis inertia_x/y/z, not both")
+            raise StudyError(
+                file,
+                "uncertainty.inputs.inertia_scale",
+                ...,
+                "give either inertia_scale or per-axis inertia_x/y/z, not both",
+            )
     if study.objective.mode == "pareto" and study.search.sampler != "nsga2":
         raise StudyError(
             file,

@@ -71,7 +71,7 @@ uncertainty:
     velocity_z: {dist: truncnorm, std: 3 mm/s, low: 2 mm/s, high: 20 mm/s}  # closing-speed dispersion
   sensitivity:
     base_samples: 4096         # power of two; indices are also computed at 2N for the convergence check
-    bootstrap: 200
+    bootstrap: 100
     confidence: 0.95
     convergence_tol: 0.05
     design_space: true         # global version of the paper's one-at-a-time appendix study
@@ -87,6 +87,6 @@ uncertainty:
     trials: 120
     check_samples: 1024
   backend:
-    name: loky                 # or sequential, dask (LocalCluster or scheduler: tcp://...), ray
+    name: sequential           # fastest on one 2-core machine (numba threads); loky, dask (LocalCluster or scheduler: tcp://...), ray to scale out
     workers: 2
     chunk: 32768

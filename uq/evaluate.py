@@ -9,14 +9,51 @@ from optimise.search import Space
 
 from .inputs import UncertainInputs
 
-__all__ = ["OUTPUTS", "OUTPUT_UNITS", "outputs_under_inputs", "outputs_over_designs"]
+__all__ = [
+    "OUTPUTS",
+    "SOBOL_OUTPUTS",
+    "OUTPUT_UNITS",
+    "outputs_under_inputs",
+    "outputs_over_designs",
+]
 
 #: Outputs of every UQ analysis (the constraint values are normalised margins).
-OUTPUTS = ("F_z_hat", "T_y_hat", "objective", "f_1", "f_2",
-           "g_f_min", "g_f_max", "g_lateral", "g_angular", "g_axial")
-OUTPUT_UNITS = {"F_z_hat": "N s/m", "T_y_hat": "N m s/m", "objective": "-", "f_1": "Hz",
-                "f_2": "Hz", "g_f_min": "-", "g_f_max": "-", "g_lateral": "-",
-                "g_angular": "-", "g_axial": "-"}
+OUTPUTS = (
+    "F_z_hat",
+    "T_y_hat",
+    "objective",
+    "f_1",
+    "f_2",
+    "g_f_min",
+    "g_f_max",
+    "g_lateral",
+    "g_angular",
+    "g_axial",
+)
+#: Outputs of the Sobol analyses: the frequency margins g_f_min, g_f_max are affine
+#: in f_1, f_2 (same indices), so they are left out there.
+SOBOL_OUTPUTS = (
+    "F_z_hat",
+    "T_y_hat",
+    "objective",
+    "f_1",
+    "f_2",
+    "g_lateral",
+    "g_angular",
+    "g_axial",
+)
+OUTPUT_UNITS = {
+    "F_z_hat": "N s/m",
+    "T_y_hat": "N m s/m",
+    "objective": "-",
+    "f_1": "Hz",
+    "f_2": "Hz",
+    "g_f_min": "-",
+    "g_f_max": "-",
+    "g_lateral": "-",
+    "g_angular": "-",
+    "g_axial": "-",
+}
 
 
 def _collect(problem: Problem, ev) -> dict[str, np.ndarray]:

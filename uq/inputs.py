@@ -45,7 +45,9 @@ class UncertainInputs:
     def transform(self, U: np.ndarray) -> dict[str, np.ndarray]:
         """Unit-cube samples (N, d) -> physical values (SI) per input name."""
         U = np.clip(np.asarray(U, float), _EPS, 1.0 - _EPS)
-        return {n: d.ppf(U[:, j]) for j, (n, d) in enumerate(zip(self.names, self.dists, strict=True))}
+        return {
+            n: d.ppf(U[:, j]) for j, (n, d) in enumerate(zip(self.names, self.dists, strict=True))
+        }
 
     def overrides(self, values: dict[str, np.ndarray]) -> Overrides:
         """Model inputs for N samples of the uncertain inputs (others nominal)."""
@@ -79,7 +81,12 @@ class UncertainInputs:
         if any(k in values for k in ("k_x", "k_z", "k_theta", "k_psi")):
             kf = np.ones((n, 6))
             # Eq. 9: the same estimator error on the symmetric pairs
-            for name, cols in (("k_x", (0, 1)), ("k_z", (2,)), ("k_theta", (3, 4)), ("k_psi", (5,))):
+            for name, cols in (
+                ("k_x", (0, 1)),
+                ("k_z", (2,)),
+                ("k_theta", (3, 4)),
+                ("k_psi", (5,)),
+            ):
                 if name in values:
                     kf[:, cols] = values[name][:, None]
         eta = values.get("loss_factor")

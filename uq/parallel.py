@@ -30,8 +30,9 @@ def backend(name: str, workers: int, scheduler: str | None = None):
             client = Client(scheduler)
             cluster = None
         else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            )
             client = Client(cluster)
         try:
             with parallel_backend("dask"):
@@ -98,7 +99,6 @@ def map_chunks(
     if progress:
         dt = time.perf_counter() - t0
         progress(
-            f"  {label}: {n}/{n} evaluations on {backend_name} x{nj} in {dt:.1f} s "
-            f"({n / dt:.3g}/s)"
+            f"  {label}: {n}/{n} evaluations on {backend_name} x{nj} in {dt:.1f} s ({n / dt:.3g}/s)"
         )
     return out

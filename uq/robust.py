@@ -29,8 +29,15 @@ class RobustProblem:
 
     constraint_names = ("robust_feasibility",)
 
-    def __init__(self, problem: Problem, inputs: UncertainInputs, samples: int, quantile: float,
-                 max_violation: float, seed: int):
+    def __init__(
+        self,
+        problem: Problem,
+        inputs: UncertainInputs,
+        samples: int,
+        quantile: float,
+        max_violation: float,
+        seed: int,
+    ):
         self.base = problem
         self.study = problem.study
         self.lo, self.hi = problem.lo, problem.hi
@@ -40,6 +47,7 @@ class RobustProblem:
         self.ov = inputs.overrides(inputs.transform(self.U))
         self.M = samples
         self.rows_per_design = samples  # model evaluations behind one design
+        self.polish_maxiter = 25  # the quantile objective is only piecewise smooth
 
     def _tile(self, n: int):
         import model
@@ -49,13 +57,20 @@ class RobustProblem:
         rep = lambda a: np.tile(a, (n,) + (1,) * (a.ndim - 1))  # noqa: E731
         mass = model.MassProperties(rep(mp.mass), rep(mp.inertia_cm), rep(mp.cm))
         c = o.conditions
-        cond = model.Conditions(velocity=rep(np.atleast_2d(c.velocity)),
-                                displacement=c.displacement, force=c.force, torque=c.torque)
+        cond = model.Conditions(
+            velocity=rep(np.atleast_2d(c.velocity)),
+            displacement=c.displacement,
+            force=c.force,
+            torque=c.torque,
+        )
         from optimise.problem import Overrides
 
-        return Overrides(mass=mass, conditions=cond,
-                         k_factor=None if o.k_factor is None else rep(o.k_factor),
-                         loss_factor=None if o.loss_factor is None else rep(o.loss_factor))
+        return Overrides(
+            mass=mass,
+            conditions=cond,
+            k_factor=None if o.k_factor is None else rep(o.k_factor),
+            loss_factor=None if o.loss_factor is None else rep(o.loss_factor),
+        )
 
     def evaluate(self, x, extrapolate=None) -> Evaluation:
         x = np.atleast_2d(np.asarray(x, float))
@@ -73,7 +88,10 @@ class RobustProblem:
             g = ev.constraints.max(axis=1).reshape(nv, self.M)
             obj[valid] = np.quantile(f, self.q, axis=1)
             objs[valid] = np.quantile(F, self.q, axis=1)
-            cons[valid, 0] = np.quantile(g, 1.0 - self.p, axis=1)
+            # at most floor(p M) of the M samples may violate: the (M - floor(p M))-th
+            # smallest worst-constraint value must be <= 0
+            kth = self.M - int(np.floor(self.p * self.M)) - 1
+            cons[valid, 0] = np.partition(g, kth, axis=1)[:, kth]
         return Evaluation(x, obj, objs, cons, None, valid)
 
     def violation_probability(self, x) -> float:

@@ -25,8 +25,11 @@ def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, fl
 
 def _stats(y: np.ndarray) -> dict:
     q = np.quantile(y, QUANTILES)
-    return {"mean": float(np.mean(y)), "std": float(np.std(y, ddof=1)),
-            **{f"p{round(100 * p)}": float(v) for p, v in zip(QUANTILES, q, strict=True)}}
+    return {
+        "mean": float(np.mean(y)),
+        "std": float(np.std(y, ddof=1)),
+        **{f"p{round(100 * p)}": float(v) for p, v in zip(QUANTILES, q, strict=True)},
+    }
 
 
 def analyze(Y: dict[str, dict[str, np.ndarray]], confidence: float = 0.95) -> dict:
@@ -43,9 +46,10 @@ def analyze(Y: dict[str, dict[str, np.ndarray]], confidence: float = 0.95) -> di
     for d in designs:
         y = Y[d]
         n = len(y["F_z_hat"])
-        res = {"samples": n,
-               "outputs": {k: _stats(y[k]) for k in ("F_z_hat", "T_y_hat", "objective", "f_1",
-                                                     "f_2")}}
+        res = {
+            "samples": n,
+            "outputs": {k: _stats(y[k]) for k in ("F_z_hat", "T_y_hat", "objective", "f_1", "f_2")},
+        }
         viol = {}
         for g in _CONSTRAINTS:
             k = int(np.sum(y[g] > 0))
@@ -62,9 +66,12 @@ def analyze(Y: dict[str, dict[str, np.ndarray]], confidence: float = 0.95) -> di
             n = len(diff)
             se = np.std(diff, ddof=1) / np.sqrt(n)
             t = stats.t.ppf(0.5 + confidence / 2, n - 1)
-            pd_[k] = {"mean": float(diff.mean()), "interval": (float(diff.mean() - t * se),
-                                                               float(diff.mean() + t * se)),
-                      "p05": float(np.quantile(diff, 0.05)), "p95": float(np.quantile(diff, 0.95)),
-                      "fraction_better": float(np.mean(diff < 0))}
+            pd_[k] = {
+                "mean": float(diff.mean()),
+                "interval": (float(diff.mean() - t * se), float(diff.mean() + t * se)),
+                "p05": float(np.quantile(diff, 0.05)),
+                "p95": float(np.quantile(diff, 0.95)),
+                "fraction_better": float(np.mean(diff < 0)),
+            }
         out["paired"][f"{d} - {ref}"] = pd_
     return out

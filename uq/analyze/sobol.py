@@ -29,30 +29,64 @@ class SobolResult:
         rows = []
         for out, d in self.indices.items():
             for j, n in enumerate(self.names):
-                rows.append({"output": out, "input": n, "S1": d["S1"][j],
-                             "S1_conf": d["S1_conf"][j], "ST": d["ST"][j],
-                             "ST_conf": d["ST_conf"][j]})
+                rows.append(
+                    {
+                        "output": out,
+                        "input": n,
+                        "S1": d["S1"][j],
+                        "S1_conf": d["S1_conf"][j],
+                        "ST": d["ST"][j],
+                        "ST_conf": d["ST_conf"][j],
+                    }
+                )
         return pd.DataFrame(rows)
 
     def to_dict(self) -> dict:
-        return {"names": self.names, "base_samples": self.base_samples,
-                "confidence": self.confidence, "constant": self.constant,
-                "indices": {o: {k: np.asarray(v).tolist() for k, v in d.items()}
-                            for o, d in self.indices.items()}}
+        return {
+            "names": self.names,
+            "base_samples": self.base_samples,
+            "confidence": self.confidence,
+            "constant": self.constant,
+            "indices": {
+                o: {k: np.asarray(v).tolist() for k, v in d.items()}
+                for o, d in self.indices.items()
+            },
+        }
 
 
-def analyze(problem: dict, Y: dict[str, np.ndarray], base_samples: int, *, bootstrap: int = 200,
-            confidence: float = 0.95, seed: int = 0) -> SobolResult:
+def analyze(
+    problem: dict,
+    Y: dict[str, np.ndarray],
+    base_samples: int,
+    *,
+    bootstrap: int = 200,
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> SobolResult:
     """First-order and total indices of every output in ``Y`` with bootstrap intervals."""
-    idx, const = {}, []
+    from joblib import Parallel, delayed
+
+    const, todo = [], []
     for out, y in Y.items():
         y = np.asarray(y, float)
         if not np.all(np.isfinite(y)) or np.ptp(y) <= 1e-12 * max(1.0, np.abs(y).max()):
             const.append(out)
-            continue
-        r = _salib_sobol.analyze(problem, y, calc_second_order=False, num_resamples=bootstrap,
-                                 conf_level=confidence, seed=seed)
-        idx[out] = {k: np.asarray(r[k]) for k in ("S1", "S1_conf", "ST", "ST_conf")}
+        else:
+            todo.append((out, y))
+
+    def one(y):
+        r = _salib_sobol.analyze(
+            problem,
+            y,
+            calc_second_order=False,
+            num_resamples=bootstrap,
+            conf_level=confidence,
+            seed=seed,
+        )
+        return {k: np.asarray(r[k]) for k in ("S1", "S1_conf", "ST", "ST_conf")}
+
+    res = Parallel(n_jobs=2, prefer="threads")(delayed(one)(y) for _, y in todo)
+    idx = {out: r for (out, _), r in zip(todo, res, strict=True)}
     return SobolResult(list(problem["names"]), base_samples, confidence, idx, const)
 
 
@@ -67,5 +101,12 @@ def convergence(a: SobolResult, b: SobolResult, tol: float) -> dict:
         per[out] = d
         if d > worst:
             worst, where = d, out
-    return {"N": a.base_samples, "2N": b.base_samples, "max_change": worst, "output": where,
-            "per_output": per, "tolerance": tol, "converged": worst <= tol}
+    return {
+        "N": a.base_samples,
+        "2N": b.base_samples,
+        "max_change": worst,
+        "output": where,
+        "per_output": per,
+        "tolerance": tol,
+        "converged": worst <= tol,
+    }

@@ -20,5 +20,6 @@ def sample(problem: dict, base_samples: int, seed: int) -> np.ndarray:
     seed : int
         Scrambling seed: same seed, same sample.
     """
-    return _salib_sobol.sample(problem, base_samples, calc_second_order=False, scramble=True,
-                               seed=seed)
+    return _salib_sobol.sample(
+        problem, base_samples, calc_second_order=False, scramble=True, seed=seed
+    )

@@ -1,0 +1,83 @@
+"""Benchmark of the UQ evaluations on studies/sroc.yaml (rigid-body fidelity).
+
+In one run: Sobol over the study's 12 uncertain inputs with base N = 2^14
+(N (D + 2) = 229 376 model evaluations; with the N / 2N convergence pair
+that is 688 128), and Monte Carlo of 10^5 paired samples on the nominal and
+the optimum designs (2 x 10^5 evaluations); each on the sequential backend
+(in-process, numba threads) and on loky with 2 workers, which is the
+baseline comparison. Prints evaluations per second and wall times.
+
+Usage: ``python benchmarks/bench_uq.py``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from optimise import Problem, load_study
+from uq import evaluate as E
+from uq.analyze import robustness as rob
+from uq.analyze import sobol as sob
+from uq.inputs import UncertainInputs
+from uq.parallel import map_chunks
+from uq.sample import montecarlo
+from uq.sample import sobol as sobol_sample
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    study = load_study(ROOT / "studies" / "sroc.yaml")
+    problem = Problem(study)
+    inputs = UncertainInputs(study)
+    x_nom = study.baseline().to_array()
+    x_opt = np.array([0.09, 0.03004, 0.014634, 0.0015, 73.0, 2.3e-7])  # the sroc optimum
+    U0 = montecarlo.sample(inputs.dim, 1000, 0)
+    E.outputs_under_inputs(problem, inputs, x_nom, U0)  # warm up (numba cache)
+    print(f"{inputs.dim} uncertain inputs: {', '.join(inputs.names)}")
+    for backend in ("sequential", "loky"):
+        t0 = time.perf_counter()
+        U = sobol_sample.sample(inputs.salib_problem(), 1 << 14, seed=1)
+        parts = map_chunks(
+            E.outputs_under_inputs,
+            [U],
+            extra=(problem, inputs, x_nom),
+            chunk=1 << 15,
+            backend_name=backend,
+            workers=2,
+        )
+        Y = E.concat(parts)
+        t_eval = time.perf_counter() - t0
+        sob.analyze(
+            inputs.salib_problem(), {k: Y[k] for k in E.SOBOL_OUTPUTS}, 1 << 14, bootstrap=100
+        )
+        t_sobol = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        Um = montecarlo.sample(inputs.dim, 100_000, 2)
+        Ym = {}
+        for label, x in (("nominal", x_nom), ("optimum", x_opt)):
+            Ym[label] = E.concat(
+                map_chunks(
+                    E.outputs_under_inputs,
+                    [Um],
+                    extra=(problem, inputs, x),
+                    chunk=1 << 15,
+                    backend_name=backend,
+                    workers=2,
+                )
+            )
+        rob.analyze(Ym)
+        t_mc = time.perf_counter() - t1
+        n_s, n_m = len(U), 2 * len(Um)
+        print(
+            f"{backend:10s}: Sobol N=2^14 {n_s} evaluations {t_eval:.2f} s "
+            f"({n_s / t_eval:.3g}/s), with indices {t_sobol:.2f} s; MC {n_m} paired "
+            f"evaluations {t_mc:.2f} s ({n_m / t_mc:.3g}/s); total {t_sobol + t_mc:.2f} s"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,221 @@
+"""Render the report pages of one run folder."""
+
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+from jinja2 import Environment, PackageLoader, select_autoescape
+
+from optimise.output import write_atomic
+
+from . import figures as F
+
+__all__ = ["write_reports", "main"]
+
+PAGES = ("index", "optimisation", "sensitivity", "robustness", "transient")
+
+
+def _load(path: Path):
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _fig_json(fig) -> str:
+    return fig.to_json().replace("</", "<\\/")
+
+
+def _trials(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    with path.open() as fh:
+        return [
+            {
+                "number": int(r["number"]),
+                "objective": float(r["objective"]),
+                "feasible": r["feasible"] == "1",
+                "F_z": float(r["F_z"]),
+                "T_y": float(r["T_y"]),
+            }
+            for r in csv.DictReader(fh)
+        ]
+
+
+def _problem_for(summary: dict):
+    from optimise.problem import Problem
+    from optimise.study import load_study
+
+    f = Path(summary["study"]["file"])
+    if not f.exists():
+        return None, f"study file {f} not found"
+    s = load_study(f)
+    if s.sha256 != summary["study"]["sha256"]:
+        return None, f"study file {f} changed since the run (sha256 differs)"
+    return Problem(s), None
+
+
+def _transient(problem, designs: dict[str, np.ndarray], summary: dict):
+    import model
+
+    t10 = [
+        summary["baseline"]["t10_s"]["T_y"],
+        summary["optimum"]["t10_s"]["T_y"],
+        summary["baseline"]["t10_s"]["F_z"],
+        summary["optimum"]["t10_s"]["F_z"],
+    ]
+    t_end = float(min(20.0, max(0.5, 1.2 * max(v for v in t10 if v is not None))))
+    t = np.linspace(0.0, t_end, 2001)
+    X = np.array(list(designs.values()))
+    h = model.time_response(
+        model.stiffness(X, extrapolate=True),
+        problem.mass,
+        problem.conditions,
+        t,
+        fidelity=problem.study.model.fidelity,
+        dofs=problem.study.model.dofs,
+        loss_factor=problem.loss,
+    )
+    figs = []
+    for sig, title, yt in (
+        ("F_z", "Axial force on the target, F_z (Eq. 4)", "F_z [N]"),
+        ("T_y", "Torque on the target, T_y (Eq. 4)", "T_y [N m]"),
+        ("F_ch0", "Load cell channel 0 (Eq. 20 inverted, b_LC = 138 mm)", "F_ch0 [N]"),
+        ("F_ch1", "Load cell channel 1 (Eq. 20 inverted, b_LC = 138 mm)", "F_ch1 [N]"),
+    ):
+        y = h.signal(sig)
+        figs.append(F.transient_figure(t, {d: y[i] for i, d in enumerate(designs)}, title, yt))
+    return figs
+
+
+def write_reports(out: str | Path, problem=None) -> Path:
+    """Render the five pages into ``out`` from its summary.json (and friends)."""
+    out = Path(out)
+    summary = _load(out / "summary.json")
+    if summary is None:
+        raise FileNotFoundError(f"{out / 'summary.json'} not found: run the study first")
+    sens = _load(out / "sensitivity.json")
+    rob = _load(out / "robustness.json")
+    hist = _load(out / "check_histogram.json") or {}
+    trials = _trials(out / "trials.csv")
+    env = Environment(
+        loader=PackageLoader("reports", "templates"), autoescape=select_autoescape(["html"])
+    )
+    env.filters["num"] = lambda v, d=4: (
+        "-" if v is None else (f"{v:.{d}g}" if isinstance(v, (int, float)) else str(v))
+    )
+    import model
+
+    meta = {
+        "study": summary["study"],
+        "seed": summary["seed"],
+        "version": summary["package_version"],
+        "run_time": summary["timings_s"]["total"],
+        "generated": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "pages": PAGES,
+    }
+    designs = {"baseline": summary["baseline"], "optimum": summary["optimum"]}
+    robust = summary.get("uq", {}).get("robust_optimum")
+    if robust:
+        designs["robust"] = robust["design"]
+    # ---- figures
+    figs: dict[str, list] = {p: [] for p in PAGES}
+    figs["optimisation"].append(F.convergence_figure(trials))
+    figs["optimisation"].append(
+        F.check_figure(hist, summary["optimum"]["objective"], summary["baseline"]["objective"])
+    )
+    if summary.get("pareto_front"):
+        figs["optimisation"].append(F.pareto_figure(summary["pareto_front"], trials))
+    sens_tables = []
+    if sens:
+        blocks = []
+        if sens.get("design_space"):
+            blocks.append(("design space (Table 1 ranges)", sens["design_space"]))
+        for label, d in sens["inputs"].items():
+            blocks.append((f"uncertain inputs at the {label}", d))
+        for label, d in blocks:
+            for out_name in ("F_z_hat", "T_y_hat", "f_1", "g_axial", "g_f_min"):
+                if out_name in d["indices"]:
+                    figs["sensitivity"].append(
+                        F.sobol_figure(
+                            d["indices"][out_name],
+                            d["names"],
+                            out_name,
+                            sens["units"][out_name],
+                            label,
+                        )
+                    )
+            c = d["convergence"]
+            sens_tables.append(
+                {
+                    "label": label,
+                    "N": c["N"],
+                    "N2": c["2N"],
+                    "max_change": c["max_change"],
+                    "output": c["output"],
+                    "tolerance": c["tolerance"],
+                    "converged": c["converged"],
+                    "constant": d["constant"],
+                }
+            )
+    if rob:
+        p95 = {d: v["outputs"] for d, v in rob["designs"].items()}
+        for o in ("F_z_hat", "T_y_hat", "objective"):
+            figs["robustness"].append(F.robustness_histogram(rob["samples"], o))
+            figs["robustness"].append(
+                F.robustness_cdf(rob["samples"], o, {d: p95[d][o]["p95"] for d in p95})
+            )
+    transient_note = None
+    if problem is None:
+        problem, transient_note = _problem_for(summary)
+    if problem is not None:
+        X = {d: np.array(list(v["design_si"].values())) for d, v in designs.items()}
+        figs["transient"].extend(_transient(problem, X, summary))
+    # ---- pages
+    constraint_rows = []
+    for name in summary["optimum"]["constraints"]:
+        constraint_rows.append(
+            {
+                "name": name,
+                **{d: v["constraints"][name] for d, v in designs.items()},
+                "active": name in summary["active_constraints"],
+            }
+        )
+    ctx = dict(
+        meta=meta,
+        s=summary,
+        designs=designs,
+        constraint_rows=constraint_rows,
+        units=summary["optimum"]["design_units"],
+        sens=sens,
+        sens_tables=sens_tables,
+        rob=rob,
+        transient_note=transient_note,
+        model_version=model.__version__,
+    )
+    for page in PAGES:
+        html = env.get_template(f"{page}.html").render(
+            page=page, figures=[_fig_json(f) for f in figs[page]], **ctx
+        )
+        write_atomic(out / f"{page}.html", html)
+    js = out / "plotly.min.js"
+    if not js.exists():
+        from plotly.offline import get_plotlyjs
+
+        write_atomic(js, get_plotlyjs())
+    return out / "index.html"
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1:
+        print("usage: python -m reports RESULTS_DIR", file=sys.stderr)
+        return 2
+    try:
+        print(write_reports(argv[0]))
+    except FileNotFoundError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0

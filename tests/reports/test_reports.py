@@ -1,0 +1,110 @@
+"""The full run with UQ and reports, on a reduced copy of studies/sroc.yaml, and
+the reports checked in a real headless browser (Debian's chromium)."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+PAGES = ("index", "optimisation", "sensitivity", "robustness", "transient")
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("sroc_uq")
+    d = yaml.safe_load((ROOT / "studies" / "sroc.yaml").read_text())
+    d["search"] |= {"trials": 48, "check_samples": 16384}
+    u = d["uncertainty"]
+    u["sensitivity"] |= {"base_samples": 512, "bootstrap": 50}
+    u["robustness"]["samples"] = 20000
+    u["robust"] |= {"samples": 64, "trials": 24, "check_samples": 64}
+    study = tmp / "sroc.yaml"
+    study.write_text(yaml.safe_dump(d))
+    out = tmp / "out"
+    p = subprocess.run(
+        [sys.executable, "-m", "optimise", "run", str(study), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=900,
+    )
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert "reports:" in p.stdout
+    return out
+
+
+def test_optimum_p95_below_nominal_p95(run_dir):
+    s = json.loads((run_dir / "summary.json").read_text())
+    p95 = s["uq"]["robustness"]["P95_objective"]
+    assert p95["optimum"] < p95["baseline"]
+    # the robust optimum is listed beside the deterministic one
+    assert "robust" in p95 and s["uq"]["robust_optimum"]["design"]["design_si"]
+    for load in ("P95_F_z_hat", "P95_T_y_hat"):
+        assert s["uq"]["robustness"][load]["optimum"] < s["uq"]["robustness"][load]["baseline"]
+
+
+def test_sensitivity_and_robustness_files(run_dir):
+    sens = json.loads((run_dir / "sensitivity.json").read_text())
+    assert sens["design_space"]["convergence"]["2N"] == 1024
+    assert set(sens["inputs"]) == {"baseline", "optimum"}
+    rob = json.loads((run_dir / "robustness.json").read_text())
+    assert rob["designs"]["baseline"]["samples"] == 20000
+    assert "optimum - baseline" in rob["paired"]
+
+
+def test_reports_render_offline_in_chromium(run_dir):
+    if not Path(CHROMIUM).exists():
+        pytest.fail("Debian's chromium is required (.ci/run installs it)")
+    import re
+
+    from playwright.sync_api import sync_playwright
+
+    for page in PAGES:  # every script and stylesheet is local
+        html = (run_dir / f"{page}.html").read_text()
+        srcs = re.findall(r"<(?:script|link)[^>]*(?:src|href)=\"([^\"]+)\"", html)
+        assert srcs == ["plotly.min.js"], (page, srcs)
+    assert (run_dir / "plotly.min.js").stat().st_size > 1_000_000
+    with sync_playwright() as p:
+        browser = p.chromium.launch(
+            executable_path=CHROMIUM,
+            args=[
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--no-first-run",
+            ],
+        )
+        pg = browser.new_page(viewport={"width": 1280, "height": 900})
+        errors, remote = [], []
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        pg.on("request", lambda r: remote.append(r.url) if not r.url.startswith("file:") else None)
+        counts = {}
+        for page in PAGES:
+            pg.goto((run_dir / f"{page}.html").as_uri())
+            pg.wait_for_load_state("load")
+            n = pg.evaluate("document.querySelectorAll('.plot').length")
+            drawn = pg.evaluate(
+                "Array.from(document.querySelectorAll('.plot'))"
+                ".filter(e => e.querySelector('svg.main-svg')).length"
+            )
+            counts[page] = (n, drawn)
+            pg.screenshot(path=str(run_dir / f"screenshot-{page}.png"), full_page=True)
+        browser.close()
+    assert not errors, errors
+    assert not remote, remote
+    for page, (n, drawn) in counts.items():
+        assert n == drawn, (page, n, drawn)
+    assert counts["optimisation"][0] >= 2 and counts["sensitivity"][0] >= 6
+    assert counts["robustness"][0] == 6 and counts["transient"][0] == 4
+    # axes carry quantity and unit
+    html = (run_dir / "transient.html").read_text()
+    assert "time after latch [s]" in html and "F_z [N]" in html
