@@ -17,7 +17,7 @@ import optuna
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-FAST = ["--trials", "48", "--check-samples", "32768", "--quiet"]
+FAST = ["--trials", "48", "--check-samples", "32768", "--quiet", "--no-uq", "--no-reports"]
 
 
 def run(study, out, *extra):
@@ -92,8 +92,8 @@ def test_summary_units_and_fields(summary):
 
 
 def test_same_seed_same_optimum(tmp_path):
-    a = run("sroc.yaml", tmp_path / "a", "--trials", "32", "--check-samples", "4096", "--quiet")
-    b = run("sroc.yaml", tmp_path / "b", "--trials", "32", "--check-samples", "4096", "--quiet")
+    a = run("sroc.yaml", tmp_path / "a", "--trials", "32", "--check-samples", "4096", "--quiet", "--no-uq")
+    b = run("sroc.yaml", tmp_path / "b", "--trials", "32", "--check-samples", "4096", "--quiet", "--no-uq")
     assert a["optimum"]["design_si"] == b["optimum"]["design_si"]
     assert a["optimum"]["objective"] == b["optimum"]["objective"]
 
@@ -136,7 +136,7 @@ def test_resume_after_kill(tmp_path):
     before = {t.number: t.params for t in _complete(db)}
     assert 24 <= len(before) < 160, "the run must be killed mid-study"
     assert not (out / "summary.json").exists()
-    s = run("sroc.yaml", out, "--trials", "160", "--check-samples", "0", "--quiet")
+    s = run("sroc.yaml", out, "--trials", "160", "--check-samples", "0", "--quiet", "--no-uq")
     after = {t.number: t.params for t in _complete(db)}
     assert len(after) == 160 == s["search"]["trials"]
     assert all(after[n] == p for n, p in before.items())  # no finished trial lost or redone
