@@ -24,9 +24,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-__all__ = ["integrate", "Q_REF", "V_EPS"]
+__all__ = ["integrate", "integrate_many", "Q_REF", "V_EPS"]
 
 #: Reference amplitudes of the cubic stiffness terms (z [m], theta [rad]).
 Q_REF = np.array([1e-3, 1e-3, np.deg2rad(1.0)])
@@ -101,3 +101,22 @@ def integrate(M, k, c, beta, fc, f, q0, v0, t, substeps):
         loads[i, 0], loads[i, 1], loads[i, 2] = r[3], r[4], r[5]
         defl[i, 0], defl[i, 1], defl[i, 2] = x0, x1, x2
     return loads, defl
+
+
+@njit(parallel=True, cache=True)
+def integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, substeps):
+    """:func:`integrate` for J cases at once (compiled, in parallel).
+
+    All inputs have a leading case axis (J, ...); ``t`` is (J, Tmax) and
+    ``lens`` (J,) the number of valid samples of each case. Returns the
+    joint loads (J, Tmax, 3); samples past ``lens`` are zero.
+    """
+    J = M.shape[0]
+    Tm = t.shape[1]
+    out = np.zeros((J, Tm, 3))
+    for j in prange(J):
+        n = lens[j]
+        loads, _ = integrate(M[j], k[j], c[j], beta[j], fc[j], f[j], q0[j], v0[j], t[j, :n],
+                             substeps)
+        out[j, :n] = loads
+    return out
