@@ -5,6 +5,8 @@ Subcommands
 run STUDY        optimise a study, run its UQ steps, write summary.json and reports
 sensitivity STUDY  Sobol indices only (design space; inputs at the baseline)
 robustness STUDY   Monte-Carlo robustness of the baseline only
+calibrate DIR    compare the model with a measured campaign, find and add missing effects
+bench DIR        write a campaign from the virtual test bench (for trying calibrate)
 validate STUDY   check a study file and print its resolved values
 evaluate STUDY   objective, constraints and loads of one design
 
@@ -46,6 +48,16 @@ def _parser() -> argparse.ArgumentParser:
         q.add_argument("--out", help="output folder (default results/<study name>/)")
         q.add_argument("--backend", choices=["loky", "sequential", "dask", "ray"])
         q.add_argument("--design", default="nominal", help="as for evaluate")
+    c = sub.add_parser("calibrate", help="calibrate the model on a test campaign")
+    c.add_argument("campaign", help="campaign folder (campaign.yaml and run files)")
+    c.add_argument("--out", help="output folder (default results/<campaign name>/)")
+    b = sub.add_parser("bench", help="write a virtual-bench campaign")
+    b.add_argument("folder")
+    b.add_argument("--effects", default="", help="comma list of effects to switch on (undeclared)")
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--runs", type=int, default=6)
+    b.add_argument("--masses", default="", help="comma list of chaser masses [kg] per run")
+    b.add_argument("--noise", type=float, default=0.004, help="load-cell noise per channel [N]")
     v = sub.add_parser("validate", help="check a study file")
     v.add_argument("study")
     e = sub.add_parser("evaluate", help="evaluate one design of a study")
@@ -88,6 +100,32 @@ def main(argv: list[str] | None = None) -> int:
     try:
         from .study import load_study
 
+        if args.cmd == "calibrate":
+            from .calibrate import run_calibration
+
+            run_calibration(args.campaign, args.out, _print)
+            return 0
+        if args.cmd == "bench":
+            from .calibrate.bench import LIBRARY, OUTSIDE, generate
+
+            effects = [e for e in args.effects.split(",") if e]
+            bad = [e for e in effects if e not in LIBRARY + OUTSIDE]
+            if bad:
+                raise InputFileError("--effects", bad[0], ..., f"one of {LIBRARY + OUTSIDE}")
+            masses = [float(m) for m in args.masses.split(",") if m] or None
+            generate(
+                args.folder,
+                effects,
+                n_runs=args.runs,
+                masses=masses,
+                noise=args.noise,
+                seed=args.seed,
+            )
+            print(
+                f"campaign written to {args.folder} (effects on, undeclared: "
+                f"{', '.join(effects) or 'none'})"
+            )
+            return 0
         if args.cmd == "validate":
             s = load_study(args.study)
             print(json.dumps(s.model_dump(mode="json", by_alias=True), indent=2))

@@ -115,6 +115,10 @@ class Problem:
         self.mass = study.chaser.mass_properties()
         self.conditions = study.docking.conditions()
         self.loss = study.model.loss_factor.build()
+        self.fidelity = study.model.fidelity
+        self.calibration = None
+        if study.model.calibration is not None:
+            self._apply_calibration()
         self.lo, self.hi = study.bounds()
         base = self._simulate(study.baseline().to_array()[None, :], extrapolate=True)
         self.ref = np.array([base.normalised_peak("F_z")[0], base.normalised_peak("T_y")[0]])
@@ -122,6 +126,30 @@ class Problem:
             raise ValueError(
                 f"{study.source}: docking: the baseline design has zero normalised loads "
                 f"({self.ref}); the docking conditions must give a non-zero contact velocity"
+            )
+
+    def _apply_calibration(self) -> None:
+        """Use a calibration: k and c factors and the effects the linear model can represent."""
+        from .calibrate.apply import load_calibration
+
+        cal = load_calibration(self.study.model.calibration, self.study.source)
+        self.calibration = cal
+        eff = cal.effects
+        if "frequency_dependent_loss" in eff:
+            self.loss = model.LossFactor(
+                frequency_dependent=True,
+                eta_1=self.loss.eta,
+                eta_2=eff["frequency_dependent_loss"]["eta_10"],
+            )
+        if "cm_offset_coupling" in eff and eff["cm_offset_coupling"]["kappa"] >= 0.5:
+            self.fidelity = "rigid-body"
+        if "bias_load" in eff:
+            c = self.conditions
+            self.conditions = model.Conditions(
+                velocity=c.velocity,
+                displacement=c.displacement,
+                force=np.asarray(c.force) + [0.0, 0.0, eff["bias_load"]["F_z"]],
+                torque=np.asarray(c.torque) + [0.0, eff["bias_load"]["T_y"], 0.0],
             )
 
     def _simulate(
@@ -137,11 +165,16 @@ class Problem:
         if o.loss_factor is not None:  # Eq. 8 with a per-sample constant eta
             m6 = np.atleast_2d(mass.modal_masses())
             c = np.asarray(o.loss_factor, float)[:, None] * np.sqrt(k.as_array() * m6)
+        if self.calibration is not None:
+            k = model.Stiffness.from_array(k.as_array() * self.calibration.k_factor, k.extrapolated)
+            if c is None:
+                c = model.damping(k.as_array(), np.atleast_2d(mass.modal_masses()), self.loss)
+            c = c * self.calibration.c_factor
         return model.simulate(
             k,
             mass,
             self.conditions if o.conditions is None else o.conditions,
-            fidelity=self.study.model.fidelity,
+            fidelity=self.fidelity,
             dofs=self.study.model.dofs,
             loss_factor=self.loss,
             damping_coefficients=c,

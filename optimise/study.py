@@ -139,6 +139,7 @@ class ModelCfg(_Strict):
     dofs: Literal["planar", "6dof"] = "planar"
     loss_factor: LossFactorCfg = LossFactorCfg()
     extrapolate: bool = False
+    calibration: str | None = None  # calibration.json from python -m optimise calibrate
 
 
 def _design_value(name: str):
@@ -550,6 +551,10 @@ def _range_checks(study: Study, file: str) -> None:
                 ...,
                 "give either inertia_scale or per-axis inertia_x/y/z, not both",
             )
+    if study.model.calibration is not None:
+        from .calibrate.apply import load_calibration
+
+        load_calibration(study.model.calibration, file)
     if study.objective.mode == "pareto" and study.search.sampler != "nsga2":
         raise StudyError(
             file,

@@ -31,8 +31,14 @@ from .forward import integrate
 
 __all__ = ["LIBRARY", "OUTSIDE", "DEFAULT_SIZES", "generate"]
 
-LIBRARY = ("frequency_dependent_loss", "cm_offset_coupling", "bias_load", "cubic_stiffness",
-           "coulomb_friction", "channel_gain_mismatch")
+LIBRARY = (
+    "frequency_dependent_loss",
+    "cm_offset_coupling",
+    "bias_load",
+    "cubic_stiffness",
+    "coulomb_friction",
+    "channel_gain_mismatch",
+)
 OUTSIDE = ("support_resonance",)
 
 #: Default size of each effect in the bench truth.
@@ -103,8 +109,11 @@ def generate(
         Mc[0, 2] = Mc[2, 0] = kappa * M[0, 2]
         mj = np.diagonal(M)
         f_n = np.sqrt(k / mj) / (2 * np.pi)
-        e = _eta_law(eta, eff["frequency_dependent_loss"]["eta_10"], f_n) \
-            if "frequency_dependent_loss" in eff else np.full(3, eta)
+        e = (
+            _eta_law(eta, eff["frequency_dependent_loss"]["eta_10"], f_n)
+            if "frequency_dependent_loss" in eff
+            else np.full(3, eta)
+        )
         c = e * np.sqrt(k * mj)
         beta = np.zeros(3)
         if "cubic_stiffness" in eff:
@@ -119,9 +128,13 @@ def generate(
             fb[1] = eff["bias_load"]["F_z"]
             fb[2] = eff["bias_load"]["T_y"]
         # latch conditions around Eq. 18, random sign of the lateral components
-        v0 = np.array([rng.uniform(2, 7) * 1e-3 * rng.choice([-1, 1]),
-                       rng.uniform(8, 16) * 1e-3,
-                       np.deg2rad(rng.uniform(8, 25)) * rng.choice([-1, 1])])
+        v0 = np.array(
+            [
+                rng.uniform(2, 7) * 1e-3 * rng.choice([-1, 1]),
+                rng.uniform(8, 16) * 1e-3,
+                np.deg2rad(rng.uniform(8, 25)) * rng.choice([-1, 1]),
+            ]
+        )
         q0 = np.array([rng.normal(0, 0.2e-3), rng.normal(0, 0.1e-3), rng.normal(0, 2e-3)])
         n_pre = int(round(latch_time * load_rate))
         n_post = int(round(duration * load_rate))
@@ -151,19 +164,35 @@ def generate(
                 pth = -(latch_time - tj) * v0[2]
             else:
                 px, pz, pth = defl[j - n_pre]
-            pose[j] = (px + rng.normal(0, 2e-4), pz + rng.normal(0, 2e-4),
-                       pth + rng.normal(0, np.deg2rad(0.1)))
+            pose[j] = (
+                px + rng.normal(0, 2e-4),
+                pz + rng.normal(0, 2e-4),
+                pth + rng.normal(0, np.deg2rad(0.1)),
+            )
         fname = f"run{i + 1:02d}.csv"
         records[fname] = np.column_stack([t_all, c0, c1, pose])
         run = {"id": f"run{i + 1:02d}", "file": fname, "latch_time": latch_time}
         if m != 2.3:
             run["chaser"] = {"mass": m, "inertia_cm": mom.tolist(), "cm_offset": [0, 0, d_cm]}
         if not np.allclose(x, proto):
-            run["joint"] = {"d_e": x[0] * 1e3, "d_i": x[1] * 1e3, "b": x[2] * 1e3,
-                            "t": x[3] * 1e3, "H": float(x[4]), "eps_r": x[5] * 100}
+            run["joint"] = {
+                "d_e": x[0] * 1e3,
+                "d_i": x[1] * 1e3,
+                "b": x[2] * 1e3,
+                "t": x[3] * 1e3,
+                "H": float(x[4]),
+                "eps_r": x[5] * 100,
+            }
         runs.append(run)
-        truth_runs.append({"k": k.tolist(), "c": c.tolist(), "f_n": f_n.tolist(),
-                           "q0": q0.tolist(), "v0": v0.tolist()})
+        truth_runs.append(
+            {
+                "k": k.tolist(),
+                "c": c.tolist(),
+                "f_n": f_n.tolist(),
+                "q0": q0.tolist(),
+                "v0": v0.tolist(),
+            }
+        )
     meta = {
         "name": name or f"bench-{seed}",
         "joint": {"d_e": 80.0, "d_i": 40.0, "b": 20.5, "t": 1.5, "H": 73.0, "eps_r": 0.25},
@@ -173,5 +202,10 @@ def generate(
         "runs": runs,
     }
     write_campaign(folder, meta, records)
-    return {"effects": eff, "noise": noise, "seed": seed, "k_error": list(k_error),
-            "runs": truth_runs}
+    return {
+        "effects": eff,
+        "noise": noise,
+        "seed": seed,
+        "k_error": list(k_error),
+        "runs": truth_runs,
+    }

@@ -104,10 +104,12 @@ def _design(d, file, key):
     missing = [p for p in PARAMETERS if p not in d]
     if missing:
         raise _err(file, f"{key}.{missing[0]}", ..., "required")
-    x = np.array([
-        _qty(d[p], _PINT[DESIGN_UNITS[p]], _SI[DESIGN_UNITS[p]], file, f"{key}.{p}")
-        for p in PARAMETERS
-    ])
+    x = np.array(
+        [
+            _qty(d[p], _PINT[DESIGN_UNITS[p]], _SI[DESIGN_UNITS[p]], file, f"{key}.{p}")
+            for p in PARAMETERS
+        ]
+    )
     try:
         model.JointDesign.from_array(x, extrapolate=True)
     except model.DesignValueError as e:
@@ -149,8 +151,12 @@ def _read_csv(path: Path, campaign_file: Path, key: str):
         header = [h.strip() for h in header]
         missing = [h for h in HEADER if h not in header]
         if missing:
-            raise _err(path, "header", ",".join(header),
-                       f"missing column(s) {missing}; expected {','.join(HEADER)}")
+            raise _err(
+                path,
+                "header",
+                ",".join(header),
+                f"missing column(s) {missing}; expected {','.join(HEADER)}",
+            )
         cols = [header.index(h) for h in HEADER]
         rows = []
         for i, row in enumerate(reader, start=2):
@@ -159,11 +165,22 @@ def _read_csv(path: Path, campaign_file: Path, key: str):
             try:
                 rows.append([float(row[c]) for c in cols])
             except (ValueError, IndexError):
-                bad = next((HEADER[j] for j, c in enumerate(cols)
-                            if c >= len(row) or not _is_float(row[c])), "?")
-                raise _err(path, f"row {i}, column {bad}", row[cols[HEADER.index(bad)]]
-                           if bad != "?" and cols[HEADER.index(bad)] < len(row) else ...,
-                           "a number (NaN allowed only in the pose columns)") from None
+                bad = next(
+                    (
+                        HEADER[j]
+                        for j, c in enumerate(cols)
+                        if c >= len(row) or not _is_float(row[c])
+                    ),
+                    "?",
+                )
+                raise _err(
+                    path,
+                    f"row {i}, column {bad}",
+                    row[cols[HEADER.index(bad)]]
+                    if bad != "?" and cols[HEADER.index(bad)] < len(row)
+                    else ...,
+                    "a number (NaN allowed only in the pose columns)",
+                ) from None
     a = np.array(rows, float).reshape(-1, 6)
     if len(a) < 10:
         raise _err(path, "rows", len(a), "at least 10 samples")
@@ -171,13 +188,21 @@ def _read_csv(path: Path, campaign_file: Path, key: str):
         bad = ~np.isfinite(a[:, j])
         if bad.any():
             i = int(np.argmax(bad))
-            raise _err(path, f"row {i + 2}, column {name}", a[i, j],
-                       "a finite number (time and load channels may not be NaN or inf)")
+            raise _err(
+                path,
+                f"row {i + 2}, column {name}",
+                a[i, j],
+                "a finite number (time and load channels may not be NaN or inf)",
+            )
     dt = np.diff(a[:, 0])
     if np.any(dt <= 0):
         i = int(np.argmax(dt <= 0))
-        raise _err(path, f"row {i + 3}, column t_s", a[i + 1, 0],
-                   f"time must increase strictly (previous row has {a[i, 0]})")
+        raise _err(
+            path,
+            f"row {i + 3}, column t_s",
+            a[i + 1, 0],
+            f"time must increase strictly (previous row has {a[i, 0]})",
+        )
     for j, name in enumerate(HEADER[3:], start=3):
         bad = np.isinf(a[:, j])
         if bad.any():
@@ -223,8 +248,14 @@ def load_campaign(folder: str | Path) -> Campaign:
             raise _err(f, f"sensors.{k}", d["sensors"][k], "must be > 0")
     if not isinstance(d["runs"], list) or not d["runs"]:
         raise _err(f, "runs", d["runs"], "a non-empty list of runs")
-    camp = Campaign(str(d["name"]), folder, float(eta), sens["load_cell_spacing"],
-                    sens["load_rate"], sens["camera_rate"])
+    camp = Campaign(
+        str(d["name"]),
+        folder,
+        float(eta),
+        sens["load_cell_spacing"],
+        sens["load_rate"],
+        sens["camera_rate"],
+    )
     seen = set()
     for i, r in enumerate(d["runs"]):
         key = f"runs[{i}]"
@@ -236,19 +267,45 @@ def load_campaign(folder: str | Path) -> Campaign:
         if rid in seen:
             raise _err(f, f"{key}.id", rid, "run ids must be unique")
         seen.add(rid)
-        x = joint if "joint" not in r else _design(
-            {**dict(zip(PARAMETERS, _display(joint), strict=True)), **r["joint"]}, f,
-            f"{key}.joint")
-        ch = chaser if "chaser" not in r else _chaser(
-            {**_chaser_display(chaser), **r["chaser"]}, f, f"{key}.chaser")
+        x = (
+            joint
+            if "joint" not in r
+            else _design(
+                {**dict(zip(PARAMETERS, _display(joint), strict=True)), **r["joint"]},
+                f,
+                f"{key}.joint",
+            )
+        )
+        ch = (
+            chaser
+            if "chaser" not in r
+            else _chaser({**_chaser_display(chaser), **r["chaser"]}, f, f"{key}.chaser")
+        )
         a = _read_csv(folder / str(r["file"]), f, f"{key}.file")
         lt = _qty(r["latch_time"], "s", "s", f, f"{key}.latch_time")
         if not a[0, 0] <= lt < a[-1, 0] - 10.0 / sens["load_rate"]:
-            raise _err(f, f"{key}.latch_time", r["latch_time"],
-                       f"must lie inside the record of {r['file']} "
-                       f"[{a[0, 0]:g}, {a[-1, 0]:g}] s, with data after it")
-        camp.runs.append(Run(rid, str(r["file"]), lt, x, ch["mass"], ch["inertia_cm"],
-                             ch["cm_offset"], a[:, 0], a[:, 1], a[:, 2], a[:, 3:]))
+            raise _err(
+                f,
+                f"{key}.latch_time",
+                r["latch_time"],
+                f"must lie inside the record of {r['file']} "
+                f"[{a[0, 0]:g}, {a[-1, 0]:g}] s, with data after it",
+            )
+        camp.runs.append(
+            Run(
+                rid,
+                str(r["file"]),
+                lt,
+                x,
+                ch["mass"],
+                ch["inertia_cm"],
+                ch["cm_offset"],
+                a[:, 0],
+                a[:, 1],
+                a[:, 2],
+                a[:, 3:],
+            )
+        )
     return camp
 
 
@@ -258,8 +315,11 @@ def _display(x):
 
 
 def _chaser_display(ch):
-    return {"mass": ch["mass"], "inertia_cm": list(map(float, ch["inertia_cm"])),
-            "cm_offset": list(map(float, ch["cm_offset"]))}
+    return {
+        "mass": ch["mass"],
+        "inertia_cm": list(map(float, ch["inertia_cm"])),
+        "cm_offset": list(map(float, ch["cm_offset"])),
+    }
 
 
 def write_campaign(folder: str | Path, meta: dict, records: dict[str, np.ndarray]) -> Path:
@@ -271,5 +331,6 @@ def write_campaign(folder: str | Path, meta: dict, records: dict[str, np.ndarray
         for row in a:
             lines.append(",".join("nan" if not math.isfinite(v) else f"{v:.9g}" for v in row))
         write_atomic(folder / name, "\n".join(lines) + "\n")
-    return write_atomic(folder / "campaign.yaml", yaml.safe_dump(copy.deepcopy(meta),
-                                                                 sort_keys=False))
+    return write_atomic(
+        folder / "campaign.yaml", yaml.safe_dump(copy.deepcopy(meta), sort_keys=False)
+    )

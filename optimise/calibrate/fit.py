@@ -47,9 +47,17 @@ EFFECTS: dict[str, list[tuple[str, str, float | None]]] = {
     "channel_gain_mismatch": [("g", "-", 0.0)],
 }
 NONLINEAR = {"cubic_stiffness", "coulomb_friction"}
-_BOUNDS = {"eta_10": (0.0, 1.5), "kappa": (-1.0, 2.0), "F_z": (-1.0, 1.0), "T_y": (-0.1, 0.1),
-           "beta_z": (-3.0, 3.0), "beta_theta": (-3.0, 3.0), "F_c": (-0.5, 0.5),
-           "T_c": (-0.05, 0.05), "g": (-0.3, 0.3)}
+_BOUNDS = {
+    "eta_10": (0.0, 1.5),
+    "kappa": (-1.0, 2.0),
+    "F_z": (-1.0, 1.0),
+    "T_y": (-0.1, 0.1),
+    "beta_z": (-3.0, 3.0),
+    "beta_theta": (-3.0, 3.0),
+    "F_c": (-0.5, 0.5),
+    "T_c": (-0.05, 0.05),
+    "g": (-0.3, 0.3),
+}
 _SCALES = ("s_kz", "s_cz", "s_kt", "s_ct")
 _Z = 1.959963984540054  # 95 % two-sided
 
@@ -96,7 +104,7 @@ class Fit:
 class Calibrator:
     """Fits hypotheses to one campaign."""
 
-    def __init__(self, camp: Campaign, substeps: int = 2):
+    def __init__(self, camp: Campaign, substeps: int = 1):
         self.camp = camp
         self.b = camp.b_lc
         self.substeps = substeps
@@ -121,10 +129,23 @@ class Calibrator:
         sc = np.hypot(*self.sigma_ch)
         self.sigma = (sc, 0.5 * self.b * sc)  # noise of F_z and T_y
         self.n = sum(2 * len(r.t) for r in self.runs)
+        self.nuisance: list[np.ndarray] | None = None  # per run, orthonormal (2T, q) columns
         self._lens = np.array([len(r.t) for r in self.runs], np.int64)
         self._tpad = np.zeros((len(self.runs), int(self._lens.max())))
         for i, r in enumerate(self.runs):
             self._tpad[i, : len(r.t)] = r.t
+        # exact linear solutions on a common uniform grid (the records' own rate)
+        self._tgrid = np.arange(int(self._lens.max())) / camp.load_rate
+        for r in self.runs:
+            if not np.allclose(r.t, self._tgrid[: len(r.t)], atol=1e-9 + 1e-6 / camp.load_rate):
+                from ..errors import InputFileError
+
+                raise InputFileError(
+                    str(camp.folder / "campaign.yaml"),
+                    "sensors.load_rate",
+                    camp.load_rate,
+                    "the post-latch samples of every run must be uniformly spaced at this rate",
+                )
 
     # ---------------------------------------------------------------- model
     def _physics(self, rd: _RunData, p: dict):
@@ -132,8 +153,9 @@ class Calibrator:
         eta = np.full(3, self.camp.loss_factor)
         if "eta_10" in p:
             f = np.sqrt(k / rd.mj) / (2 * np.pi)
-            eta = np.maximum(self.camp.loss_factor + (p["eta_10"] - self.camp.loss_factor)
-                             * np.log10(f), 0.0)
+            eta = np.maximum(
+                self.camp.loss_factor + (p["eta_10"] - self.camp.loss_factor) * np.log10(f), 0.0
+            )
         c = eta * np.sqrt(k * rd.mj) * np.array([1.0, p.get("s_cz", 1.0), p.get("s_ct", 1.0)])
         M = np.diag(rd.mj).astype(float)
         kap = p.get("kappa", 0.0)
@@ -152,8 +174,9 @@ class Calibrator:
 
     def _simulate(self, rd, p, q0, v0, f=(0.0, 0.0)):
         M, k, c, beta, fc = self._physics(rd, p)
-        loads, _ = integrate(M, k, c, beta, fc, np.array([0.0, f[0], f[1]]), q0, v0, rd.t,
-                             self.substeps)
+        loads, _ = integrate(
+            M, k, c, beta, fc, np.array([0.0, f[0], f[1]]), q0, v0, rd.t, self.substeps
+        )
         return self._measured(loads[:, 1], loads[:, 2], p)
 
     # ---------------------------------------------------------------- fitting
@@ -179,8 +202,7 @@ class Calibrator:
                     (q0s if j % 2 == 0 else v0s)[a, dof[j]] = self._IC_UNITS[j]
                 else:
                     fs[a, 1 + (j - nb)] = 1.0 if j == nb else 0.01
-        loads = integrate_many(Ms, ks, cs, bs, fcs, fs, q0s, v0s, self._tpad[np.repeat(
-            np.arange(R), ncase)], np.repeat(self._lens, ncase), self.substeps)
+        loads = self._exact_loads(Ms, ks, cs, fs, q0s, v0s, "cm_offset_coupling" in effects)
         sF, sT = self.sigma
         ncols = nb * R + (2 if bias else 0)
         G = np.zeros((ncols, ncols))
@@ -188,12 +210,11 @@ class Calibrator:
         blocks = []
         for i, rd in enumerate(self.runs):
             T = len(rd.t)
-            L = loads[i * ncase:(i + 1) * ncase, :T]
+            L = loads[i * ncase : (i + 1) * ncase, :T]
             Fz, Ty = self._measured(L[:, :, 1].T, L[:, :, 2].T, p)  # (T, ncase)
-            A = np.vstack([Fz / sF, Ty / sT])
-            y = np.r_[rd.Fz / sF, rd.Ty / sT]
-            cols = list(range(i * nb, (i + 1) * nb)) + (
-                [ncols - 2, ncols - 1] if bias else [])
+            A = self._proj(np.vstack([Fz / sF, Ty / sT]), i)
+            y = self._proj(np.r_[rd.Fz / sF, rd.Ty / sT], i)
+            cols = list(range(i * nb, (i + 1) * nb)) + ([ncols - 2, ncols - 1] if bias else [])
             G[np.ix_(cols, cols)] += A.T @ A
             h[cols] += A.T @ y
             blocks.append((A, y, cols))
@@ -204,13 +225,48 @@ class Calibrator:
         self._last_blocks = (blocks, ncols)
         return r, coef, None, nb, bias
 
+    def _exact_loads(self, Ms, ks, cs, fs, q0s, v0s, coupled):
+        """Joint loads (J, Tmax, 3) of linear cases from the exact solution of
+        :func:`model.time_response` (closed form / modal, no time stepping).
+
+        The mass matrix Ms (3x3 over x, z, theta) is realised as a rigid body:
+        the coupling term M_x,theta = m d_eff with the CM at d_eff on the axis
+        and the inertia about the CM chosen so that M_theta,theta is kept.
+        """
+        J = len(Ms)
+        m = Ms[:, 0, 0]
+        d_eff = Ms[:, 0, 2] / m  # M[x, theta] = m * cm_z for a CM on the z axis
+        I_y = Ms[:, 2, 2] - m * d_eff**2
+        mom = np.stack([I_y, I_y, 0.5 * I_y], axis=1)  # x/z moments do not enter the planar model
+        mp = model.MassProperties.from_principal(
+            m, mom, np.stack([np.zeros(J), np.zeros(J), d_eff], axis=1)
+        )
+        k6 = np.stack([ks[:, 0], ks[:, 0], ks[:, 1], ks[:, 2], ks[:, 2], ks[:, 2]], axis=1)
+        c6 = np.stack([cs[:, 0], cs[:, 0], cs[:, 1], cs[:, 2], cs[:, 2], cs[:, 2]], axis=1)
+        z = np.zeros(J)
+        cond = model.Conditions(
+            velocity=np.stack([v0s[:, 0], z, v0s[:, 1], z, v0s[:, 2], z], axis=1),
+            displacement=np.stack([q0s[:, 0], z, q0s[:, 1], z, q0s[:, 2], z], axis=1),
+            force=np.stack([fs[:, 0], z, fs[:, 1]], axis=1),
+            torque=np.stack([z, fs[:, 2], z], axis=1),
+        )
+        h = model.time_response(
+            model.Stiffness.from_array(k6),
+            mp,
+            cond,
+            self._tgrid,
+            fidelity="rigid-body" if coupled else "paper",
+            damping_coefficients=c6,
+        )
+        return np.swapaxes(h.load, 1, 2)  # (J, T, 3) over x, z, theta
+
     def _dense_A(self):
         blocks, ncols = self._last_blocks
         rows = sum(len(y) for _, y, _ in blocks)
         A = np.zeros((rows, ncols))
         row = 0
         for Ab, y, cols in blocks:
-            A[row:row + len(y), cols] = Ab
+            A[row : row + len(y), cols] = Ab
             row += len(y)
         return A
 
@@ -246,12 +302,21 @@ class Calibrator:
         hi = np.array([_BOUNDS.get(n, (0.3, 3.0))[1] for n in names])
         x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
         if linear:
+
             def fun(x):
                 return self._linear_solve(dict(zip(names, x, strict=True)), hyp.effects)[0]
 
             if names:
-                res = least_squares(fun, x0, bounds=(lo, hi), x_scale="jac", diff_step=1e-5,
-                                    xtol=1e-9, ftol=1e-9, max_nfev=100)
+                res = least_squares(
+                    fun,
+                    x0,
+                    bounds=(lo, hi),
+                    x_scale="jac",
+                    diff_step=1e-5,
+                    xtol=1e-8,
+                    ftol=1e-8,
+                    max_nfev=30,
+                )
                 x, J = res.x, res.jac
             else:
                 x, J = x0, np.zeros((self.n, 0))
@@ -261,7 +326,8 @@ class Calibrator:
             all_names = names + (["F_z", "T_y"] if bias else [])
             full_J = np.hstack([J, A[:, -2:] if bias else np.zeros((len(r), 0))])
             ics = coef[: nb * len(self.runs)].reshape(len(self.runs), nb) * np.array(
-                self._IC_UNITS[:nb])
+                self._IC_UNITS[:nb]
+            )
             vals = np.r_[x, coef[-2:] * np.array([1.0, 0.01])] if bias else x
             n_ic = nb * len(self.runs)
             # covariance of the outer parameters with the initial conditions profiled out
@@ -278,14 +344,21 @@ class Calibrator:
             n_params = len(all_names) + n_ic
         else:
             # nonlinear effects: initial conditions become outer parameters
-            base = self.fit(Hypothesis(tuple(e for e in hyp.effects if e not in NONLINEAR),
-                                       hyp.update), start)
+            base = self.fit(
+                Hypothesis(tuple(e for e in hyp.effects if e not in NONLINEAR), hyp.update), start
+            )
             ic0 = base.ics
             nb = ic0.shape[1]
             n_runs = len(self.runs)
             bias = "bias_load" in hyp.effects
-            x0 = np.array([base.values[base.names.index(n)] if n in base.names
-                           else (start or {}).get(n, self._start(n)) for n in names])
+            x0 = np.array(
+                [
+                    base.values[base.names.index(n)]
+                    if n in base.names
+                    else (start or {}).get(n, self._start(n))
+                    for n in names
+                ]
+            )
             x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
             units = np.tile(np.array(self._IC_UNITS[:nb]), n_runs)
             xf = np.r_[x0, ic0.ravel() / units]
@@ -304,10 +377,19 @@ class Calibrator:
             S[:, :ng] = True
             row = 0
             for i, sz in enumerate(sizes):
-                S[row:row + sz, ng + i * nb: ng + (i + 1) * nb] = True
+                S[row : row + sz, ng + i * nb : ng + (i + 1) * nb] = True
                 row += sz
-            res = least_squares(fun, xf, bounds=(lof, hif), jac_sparsity=S, x_scale="jac",
-                                diff_step=1e-5, xtol=1e-10, ftol=1e-10, max_nfev=100)
+            res = least_squares(
+                fun,
+                xf,
+                bounds=(lof, hif),
+                jac_sparsity=S,
+                x_scale="jac",
+                diff_step=1e-5,
+                xtol=1e-8,
+                ftol=1e-8,
+                max_nfev=25,
+            )
             r = res.fun
             J = res.jac.toarray() if hasattr(res.jac, "toarray") else res.jac
             se_all = self._se(J, r)
@@ -322,23 +404,86 @@ class Calibrator:
         sF, sT = self.sigma
         for rd in self.runs:
             T = len(rd.t)
-            rF, rT = r[row:row + T] * sF, r[row + T:row + 2 * T] * sT
+            rF, rT = r[row : row + T] * sF, r[row + T : row + 2 * T] * sT
             resid.append((rF, rT))
             pred.append((rd.Fz - rF, rd.Ty - rT))
             row += 2 * T
-        return Fit(hyp, all_names, np.asarray(vals, float), np.asarray(se, float),
-                   float(r @ r), self.n, n_params, resid, pred, ics, {"p": p})
+        return Fit(
+            hyp,
+            all_names,
+            np.asarray(vals, float),
+            np.asarray(se, float),
+            float(r @ r),
+            self.n,
+            n_params,
+            resid,
+            pred,
+            ics,
+            {"p": p},
+        )
 
     def _nl_residual(self, p, ic, bias):
-        out = []
         sF, sT = self.sigma
         f = (p.get("F_z", 0.0), p.get("T_y", 0.0)) if bias else (0.0, 0.0)
+        R = len(self.runs)
+        Ms = np.empty((R, 3, 3))
+        ks, cs, bs, fcs = (np.empty((R, 3)) for _ in range(4))
+        fs, q0s, v0s = (np.zeros((R, 3)) for _ in range(3))
         for i, rd in enumerate(self.runs):
-            q0 = np.array([ic[i, 4] if ic.shape[1] > 4 else 0.0, ic[i, 0], ic[i, 2]])
-            v0 = np.array([ic[i, 5] if ic.shape[1] > 4 else 0.0, ic[i, 1], ic[i, 3]])
-            Fz, Ty = self._simulate(rd, p, q0, v0, f)
-            out.append(np.r_[(rd.Fz - Fz) / sF, (rd.Ty - Ty) / sT])
+            Ms[i], ks[i], cs[i], bs[i], fcs[i] = self._physics(rd, p)
+            fs[i, 1:] = f
+            q0s[i] = (ic[i, 4] if ic.shape[1] > 4 else 0.0, ic[i, 0], ic[i, 2])
+            v0s[i] = (ic[i, 5] if ic.shape[1] > 4 else 0.0, ic[i, 1], ic[i, 3])
+        loads = integrate_many(
+            Ms, ks, cs, bs, fcs, fs, q0s, v0s, self._tpad, self._lens, self.substeps
+        )
+        out = []
+        for i, rd in enumerate(self.runs):
+            T = len(rd.t)
+            Fz, Ty = self._measured(loads[i, :T, 1], loads[i, :T, 2], p)
+            out.append(self._proj(np.r_[(rd.Fz - Fz) / sF, (rd.Ty - Ty) / sT], i))
         return np.concatenate(out)
+
+    def _proj(self, a, i):
+        """Project the nuisance component of run ``i`` out of ``a`` (variable projection)."""
+        if self.nuisance is None:
+            return a
+        Q = self.nuisance[i]
+        return a - Q @ (Q.T @ a)
+
+    def set_line_nuisance(self, fit: Fit, f0: float) -> dict:
+        """Model a damped oscillation at ~f0 in both channels as a nuisance component.
+
+        Its frequency and damping are estimated from ``fit``'s residual (pooled
+        over runs and channels, grid search with amplitudes by least squares);
+        its amplitude and phase are free per run and channel and are projected
+        out of every later fit, so no library effect is used to absorb it.
+        """
+        sF, sT = self.sigma
+        best = (np.inf, f0, 0.0)
+        for f in np.linspace(f0 - 1.0, f0 + 1.0, 41):
+            for zeta in np.geomspace(1e-3, 0.3, 30):
+                w = 2 * np.pi * f
+                rss = 0.0
+                for (rF, rT), rd in zip(fit.residual, self.runs, strict=True):
+                    e = np.exp(-zeta * w * rd.t)
+                    B = np.column_stack([e * np.cos(w * rd.t), e * np.sin(w * rd.t)])
+                    for r, s in ((rF, sF), (rT, sT)):
+                        c, *_ = np.linalg.lstsq(B, r / s, rcond=None)
+                        rss += float(np.sum((r / s - B @ c) ** 2))
+                if rss < best[0]:
+                    best = (rss, f, zeta)
+        _, f, zeta = best
+        w = 2 * np.pi * f
+        self.nuisance = []
+        for rd in self.runs:
+            T = len(rd.t)
+            e = np.exp(-zeta * w * rd.t)
+            B = np.zeros((2 * T, 4))
+            B[:T, 0], B[:T, 1] = e * np.cos(w * rd.t), e * np.sin(w * rd.t)
+            B[T:, 2], B[T:, 3] = B[:T, 0], B[:T, 1]
+            self.nuisance.append(np.linalg.qr(B)[0])
+        return {"frequency_Hz": float(f), "damping_ratio": float(zeta)}
 
     @staticmethod
     def _se(J, r):
@@ -369,22 +514,32 @@ class Calibrator:
             ratio = float(P[k] / np.median(P[1:]))
             lag1 = float(np.mean([np.corrcoef(rr[:-1], rr[1:])[0, 1] for rr in r]))
             means = [float(np.mean(rr) / (s / np.sqrt(len(rr)))) for rr in r]
-            out[ch] = {"chi2_per_sample": chi2n, "rms": float(np.sqrt(np.mean(allr**2))),
-                       "noise_sigma": s, "spectral_peak_Hz": float(f[k]),
-                       "spectral_peak_ratio": ratio, "lag1_autocorrelation": lag1,
-                       "mean_t_statistic_per_run": means, "samples": n}
+            out[ch] = {
+                "chi2_per_sample": chi2n,
+                "rms": float(np.sqrt(np.mean(allr**2))),
+                "noise_sigma": s,
+                "spectral_peak_Hz": float(f[k]),
+                "spectral_peak_ratio": ratio,
+                "lag1_autocorrelation": lag1,
+                "mean_t_statistic_per_run": means,
+                "samples": n,
+            }
         # cross-talk: residual of one channel against the other's prediction
         xt = []
         for (rF, rT), (pF, pT) in zip(fit.residual, fit.prediction, strict=True):
             xt.append((float(np.corrcoef(rF, pT)[0, 1]), float(np.corrcoef(rT, pF)[0, 1])))
-        out["cross_talk"] = {"corr_rFz_Ty": float(np.mean([a for a, _ in xt])),
-                             "corr_rTy_Fz": float(np.mean([b for _, b in xt]))}
+        out["cross_talk"] = {
+            "corr_rFz_Ty": float(np.mean([a for a, _ in xt])),
+            "corr_rTy_Fz": float(np.mean([b for _, b in xt])),
+        }
         out["envelope"] = self._envelope_shape()
         out["amplitude_frequency"] = self._amplitude_frequency()
         f_z = [r.f_n[1] for r in self.runs]
         f_t = [r.f_n[2] for r in self.runs]
-        out["frequency_span_Hz"] = {"z": [float(min(f_z)), float(max(f_z))],
-                                    "theta": [float(min(f_t)), float(max(f_t))]}
+        out["frequency_span_Hz"] = {
+            "z": [float(min(f_z)), float(max(f_z))],
+            "theta": [float(min(f_t)), float(max(f_t))],
+        }
         return out
 
     def _envelope_shape(self):
@@ -392,8 +547,9 @@ class Calibrator:
         exp_r2, lin_r2 = [], []
         for rd in self.runs:
             y = np.abs(rd.Fz)
-            pk, _ = signal.find_peaks(y, distance=max(1, int(0.3 * self.camp.load_rate
-                                                             / max(rd.f_n[1], 0.1))))
+            pk, _ = signal.find_peaks(
+                y, distance=max(1, int(0.3 * self.camp.load_rate / max(rd.f_n[1], 0.1)))
+            )
             pk = pk[y[pk] > 5 * self.sigma[0]]
             if len(pk) < 4:
                 continue
@@ -402,8 +558,10 @@ class Calibrator:
                 cf = np.polyfit(t, target, 1)
                 res = target - np.polyval(cf, t)
                 store.append(1 - res.var() / max(target.var(), 1e-300))
-        return {"exponential_r2": float(np.mean(exp_r2)) if exp_r2 else None,
-                "linear_r2": float(np.mean(lin_r2)) if lin_r2 else None}
+        return {
+            "exponential_r2": float(np.mean(exp_r2)) if exp_r2 else None,
+            "linear_r2": float(np.mean(lin_r2)) if lin_r2 else None,
+        }
 
     def _amplitude_frequency(self):
         """Period of the first and of the last half of each run's F_z ringing."""
@@ -418,8 +576,11 @@ class Calibrator:
             late.append(1 / (2 * np.mean(np.diff(tz[half:]))))
         if not early:
             return None
-        return {"early_Hz": float(np.mean(early)), "late_Hz": float(np.mean(late)),
-                "relative_shift": float(np.mean(early) / np.mean(late) - 1)}
+        return {
+            "early_Hz": float(np.mean(early)),
+            "late_Hz": float(np.mean(late)),
+            "relative_shift": float(np.mean(early) / np.mean(late) - 1),
+        }
 
 
 def _nrms(fit: Fit, cal: Calibrator) -> dict:
@@ -440,81 +601,163 @@ def _identified(fit: Fit, effect: str, eta: float) -> tuple[bool, list[dict]]:
         lo, hi = v - _Z * se, v + _Z * se
         sig = bool(np.isfinite(se) and (lo > nv or hi < nv))
         any_sig |= sig
-        rows.append({"name": pname, "value": v, "unit": unit, "interval": [lo, hi],
-                     "null": nv, "excludes_null": sig})
+        rows.append(
+            {
+                "name": pname,
+                "value": v,
+                "unit": unit,
+                "interval": [lo, hi],
+                "null": nv,
+                "excludes_null": sig,
+            }
+        )
     return any_sig, rows
 
 
-def calibrate(camp: Campaign, *, margin: float = 10.0, progress=print) -> dict:
-    """Run the five steps on ``camp``; return the calibration record (JSON-ready)."""
-    t0 = time.perf_counter()
-    cal = Calibrator(camp)
-    say = progress or (lambda s: None)
+def _select(cal: Calibrator, camp: Campaign, margin: float, say):
+    """Parameter update, then forward selection over the library."""
     declared = cal.fit(Hypothesis((), update=False))
     updated = cal.fit(Hypothesis((), update=True))
-    say(f"declared model: NRMS F_z {_nrms(declared, cal)['F_z']:.4f}, "
-        f"T_y {_nrms(declared, cal)['T_y']:.4f}; noise sigma F_z {cal.sigma[0]:.4g} N")
     current = updated
     chosen: list[str] = []
     steps, confounded = [], []
     f_span = [max(r.f_n[j] for r in cal.runs) / min(r.f_n[j] for r in cal.runs) for j in (1, 2)]
-    candidates = [e for e in EFFECTS]
+    candidates = list(EFFECTS)
     if max(f_span) < 1.25:
         candidates.remove("frequency_dependent_loss")
-        confounded.append({
-            "effects": ["frequency_dependent_loss", "damping re-identification"],
-            "reason": f"all runs ring at nearly one frequency per DoF (spread x{max(f_span):.2f}); "
-                      "a frequency-dependent loss factor cannot be told apart from a damping "
-                      "scale. Add runs with other designs or masses to test it.",
-        })
-    white_before = _is_white(cal.diagnostics(current))
+        confounded.append(
+            {
+                "effects": ["frequency_dependent_loss", "damping re-identification"],
+                "reason": f"all runs ring at nearly one frequency per DoF (spread x{max(f_span):.2f}); "
+                "a frequency-dependent loss factor cannot be told apart from a damping "
+                "scale. Add runs with other designs or masses to test it.",
+            }
+        )
     while candidates:
         trials = []
         for e in candidates:
             hyp = Hypothesis(tuple(chosen + [e]))
-            try:
-                f = cal.fit(hyp, start=current.extra["p"])
-            except (np.linalg.LinAlgError, ValueError) as exc:  # pragma: no cover
-                trials.append({"effect": e, "error": str(exc)})
-                continue
+            tc = time.perf_counter()
+            f = cal.fit(hyp, start=current.extra["p"])
             ok, rows = _identified(f, e, camp.loss_factor)
-            trials.append({"effect": e, "delta_bic": f.bic - current.bic, "identified": ok,
-                           "parameters": rows, "fit": f})
-        good = sorted([t for t in trials if "fit" in t and t["delta_bic"] < -margin
-                       and t["identified"]], key=lambda t: t["delta_bic"])
+            trials.append(
+                {
+                    "effect": e,
+                    "delta_bic": f.bic - current.bic,
+                    "identified": ok,
+                    "parameters": rows,
+                    "fit": f,
+                    "seconds": time.perf_counter() - tc,
+                }
+            )
+        good = sorted(
+            [t for t in trials if t["delta_bic"] < -margin and t["identified"]],
+            key=lambda t: t["delta_bic"],
+        )
         steps.append([{k: v for k, v in t.items() if k != "fit"} for t in trials])
-        say("  step %d: %s" % (len(steps), ", ".join(
-            f"{t['effect']} dBIC {t.get('delta_bic', float('nan')):.1f}"
-            f"{'' if t.get('identified') else ' (not identified)'}" for t in trials)))
+        say(
+            "  step %d: %s"
+            % (
+                len(steps),
+                ", ".join(
+                    f"{t['effect']} dBIC {t['delta_bic']:.1f} [{t['seconds']:.1f} s]"
+                    f"{'' if t['identified'] else ' (not identified)'}"
+                    for t in trials
+                ),
+            )
+        )
         if not good:
             break
         best = good[0]
-        if len(good) > 1 and good[1]["delta_bic"] > 0.8 * best["delta_bic"] - margin:
+        if len(good) > 1 and abs(good[1]["delta_bic"] - best["delta_bic"]) < 0.1 * abs(
+            best["delta_bic"]
+        ):
             # two effects explain nearly the same: does the second still help after the first?
             second = good[1]["effect"]
-            f2 = cal.fit(Hypothesis(tuple(chosen + [best["effect"], second])),
-                         start=best["fit"].extra["p"])
+            f2 = cal.fit(
+                Hypothesis(tuple(chosen + [best["effect"], second])), start=best["fit"].extra["p"]
+            )
             ok2, _ = _identified(f2, second, camp.loss_factor)
-            if not (f2.bic - best["fit"].bic < -margin and ok2) and (
-                    abs(good[1]["delta_bic"] - best["delta_bic"]) < 0.1 * abs(best["delta_bic"])):
-                confounded.append({"effects": [best["effect"], second],
-                                   "reason": "both lower BIC by nearly the same amount and "
-                                             "neither adds to the other; this campaign cannot "
-                                             "tell them apart",
-                                   "delta_bic": [best["delta_bic"], good[1]["delta_bic"]]})
+            if not (f2.bic - best["fit"].bic < -margin and ok2):
+                confounded.append(
+                    {
+                        "effects": [best["effect"], second],
+                        "reason": "both lower BIC by nearly the same amount and "
+                        "neither adds to the other; this campaign cannot "
+                        "tell them apart",
+                        "delta_bic": [best["delta_bic"], good[1]["delta_bic"]],
+                    }
+                )
                 break
         chosen.append(best["effect"])
         current = best["fit"]
         candidates.remove(best["effect"])
         say(f"  kept {best['effect']} (dBIC {best['delta_bic']:.1f})")
+    return declared, updated, current, chosen, steps, confounded
+
+
+def _lines(d: dict, fs: float, peak_ratio: float) -> list[float]:
+    return sorted(
+        {
+            round(d[c]["spectral_peak_Hz"], 3)
+            for c in ("F_z", "T_y")
+            if d[c]["spectral_peak_ratio"] >= peak_ratio
+            and 0 < d[c]["spectral_peak_Hz"] < 0.45 * fs
+        }
+    )
+
+
+def calibrate(camp: Campaign, *, margin: float = 10.0, progress=print) -> dict:
+    """Run the five steps on ``camp``; return the calibration record (JSON-ready).
+
+    When the residual keeps a spectral line that no library effect removes,
+    the selection is repeated with that band notched out of the likelihood
+    (data and model filtered alike), so that library effects are not used to
+    absorb part of an effect the library does not have; the line is then
+    reported as the unexplained residual's signature.
+    """
+    t0 = time.perf_counter()
+    cal = Calibrator(camp)
+    say = progress or (lambda s: None)
+    declared, updated, current, chosen, steps, confounded = _select(cal, camp, margin, say)
+    say(
+        f"declared model: NRMS F_z {_nrms(declared, cal)['F_z']:.4f}, "
+        f"T_y {_nrms(declared, cal)['T_y']:.4f}; noise sigma F_z {cal.sigma[0]:.4g} N"
+    )
+    white_before = _is_white(cal.diagnostics(updated))
     diag_after = cal.diagnostics(current)
+    excluded = []
+    if not _is_white(diag_after):
+        lines = _lines(diag_after, camp.load_rate, _PEAK_RATIO)
+        if lines:
+            line = cal.set_line_nuisance(current, lines[0])
+            excluded.append(line)
+            say(
+                f"  residual keeps a damped line at {line['frequency_Hz']:.2f} Hz "
+                f"(zeta {line['damping_ratio']:.3f}) that no library effect removes: repeating "
+                "the selection with it as a nuisance component"
+            )
+            _, _, cur_n, chosen, steps_n, conf_n = _select(cal, camp, margin, say)
+            steps = steps + steps_n
+            confounded = confounded + [c for c in conf_n if c not in confounded]
+            # the diagnostics are those of the library model alone (line included)
+            cal.nuisance, keep = None, cal.nuisance
+            current = cal.fit(Hypothesis(tuple(chosen)), start=cur_n.extra["p"])
+            diag_after = cal.diagnostics(current)
+            cal.nuisance = keep
     white = _is_white(diag_after)
     effects = []
     for e in chosen:
         _, rows = _identified(current, e, camp.loss_factor)
-        ev = next(t for s in steps for t in s if t["effect"] == e and "delta_bic" in t)
-        effects.append({"name": e, "parameters": rows,
-                        "evidence": {"delta_bic": ev["delta_bic"]}})
+        ev = [t for st in steps for t in st if t["effect"] == e and "delta_bic" in t]
+        effects.append(
+            {
+                "name": e,
+                "parameters": rows,
+                "evidence": {"delta_bic": min(t["delta_bic"] for t in ev)},
+            }
+        )
+    cal.nuisance = None
     # the error each effect removed: drop it from the final model
     for ent in effects:
         rest = tuple(x for x in chosen if x != ent["name"])
@@ -526,43 +769,58 @@ def calibrate(camp: Campaign, *, margin: float = 10.0, progress=print) -> dict:
     pup = {}
     for s, label in zip(_SCALES, ("k_z", "c_z", "k_theta", "c_theta"), strict=True):
         j = current.names.index(s)
-        pup[label] = {"scale": float(current.values[j]),
-                      "interval": [float(current.values[j] - _Z * current.se[j]),
-                                   float(current.values[j] + _Z * current.se[j])]}
+        pup[label] = {
+            "scale": float(current.values[j]),
+            "interval": [
+                float(current.values[j] - _Z * current.se[j]),
+                float(current.values[j] + _Z * current.se[j]),
+            ],
+        }
     pup["k_z"]["estimate_N_per_m"] = k_est["k_z"]
     pup["k_z"]["identified_N_per_m"] = [v * pup["k_z"]["scale"] for v in k_est["k_z"]]
     pup["k_theta"]["estimate_Nm_per_rad"] = k_est["k_theta"]
-    pup["k_theta"]["identified_Nm_per_rad"] = [v * pup["k_theta"]["scale"]
-                                               for v in k_est["k_theta"]]
+    pup["k_theta"]["identified_Nm_per_rad"] = [
+        v * pup["k_theta"]["scale"] for v in k_est["k_theta"]
+    ]
     c_est = [float(camp.loss_factor * np.sqrt(r.k[1] * r.mj[1])) for r in cal.runs]
     pup["c_z"]["estimate_Ns_per_m"] = c_est
     result = {
         "campaign": camp.name,
         "runs": [r.id for r in camp.runs],
-        "noise_floor": {"F_ch0_N": cal.sigma_ch[0], "F_ch1_N": cal.sigma_ch[1],
-                        "F_z_N": cal.sigma[0], "T_y_Nm": cal.sigma[1]},
+        "noise_floor": {
+            "F_ch0_N": cal.sigma_ch[0],
+            "F_ch1_N": cal.sigma_ch[1],
+            "F_z_N": cal.sigma[0],
+            "T_y_Nm": cal.sigma[1],
+        },
         "error_before": _nrms(declared, cal),
         "error_after_parameter_update": _nrms(updated, cal),
         "error_after": _nrms(current, cal),
         "parameters": pup,
         "effects": effects,
         "confounded": confounded,
-        "selection": {"criterion": "BIC with known noise variance", "margin": margin,
-                      "steps": steps},
+        "selection": {
+            "criterion": "BIC with known noise variance",
+            "margin": margin,
+            "steps": steps,
+        },
         "diagnostics_declared": cal.diagnostics(declared),
         "diagnostics_after": diag_after,
         "unexplained": not white,
         "fits_to_noise_after_update": bool(white_before),
+        "nuisance_lines": excluded,
         "seconds": time.perf_counter() - t0,
     }
     if white_before and not chosen:
-        result["note"] = ("after the parameter update the model fits to the noise level; "
-                          "no effect is added")
+        result["note"] = (
+            "after the parameter update the model fits to the noise level; no effect is added"
+        )
     if not white:
         d = diag_after
         ch = max(("F_z", "T_y"), key=lambda c: d[c]["spectral_peak_ratio"])
         result["signature"] = {
-            "channel": ch, "spectral_peak_Hz": d[ch]["spectral_peak_Hz"],
+            "channel": ch,
+            "spectral_peak_Hz": d[ch]["spectral_peak_Hz"],
             "spectral_peak_ratio": d[ch]["spectral_peak_ratio"],
             "chi2_per_sample": {c: d[c]["chi2_per_sample"] for c in ("F_z", "T_y")},
             "lag1_autocorrelation": {c: d[c]["lag1_autocorrelation"] for c in ("F_z", "T_y")},
@@ -571,8 +829,13 @@ def calibrate(camp: Campaign, *, margin: float = 10.0, progress=print) -> dict:
     return result
 
 
-def _is_white(d: dict, chi2_tol: float = 0.1, peak_ratio: float = 8.0) -> bool:
+_PEAK_RATIO = 8.0
+
+
+def _is_white(d: dict, chi2_tol: float = 0.1, peak_ratio: float = _PEAK_RATIO) -> bool:
     """Residual white at the noise level: variance within tolerance of the noise floor
     and no spectral line well above the white-noise background."""
-    return all(d[c]["chi2_per_sample"] < 1 + chi2_tol and d[c]["spectral_peak_ratio"] < peak_ratio
-               for c in ("F_z", "T_y"))
+    return all(
+        d[c]["chi2_per_sample"] < 1 + chi2_tol and d[c]["spectral_peak_ratio"] < peak_ratio
+        for c in ("F_z", "T_y")
+    )

@@ -79,17 +79,48 @@ def integrate(M, k, c, beta, fc, f, q0, v0, t, substeps):
         h = (t[i] - t[i - 1]) / substeps
         for _ in range(substeps):
             a = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, f)
-            b = _acc(x0 + 0.5 * h * u0, x1 + 0.5 * h * u1, x2 + 0.5 * h * u2,
-                     u0 + 0.5 * h * a[0], u1 + 0.5 * h * a[1], u2 + 0.5 * h * a[2],
-                     Minv, k, c, beta, fc, f)
-            cc = _acc(x0 + 0.5 * h * (u0 + 0.5 * h * a[0]), x1 + 0.5 * h * (u1 + 0.5 * h * a[1]),
-                      x2 + 0.5 * h * (u2 + 0.5 * h * a[2]),
-                      u0 + 0.5 * h * b[0], u1 + 0.5 * h * b[1], u2 + 0.5 * h * b[2],
-                      Minv, k, c, beta, fc, f)
-            d = _acc(x0 + h * (u0 + 0.5 * h * b[0]), x1 + h * (u1 + 0.5 * h * b[1]),
-                     x2 + h * (u2 + 0.5 * h * b[2]),
-                     u0 + h * cc[0], u1 + h * cc[1], u2 + h * cc[2],
-                     Minv, k, c, beta, fc, f)
+            b = _acc(
+                x0 + 0.5 * h * u0,
+                x1 + 0.5 * h * u1,
+                x2 + 0.5 * h * u2,
+                u0 + 0.5 * h * a[0],
+                u1 + 0.5 * h * a[1],
+                u2 + 0.5 * h * a[2],
+                Minv,
+                k,
+                c,
+                beta,
+                fc,
+                f,
+            )
+            cc = _acc(
+                x0 + 0.5 * h * (u0 + 0.5 * h * a[0]),
+                x1 + 0.5 * h * (u1 + 0.5 * h * a[1]),
+                x2 + 0.5 * h * (u2 + 0.5 * h * a[2]),
+                u0 + 0.5 * h * b[0],
+                u1 + 0.5 * h * b[1],
+                u2 + 0.5 * h * b[2],
+                Minv,
+                k,
+                c,
+                beta,
+                fc,
+                f,
+            )
+            d = _acc(
+                x0 + h * (u0 + 0.5 * h * b[0]),
+                x1 + h * (u1 + 0.5 * h * b[1]),
+                x2 + h * (u2 + 0.5 * h * b[2]),
+                u0 + h * cc[0],
+                u1 + h * cc[1],
+                u2 + h * cc[2],
+                Minv,
+                k,
+                c,
+                beta,
+                fc,
+                f,
+            )
             # velocities at the stages: v1 = u, v2 = u + h/2 a, v3 = u + h/2 b, v4 = u + h c
             x0 += h / 6.0 * (6.0 * u0 + h * (a[0] + b[0] + cc[0]))
             x1 += h / 6.0 * (6.0 * u1 + h * (a[1] + b[1] + cc[1]))
@@ -116,7 +147,8 @@ def integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, substeps):
     out = np.zeros((J, Tm, 3))
     for j in prange(J):
         n = lens[j]
-        loads, _ = integrate(M[j], k[j], c[j], beta[j], fc[j], f[j], q0[j], v0[j], t[j, :n],
-                             substeps)
+        loads, _ = integrate(
+            M[j], k[j], c[j], beta[j], fc[j], f[j], q0[j], v0[j], t[j, :n], substeps
+        )
         out[j, :n] = loads
     return out

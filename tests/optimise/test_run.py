@@ -92,8 +92,26 @@ def test_summary_units_and_fields(summary):
 
 
 def test_same_seed_same_optimum(tmp_path):
-    a = run("sroc.yaml", tmp_path / "a", "--trials", "32", "--check-samples", "4096", "--quiet", "--no-uq")
-    b = run("sroc.yaml", tmp_path / "b", "--trials", "32", "--check-samples", "4096", "--quiet", "--no-uq")
+    a = run(
+        "sroc.yaml",
+        tmp_path / "a",
+        "--trials",
+        "32",
+        "--check-samples",
+        "4096",
+        "--quiet",
+        "--no-uq",
+    )
+    b = run(
+        "sroc.yaml",
+        tmp_path / "b",
+        "--trials",
+        "32",
+        "--check-samples",
+        "4096",
+        "--quiet",
+        "--no-uq",
+    )
     assert a["optimum"]["design_si"] == b["optimum"]["design_si"]
     assert a["optimum"]["objective"] == b["optimum"]["objective"]
 
