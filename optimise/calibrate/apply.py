@@ -11,7 +11,7 @@ __all__ = ["CalibratedModel", "load_calibration"]
 
 #: Effects the linear exact model can represent, and how.
 APPLIED = {
-    "frequency_dependent_loss": "loss factor law through eta(1 Hz) = declared and eta(10 Hz) fitted",
+    "frequency_dependent_loss": "loss-factor law: eta(1 Hz) declared, eta(10 Hz) fitted",
     "cm_offset_coupling": "rigid-body fidelity (CM-offset coupling)",
     "bias_load": "constant load after latch added to the docking conditions",
 }

@@ -147,7 +147,9 @@ def _read_csv(path: Path, campaign_file: Path, key: str):
         try:
             header = next(reader)
         except StopIteration:
-            raise _err(path, "row 1", ..., f"empty file; expected the header {','.join(HEADER)}")
+            raise _err(
+                path, "row 1", ..., f"empty file; expected the header {','.join(HEADER)}"
+            ) from None
         header = [h.strip() for h in header]
         missing = [h for h in HEADER if h not in header]
         if missing:

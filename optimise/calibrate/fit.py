@@ -628,7 +628,8 @@ def _select(cal: Calibrator, camp: Campaign, margin: float, say):
         confounded.append(
             {
                 "effects": ["frequency_dependent_loss", "damping re-identification"],
-                "reason": f"all runs ring at nearly one frequency per DoF (spread x{max(f_span):.2f}); "
+                "reason": "all runs ring at nearly one frequency per DoF "
+                f"(spread x{max(f_span):.2f}); "
                 "a frequency-dependent loss factor cannot be told apart from a damping "
                 "scale. Add runs with other designs or masses to test it.",
             }
@@ -655,17 +656,12 @@ def _select(cal: Calibrator, camp: Campaign, margin: float, say):
             key=lambda t: t["delta_bic"],
         )
         steps.append([{k: v for k, v in t.items() if k != "fit"} for t in trials])
-        say(
-            "  step %d: %s"
-            % (
-                len(steps),
-                ", ".join(
-                    f"{t['effect']} dBIC {t['delta_bic']:.1f} [{t['seconds']:.1f} s]"
-                    f"{'' if t['identified'] else ' (not identified)'}"
-                    for t in trials
-                ),
-            )
+        line = ", ".join(
+            f"{t['effect']} dBIC {t['delta_bic']:.1f} [{t['seconds']:.1f} s]"
+            f"{'' if t['identified'] else ' (not identified)'}"
+            for t in trials
         )
+        say(f"  step {len(steps)}: {line}")
         if not good:
             break
         best = good[0]
