@@ -108,10 +108,11 @@ def run_study(
         "python": platform.python_version(),
         "seed": study.search.seed,
         "model": {
-            "fidelity": study.model.fidelity,
+            "fidelity": problem.fidelity,
             "dofs": study.model.dofs,
             "loss_factor": study.model.loss_factor.model_dump(),
             "stiffness": "chi-estimator (Eq. 13-16), errata E1/E2",
+            "calibration": None if problem.calibration is None else problem.calibration.describe(),
         },
         "objective": {
             "mode": study.objective.mode,

@@ -58,18 +58,12 @@ def test_sensitivity_and_robustness_files(run_dir):
     assert "optimum - baseline" in rob["paired"]
 
 
-def test_reports_render_offline_in_chromium(run_dir):
+def _browse(folder: Path, pages) -> tuple[dict, list, list]:
+    """Open pages in headless chromium: plot counts, JS errors, non-file requests."""
     if not Path(CHROMIUM).exists():
         pytest.fail("Debian's chromium is required (.ci/run installs it)")
-    import re
-
     from playwright.sync_api import sync_playwright
 
-    for page in PAGES:  # every script and stylesheet is local
-        html = (run_dir / f"{page}.html").read_text()
-        srcs = re.findall(r"<(?:script|link)[^>]*(?:src|href)=\"([^\"]+)\"", html)
-        assert srcs == ["plotly.min.js"], (page, srcs)
-    assert (run_dir / "plotly.min.js").stat().st_size > 1_000_000
     with sync_playwright() as p:
         browser = p.chromium.launch(
             executable_path=CHROMIUM,
@@ -88,8 +82,8 @@ def test_reports_render_offline_in_chromium(run_dir):
         pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
         pg.on("request", lambda r: remote.append(r.url) if not r.url.startswith("file:") else None)
         counts = {}
-        for page in PAGES:
-            pg.goto((run_dir / f"{page}.html").as_uri())
+        for page in pages:
+            pg.goto((folder / f"{page}.html").as_uri())
             pg.wait_for_load_state("load")
             n = pg.evaluate("document.querySelectorAll('.plot').length")
             drawn = pg.evaluate(
@@ -97,8 +91,20 @@ def test_reports_render_offline_in_chromium(run_dir):
                 ".filter(e => e.querySelector('svg.main-svg')).length"
             )
             counts[page] = (n, drawn)
-            pg.screenshot(path=str(run_dir / f"screenshot-{page}.png"), full_page=True)
+            pg.screenshot(path=str(folder / f"screenshot-{page}.png"), full_page=True)
         browser.close()
+    return counts, errors, remote
+
+
+def test_reports_render_offline_in_chromium(run_dir):
+    import re
+
+    for page in PAGES:  # every script and stylesheet is local
+        html = (run_dir / f"{page}.html").read_text()
+        srcs = re.findall(r"<(?:script|link)[^>]*(?:src|href)=\"([^\"]+)\"", html)
+        assert srcs == ["plotly.min.js"], (page, srcs)
+    assert (run_dir / "plotly.min.js").stat().st_size > 1_000_000
+    counts, errors, remote = _browse(run_dir, PAGES)
     assert not errors, errors
     assert not remote, remote
     for page, (n, drawn) in counts.items():
@@ -108,3 +114,17 @@ def test_reports_render_offline_in_chromium(run_dir):
     # axes carry quantity and unit
     html = (run_dir / "transient.html").read_text()
     assert "time after latch [s]" in html and "F_z [N]" in html
+
+
+def test_calibration_report_renders(tmp_path):
+    from optimise.calibrate import run_calibration
+    from optimise.calibrate.bench import generate
+
+    generate(tmp_path / "c", ["bias_load"], n_runs=3, duration=1.5, seed=2)
+    run_calibration(tmp_path / "c", tmp_path / "out", progress=None)
+    counts, errors, remote = _browse(tmp_path / "out", ["calibration"])
+    assert not errors and not remote, (errors, remote)
+    n, drawn = counts["calibration"]
+    assert n == drawn == 3 * 2 + 2  # measured vs simulated per run and channel, two spectra
+    html = (tmp_path / "out" / "calibration.html").read_text()
+    assert "bias_load" in html and "normalised RMS" in html
