@@ -484,6 +484,8 @@ def simulate(
     single = np.array([idx[0] for idx in sys.blocks if len(idx) == 1], dtype=np.int64)
     sdof_f = np.empty((N, n))
     sdof_z = np.empty((N, n))
+    # outputs written in place by the kernels
+    outs = (peak, tpk, first, tfirst, env, pdef, init, sdof_f, sdof_z)
     if single.size:
         _kernels.sdof_stats(
             sys.Mdiag,
@@ -494,15 +496,7 @@ def simulate(
             sys.Q_rows,
             single,
             ps,
-            peak,
-            tpk,
-            first,
-            tfirst,
-            env,
-            pdef,
-            init,
-            sdof_f,
-            sdof_z,
+            *outs,
         )
     for idx in sys.blocks:
         if len(idx) in (2, 3):
@@ -517,17 +511,9 @@ def simulate(
                 ps,
                 float(horizon),
                 int(points_per_period),
-                peak,
-                tpk,
-                first,
-                tfirst,
-                env,
-                pdef,
-                init,
-                sdof_f,
-                sdof_z,
+                *outs,
             )
-        elif len(idx) > 2:
+        elif len(idx) > 3:  # larger blocks (6-DoF with an off-axis CM): numpy eigen-path
             lam, Rf, Rq, wgt, qss = _modes(sys, idx)
             for jj, j in enumerate(idx):
                 o = _kernels.modal_stats(

@@ -190,3 +190,22 @@ def test_interrupt_in_process_exit_130(tmp_path):
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
     assert "rerun the same command to resume" in err and "Traceback" not in err
+
+
+def test_pareto_mode_returns_a_non_dominated_front(tmp_path):
+    import yaml
+
+    from optimise import parse_study, run_study
+
+    d = yaml.safe_load((ROOT / "studies" / "lab.yaml").read_text())
+    d["objective"]["mode"] = "pareto"
+    d["search"] |= {"sampler": "nsga2", "trials": 48, "check_samples": 0}
+    s = run_study(parse_study(d, str(ROOT / "studies" / "lab.yaml")), tmp_path, progress=None,
+                  uq=False, reports=False)
+    front = json.loads(s.read_text())["pareto_front"]
+    assert len(front) >= 2
+    F = [(p["F_z"], p["T_y"]) for p in front]
+    for a in F:
+        assert not any(b[0] <= a[0] and b[1] <= a[1] and b != a for b in F)
+    assert F == sorted(F)  # ordered along F_z; T_y falls as F_z rises
+    assert all(F[i][1] >= F[i + 1][1] for i in range(len(F) - 1))
