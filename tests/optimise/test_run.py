@@ -200,8 +200,13 @@ def test_pareto_mode_returns_a_non_dominated_front(tmp_path):
     d = yaml.safe_load((ROOT / "studies" / "lab.yaml").read_text())
     d["objective"]["mode"] = "pareto"
     d["search"] |= {"sampler": "nsga2", "trials": 48, "check_samples": 0}
-    s = run_study(parse_study(d, str(ROOT / "studies" / "lab.yaml")), tmp_path, progress=None,
-                  uq=False, reports=False)
+    s = run_study(
+        parse_study(d, str(ROOT / "studies" / "lab.yaml")),
+        tmp_path,
+        progress=None,
+        uq=False,
+        reports=False,
+    )
     front = json.loads(s.read_text())["pareto_front"]
     assert len(front) >= 2
     F = [(p["F_z"], p["T_y"]) for p in front]
