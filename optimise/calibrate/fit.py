@@ -692,6 +692,74 @@ def _select(cal: Calibrator, camp: Campaign, margin: float, say):
     return declared, updated, current, chosen, steps, confounded
 
 
+def _screen(cal: Calibrator, fit: Fit) -> dict:
+    """L1-regularised screening of the library's terms, linearised at ``fit`` (cvxpy).
+
+    Each candidate parameter's effect on the prediction is linearised around
+    its null value with the fitted initial conditions held; the lasso
+    ``min 1/2 ||r - B w||^2 + lam ||w||_1`` over the noise-normalised residual
+    ``r`` with ``lam = sqrt(2 log p)`` (the universal threshold for unit
+    noise and unit-norm columns) keeps the terms the residual points at. The
+    forward selection decides; the screening is an independent, convex
+    second opinion reported beside it (``screened_in``: weight above one
+    noise unit). ``cm_offset_coupling`` is not screened: its effect is
+    zero to first order when the lateral initial conditions are zero.
+    """
+    import cvxpy as cp
+
+    ic = fit.ics
+    if ic.shape[1] < 6:
+        ic = np.hstack([ic, np.zeros((len(ic), 6 - ic.shape[1]))])
+    p0 = dict(fit.extra["p"])
+    nulls = {
+        "eta_10": cal.camp.loss_factor,
+        "F_z": 0.0,
+        "T_y": 0.0,
+        "beta_z": 0.0,
+        "beta_theta": 0.0,
+        "F_c": 0.0,
+        "T_c": 0.0,
+        "g": 0.0,
+    }
+    steps = {
+        "eta_10": 0.01,
+        "F_z": 0.01,
+        "T_y": 1e-4,
+        "beta_z": 0.05,
+        "beta_theta": 0.05,
+        "F_c": 0.005,
+        "T_c": 2e-4,
+        "g": 0.01,
+    }
+    base = {**p0, **nulls}
+    r0 = cal._nl_residual(base, ic, True)
+    cols, names = [], []
+    for name, h in steps.items():
+        r1 = cal._nl_residual({**base, name: nulls[name] + h}, ic, True)
+        col = (r0 - r1) / h
+        nrm = float(np.linalg.norm(col))
+        if nrm > 0:
+            cols.append(col / nrm)
+            names.append(name)
+    B = np.column_stack(cols)
+    w = cp.Variable(len(names))
+    lam = float(np.sqrt(2.0 * np.log(max(len(names), 2))))
+    prob = cp.Problem(cp.Minimize(0.5 * cp.sum_squares(r0 - B @ w) + lam * cp.norm1(w)))
+    prob.solve(solver=cp.CLARABEL)
+    weights = dict(zip(names, np.asarray(w.value, float).tolist(), strict=True))
+    owner = {pn: e for e, ps in EFFECTS.items() for pn, _, _ in ps}
+    score: dict[str, float] = {}
+    for pn, v in weights.items():
+        score[owner[pn]] = max(score.get(owner[pn], 0.0), abs(v))
+    return {
+        "method": "lasso on linearised library terms (cvxpy, Clarabel)",
+        "lambda": lam,
+        "weights": weights,
+        "screened_in": sorted([e for e, v in score.items() if v > 1.0], key=lambda e: -score[e]),
+        "score": score,
+    }
+
+
 def _lines(d: dict, fs: float, peak_ratio: float) -> list[float]:
     return sorted(
         {
@@ -716,6 +784,7 @@ def calibrate(camp: Campaign, *, margin: float = 10.0, progress=print) -> dict:
     cal = Calibrator(camp)
     say = progress or (lambda s: None)
     declared, updated, current, chosen, steps, confounded = _select(cal, camp, margin, say)
+    screening = _screen(cal, updated)
     say(
         f"declared model: NRMS F_z {_nrms(declared, cal)['F_z']:.4f}, "
         f"T_y {_nrms(declared, cal)['T_y']:.4f}; noise sigma F_z {cal.sigma[0]:.4g} N"
@@ -795,6 +864,7 @@ def calibrate(camp: Campaign, *, margin: float = 10.0, progress=print) -> dict:
         "parameters": pup,
         "effects": effects,
         "confounded": confounded,
+        "screening": screening,
         "selection": {
             "criterion": "BIC with known noise variance",
             "margin": margin,

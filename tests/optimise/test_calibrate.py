@@ -263,3 +263,13 @@ def test_bad_campaign_data_exit_2(bench_campaign, tmp_path, edit, expect):
     assert expect in p.stderr, p.stderr
     if edit in ("time_backwards", "nan_load"):
         assert "run01.csv" in p.stderr and "row" in p.stderr
+
+
+def test_l1_screening_points_at_the_undeclared_effects(tmp_path):
+    res, _ = _calibrate(tmp_path, ["bias_load", "cubic_stiffness"], seed=5)
+    scr = res["screening"]
+    assert scr["screened_in"][:2] == ["bias_load", "cubic_stiffness"] or set(
+        scr["screened_in"][:2]
+    ) == {"bias_load", "cubic_stiffness"}
+    res0, _ = _calibrate(tmp_path / "none", [], seed=5)
+    assert res0["screening"]["screened_in"] == []
