@@ -83,7 +83,7 @@ uncertainty:
     enabled: true
     quantile: 0.95             # minimise the P95 objective
     max_violation_probability: 0.05
-    samples: 256
+    samples: 512
     trials: 120
     check_samples: 1024
   backend:

@@ -4,11 +4,13 @@ For a design x and a fixed set of M input samples (common random numbers,
 drawn once and reused for every design, so the objective is a deterministic
 function of x), the robust problem is
 
-    minimise   Q_q( objective(x, s) )             (e.g. q = 0.95)
-    subject to Q_(1 - p)( max_j g_j(x, s) ) <= 0   (violation probability <= p)
+    minimise   Q_q( objective(x, s) )                 (e.g. q = 0.95)
+    subject to at most k* of the M samples violate any constraint
 
-The constraint is the quantile form of P(any constraint violated) <= p,
-which is continuous in x. The same optimiser as the deterministic problem
+with k* the largest count whose Wilson upper 95 % bound on the violation
+probability is still <= p: the limit then holds with confidence, not only
+on the search samples. The constraint is written as the (M - k*)-th smallest
+worst-constraint value <= 0, which is continuous in x. The same optimiser as the deterministic problem
 (:func:`optimise.search.optimise`) searches it.
 """
 
@@ -46,6 +48,12 @@ class RobustProblem:
         self.U = montecarlo.sample(inputs.dim, samples, seed)
         self.ov = inputs.overrides(inputs.transform(self.U))
         self.M = samples
+        from .analyze.robustness import wilson_interval
+
+        self.k_max = max(
+            [k for k in range(samples) if wilson_interval(k, samples)[1] <= max_violation],
+            default=0,
+        )
         self.rows_per_design = samples  # model evaluations behind one design
         self.polish_maxiter = 25  # the quantile objective is only piecewise smooth
 
@@ -88,9 +96,9 @@ class RobustProblem:
             g = ev.constraints.max(axis=1).reshape(nv, self.M)
             obj[valid] = np.quantile(f, self.q, axis=1)
             objs[valid] = np.quantile(F, self.q, axis=1)
-            # at most floor(p M) of the M samples may violate: the (M - floor(p M))-th
-            # smallest worst-constraint value must be <= 0
-            kth = self.M - int(np.floor(self.p * self.M)) - 1
+            # at most k_max of the M samples may violate: the (M - k_max)-th smallest
+            # worst-constraint value must be <= 0
+            kth = self.M - self.k_max - 1
             cons[valid, 0] = np.partition(g, kth, axis=1)[:, kth]
         return Evaluation(x, obj, objs, cons, None, valid)
 

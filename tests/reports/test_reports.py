@@ -45,6 +45,10 @@ def test_optimum_p95_below_nominal_p95(run_dir):
     assert p95["optimum"] < p95["baseline"]
     # the robust optimum is listed beside the deterministic one
     assert "robust" in p95 and s["uq"]["robust_optimum"]["design"]["design_si"]
+    # the robust optimum trades P95 load for a much lower violation probability
+    viol = s["uq"]["robustness"]["violation_probability"]
+    assert viol["robust"]["probability"] < viol["optimum"]["probability"]
+    assert s["uq"]["robust_optimum"]["feasible"]
     for load in ("P95_F_z_hat", "P95_T_y_hat"):
         assert s["uq"]["robustness"][load]["optimum"] < s["uq"]["robustness"][load]["baseline"]
 
