@@ -10,8 +10,8 @@ function of x), the robust problem is
 with k* the largest count whose Wilson upper 95 % bound on the violation
 probability is still <= p: the limit then holds with confidence, not only
 on the search samples. The constraint is written as the (M - k*)-th smallest
-worst-constraint value <= 0, which is continuous in x. The same optimiser as the deterministic problem
-(:func:`optimise.search.optimise`) searches it.
+worst-constraint value <= 0, which is continuous in x. The same optimiser
+as the deterministic problem (:func:`optimise.search.optimise`) searches it.
 """
 
 from __future__ import annotations
