@@ -182,10 +182,14 @@ class Stiffness:
         return int(np.asarray(self.k_x).shape[0])
 
     def as_array(self) -> np.ndarray:
-        """(N, 6) array in :data:`DOFS` order."""
-        return np.stack(
-            [self.k_x, self.k_y, self.k_z, self.k_phi, self.k_theta, self.k_psi], axis=-1
-        )
+        """(N, 6) array in :data:`DOFS` order (read-only when shared, do not modify)."""
+        arr = self.__dict__.get("_array")
+        if arr is None:
+            arr = np.stack(
+                [self.k_x, self.k_y, self.k_z, self.k_phi, self.k_theta, self.k_psi], axis=-1
+            )
+            object.__setattr__(self, "_array", arr)
+        return arr
 
     def __getitem__(self, key: str) -> np.ndarray:
         return getattr(self, key)
@@ -251,7 +255,9 @@ def stiffness(designs, extrapolate: bool = False, anchor: bool = False) -> Stiff
     k = _kernels.chi_stiffness(np.ascontiguousarray(x), K0["x"], K0["z"], K0["theta"], _K_PSI_SCALE)
     if anchor:
         k = k / _ANCHOR
-    return Stiffness(*(k[:, j] for j in range(6)), extrapolated=flags)
+    out = Stiffness(*(k[:, j] for j in range(6)), extrapolated=flags)
+    object.__setattr__(out, "_array", k)  # the columns are views of k: no copy needed
+    return out
 
 
 def stiffness_reference(designs, extrapolate: bool = False) -> np.ndarray:

@@ -184,9 +184,9 @@ def _assemble(k_in, mass, conditions, fidelity, dofs, c_in, loss_factor) -> _Sys
     ix = np.array(sel)
     if c_in is None and preset_c is not None:
         c6 = preset_c
+    c_sel = None
     if c_in is None and preset_c is None:  # Eq. 8, for the selected DoFs only
-        c6 = np.zeros((max(len(k6), len(m6)), 6))
-        c6[:, ix] = damping(k6[:, ix], m6[:, ix], loss_factor)
+        c_sel = damping(k6[:, ix], m6[:, ix], loss_factor)
     M = Mfull[:, ix][:, :, ix]  # (1 or N, n, n), selected before broadcasting
     if fidelity == "paper":
         M = M * np.eye(len(sel))
@@ -202,7 +202,7 @@ def _assemble(k_in, mass, conditions, fidelity, dofs, c_in, loss_factor) -> _Sys
         "M_rows": np.ascontiguousarray(M),
         "Mdiag": np.ascontiguousarray(dg),
         "k_rows": np.ascontiguousarray(k6[:, ix]),
-        "c_rows": np.ascontiguousarray(c6[:, ix]),
+        "c_rows": np.ascontiguousarray(c6[:, ix] if c_sel is None else c_sel),
         "q0_rows": np.ascontiguousarray(disp[:, ix]),
         "v0_rows": np.ascontiguousarray(vel[:, ix]),
         "Q_rows": np.ascontiguousarray(Q6[:, ix]),
