@@ -157,9 +157,37 @@ def main(argv: list[str] | None = None) -> int:
                 check_samples=args.check_samples,
                 fresh=args.fresh,
                 progress=None if args.quiet else _print,
+                uq=not args.no_uq,
+                backend=args.backend,
+                reports=not args.no_reports,
             )
             return 0
+        if args.cmd in ("sensitivity", "robustness"):
+            from pathlib import Path
+
+            from uq import run as uqrun
+
+            from .problem import Problem
+
+            s = load_study(args.study)
+            if s.uncertainty is None:
+                raise InputFileError(
+                    s.source, "uncertainty", ..., "this step needs an 'uncertainty' section"
+                )
+            out = Path(args.out) if args.out else Path("results") / s.name
+            label = args.design.split(",")[0].split("=")[0]
+            step = uqrun.sensitivity if args.cmd == "sensitivity" else uqrun.robustness
+            step(Problem(s), {label: _design_arg(s, args.design)}, out, args.backend, _print)
+            print(f"{args.cmd}: {out / (args.cmd + '.json')}")
+            return 0
     except InputFileError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except ValueError as e:  # model.ModelError and other value errors of the inputs
+        from model import ModelError
+
+        if not isinstance(e, ModelError):
+            raise
         print(f"error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

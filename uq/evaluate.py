@@ -74,7 +74,10 @@ def _collect(problem: Problem, ev) -> dict[str, np.ndarray]:
 def outputs_under_inputs(problem: Problem, inputs: UncertainInputs, x, U) -> dict[str, np.ndarray]:
     """Outputs of design ``x`` (6,) under unit-cube input samples ``U`` (M, d)."""
     ov = inputs.overrides(inputs.transform(U))
-    return _collect(problem, problem.evaluate(np.asarray(x, float)[None, :], overrides=ov))
+    # the design is named explicitly (baseline, optimum, --design): evaluate it even
+    # outside Table 1 (e.g. the prototype); the model flags such results
+    ev = problem.evaluate(np.asarray(x, float)[None, :], extrapolate=True, overrides=ov)
+    return _collect(problem, ev)
 
 
 def outputs_over_designs(problem: Problem, space: Space, U) -> dict[str, np.ndarray]:

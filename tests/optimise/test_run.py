@@ -74,7 +74,8 @@ def test_optimality_check(summary):
 
 
 def test_summary_units_and_fields(summary):
-    s, _ = summary
+    s, out = summary
+    assert "uq" not in s and not (out / "index.html").exists()  # --no-uq, --no-reports
     best = s["optimum"]
     for p in ("d_e", "d_i", "b", "t"):
         assert best["design"][p] == pytest.approx(best["design_si"][p] * 1e3, rel=1e-9)

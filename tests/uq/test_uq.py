@@ -175,3 +175,51 @@ def test_base_samples_power_of_two():
     d["uncertainty"]["sensitivity"]["base_samples"] = 1000
     with pytest.raises(StudyError, match="power of two"):
         parse_study(d, "u.yaml")
+
+
+@pytest.mark.parametrize("step", ["sensitivity", "robustness"])
+def test_single_steps_through_the_command_line(tmp_path, step):
+    import json
+    import subprocess
+    import sys
+
+    d = yaml.safe_load((ROOT / "studies" / "sroc.yaml").read_text())
+    d["uncertainty"]["sensitivity"] |= {"base_samples": 64, "bootstrap": 20, "design_space": False}
+    d["uncertainty"]["robustness"]["samples"] = 2000
+    f = tmp_path / "s.yaml"
+    f.write_text(yaml.safe_dump(d))
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "optimise",
+            step,
+            str(f),
+            "--out",
+            str(tmp_path),
+            "--design",
+            "prototype",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=600,
+    )
+    assert p.returncode == 0, p.stderr
+    out = json.loads((tmp_path / f"{step}.json").read_text())
+    if step == "sensitivity":
+        idx = out["inputs"]["prototype"]["indices"]
+        assert set(idx) >= {"F_z_hat", "T_y_hat"} and len(idx["F_z_hat"]["ST"]) == 12
+    else:
+        assert out["designs"]["prototype"]["samples"] == 2000
+    # a study without an uncertainty section: clear error, exit 2
+    d.pop("uncertainty")
+    f.write_text(yaml.safe_dump(d))
+    p = subprocess.run(
+        [sys.executable, "-m", "optimise", step, str(f)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=600,
+    )
+    assert p.returncode == 2 and "uncertainty" in p.stderr and "Traceback" not in p.stderr
