@@ -59,6 +59,22 @@ DOF_SETS = {"planar": (0, 2, 4), "6dof": (0, 1, 2, 3, 4, 5)}
 LOADS = ("F_x", "F_y", "F_z", "T_x", "T_y", "T_z")
 #: Load-cell spacing of the bench, Eq. 20 [m].
 B_LC = 0.138
+_UNITS = {
+    "F_x": "N",
+    "F_y": "N",
+    "F_z": "N",
+    "T_x": "N m",
+    "T_y": "N m",
+    "T_z": "N m",
+    "x": "m",
+    "y": "m",
+    "z": "m",
+    "phi": "rad",
+    "theta": "rad",
+    "psi": "rad",
+    "F_ch0": "N",
+    "F_ch1": "N",
+}
 
 
 @dataclass(frozen=True)
@@ -351,6 +367,15 @@ class TransientResult:
             return np.hypot(self.deflection("phi"), self.deflection("theta"))
         return self.deflection("theta")
 
+    def plot(self, x: str = "peak_F_z_hat", y: str = "peak_T_y_hat"):
+        """A plotly scatter of two columns of :meth:`to_pandas` over the cases."""
+        import plotly.graph_objects as go
+
+        df = self.to_pandas()
+        fig = go.Figure(go.Scatter(x=df[x], y=df[y], mode="markers"))
+        fig.update_layout(xaxis_title=x, yaxis_title=y)
+        return fig
+
     def to_pandas(self):
         """One row per case, one column per statistic and DoF."""
         import pandas as pd
@@ -614,6 +639,26 @@ class TimeHistory:
             # Eq. 20 inverted: F_z = F0 + F1, T_y = b/2 (F0 - F1)
             return 0.5 * Fz + sign * Ty / self.b_lc
         raise KeyError(f"unknown signal {name!r}; have {names + list(self.dofs)} and F_ch0/F_ch1")
+
+    def plot(self, signals=("F_z", "T_y"), cases=None, labels=None):
+        """A plotly figure of ``signals`` against time, one subplot each.
+
+        Plotting is kept apart from computation: plotly is imported here only.
+        """
+        from plotly.subplots import make_subplots
+
+        cases = range(self.load.shape[0]) if cases is None else cases
+        fig = make_subplots(rows=len(signals), cols=1, shared_xaxes=True)
+        for r, name in enumerate(signals, start=1):
+            y = self.signal(name)
+            for i in cases:
+                label = labels[i] if labels else f"case {i}"
+                fig.add_scatter(
+                    x=self.t, y=y[i], mode="lines", name=f"{label}: {name}", row=r, col=1
+                )
+            fig.update_yaxes(title_text=f"{name} [{_UNITS.get(name, '')}]", row=r, col=1)
+        fig.update_xaxes(title_text="time after latch [s]", row=len(signals), col=1)
+        return fig
 
     def to_pandas(self, case: int = 0):
         """Long table of one case: t_s and every load, deflection and channel."""

@@ -247,3 +247,12 @@ def test_stiffer_joint_never_lowers_undamped_peak(d, s, j):
     b = simulate(Stiffness.from_array(k2), damping_coefficients=zero_c)
     col = {0: 0, 2: 1, 4: 2}[j]
     assert b.peak_load[0, col] >= a.peak_load[0, col] * (1 - 1e-12)
+
+
+def test_results_know_how_to_become_a_figure():
+    h = time_response(NOMINAL, t=np.linspace(0, 1, 101), fidelity="rigid-body")
+    fig = h.plot(("F_z", "T_y", "F_ch0"))
+    assert len(fig.data) == 3
+    assert fig.layout.yaxis.title.text == "F_z [N]" and fig.layout.yaxis2.title.text == "T_y [N m]"
+    r = simulate([NOMINAL, JointDesign.prototype()])
+    assert len(r.plot().data[0].x) == 2

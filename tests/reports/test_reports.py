@@ -132,3 +132,24 @@ def test_calibration_report_renders(tmp_path):
     assert n == drawn == 3 * 2 + 2  # measured vs simulated per run and channel, two spectra
     html = (tmp_path / "out" / "calibration.html").read_text()
     assert "bias_load" in html and "normalised RMS" in html
+
+
+def test_reports_command_rerenders(run_dir, tmp_path):
+    (run_dir / "index.html").unlink()
+    p = subprocess.run(
+        [sys.executable, "-m", "reports", str(run_dir)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr
+    assert (run_dir / "index.html").exists()
+    p = subprocess.run(
+        [sys.executable, "-m", "reports", str(tmp_path / "nothing")],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+    )
+    assert p.returncode == 2 and "summary.json" in p.stderr and "Traceback" not in p.stderr
