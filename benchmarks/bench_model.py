@@ -57,7 +57,8 @@ def main() -> None:
         model.simulate(x[:64], mass, fidelity=fid)  # compile / warm up
 
         def run(x=x, fid=fid):
-            r = model.simulate(model.stiffness(x), mass, fidelity=fid)
+            # designs in, stiffness estimated inside (fused with the solution at paper fidelity)
+            r = model.simulate(x, mass, fidelity=fid)
             return r.peak("F_z"), r.peak("T_y"), r.envelope_times, r.frequencies
 
         t_exact = timed(run)

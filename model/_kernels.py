@@ -240,6 +240,42 @@ def sort_rows_by(key, other):
             other[i, b + 1] = ov
 
 
+@njit(cache=True, inline="always")
+def _chi_row(de, di, b, t, H, er, k0x, k0z, k0t, kpsi_scale, need_psi):
+    """(k_x, k_z, k_theta, k_psi) of one design: Eq. 13-16 (errata E1, E2), k_psi formula."""
+    lnH = math.log(H)
+    chix = (
+        (5.298e-5 * de**-3.598 + 0.528)
+        * (0.262 * math.exp(33.3 * di) + 7.48e-6 * math.exp(178.1 * di))
+        * (b / 0.0165) ** 0.914
+        * (668.7 * t)
+        * (3.27e-7 * math.exp(3.444 * lnH) + 0.1465)
+    )
+    epsx = 4.922 * er + 1.0
+    chiz = (
+        (3.844e6 * math.exp(-228.9 * de) + 108.1 * math.exp(-59.08 * de))
+        * (0.056 * math.exp(70.86 * di) + 4.341e-6 * math.exp(235.9 * di))
+        * (1.596e7 * t**2.523 - 0.1985)
+        * (3.438e-7 * math.exp(3.432 * lnH) + 0.145)
+        * (346.7 * er**0.9688 + 1.0)
+    )
+    chit = (
+        (4.062e-6 * de**-4.556 + 0.5945)
+        * (0.211 * math.exp(37.28 * di) + 1.137e-4 * math.exp(158.2 * di))
+        * (2197.0 * b**1.872)
+        * (1.688e4 * t**1.545 + 0.269)
+        * (1.167e-6 * math.exp(3.157 * lnH) + 0.110)
+        * (19.35 * er**0.9073 + 1.0)
+    )
+    kpsi = 0.0
+    if need_psi:
+        # torsion of two annular membranes, G = E(H)/3 (Eq. 5), see chi.k_psi_membrane
+        g = _erfinv(H / 100.0) / 3.186e-4
+        G = g * g / 3.0
+        kpsi = kpsi_scale * 8.0 * math.pi * G * t / (4.0 / (di * di) - 4.0 / (de * de)) * epsx
+    return k0x * chix * epsx, k0z * chiz, k0t * chit, kpsi
+
+
 @njit(parallel=True, cache=True)
 def chi_stiffness(x, k0x, k0z, k0t, kpsi_scale):
     """Eq. 13-16 (errata E1, E2) and the k_psi formula, fused; (N, 6) -> (N, 6).
@@ -250,43 +286,110 @@ def chi_stiffness(x, k0x, k0z, k0t, kpsi_scale):
     N = x.shape[0]
     out = np.empty((N, 6))
     for i in prange(N):
-        de, di, b, t, H, er = x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4], x[i, 5]
-        lnH = math.log(H)
-        chix = (
-            (5.298e-5 * de**-3.598 + 0.528)
-            * (0.262 * math.exp(33.3 * di) + 7.48e-6 * math.exp(178.1 * di))
-            * (b / 0.0165) ** 0.914
-            * (668.7 * t)
-            * (3.27e-7 * math.exp(3.444 * lnH) + 0.1465)
+        kx, kz, kt, kpsi = _chi_row(
+            x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4], x[i, 5], k0x, k0z, k0t, kpsi_scale, True
         )
-        epsx = 4.922 * er + 1.0
-        chiz = (
-            (3.844e6 * math.exp(-228.9 * de) + 108.1 * math.exp(-59.08 * de))
-            * (0.056 * math.exp(70.86 * di) + 4.341e-6 * math.exp(235.9 * di))
-            * (1.596e7 * t**2.523 - 0.1985)
-            * (3.438e-7 * math.exp(3.432 * lnH) + 0.145)
-            * (346.7 * er**0.9688 + 1.0)
-        )
-        chit = (
-            (4.062e-6 * de**-4.556 + 0.5945)
-            * (0.211 * math.exp(37.28 * di) + 1.137e-4 * math.exp(158.2 * di))
-            * (2197.0 * b**1.872)
-            * (1.688e4 * t**1.545 + 0.269)
-            * (1.167e-6 * math.exp(3.157 * lnH) + 0.110)
-            * (19.35 * er**0.9073 + 1.0)
-        )
-        kx = k0x * chix * epsx
-        kt = k0t * chit
         out[i, 0] = kx
         out[i, 1] = kx
-        out[i, 2] = k0z * chiz
+        out[i, 2] = kz
         out[i, 3] = kt
         out[i, 4] = kt
-        # torsion of two annular membranes, G = E(H)/3 (Eq. 5), see chi.k_psi_membrane
-        g = _erfinv(H / 100.0) / 3.186e-4
-        G = g * g / 3.0
-        out[i, 5] = kpsi_scale * 8.0 * math.pi * G * t / (4.0 / (di * di) - 4.0 / (de * de)) * epsx
+        out[i, 5] = kpsi
     return out
+
+
+@njit(parallel=True, cache=True)
+def paper_stats(
+    x,
+    k0x,
+    k0z,
+    k0t,
+    kpsi_scale,
+    m,
+    eta,
+    q0,
+    v0,
+    f,
+    cols,
+    ps,
+    peak,
+    tpk,
+    first,
+    tfirst,
+    env,
+    pdef,
+    init,
+    fn,
+    zeta,
+):
+    """The paper's decoupled model straight from designs, fused and in place.
+
+    Per design: the chi-estimator (only the DoFs in ``cols``), Eq. 8 damping
+    ``c = eta sqrt(k m)``, and the closed-form statistics of each DoF as in
+    :func:`sdof_stats`; the frequencies of each row are then sorted (with
+    their damping ratios). ``m``, ``q0``, ``v0``, ``f`` are (N or 1, 6) over
+    all six DoFs; outputs are (N, len(cols)).
+    """
+    N = x.shape[0]
+    n = cols.shape[0]
+    logps = np.log(ps)
+    npp = ps.shape[0]
+    need_psi = False
+    for jj in range(n):
+        if cols[jj] == 5:
+            need_psi = True
+    sm = 1 if m.shape[0] > 1 else 0
+    sq = 1 if q0.shape[0] > 1 else 0
+    sv = 1 if v0.shape[0] > 1 else 0
+    sf = 1 if f.shape[0] > 1 else 0
+    for i in prange(N):
+        kx, kz, kt, kpsi = _chi_row(
+            x[i, 0],
+            x[i, 1],
+            x[i, 2],
+            x[i, 3],
+            x[i, 4],
+            x[i, 5],
+            k0x,
+            k0z,
+            k0t,
+            kpsi_scale,
+            need_psi,
+        )
+        for jj in range(n):
+            g = cols[jj]
+            ki = kx if g <= 1 else (kz if g == 2 else (kt if g <= 4 else kpsi))
+            mi = m[i * sm, g]
+            ci = eta * math.sqrt(ki * mi)
+            fi, qi, vi = f[i * sf, g], q0[i * sq, g], v0[i * sv, g]
+            sigma = 0.5 * ci / mi
+            wn2 = ki / mi
+            Delta = wn2 - sigma * sigma
+            if abs(Delta) <= _CRIT_TOL * wn2:
+                Delta = 0.0
+            w = math.sqrt(abs(Delta))
+            rho = math.exp(-sigma * math.pi / w) if Delta > 0.0 else 0.0
+            a0 = (fi - ci * vi - ki * qi) / mi
+            yl0 = ki * qi + ci * vi
+            P = yl0 - fi
+            pk, tp, fs, tf, ptr, beta = _sdof_output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
+            peak[i, jj], tpk[i, jj], first[i, jj], tfirst[i, jj] = pk, tp, fs, tf
+            for p in range(npp):
+                env[i, jj, p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
+            pdef[i, jj] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
+            init[i, jj] = yl0
+            wn = math.sqrt(wn2)
+            fn[i, jj] = wn / (2.0 * math.pi)
+            zeta[i, jj] = sigma / wn
+        for a in range(1, n):  # sort the row's modes by frequency
+            kv, ov = fn[i, a], zeta[i, a]
+            b = a - 1
+            while b >= 0 and fn[i, b] > kv:
+                fn[i, b + 1] = fn[i, b]
+                zeta[i, b + 1] = zeta[i, b]
+                b -= 1
+            fn[i, b + 1] = kv
+            zeta[i, b + 1] = ov
 
 
 @njit(cache=True)

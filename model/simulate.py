@@ -36,8 +36,9 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 
 from . import _kernels
-from .chi import DOFS, Stiffness, stiffness
+from .chi import _K_PSI_SCALE, DOFS, K0, Stiffness, stiffness
 from .damping import KCPreset, LossFactor, damping
+from .design import as_design_array
 from .mass import MassProperties
 
 __all__ = [
@@ -495,6 +496,14 @@ def simulate(
     -------
     TransientResult
     """
+    if (
+        fidelity == "paper"
+        and damping_coefficients is None
+        and not isinstance(joint, (Stiffness, KCPreset))
+        and not (isinstance(loss_factor, LossFactor) and loss_factor.frequency_dependent)
+    ):
+        eta = loss_factor.eta if isinstance(loss_factor, LossFactor) else loss_factor
+        return _simulate_paper_designs(joint, mass, conditions, dofs, float(eta), envelope)
     sys = _assemble(joint, mass, conditions, fidelity, dofs, damping_coefficients, loss_factor)
     ps = np.asarray(envelope, float)
     N, n = sys.k.shape
@@ -601,8 +610,83 @@ def simulate_chunks(designs, chunk_size: int = 1 << 17, **kwargs):
     x = np.asarray(designs, float)
     extrapolate = kwargs.pop("extrapolate", False)
     for start in range(0, len(x), chunk_size):
-        k = stiffness(x[start : start + chunk_size], extrapolate=extrapolate)
-        yield start, simulate(k, **kwargs)
+        part = x[start : start + chunk_size]
+        joint = stiffness(part, extrapolate=True) if extrapolate else part
+        yield start, simulate(joint, **kwargs)
+
+
+def _simulate_paper_designs(joint, mass, conditions, dofs, eta, envelope) -> TransientResult:
+    """Fast path of :func:`simulate` for the paper fidelity given designs.
+
+    The chi-estimator, Eq. 8 and the closed-form statistics run in one
+    compiled pass (:func:`model._kernels.paper_stats`); the general path
+    gives the same numbers (tested) through :class:`Stiffness`.
+    """
+    if dofs not in DOF_SETS:
+        raise ValueError(f"dofs = {dofs!r}; allowed: {tuple(DOF_SETS)}")
+    if not np.isfinite(eta) or eta < 0:
+        raise ValueError(f"loss factor = {eta!r}; it must be finite and >= 0")
+    x, flags = as_design_array(joint)
+    mass = MassProperties.fem_mockup() if mass is None else mass
+    conditions = Conditions() if conditions is None else conditions
+    m6 = np.atleast_2d(mass.modal_masses()).reshape(-1, 6)
+    vel = np.atleast_2d(conditions.velocity)
+    disp = np.atleast_2d(conditions.displacement)
+    force = np.atleast_2d(conditions.force)
+    torque = np.atleast_2d(conditions.torque)
+    cm = np.atleast_2d(mass.cm)
+    sizes = [len(x), len(m6), len(vel), len(disp), len(force), len(torque), len(cm)]
+    N = max(sizes)
+    if any(s_ not in (1, N) for s_ in sizes):
+        raise ValueError(f"inputs have incompatible batch sizes {sizes}; each must be 1 or {N}")
+    Q6 = np.concatenate(np.broadcast_arrays(force, torque + np.cross(cm, force)), axis=1)
+    if len(x) != N:
+        x = np.repeat(x, N, axis=0)
+        flags = np.repeat(flags, N)
+    sel = np.array(DOF_SETS[dofs], dtype=np.int64)
+    n = len(sel)
+    ps = np.asarray(envelope, float)
+    peak, tpk, first, tfirst, pdef, init, f, zeta = (np.empty((N, n)) for _ in range(8))
+    env = np.empty((N, n, len(ps)))
+    _kernels.paper_stats(
+        np.ascontiguousarray(x),
+        K0["x"],
+        K0["z"],
+        K0["theta"],
+        _K_PSI_SCALE,
+        np.ascontiguousarray(m6),
+        eta,
+        np.ascontiguousarray(disp),
+        np.ascontiguousarray(vel),
+        np.ascontiguousarray(Q6),
+        sel,
+        ps,
+        peak,
+        tpk,
+        first,
+        tfirst,
+        env,
+        pdef,
+        init,
+        f,
+        zeta,
+    )
+    return TransientResult(
+        dofs=tuple(DOFS[i] for i in sel),
+        fidelity="paper",
+        peak_load=peak,
+        peak_time=tpk,
+        first_peak=first,
+        first_time=tfirst,
+        initial_load=init,
+        envelope_fractions=tuple(float(p) for p in ps),
+        envelope_times=env,
+        peak_deflection=pdef,
+        frequencies=f,
+        damping_ratios=zeta,
+        contact_velocity=np.broadcast_to(np.linalg.norm(vel[:, :3], axis=1), (N,)).copy(),
+        extrapolated=np.asarray(flags, bool),
+    )
 
 
 @dataclass(frozen=True)

@@ -256,3 +256,30 @@ def test_results_know_how_to_become_a_figure():
     assert fig.layout.yaxis.title.text == "F_z [N]" and fig.layout.yaxis2.title.text == "T_y [N m]"
     r = simulate([NOMINAL, JointDesign.prototype()])
     assert len(r.plot().data[0].x) == 2
+
+
+@pytest.mark.parametrize("dofs", ["planar", "6dof"])
+def test_fused_paper_path_equals_general_path(dofs):
+    rng = np.random.default_rng(8)
+    x = np.tile(NOMINAL.to_array(), (200, 1))
+    x[:, 0] = rng.uniform(0.07, 0.09, 200)
+    x[:, 3] = rng.uniform(0.0015, 0.0045, 200)
+    x[:, 5] = rng.uniform(0, 0.015, 200)
+    cond = Conditions(velocity=[0.004, 0.002, 0.012, 0.1, 0.4, 0.05], force=[0.0, 0.0, 0.05])
+    fast = simulate(x, OFFSET_MASS, cond, dofs=dofs)  # designs: the fused kernel
+    slow = simulate(stiffness(x), OFFSET_MASS, cond, dofs=dofs)  # Stiffness: general path
+    for name in (
+        "peak_load",
+        "peak_time",
+        "first_peak",
+        "initial_load",
+        "envelope_times",
+        "peak_deflection",
+        "frequencies",
+        "damping_ratios",
+        "contact_velocity",
+    ):
+        np.testing.assert_allclose(
+            getattr(fast, name), getattr(slow, name), rtol=1e-12, err_msg=name
+        )
+    assert fast.dofs == slow.dofs
