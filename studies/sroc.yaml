@@ -48,7 +48,7 @@ constraints:
   annulus_min_width: 5 mm      # assumption: narrowest ring that can be cut and clamped reliably
 
 search:
-  trials: 240                  # Optuna trials (TPE), in batches
+  trials: 200                  # Optuna trials (TPE), in batches
   batch: 8
   seed: 20261213
   sampler: tpe
@@ -70,7 +70,7 @@ uncertainty:
     k_theta: {dist: lognormal, sigma: 0.08}
     velocity_z: {dist: truncnorm, std: 3 mm/s, low: 2 mm/s, high: 20 mm/s}  # closing-speed dispersion
   sensitivity:
-    base_samples: 4096         # power of two; indices are also computed at 2N for the convergence check
+    base_samples: 2048         # power of two; indices are also computed at 2N for the convergence check
     bootstrap: 100
     confidence: 0.95
     convergence_tol: 0.05
@@ -83,8 +83,8 @@ uncertainty:
     enabled: true
     quantile: 0.95             # minimise the P95 objective
     max_violation_probability: 0.05
-    samples: 512
-    trials: 120
+    samples: 256
+    trials: 96
     check_samples: 1024
   backend:
     name: sequential           # fastest on one 2-core machine (numba threads); loky, dask (LocalCluster or scheduler: tcp://...), ray to scale out
