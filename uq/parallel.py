@@ -93,9 +93,18 @@ def map_chunks(
                 progress(f"  {label}: {done}/{n} evaluations ({rate:.3g}/s)")
         return out
     with backend(backend_name, workers, scheduler) as nj:
-        out = Parallel(n_jobs=nj, return_as="list")(
+        gen = Parallel(n_jobs=nj, return_as="generator")(
             delayed(_run)(fn, (*extra, *(a[s : s + chunk] for a in arrays)), True) for s in starts
         )
+        out = []
+        for i, part in enumerate(gen):  # results arrive in submission order
+            out.append(part)
+            if progress and (i + 1) % max(1, len(starts) // 4) == 0 and i + 1 < len(starts):
+                done = min(n, starts[i] + chunk)
+                rate = done / max(time.perf_counter() - t0, 1e-9)
+                progress(
+                    f"  {label}: {done}/{n} evaluations on {backend_name} x{nj} ({rate:.3g}/s)"
+                )
     if progress:
         dt = time.perf_counter() - t0
         progress(
