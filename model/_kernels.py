@@ -165,6 +165,37 @@ def _bisect_envelope(sigma, Delta, P, beta, target):
     return 0.5 * (lo + hi)
 
 
+@njit(cache=True, inline="always")
+def _oscillator(
+    mi, ci, ki, fi, qi, vi, logps, i, j, peak, tpk, first, tfirst, env, pdef, init, fn, zeta
+):
+    """Closed-form statistics of one damped oscillator, written at ``[i, j]``.
+
+    ``m q'' + c q' + k q = f`` from ``q(0) = qi``, ``q'(0) = vi``: the load
+    ``k q + c q'`` (peak, first peak, their times, envelope times, initial
+    value), the deflection peak, the natural frequency and damping ratio.
+    """
+    sigma = 0.5 * ci / mi
+    wn2 = ki / mi
+    Delta = wn2 - sigma * sigma
+    if abs(Delta) <= _CRIT_TOL * wn2:
+        Delta = 0.0
+    w = math.sqrt(abs(Delta))
+    rho = math.exp(-sigma * math.pi / w) if Delta > 0.0 else 0.0
+    a0 = (fi - ci * vi - ki * qi) / mi
+    yl0 = ki * qi + ci * vi
+    P = yl0 - fi
+    pk, tp, fs, tf, ptr, beta = _sdof_output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
+    peak[i, j], tpk[i, j], first[i, j], tfirst[i, j] = pk, tp, fs, tf
+    for p in range(logps.shape[0]):
+        env[i, j, p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
+    pdef[i, j] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
+    init[i, j] = yl0
+    wn = math.sqrt(wn2)
+    fn[i, j] = wn / (2.0 * math.pi)
+    zeta[i, j] = sigma / wn
+
+
 @njit(parallel=True, cache=True)
 def sdof_stats(m, c, k, q0, v0, f, cols, ps, peak, tpk, first, tfirst, env, pdef, init, fn, zeta):
     """Exact statistics of independent damped oscillators, written in place.
@@ -187,7 +218,6 @@ def sdof_stats(m, c, k, q0, v0, f, cols, ps, peak, tpk, first, tfirst, env, pdef
     """
     N = peak.shape[0]
     logps = np.log(ps)
-    npp = ps.shape[0]
     sm = 1 if m.shape[0] > 1 else 0  # row strides: 0 for a row shared by all cases
     sc = 1 if c.shape[0] > 1 else 0
     sk = 1 if k.shape[0] > 1 else 0
@@ -203,41 +233,48 @@ def sdof_stats(m, c, k, q0, v0, f, cols, ps, peak, tpk, first, tfirst, env, pdef
             fi = f[i * sf, j]
             qi = q0[i * sq, j]
             vi = v0[i * sv, j]
-            sigma = 0.5 * ci / mi
-            wn2 = ki / mi
-            Delta = wn2 - sigma * sigma
-            if abs(Delta) <= _CRIT_TOL * wn2:
-                Delta = 0.0
-            w = math.sqrt(abs(Delta))
-            rho = math.exp(-sigma * math.pi / w) if Delta > 0.0 else 0.0
-            a0 = (fi - ci * vi - ki * qi) / mi
-            yl0 = ki * qi + ci * vi
-            P = yl0 - fi
-            pk, tp, fs, tf, ptr, beta = _sdof_output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
-            peak[i, j], tpk[i, j], first[i, j], tfirst[i, j] = pk, tp, fs, tf
-            for p in range(npp):
-                env[i, j, p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
-            pdef[i, j] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
-            init[i, j] = yl0
-            wn = math.sqrt(wn2)
-            fn[i, j] = wn / (2.0 * math.pi)
-            zeta[i, j] = sigma / wn
+            _oscillator(
+                mi,
+                ci,
+                ki,
+                fi,
+                qi,
+                vi,
+                logps,
+                i,
+                j,
+                peak,
+                tpk,
+                first,
+                tfirst,
+                env,
+                pdef,
+                init,
+                fn,
+                zeta,
+            )
+
+
+@njit(cache=True, inline="always")
+def _sort_row(key, other, i):
+    """Sort row ``i`` of ``key`` ascending in place, permuting ``other`` alike."""
+    n = key.shape[1]
+    for a in range(1, n):  # insertion sort: rows are short (3 or 6)
+        kv, ov = key[i, a], other[i, a]
+        b = a - 1
+        while b >= 0 and key[i, b] > kv:
+            key[i, b + 1] = key[i, b]
+            other[i, b + 1] = other[i, b]
+            b -= 1
+        key[i, b + 1] = kv
+        other[i, b + 1] = ov
 
 
 @njit(parallel=True, cache=True)
 def sort_rows_by(key, other):
     """Sort each row of ``key`` ascending in place, permuting ``other`` alike."""
-    N, n = key.shape
-    for i in prange(N):
-        for a in range(1, n):  # insertion sort: rows are short (3 or 6)
-            kv, ov = key[i, a], other[i, a]
-            b = a - 1
-            while b >= 0 and key[i, b] > kv:
-                key[i, b + 1] = key[i, b]
-                other[i, b + 1] = other[i, b]
-                b -= 1
-            key[i, b + 1] = kv
-            other[i, b + 1] = ov
+    for i in prange(key.shape[0]):
+        _sort_row(key, other, i)
 
 
 @njit(cache=True, inline="always")
@@ -333,7 +370,6 @@ def paper_stats(
     N = x.shape[0]
     n = cols.shape[0]
     logps = np.log(ps)
-    npp = ps.shape[0]
     need_psi = False
     for jj in range(n):
         if cols[jj] == 5:
@@ -362,34 +398,27 @@ def paper_stats(
             mi = m[i * sm, g]
             ci = eta * math.sqrt(ki * mi)
             fi, qi, vi = f[i * sf, g], q0[i * sq, g], v0[i * sv, g]
-            sigma = 0.5 * ci / mi
-            wn2 = ki / mi
-            Delta = wn2 - sigma * sigma
-            if abs(Delta) <= _CRIT_TOL * wn2:
-                Delta = 0.0
-            w = math.sqrt(abs(Delta))
-            rho = math.exp(-sigma * math.pi / w) if Delta > 0.0 else 0.0
-            a0 = (fi - ci * vi - ki * qi) / mi
-            yl0 = ki * qi + ci * vi
-            P = yl0 - fi
-            pk, tp, fs, tf, ptr, beta = _sdof_output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
-            peak[i, jj], tpk[i, jj], first[i, jj], tfirst[i, jj] = pk, tp, fs, tf
-            for p in range(npp):
-                env[i, jj, p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
-            pdef[i, jj] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
-            init[i, jj] = yl0
-            wn = math.sqrt(wn2)
-            fn[i, jj] = wn / (2.0 * math.pi)
-            zeta[i, jj] = sigma / wn
-        for a in range(1, n):  # sort the row's modes by frequency
-            kv, ov = fn[i, a], zeta[i, a]
-            b = a - 1
-            while b >= 0 and fn[i, b] > kv:
-                fn[i, b + 1] = fn[i, b]
-                zeta[i, b + 1] = zeta[i, b]
-                b -= 1
-            fn[i, b + 1] = kv
-            zeta[i, b + 1] = ov
+            _oscillator(
+                mi,
+                ci,
+                ki,
+                fi,
+                qi,
+                vi,
+                logps,
+                i,
+                jj,
+                peak,
+                tpk,
+                first,
+                tfirst,
+                env,
+                pdef,
+                init,
+                fn,
+                zeta,
+            )
+        _sort_row(fn, zeta, i)  # the row's modes by frequency
 
 
 @njit(cache=True)

@@ -580,21 +580,13 @@ def simulate(
             sdof_f[:, idx], sdof_z[:, idx] = _block_frequencies(sys, idx, lam)
     f, zeta = sdof_f, sdof_z
     _kernels.sort_rows_by(f, zeta)
-    return TransientResult(
-        dofs=tuple(DOFS[i] for i in sys.sel),
-        fidelity=fidelity,
-        peak_load=peak,
-        peak_time=tpk,
-        first_peak=first,
-        first_time=tfirst,
-        initial_load=init,
-        envelope_fractions=tuple(float(p) for p in ps),
-        envelope_times=env,
-        peak_deflection=pdef,
-        frequencies=f,
-        damping_ratios=zeta,
-        contact_velocity=sys.v_i,
-        extrapolated=sys.extrapolated,
+    return _result(
+        sys.sel,
+        fidelity,
+        ps,
+        (peak, tpk, first, tfirst, env, pdef, init, f, zeta),
+        sys.v_i,
+        sys.extrapolated,
     )
 
 
@@ -613,6 +605,27 @@ def simulate_chunks(designs, chunk_size: int = 1 << 17, **kwargs):
         part = x[start : start + chunk_size]
         joint = stiffness(part, extrapolate=True) if extrapolate else part
         yield start, simulate(joint, **kwargs)
+
+
+def _result(sel, fidelity, ps, outs, v_i, extrapolated) -> TransientResult:
+    """Wrap the kernels' output arrays (in their ``outs`` order) in a TransientResult."""
+    peak, tpk, first, tfirst, env, pdef, init, f, zeta = outs
+    return TransientResult(
+        dofs=tuple(DOFS[i] for i in sel),
+        fidelity=fidelity,
+        peak_load=peak,
+        peak_time=tpk,
+        first_peak=first,
+        first_time=tfirst,
+        initial_load=init,
+        envelope_fractions=tuple(float(p) for p in ps),
+        envelope_times=env,
+        peak_deflection=pdef,
+        frequencies=f,
+        damping_ratios=zeta,
+        contact_velocity=v_i,
+        extrapolated=np.asarray(extrapolated, bool),
+    )
 
 
 def _simulate_paper_designs(joint, mass, conditions, dofs, eta, envelope) -> TransientResult:
@@ -671,21 +684,13 @@ def _simulate_paper_designs(joint, mass, conditions, dofs, eta, envelope) -> Tra
         f,
         zeta,
     )
-    return TransientResult(
-        dofs=tuple(DOFS[i] for i in sel),
-        fidelity="paper",
-        peak_load=peak,
-        peak_time=tpk,
-        first_peak=first,
-        first_time=tfirst,
-        initial_load=init,
-        envelope_fractions=tuple(float(p) for p in ps),
-        envelope_times=env,
-        peak_deflection=pdef,
-        frequencies=f,
-        damping_ratios=zeta,
-        contact_velocity=np.broadcast_to(np.linalg.norm(vel[:, :3], axis=1), (N,)).copy(),
-        extrapolated=np.asarray(flags, bool),
+    return _result(
+        sel,
+        "paper",
+        ps,
+        (peak, tpk, first, tfirst, env, pdef, init, f, zeta),
+        np.broadcast_to(np.linalg.norm(vel[:, :3], axis=1), (N,)).copy(),
+        flags,
     )
 
 

@@ -53,7 +53,6 @@ def run_study(
     check_samples: int | None = None,
     fresh: bool = False,
     progress=print,
-    stop_after: int | None = None,
     uq: bool = True,
     backend: str | None = None,
     reports: bool = True,
@@ -91,7 +90,6 @@ def run_study(
         trials=n_trials,
         check_samples=check_samples,
         progress=progress,
-        stop_after=stop_after,
     )
     base = problem.describe(study.baseline().to_array())
     best = problem.describe(res.best_x)

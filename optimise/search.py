@@ -117,7 +117,7 @@ def _tell(ost, trial, ev, i, multi: bool, names=CONSTRAINTS):
     ost.tell(trial, vals)
 
 
-def _run_optuna(problem, space, storage, n_trials, progress, stop_after=None, name=None):
+def _run_optuna(problem, space, storage, n_trials, progress, name=None):
     s = problem.study.search
     multi = problem.study.objective.mode == "pareto"
     if s.sampler == "nsga2":
@@ -150,7 +150,6 @@ def _run_optuna(problem, space, storage, n_trials, progress, stop_after=None, na
     )
     n_done = done()
     t0 = time.perf_counter()
-    asked = 0
     while n_done < n_trials:
         nb = min(s.batch, n_trials - n_done)
         trials = [ost.ask() for _ in range(nb)]
@@ -159,11 +158,8 @@ def _run_optuna(problem, space, storage, n_trials, progress, stop_after=None, na
         for i, t in enumerate(trials):
             _tell(ost, t, ev, i, multi, problem.constraint_names)
         n_done += nb
-        asked += nb
         if progress:
             progress(_progress_line(ost, n_done, n_trials, multi, time.perf_counter() - t0))
-        if stop_after is not None and asked >= stop_after:
-            break
     return ost, resumed
 
 
@@ -299,7 +295,6 @@ def optimise(
     trials: int | None = None,
     check_samples: int | None = None,
     progress: Callable[[str], None] | None = print,
-    stop_after: int | None = None,
     name: str | None = None,
 ) -> SearchResult:
     """Run the three stages on ``problem``; Optuna state lives in ``storage``."""
@@ -309,11 +304,9 @@ def optimise(
     space = Space(problem)
     times = {}
     t0 = time.perf_counter()
-    ost, resumed = _run_optuna(problem, space, storage, n_trials, progress, stop_after, name)
+    ost, resumed = _run_optuna(problem, space, storage, n_trials, progress, name)
     times["optuna_s"] = time.perf_counter() - t0
     complete = [t for t in ost.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    if stop_after is not None and len(complete) < n_trials:
-        raise KeyboardInterrupt  # simulated interruption (tests)
     X = np.array([t.user_attrs["x"] for t in complete])
     ev = problem.evaluate(X)
     history = [
