@@ -13,9 +13,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from optimise.calibrate import calibrate, load_campaign
-from optimise.calibrate.bench import generate
-from optimise.calibrate.fit import Calibrator, Hypothesis
+from optimise.bench import generate
+from optimise.campaign import load_campaign
+from uq.calibrate import calibrate
+from uq.calibrate.fit import Calibrator, Hypothesis
 
 CASES = [
     ("no effect", [], {}),

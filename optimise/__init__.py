@@ -5,7 +5,6 @@
 
 from .errors import InputFileError, StudyError
 from .problem import CONSTRAINTS, Evaluation, Problem
-from .run import run_study
 from .study import Study, load_study, parse_study
 
 __all__ = [
@@ -17,5 +16,4 @@ __all__ = [
     "StudyError",
     "load_study",
     "parse_study",
-    "run_study",
 ]

@@ -101,12 +101,12 @@ def main(argv: list[str] | None = None) -> int:
         from .study import load_study
 
         if args.cmd == "calibrate":
-            from .calibrate import run_calibration
+            from .app import run_calibration
 
             run_calibration(args.campaign, args.out, _print)
             return 0
         if args.cmd == "bench":
-            from .calibrate.bench import LIBRARY, OUTSIDE, generate
+            from .bench import LIBRARY, OUTSIDE, generate
 
             effects = [e for e in args.effects.split(",") if e]
             bad = [e for e in effects if e not in LIBRARY + OUTSIDE]
@@ -138,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
             print(json.dumps(Problem(s).describe(_design_arg(s, args.design)), indent=2))
             return 0
         if args.cmd == "run":
-            from .run import run_study
+            from .app import run_study
 
             s = load_study(args.study)
             for name in ("trials", "check_samples"):

@@ -26,7 +26,7 @@ import numpy as np
 import model
 from model.design import PARAMETERS
 
-from .study import DESIGN_UNITS, Study
+from .study import DESIGN_UNITS, Study, load_calibration
 from .units import from_si
 
 __all__ = ["Problem", "Evaluation", "Overrides", "CONSTRAINTS"]
@@ -130,8 +130,6 @@ class Problem:
 
     def _apply_calibration(self) -> None:
         """Use a calibration: k and c factors and the effects the linear model can represent."""
-        from .calibrate.apply import load_calibration
-
         cal = load_calibration(self.study.model.calibration, self.study.source)
         self.calibration = cal
         eff = cal.effects

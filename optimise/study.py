@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import difflib
 import hashlib
+import json
 import types
 import typing
 from pathlib import Path
@@ -31,11 +32,19 @@ from pydantic import (
 
 import model
 from model.design import BOUNDS, PARAMETERS
+from uq.calibrate.apply import CalibratedModel
 
 from .errors import StudyError
 from .units import QuantityError, to_si
 
-__all__ = ["Study", "load_study", "parse_study", "DESIGN_UNITS", "UNCERTAIN_INPUTS"]
+__all__ = [
+    "Study",
+    "load_study",
+    "parse_study",
+    "load_calibration",
+    "DESIGN_UNITS",
+    "UNCERTAIN_INPUTS",
+]
 
 #: Default (display) unit of each design parameter in study files and reports.
 DESIGN_UNITS = {"d_e": "mm", "d_i": "mm", "b": "mm", "t": "mm", "H": "ShA", "eps_r": "%"}
@@ -552,8 +561,6 @@ def _range_checks(study: Study, file: str) -> None:
                 "give either inertia_scale or per-axis inertia_x/y/z, not both",
             )
     if study.model.calibration is not None:
-        from .calibrate.apply import load_calibration
-
         load_calibration(study.model.calibration, file)
     if study.objective.mode == "pareto" and study.search.sampler != "nsga2":
         raise StudyError(
@@ -623,3 +630,27 @@ def load_study(path: str | Path) -> Study:
             str(p), where, ..., f"not valid YAML: {getattr(e, 'problem', e)}"
         ) from None
     return parse_study(data, str(p), hashlib.sha256(raw).hexdigest())
+
+
+def load_calibration(path: str | Path, study_file: str) -> CalibratedModel:
+    p = Path(path)
+    if not p.is_absolute():
+        p = Path(study_file).parent / p
+    try:
+        rec = json.loads(p.read_text())
+        rec["parameters"]["k_z"]["scale"]
+    except FileNotFoundError:
+        raise StudyError(
+            study_file,
+            "model.calibration",
+            str(path),
+            f"calibration file {p} not found (run python -m optimise calibrate)",
+        ) from None
+    except (ValueError, KeyError, TypeError):
+        raise StudyError(
+            study_file,
+            "model.calibration",
+            str(path),
+            "not a calibration.json written by python -m optimise calibrate",
+        ) from None
+    return CalibratedModel(rec, str(p))

@@ -196,7 +196,8 @@ def test_interrupt_in_process_exit_130(tmp_path):
 def test_pareto_mode_returns_a_non_dominated_front(tmp_path):
     import yaml
 
-    from optimise import parse_study, run_study
+    from optimise import parse_study
+    from optimise.app import run_study
 
     d = yaml.safe_load((ROOT / "studies" / "lab.yaml").read_text())
     d["objective"]["mode"] = "pareto"

@@ -32,6 +32,7 @@ from scipy.optimize import least_squares
 
 import model
 
+from ..errors import CalibrationDataError
 from .campaign import Campaign
 from .forward import integrate, integrate_many
 
@@ -138,13 +139,9 @@ class Calibrator:
         self._tgrid = np.arange(int(self._lens.max())) / camp.load_rate
         for r in self.runs:
             if not np.allclose(r.t, self._tgrid[: len(r.t)], atol=1e-9 + 1e-6 / camp.load_rate):
-                from ..errors import InputFileError
-
-                raise InputFileError(
-                    str(camp.folder / "campaign.yaml"),
-                    "sensors.load_rate",
-                    camp.load_rate,
-                    "the post-latch samples of every run must be uniformly spaced at this rate",
+                raise CalibrationDataError(
+                    f"{camp.folder / 'campaign.yaml'}: sensors.load_rate = {camp.load_rate!r}: "
+                    "the post-latch samples of every run must be uniformly spaced at this rate"
                 )
 
     # ---------------------------------------------------------------- model

@@ -15,11 +15,12 @@ import pytest
 import yaml
 
 import model
-from optimise.calibrate import calibrate, load_campaign
-from optimise.calibrate.bench import generate
-from optimise.calibrate.forward import integrate
+from optimise.bench import generate
+from optimise.campaign import load_campaign
+from uq.calibrate import calibrate
+from uq.calibrate.forward import integrate
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 SMALL = {"n_runs": 4, "duration": 2.0}
 SPREAD = [1.6, 2.3, 3.4, 1.9]  # masses: the runs ring at several frequencies
 

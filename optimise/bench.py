@@ -1,6 +1,6 @@
 """Virtual test bench: the paper's air-bearing set-up (Sec. 5.1) in software.
 
-It writes campaigns in the :mod:`~optimise.calibrate.campaign` format with
+It writes campaigns in the :mod:`optimise.campaign` format with
 any combination of the library's effects switched on, and, on purpose, not
 declared in ``campaign.yaml``; the truth is returned to the caller only.
 Deterministic by seed.
@@ -8,7 +8,7 @@ Deterministic by seed.
 Each run: the chaser drifts toward the target under the fans' thrust
 (camera frames at ``camera_rate``, load cells reading noise only), latches at
 ``latch_time``, then rings on the joint. The post-latch dynamics are the
-planar x, z, theta model of :mod:`~optimise.calibrate.forward`, integrated
+planar x, z, theta model of :mod:`uq.calibrate.forward`, integrated
 with 16 RK4 substeps per load sample, from random latch conditions (around
 Eq. 18). The stiffness truth differs from the chi-estimate by a few per cent
 (the estimator error the calibration re-identifies). Load cells add white
@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 
 import model
+from uq.calibrate.forward import integrate
 
 from .campaign import write_campaign
-from .forward import integrate
 
 __all__ = ["LIBRARY", "OUTSIDE", "DEFAULT_SIZES", "generate"]
 

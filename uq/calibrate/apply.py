@@ -1,13 +1,15 @@
-"""Hand a calibration back to the optimiser (``model: {calibration: FILE}`` in a study)."""
+"""Hand a calibration back to the optimiser (``model: {calibration: FILE}`` in a study).
+
+:class:`CalibratedModel` turns a calibration record (the JSON the ``calibrate``
+command writes) into stiffness and damping factors and the model changes the
+exact linear model can carry; reading the file is the study loader's job.
+"""
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
 
-__all__ = ["CalibratedModel", "load_calibration"]
+__all__ = ["CalibratedModel", "APPLIED", "NOT_APPLIED"]
 
 #: Effects the linear exact model can represent, and how.
 APPLIED = {
@@ -49,29 +51,3 @@ class CalibratedModel:
             "not_applied": {e: NOT_APPLIED[e] for e in self.effects if e in NOT_APPLIED},
             "unexplained_residual": bool(self.record.get("unexplained")),
         }
-
-
-def load_calibration(path: str | Path, study_file: str) -> CalibratedModel:
-    from ..errors import StudyError
-
-    p = Path(path)
-    if not p.is_absolute():
-        p = Path(study_file).parent / p
-    try:
-        rec = json.loads(p.read_text())
-        rec["parameters"]["k_z"]["scale"]
-    except FileNotFoundError:
-        raise StudyError(
-            study_file,
-            "model.calibration",
-            str(path),
-            f"calibration file {p} not found (run python -m optimise calibrate)",
-        ) from None
-    except (ValueError, KeyError, TypeError):
-        raise StudyError(
-            study_file,
-            "model.calibration",
-            str(path),
-            "not a calibration.json written by python -m optimise calibrate",
-        ) from None
-    return CalibratedModel(rec, str(p))

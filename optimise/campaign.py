@@ -23,7 +23,6 @@ from __future__ import annotations
 import copy
 import csv
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -31,11 +30,12 @@ import yaml
 
 import model
 from model.design import PARAMETERS
+from uq.calibrate.campaign import Campaign, Run
 
-from ..errors import InputFileError
-from ..output import write_atomic
-from ..study import _PINT, _SI, DESIGN_UNITS
-from ..units import QuantityError, to_si
+from .errors import InputFileError
+from .output import write_atomic
+from .study import _PINT, _SI, DESIGN_UNITS
+from .units import QuantityError, to_si
 
 __all__ = ["Campaign", "Run", "load_campaign", "write_campaign", "HEADER"]
 
@@ -43,37 +43,6 @@ HEADER = ("t_s", "F_ch0_N", "F_ch1_N", "x_m", "z_m", "theta_rad")
 _TOP = {"name", "joint", "chaser", "loss_factor", "sensors", "runs"}
 _CHASER = {"mass": ("kg", "kg"), "inertia_cm": ("kg*m^2", "kg*m^2"), "cm_offset": ("m", "m")}
 _SENSORS = {"load_cell_spacing": ("m", "m"), "load_rate": ("Hz", "Hz"), "camera_rate": ("Hz", "Hz")}
-
-
-@dataclass
-class Run:
-    """One run: its post-processing inputs and its record."""
-
-    id: str
-    file: str
-    latch_time: float
-    design: np.ndarray  # (6,) SI
-    mass: float
-    inertia_cm: np.ndarray  # (3,) principal moments
-    cm_offset: np.ndarray  # (3,)
-    t: np.ndarray
-    F_ch0: np.ndarray
-    F_ch1: np.ndarray
-    pose: np.ndarray  # (T, 3) x, z, theta (NaN between frames)
-
-    def mass_properties(self) -> model.MassProperties:
-        return model.MassProperties(self.mass, self.inertia_cm, self.cm_offset)
-
-
-@dataclass
-class Campaign:
-    name: str
-    folder: Path
-    loss_factor: float
-    b_lc: float
-    load_rate: float
-    camera_rate: float
-    runs: list[Run] = field(default_factory=list)
 
 
 def _err(file, key, value, allowed):
