@@ -1,9 +1,8 @@
-"""The application layer: the ``run`` and ``calibrate`` jobs, end to end.
+"""The application layer: the ``run`` job, end to end.
 
 The only place that knows every other layer: it builds the problem from the
-study, runs the search (:mod:`optimise.search`), the UQ steps (:mod:`uq`), the
-calibration (:mod:`uq.calibrate`), writes the outputs and renders the reports
-(:mod:`reports`).
+study, runs the search (:mod:`optimise.search`) and the UQ steps (:mod:`uq`),
+writes the outputs and renders the reports (:mod:`reports`).
 """
 
 from __future__ import annotations
@@ -17,17 +16,14 @@ import optuna
 
 import model
 from reports import write_reports
-from reports.calibration import write_calibration_report
-from uq.calibrate import calibrate
 
-from .campaign import load_campaign
 from .errors import StudyError
 from .output import write_atomic, write_json
 from .problem import CONSTRAINTS, Problem
 from .search import optimise
 from .study import Study
 
-__all__ = ["run_study", "run_calibration", "ACTIVE_TOL"]
+__all__ = ["run_study", "ACTIVE_TOL"]
 
 #: A constraint whose normalised margin is below this is reported active.
 ACTIVE_TOL = 1e-3
@@ -230,34 +226,3 @@ def _run_uq(problem, study, storage, out, base, best, backend, progress) -> dict
         }
     result["seconds"] = time.perf_counter() - t0
     return result
-
-
-def run_calibration(folder, out=None, progress=print) -> Path:
-    """Calibrate the campaign in ``folder``; write calibration.json and calibration.html."""
-    camp = load_campaign(folder)
-    out = Path(out) if out is not None else Path("results") / camp.name
-    res = calibrate(camp, progress=progress)
-    series = res.pop("_series")
-    path = write_json(out / "calibration.json", res)
-    html = write_calibration_report(out, res, series)
-    if progress:
-        eb, ea = res["error_before"], res["error_after"]
-        found = ", ".join(e["name"] for e in res["effects"]) or "none"
-        progress(f"effects found: {found}")
-        if res["confounded"]:
-            for c in res["confounded"]:
-                progress(f"confounded: {' / '.join(c['effects'])}: {c['reason']}")
-        progress(
-            f"error before: F_z {eb['F_z']:.4f}, T_y {eb['T_y']:.4f} (normalised RMS); "
-            f"after: F_z {ea['F_z']:.4f}, T_y {ea['T_y']:.4f}"
-        )
-        if res["unexplained"]:
-            sg = res["signature"]
-            progress(
-                f"unexplained: true; residual signature: spectral line at "
-                f"{sg['spectral_peak_Hz']:.2f} Hz ({sg['spectral_peak_ratio']:.0f}x the "
-                f"noise background) in {sg['channel']}"
-            )
-        progress(f"calibration: {path}")
-        progress(f"report: {html}")
-    return path

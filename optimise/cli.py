@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
         from .study import load_study
 
         if args.cmd == "calibrate":
-            from .app import run_calibration
+            from .calibration import run_calibration
 
             run_calibration(args.campaign, args.out, _print)
             return 0
