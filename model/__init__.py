@@ -6,22 +6,13 @@ package imports nothing from ``optimise``, ``uq`` or ``reports``.
 """
 
 from .chi import DOFS, K0, K_3D, Stiffness, modifiers, stiffness, youngs_modulus
+from .conditions import DOF_SETS, FIDELITIES, Conditions
 from .damping import PRESETS, KCPreset, LossFactor, damping
 from .design import BOUNDS, PARAMETERS, JointDesign
 from .errors import DesignRangeError, DesignValueError, MassPropertiesError, ModelError
 from .mass import MassProperties, box_inertia
-from .simulate import (
-    B_LC,
-    DOF_SETS,
-    FIDELITIES,
-    LOADS,
-    Conditions,
-    TimeHistory,
-    TransientResult,
-    simulate,
-    simulate_chunks,
-    time_response,
-)
+from .results import B_LC, LOADS, TimeHistory, TransientResult
+from .simulate import simulate, simulate_chunks, time_response
 
 __version__ = "0.1.0"
 

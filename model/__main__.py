@@ -22,9 +22,9 @@ def main(argv: list[str] | None = None) -> int:
     for name, d, pre in rows:
         k = stiffness(d)
         for label, model_v, paper_v in (
-            ("k_x", k.k_x[0], pre.k_x),
-            ("k_z", k.k_z[0], pre.k_z),
-            ("k_theta", k.k_theta[0], pre.k_theta),
+            ("k_x", k.k_x, pre.k_x),
+            ("k_z", k.k_z, pre.k_z),
+            ("k_theta", k.k_theta, pre.k_theta),
         ):
             print(
                 f"{name:22s} {label:8s} {model_v:10.4g} {paper_v:10.4g} "
@@ -37,10 +37,10 @@ def main(argv: list[str] | None = None) -> int:
         for name, _, pre in rows:
             r = simulate(pre, fem, fidelity=fid)
             print(
-                f"{fid:10s} {name:22s} peak F_z {r.peak('F_z')[0]:.4f} N, "
-                f"peak T_y {1e3 * r.peak('T_y')[0]:.2f} mN m, "
-                f"t50(F_z) {r.envelope_time('F_z', 0.5)[0]:.3f} s, "
-                f"f = {', '.join(f'{f:.2f}' for f in r.frequencies[0])} Hz"
+                f"{fid:10s} {name:22s} peak F_z {r.peak('F_z'):.4f} N, "
+                f"peak T_y {1e3 * r.peak('T_y'):.2f} mN m, "
+                f"t50(F_z) {r.envelope_time('F_z', 0.5):.3f} s, "
+                f"f = {', '.join(f'{f:.2f}' for f in r.frequencies)} Hz"
             )
     return 0
 

@@ -30,8 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import erfinv
 
-from . import _kernels
-from .design import PARAMETERS, as_design_array
+from ._chi_kernel import chi_stiffness
+from .design import PARAMETERS, as_design_array, is_single
 
 __all__ = [
     "K0",
@@ -159,62 +159,78 @@ _ANCHOR = np.array(
 class Stiffness:
     """Joint stiffness per DoF for N designs (SI).
 
-    Attributes
+    Parameters
     ----------
-    k_x, k_y, k_z : ndarray (N,)
-        Translational stiffness [N/m].
-    k_phi, k_theta, k_psi : ndarray (N,)
-        Rotational stiffness [N m/rad].
-    extrapolated : ndarray of bool (N,)
+    k : ndarray (N, 6)
+        Stiffness in :data:`DOFS` order: k_x, k_y, k_z [N/m], k_phi,
+        k_theta, k_psi [N m/rad].
+    flags : ndarray of bool (N,)
         True where the design lies outside Table 1 (the fits are then used
         outside the range they were made on).
+    squeeze : bool
+        One design in: the accessors return floats.
+
+    The accessors ``k_x`` ... ``k_psi`` and ``extrapolated`` give (N,) arrays,
+    or scalars when ``squeeze``; :meth:`as_array` always gives (N, 6).
     """
 
-    k_x: np.ndarray
-    k_y: np.ndarray
-    k_z: np.ndarray
-    k_phi: np.ndarray
-    k_theta: np.ndarray
-    k_psi: np.ndarray
-    extrapolated: np.ndarray
+    k: np.ndarray
+    flags: np.ndarray
+    squeeze: bool = False
 
     def __len__(self) -> int:
-        return int(np.asarray(self.k_x).shape[0])
+        return int(self.k.shape[0])
+
+    def _get(self, j: int):
+        v = self.k[:, j]
+        return float(v[0]) if self.squeeze else v
+
+    k_x = property(lambda self: self._get(0), doc="k_x [N/m]")
+    k_y = property(lambda self: self._get(1), doc="k_y [N/m] (Eq. 9: = k_x)")
+    k_z = property(lambda self: self._get(2), doc="k_z [N/m]")
+    k_phi = property(lambda self: self._get(3), doc="k_phi [N m/rad] (Eq. 9: = k_theta)")
+    k_theta = property(lambda self: self._get(4), doc="k_theta [N m/rad]")
+    k_psi = property(lambda self: self._get(5), doc="k_psi [N m/rad]")
+
+    @property
+    def extrapolated(self):
+        """Design outside Table 1: (N,) bool, or a bool when squeezed."""
+        return bool(self.flags[0]) if self.squeeze else self.flags
 
     def as_array(self) -> np.ndarray:
-        """(N, 6) array in :data:`DOFS` order (read-only when shared, do not modify)."""
-        arr = self.__dict__.get("_array")
-        if arr is None:
-            arr = np.stack(
-                [self.k_x, self.k_y, self.k_z, self.k_phi, self.k_theta, self.k_psi], axis=-1
-            )
-            object.__setattr__(self, "_array", arr)
-        return arr
+        """(N, 6) array in :data:`DOFS` order (shared: do not modify)."""
+        return self.k
 
-    def __getitem__(self, key: str) -> np.ndarray:
+    def __getitem__(self, key: str):
+        """``k["k_z"]``: the named accessor."""
+        if not (isinstance(key, str) and key in {f"k_{d}" for d in DOFS}):
+            raise KeyError(f"{key!r}; valid keys: {[f'k_{d}' for d in DOFS]}")
         return getattr(self, key)
 
     def to_pandas(self):
         import pandas as pd
 
         return pd.DataFrame(
-            {f"k_{d}": self.as_array()[:, j] for j, d in enumerate(DOFS)}
-            | {"extrapolated": self.extrapolated}
+            {f"k_{d}": self.k[:, j] for j, d in enumerate(DOFS)} | {"extrapolated": self.flags}
         )
 
     @classmethod
     def from_array(cls, k, extrapolated=None) -> Stiffness:
-        """Build from an (N, 6) array in :data:`DOFS` order (e.g. measured values)."""
-        k = np.atleast_2d(np.asarray(k, dtype=float))
-        if k.shape[1] != 6:
+        """Build from a (6,) or (N, 6) array in :data:`DOFS` order (e.g. measured values)."""
+        k = np.asarray(k, dtype=float)
+        single = k.ndim == 1
+        k = np.atleast_2d(k)
+        if k.ndim != 2 or k.shape[1] != 6:
             raise ValueError(f"stiffness array must have 6 columns {DOFS}, got {k.shape}")
         if not np.all(np.isfinite(k)) or np.any(k <= 0):
             raise ValueError("every stiffness must be finite and positive")
-        ex = np.zeros(len(k), bool) if extrapolated is None else np.asarray(extrapolated, bool)
-        return cls(*(k[:, j].copy() for j in range(6)), extrapolated=ex)
+        ex = np.zeros(len(k), bool) if extrapolated is None else np.atleast_1d(extrapolated)
+        return cls(k.copy(), np.asarray(ex, bool).copy(), squeeze=single)
 
 
-def stiffness(designs, extrapolate: bool = False, anchor: bool = False) -> Stiffness:
+def stiffness(
+    designs, *, extrapolate: bool = False, anchor: bool = False, squeeze: bool | None = None
+) -> Stiffness:
     """Joint stiffness of one or N designs, Eq. 13 extended to 6 DoF.
 
     ``k_x = k_x0 prod_p chi_p^(x)`` and likewise for z and theta (Eq. 13,
@@ -239,28 +255,31 @@ def stiffness(designs, extrapolate: bool = False, anchor: bool = False) -> Stiff
         fit residuals multiplied together) and it is the arithmetic that
         reproduces the prototype values of Eq. 19 (15.42 N m/rad); anchoring
         would move the prototype's k_theta 1.2 % below Eq. 19.
+    squeeze : bool, optional
+        Return floats from the accessors; default: when one design is given
+        (a :class:`JointDesign` or a (6,) array).
 
     Returns
     -------
     Stiffness
-        Fields k_x, k_y, k_z, k_phi, k_theta, k_psi, each (N,).
+        Accessors k_x, k_y, k_z, k_phi, k_theta, k_psi: (N,) arrays, or
+        floats for one design.
 
     Examples
     --------
     >>> from model import JointDesign, stiffness
-    >>> round(float(stiffness(JointDesign.nominal()).k_z[0]))
-    1573
+    >>> round(stiffness(JointDesign.nominal()).k_z)
+    1582
     """
     x, flags = as_design_array(designs, extrapolate=extrapolate)
-    k = _kernels.chi_stiffness(np.ascontiguousarray(x), K0["x"], K0["z"], K0["theta"], _K_PSI_SCALE)
+    single = is_single(designs)
+    k = chi_stiffness(np.ascontiguousarray(x), K0["x"], K0["z"], K0["theta"], _K_PSI_SCALE)
     if anchor:
         k = k / _ANCHOR
-    out = Stiffness(*(k[:, j] for j in range(6)), extrapolated=flags)
-    object.__setattr__(out, "_array", k)  # the columns are views of k: no copy needed
-    return out
+    return Stiffness(k, np.asarray(flags, bool), single if squeeze is None else bool(squeeze))
 
 
-def stiffness_reference(designs, extrapolate: bool = False) -> np.ndarray:
+def stiffness_reference(designs, *, extrapolate: bool = False) -> np.ndarray:
     """Plain-numpy Eq. 13 (N, 6), the reference for the compiled :func:`stiffness`."""
     x, _ = as_design_array(designs, extrapolate=extrapolate)
     chi = _modifiers(x)

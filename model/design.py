@@ -27,7 +27,14 @@ import numpy as np
 
 from .errors import DesignRangeError, DesignValueError
 
-__all__ = ["PARAMETERS", "BOUNDS", "JointDesign", "as_design_array", "check_designs"]
+__all__ = [
+    "PARAMETERS",
+    "BOUNDS",
+    "JointDesign",
+    "as_design_array",
+    "check_designs",
+    "is_single",
+]
 
 #: Parameter names, in the column order of every (N, 6) design array.
 PARAMETERS: tuple[str, ...] = ("d_e", "d_i", "b", "t", "H", "eps_r")
@@ -240,3 +247,12 @@ def as_design_array(designs, extrapolate: bool = False) -> tuple[np.ndarray, np.
     if x.ndim == 1:
         x = x[None, :]
     return x, check_designs(x, extrapolate=extrapolate)
+
+
+def is_single(designs) -> bool:
+    """True for one design (a :class:`JointDesign` or a (6,) array), not a batch."""
+    if isinstance(designs, JointDesign):
+        return True
+    if isinstance(designs, (list, tuple)) and designs and isinstance(designs[0], JointDesign):
+        return False
+    return np.ndim(designs) == 1

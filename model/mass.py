@@ -136,6 +136,11 @@ class MassProperties:
 
     # -- derived ---------------------------------------------------------
     @property
+    def single(self) -> bool:
+        """True for one set of mass properties (no sample axis)."""
+        return self.mass.ndim == 0 and self.inertia_cm.ndim == 2 and self.cm.ndim == 1
+
+    @property
     def size(self) -> int:
         """Number of samples (1 for scalar fields)."""
         shapes = [self.mass.shape, self.inertia_cm.shape[:-2], self.cm.shape[:-1]]

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
-from .simulate import _assemble
+from .assembly import _assemble
 
 __all__ = ["reference_peaks"]
 

@@ -41,32 +41,32 @@ def test_nominal_returns_eq12():
     # fitted modifiers (the paper's arithmetic, which reproduces Eq. 19) is
     # 0.28 %, 0.56 % and 1.22 % high at nominal.
     k = stiffness(NOMINAL)
-    assert k.k_x[0] == pytest.approx(14471 * 1.0028, rel=5e-4)
-    assert k.k_z[0] == pytest.approx(1573 * 1.0056, rel=5e-4)
-    assert k.k_theta[0] == pytest.approx(9.361 * 1.0122, rel=5e-4)
+    assert k.k_x == pytest.approx(14471 * 1.0028, rel=5e-4)
+    assert k.k_z == pytest.approx(1573 * 1.0056, rel=5e-4)
+    assert k.k_theta == pytest.approx(9.361 * 1.0122, rel=5e-4)
     ka = stiffness(NOMINAL, anchor=True)
-    assert (ka.k_x[0], ka.k_z[0], ka.k_theta[0]) == pytest.approx((14471, 1573, 9.361), rel=1e-12)
+    assert (ka.k_x, ka.k_z, ka.k_theta) == pytest.approx((14471, 1573, 9.361), rel=1e-12)
 
 
 def test_prototype_reproduces_eq19_kz_ktheta_within_1pct():
     k = stiffness(PROTOTYPE)
-    assert k.k_z[0] == pytest.approx(3211, rel=0.01)  # model 3235 (+0.7 %)
-    assert k.k_theta[0] == pytest.approx(15.42, rel=0.01)  # model 15.424 (+0.03 %)
-    assert k.extrapolated[0]
+    assert k.k_z == pytest.approx(3211, rel=0.01)  # model 3235 (+0.7 %)
+    assert k.k_theta == pytest.approx(15.42, rel=0.01)  # model 15.424 (+0.03 %)
+    assert k.extrapolated
 
 
 def test_prototype_kx_is_8pct_above_eq19():
     # errata item 2: the fits give 17.9 kN/m against the printed 16.57 kN/m
-    k_x = stiffness(PROTOTYPE).k_x[0]
+    k_x = stiffness(PROTOTYPE).k_x
     assert k_x == pytest.approx(17913, rel=1e-3)
     assert k_x / 16570 - 1 == pytest.approx(0.081, abs=0.002)
 
 
 def test_eq9_symmetry_and_kpsi_from_eq17():
     k = stiffness(NOMINAL)
-    assert k.k_y[0] == k.k_x[0]
-    assert k.k_phi[0] == k.k_theta[0]
-    assert k.k_psi[0] == pytest.approx(40.12, rel=1e-12)
+    assert k.k_y == k.k_x
+    assert k.k_phi == k.k_theta
+    assert k.k_psi == pytest.approx(40.12, rel=1e-12)
     # the uncalibrated membrane formula with Eq. 5's E = 5.99 MPa is within 0.2 %
     assert k_psi_membrane(NOMINAL.to_array()[None])[0] == pytest.approx(40.12, rel=2e-3)
 

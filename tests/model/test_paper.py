@@ -15,10 +15,10 @@ BENCH = MassProperties.bench_mockup()
 def test_fig8_prototype_peaks_above_nominal():
     nom = simulate(PRESETS["nominal"], FEM)
     pro = simulate(PRESETS["prototype"], FEM)
-    assert pro.peak("F_z")[0] > nom.peak("F_z")[0]
-    assert pro.peak("T_y")[0] > nom.peak("T_y")[0]
+    assert pro.peak("F_z") > nom.peak("F_z")
+    assert pro.peak("T_y") > nom.peak("T_y")
     # and it oscillates faster (stiffer joint)
-    assert np.all(pro.frequencies[0] > nom.frequencies[0])
+    assert np.all(pro.frequencies > nom.frequencies)
 
 
 def test_fig8_low_damping_decays_slower():
@@ -28,8 +28,8 @@ def test_fig8_low_damping_decays_slower():
     lo = simulate(Stiffness.from_array(nom.k6()), FEM, damping_coefficients=c_low)
     for load in ("F_z", "T_y"):
         for p in (0.5, 0.1):
-            assert lo.envelope_time(load, p)[0] > 2.5 * hi.envelope_time(load, p)[0]
-        assert lo.peak(load)[0] > hi.peak(load)[0]
+            assert lo.envelope_time(load, p) > 2.5 * hi.envelope_time(load, p)
+        assert lo.peak(load) > hi.peak(load)
 
 
 def _table3(fidelity, eta_rigid=0.15):
@@ -37,21 +37,21 @@ def _table3(fidelity, eta_rigid=0.15):
     # with joint 3265 N/m, 12.88 N m/rad. k_x: the prototype estimate 17.9 kN/m
     # for both (F_z and T_y of the paper model do not depend on it).
     def run(kz, kt, eta):
-        k = Stiffness.from_array([[17913.0, 17913.0, kz, kt, kt, 40.6]])
+        k = Stiffness.from_array([17913.0, 17913.0, kz, kt, kt, 40.6])
         return simulate(k, BENCH, fidelity=fidelity, loss_factor=eta)
 
     rigid, joint = run(29206.0, 41.93, eta_rigid), run(3265.0, 12.88, 0.15)
     red = lambda a, b: b / a - 1  # noqa: E731
     # the flexional (theta) mode is the lowest of both configurations
-    assert rigid.frequencies[0, 0] == pytest.approx(7.2, abs=0.7)
-    assert joint.frequencies[0, 0] == pytest.approx(4.0, abs=0.15)
+    assert rigid.frequencies[0] == pytest.approx(7.2, abs=0.7)
+    assert joint.frequencies[0] == pytest.approx(4.0, abs=0.15)
 
     def f_theta(r):
-        return r.frequencies[0, 0]
+        return r.frequencies[0]
 
     return {
-        "F_z_max": red(rigid.normalised_peak("F_z")[0], joint.normalised_peak("F_z")[0]),
-        "T_y_max": red(rigid.normalised_peak("T_y")[0], joint.normalised_peak("T_y")[0]),
+        "F_z_max": red(rigid.normalised_peak("F_z"), joint.normalised_peak("F_z")),
+        "T_y_max": red(rigid.normalised_peak("T_y"), joint.normalised_peak("T_y")),
         "f_theta": red(f_theta(rigid), f_theta(joint)),
     }
 

@@ -14,7 +14,8 @@ from model import (
     stiffness,
     time_response,
 )
-from model._kernels import modal_stats
+from model._modal import modal_stats
+from model.assembly import _assemble
 from model.reference import reference_peaks
 
 NOMINAL = JointDesign.nominal()
@@ -60,7 +61,7 @@ CASES = [
 def test_exact_peaks_match_solve_ivp_within_1e6(fidelity, dofs, eta, mass, cond):
     horizon = 3.0
     kw = dict(fidelity=fidelity, dofs=dofs, loss_factor=eta)
-    r = simulate(NOMINAL, mass, cond, horizon=horizon, **kw)
+    r = simulate(NOMINAL, mass, cond, horizon=horizon, squeeze=False, **kw)
     ref = reference_peaks(NOMINAL, mass, cond, t_end=horizon, **kw)
     np.testing.assert_allclose(r.peak_load, ref["peak_load"], rtol=1e-6)
     np.testing.assert_allclose(r.peak_deflection, ref["peak_deflection"], rtol=1e-6)
@@ -75,8 +76,8 @@ def test_vectorised_batch_equals_one_by_one():
         batch = simulate(x, fidelity=fid)
         for i in (0, 5):
             one = simulate(x[i], fidelity=fid)
-            np.testing.assert_allclose(batch.peak_load[i], one.peak_load[0], rtol=1e-13)
-            np.testing.assert_allclose(batch.frequencies[i], one.frequencies[0], rtol=1e-12)
+            np.testing.assert_allclose(batch.peak_load[i], one.peak_load, rtol=1e-13)
+            np.testing.assert_allclose(batch.frequencies[i], one.frequencies, rtol=1e-12)
 
 
 def test_modal_kernel_equals_closed_form_on_sdof():
@@ -90,14 +91,14 @@ def test_modal_kernel_equals_closed_form_on_sdof():
     out = modal_stats(lam, res, np.array([[2.0, 0.0]]), np.zeros(1), np.array([0.5, 0.1]), 5.0, 16)
     mp = MassProperties(m, [0.01, 0.02, 0.02], [0, 0, 0])
     r = simulate(
-        Stiffness.from_array([[1e4, 1e4, k, 1, 1, 1]]),
+        Stiffness.from_array([1e4, 1e4, k, 1, 1, 1]),
         mp,
         Conditions(velocity=[0, 0, v0, 0, 0, 0]),
         damping_coefficients=[1, 1, c, 1, 1, 1],
     )
-    assert out[0, 0] == pytest.approx(r.peak("F_z")[0], rel=1e-12)
-    assert out[0, 5] == pytest.approx(r.envelope_time("F_z", 0.5)[0], rel=1e-10)
-    assert out[0, 6] == pytest.approx(r.envelope_time("F_z", 0.1)[0], rel=1e-10)
+    assert out[0, 0] == pytest.approx(r.peak("F_z"), rel=1e-12)
+    assert out[0, 5] == pytest.approx(r.envelope_time("F_z", 0.5), rel=1e-10)
+    assert out[0, 6] == pytest.approx(r.envelope_time("F_z", 0.1), rel=1e-10)
 
 
 @pytest.mark.parametrize("fidelity", ["paper", "rigid-body"])
@@ -106,9 +107,9 @@ def test_time_response_consistent_with_peaks(fidelity):
     h = time_response(NOMINAL, t=t, fidelity=fidelity)
     r = simulate(NOMINAL, fidelity=fidelity)
     for j in range(3):
-        grid_max = np.abs(h.load[0, j]).max()
-        assert grid_max <= r.peak_load[0, j] * (1 + 1e-12)
-        assert grid_max == pytest.approx(r.peak_load[0, j], rel=1e-4)
+        grid_max = np.abs(h.load[j]).max()
+        assert grid_max <= r.peak_load[j] * (1 + 1e-12)
+        assert grid_max == pytest.approx(r.peak_load[j], rel=1e-4)
     # load-cell channels invert Eq. 20
     F0, F1 = h.signal("F_ch0"), h.signal("F_ch1")
     np.testing.assert_allclose(F0 + F1, h.signal("F_z"), atol=1e-12)
@@ -124,19 +125,19 @@ def test_envelope_time_holds_after_tp():
         r = simulate(NOMINAL, fidelity=fid)
         for load, j in (("F_z", 1), ("T_y", 2)):
             for p in (0.5, 0.1):
-                tp = r.envelope_time(load, p)[0]
-                after = np.abs(h.load[0, j, t > tp])
-                assert after.max() <= p * r.peak(load)[0] * (1 + 1e-9)
-        assert r.envelope_time("F_z", 0.1)[0] > r.envelope_time("F_z", 0.5)[0]
+                tp = r.envelope_time(load, p)
+                after = np.abs(h.load[j, t > tp])
+                assert after.max() <= p * r.peak(load) * (1 + 1e-9)
+        assert r.envelope_time("F_z", 0.1) > r.envelope_time("F_z", 0.5)
 
 
 def test_sdof_envelope_times_closed_form():
     # underdamped, no load: t_p = ln(A / (p peak)) / sigma
     r = simulate(NOMINAL)
-    m, k = 2.293, stiffness(NOMINAL).k_z[0]
+    m, k = 2.293, stiffness(NOMINAL).k_z
     c = 0.15 * np.sqrt(k * m)
     sigma = c / (2 * m)
-    assert np.log(2) / sigma < r.envelope_time("F_z", 0.5)[0] < np.log(2) / sigma + 0.1
+    assert np.log(2) / sigma < r.envelope_time("F_z", 0.5) < np.log(2) / sigma + 0.1
 
 
 def test_frequencies_and_damping_ratios():
@@ -145,17 +146,17 @@ def test_frequencies_and_damping_ratios():
     k = stiffness(NOMINAL)
     expect = np.sort(
         [
-            np.sqrt(k.k_x[0] / mp.mass),
-            np.sqrt(k.k_z[0] / mp.mass),
-            np.sqrt(k.k_theta[0] / mp.inertia_cj()[1, 1]),
+            np.sqrt(k.k_x / mp.mass),
+            np.sqrt(k.k_z / mp.mass),
+            np.sqrt(k.k_theta / mp.inertia_cj()[1, 1]),
         ]
     ) / (2 * np.pi)
-    np.testing.assert_allclose(r.frequencies[0], expect, rtol=1e-12)
-    np.testing.assert_allclose(r.damping_ratios[0], 0.075, rtol=1e-12)  # Eq. 7
+    np.testing.assert_allclose(r.frequencies, expect, rtol=1e-12)
+    np.testing.assert_allclose(r.damping_ratios, 0.075, rtol=1e-12)  # Eq. 7
     rb = simulate(NOMINAL, fidelity="rigid-body")
     # CM offset couples x and theta: the low mode drops below the paper's f_theta
-    assert rb.frequencies[0, 0] < r.frequencies[0, 0]
-    assert rb.frequencies[0, 1] == pytest.approx(r.frequencies[0, 1])  # axial unchanged
+    assert rb.frequencies[0] < r.frequencies[0]
+    assert rb.frequencies[1] == pytest.approx(r.frequencies[1])  # axial unchanged
 
 
 def test_rigid_body_equals_paper_when_cm_at_joint_centre():
@@ -169,10 +170,10 @@ def test_constant_load_steady_state():
     cond = Conditions(velocity=np.zeros(6), force=[0.0, 0.0, 0.076])
     r = simulate(NOMINAL, MassProperties.bench_mockup(), cond)
     # a step load drives the deflection to (1 + exp(-zeta pi / sqrt(1 - zeta^2))) f / k
-    z, k_z = 0.075, stiffness(NOMINAL).k_z[0]
+    z, k_z = 0.075, stiffness(NOMINAL).k_z
     overshoot = 1 + np.exp(-z * np.pi / np.sqrt(1 - z * z))
-    assert r.deflection("z")[0] == pytest.approx(0.076 / k_z * overshoot, rel=1e-12)
-    assert r.peak_time[0, 1] > 0 and r.peak("F_z")[0] > 0.076
+    assert r.deflection("z") == pytest.approx(0.076 / k_z * overshoot, rel=1e-12)
+    assert r.peak_time[1] > 0 and r.peak("F_z") > 0.076
 
 
 def test_result_accessors_and_dataframe():
@@ -225,13 +226,11 @@ def test_loads_scale_linearly_with_initial_velocity(d, fid, s):
 @settings(max_examples=15, deadline=None)
 @given(designs, fidelities)
 def test_energy_never_grows(d, fid):
-    from model.simulate import _assemble
-
     t = np.linspace(0, 2, 4001)
     h = time_response(np.array(d), t=t, fidelity=fid)
     sys = _assemble(np.array(d), None, None, fid, "planar", None, 0.15)
     M, k = sys.M[0], sys.k[0]
-    q, v = h.deflection[0], h.velocity[0]
+    q, v = h.deflection, h.velocity
     E = 0.5 * np.einsum("it,ij,jt->t", v, M, v) + 0.5 * np.einsum("i,it->t", k, q * q)
     assert np.all(np.diff(E) <= 1e-12 * E[0])
 
@@ -239,14 +238,14 @@ def test_energy_never_grows(d, fid):
 @settings(max_examples=25, deadline=None)
 @given(designs, st.floats(1.01, 3.0), st.sampled_from([0, 2, 4]))
 def test_stiffer_joint_never_lowers_undamped_peak(d, s, j):
-    k = stiffness(np.array(d)).as_array()
+    k = stiffness(np.array(d)).as_array()[0]
     k2 = k.copy()
-    k2[0, j] *= s
+    k2[j] *= s
     zero_c = np.zeros(6)
     a = simulate(Stiffness.from_array(k), damping_coefficients=zero_c)
     b = simulate(Stiffness.from_array(k2), damping_coefficients=zero_c)
     col = {0: 0, 2: 1, 4: 2}[j]
-    assert b.peak_load[0, col] >= a.peak_load[0, col] * (1 - 1e-12)
+    assert b.peak_load[col] >= a.peak_load[col] * (1 - 1e-12)
 
 
 def test_results_know_how_to_become_a_figure():

@@ -1,0 +1,295 @@
+"""Coupled blocks of 2 or 3 DoFs, solved exactly (compiled).
+
+The characteristic polynomial det(s^2 M + s C + K) is formed symbolically, its
+roots refined by Aberth-Ehrlich from the undamped modes, and the residues of
+every load and deflection taken from the adjugate (no eigen-solver); the peak
+search of :mod:`model._modal` then runs on the modal form. Outputs go to the
+array of :mod:`model._layout`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
+from ._modal import _eval, _modal_peak, envelope_time
+
+__all__ = ["block_stats"]
+
+
+@njit(cache=True, inline="always")
+def _pmul(a, na, b, nb, out):
+    """out[:na+nb-1] = a[:na] * b[:nb] (polynomials, low order first)."""
+    for i in range(na + nb - 1):
+        out[i] = 0.0
+    for i in range(na):
+        for j in range(nb):
+            out[i + j] += a[i] * b[j]
+    return na + nb - 1
+
+
+@njit(cache=True)
+def _det_poly(n, Dq, out):
+    """Coefficients of det D(s), D_ij(s) = Dq[i, j, 0] + Dq[i, j, 1] s + Dq[i, j, 2] s^2."""
+    for i in range(2 * n + 1):
+        out[i] = 0.0
+    t1 = np.empty(7)
+    t2 = np.empty(7)
+    if n == 2:
+        _pmul(Dq[0, 0], 3, Dq[1, 1], 3, t1)
+        _pmul(Dq[0, 1], 3, Dq[1, 0], 3, t2)
+        for i in range(5):
+            out[i] = t1[i] - t2[i]
+        return
+    perms = (
+        (0, 1, 2, 1.0),
+        (1, 2, 0, 1.0),
+        (2, 0, 1, 1.0),
+        (0, 2, 1, -1.0),
+        (2, 1, 0, -1.0),
+        (1, 0, 2, -1.0),
+    )
+    for p in perms:
+        _pmul(Dq[0, p[0]], 3, Dq[1, p[1]], 3, t1)
+        _pmul(t1, 5, Dq[2, p[2]], 3, t2)
+        for i in range(7):
+            out[i] += p[3] * t2[i]
+
+
+@njit(cache=True)
+def _undamped_mu(n, M, k, mu):
+    """Eigenvalues mu = omega^2 of K phi = mu M phi (ascending) for n = 2 or 3."""
+    # det(K - mu M) = sum c_i mu^i
+    Dq = np.zeros((3, 3, 3))
+    for i in range(n):
+        for j in range(n):
+            Dq[i, j, 1] = -M[i, j]
+        Dq[i, i, 0] = k[i]
+    cf = np.zeros(7)
+    # reuse _det_poly with s -> mu, entries linear in mu
+    _det_poly(n, Dq, cf)
+    if n == 2:
+        a, b, c = cf[2], cf[1], cf[0]
+        disc = math.sqrt(max(b * b - 4.0 * a * c, 0.0))
+        q = -0.5 * (b + math.copysign(disc, b))
+        r1, r2 = q / a, c / q
+        mu[0], mu[1] = min(r1, r2), max(r1, r2)
+        return
+    a, b, c, d = cf[3], cf[2], cf[1], cf[0]
+    # depressed cubic, three real roots (symmetric-definite pencil): trigonometric form
+    p = (3 * a * c - b * b) / (3 * a * a)
+    q = (2 * b**3 - 9 * a * b * c + 27 * a * a * d) / (27 * a**3)
+    shift = -b / (3 * a)
+    if p >= 0.0:  # pragma: no cover - triple root
+        for i in range(3):
+            mu[i] = shift
+        return
+    m = 2.0 * math.sqrt(-p / 3.0)
+    arg = max(-1.0, min(1.0, 3.0 * q / (p * m)))
+    th = math.acos(arg) / 3.0
+    for i in range(3):
+        mu[i] = shift + m * math.cos(th - 2.0 * math.pi * i / 3.0)
+    mu[:3] = np.sort(mu[:3])
+    # polish each root by Newton on the cubic
+    for i in range(3):
+        x = mu[i]
+        for _ in range(3):
+            fx = ((a * x + b) * x + c) * x + d
+            dfx = (3 * a * x + 2 * b) * x + c
+            if dfx != 0.0:
+                x -= fx / dfx
+        mu[i] = x
+
+
+@njit(cache=True)
+def _aberth(cf, deg, z):
+    """Refine the deg roots z of sum cf[i] s^i in place (Aberth-Ehrlich)."""
+    for _ in range(200):
+        worst = 0.0
+        for k in range(deg):
+            zk = z[k]
+            p = complex(cf[deg], 0.0)
+            dp = 0j
+            for i in range(deg - 1, -1, -1):
+                dp = dp * zk + p
+                p = p * zk + cf[i]
+            if p == 0:
+                continue
+            ratio = p / dp
+            s = 0j
+            for m in range(deg):
+                if m != k:
+                    s += 1.0 / (zk - z[m])
+            step = ratio / (1.0 - ratio * s)
+            z[k] = zk - step
+            worst = max(worst, abs(step) / max(abs(z[k]), 1e-300))
+        if worst < 1e-15:
+            break
+
+
+@njit(cache=True)
+def _block_modes(n, M, k, c, q, v, lam, rq, rf, wgt, mu):
+    """Eigenvalues and residues of an n-DoF block (n = 2, 3), in place.
+
+    Q(s) = adj D(s) b(s) / det D(s), D(s) = s^2 M + s C + K,
+    b(s) = M (s q0 + v0) + C q0; residue at a simple root l:
+    adj D(l) b(l) / det'(l).
+    """
+    deg = 2 * n
+    Dq = np.zeros((3, 3, 3))
+    for i in range(n):
+        for j in range(n):
+            Dq[i, j, 2] = M[i, j]
+        Dq[i, i, 1] = c[i]
+        Dq[i, i, 0] = k[i]
+    cf = np.zeros(7)
+    _det_poly(n, Dq, cf)
+    _undamped_mu(n, M, k, mu)
+    z = np.empty(deg, np.complex128)
+    for j in range(n):
+        w = math.sqrt(max(mu[j], 1e-300))
+        zeta = min(0.5 * c[j] / math.sqrt(k[j] * M[j, j]), 0.9) + 0.013 * (j + 1)
+        z[2 * j] = complex(-zeta * w, w * math.sqrt(1.0 - zeta * zeta))
+        z[2 * j + 1] = complex(-zeta * w, -w * math.sqrt(1.0 - zeta * zeta)) * 1.0001
+    _aberth(cf, deg, z)
+    A = np.empty((3, 3), np.complex128)
+    b = np.empty(3, np.complex128)
+    for kk in range(deg):
+        l = z[kk]
+        if abs(l.imag) <= 1e-9 * abs(l):
+            l = complex(l.real, 0.0)
+            wgt[kk] = 1.0
+        elif l.imag > 0.0:
+            wgt[kk] = 2.0
+        else:
+            wgt[kk] = 0.0
+        lam[kk] = l
+        for i in range(n):
+            for j in range(n):
+                A[i, j] = (Dq[i, j, 2] * l + Dq[i, j, 1]) * l + Dq[i, j, 0]
+            bi = 0j
+            for j in range(n):
+                bi += M[i, j] * (l * q[j] + v[j])
+            b[i] = bi + c[i] * q[i]
+        dd = 0j
+        for i in range(deg, 0, -1):
+            dd = dd * l + i * cf[i]
+        # adj(A) b
+        for i in range(n):
+            s = 0j
+            for j in range(n):
+                s += _cofactor(A, n, j, i) * b[j]
+            rq[i, kk] = s / dd
+            rf[i, kk] = (k[i] + c[i] * l) * rq[i, kk]
+
+
+@njit(cache=True, inline="always")
+def _cofactor(A, n, i, j):
+    """Cofactor C_ij of the n x n (n = 2, 3) matrix A."""
+    if n == 2:
+        v = A[1 - i, 1 - j]
+        return v if (i + j) % 2 == 0 else -v
+    r0 = 1 if i == 0 else 0
+    r1 = 2 if i != 2 else 1
+    c0 = 1 if j == 0 else 0
+    c1 = 2 if j != 2 else 1
+    minor = A[r0, c0] * A[r1, c1] - A[r0, c1] * A[r1, c0]
+    return minor if (i + j) % 2 == 0 else -minor
+
+
+@njit(parallel=True, cache=True)
+def block_stats(
+    M,
+    k,
+    c,
+    q0,
+    v0,
+    f,
+    cols,
+    ps,
+    horizon,
+    ppp,
+    out,
+):
+    """Exact statistics of one coupled block of 2 or 3 DoFs ``cols``, in place.
+
+    Inputs are (N or 1, n, n) for M and (N or 1, n) for the rest; ``out`` is
+    the (N, n, ENVELOPE + P) structure of :mod:`model._layout`. The FREQUENCY
+    column receives the block's undamped natural frequencies [Hz] (ascending)
+    in the block's columns and DAMPING the damping ratio of the modes in the
+    same order.
+    """
+    N = out.shape[0]
+    nb = cols.shape[0]
+    deg = 2 * nb
+    sM = 1 if M.shape[0] > 1 else 0
+    sk = 1 if k.shape[0] > 1 else 0
+    sc = 1 if c.shape[0] > 1 else 0
+    sq = 1 if q0.shape[0] > 1 else 0
+    sv = 1 if v0.shape[0] > 1 else 0
+    sf = 1 if f.shape[0] > 1 else 0
+    npp = ps.shape[0]
+    for i in prange(N):
+        Mb = np.empty((3, 3))
+        kb = np.empty(3)
+        cb = np.empty(3)
+        qb = np.empty(3)
+        vb = np.empty(3)
+        qs = np.empty(3)
+        for a in range(nb):
+            ca = cols[a]
+            for b in range(nb):
+                Mb[a, b] = M[i * sM, ca, cols[b]]
+            kb[a] = k[i * sk, ca]
+            cb[a] = c[i * sc, ca]
+            qs[a] = f[i * sf, ca] / kb[a]
+            qb[a] = q0[i * sq, ca] - qs[a]
+            vb[a] = v0[i * sv, ca]
+        lam = np.empty(deg, np.complex128)
+        rq = np.empty((3, deg), np.complex128)
+        rf = np.empty((3, deg), np.complex128)
+        wgt = np.empty(deg)
+        mu = np.empty(3)
+        zc = np.empty((2, deg), np.complex128)
+        zr = np.empty((2, deg))
+        _block_modes(nb, Mb, kb, cb, qb, vb, lam, rq, rf, wgt, mu)
+        for a in range(nb):
+            j = cols[a]
+            yss = f[i * sf, j]
+            o = out[i, j]
+            pk, tp, fs, tf = _modal_peak(lam, rf[a], wgt, yss, horizon, ppp, zc, zr)
+            o[PEAK], o[T_PEAK], o[FIRST], o[T_FIRST] = pk, tp, fs, tf
+            o[INITIAL] = _eval(lam, rf[a], wgt, yss, 0.0, 0)
+            ptr = pk
+            if yss != 0.0:
+                ptr = _modal_peak(lam, rf[a], wgt, 0.0, horizon, ppp, zc, zr)[0]
+            for p in range(npp):
+                o[ENVELOPE + p] = envelope_time(lam, rf[a], wgt, ps[p] * ptr)
+            o[DEFLECTION] = _modal_peak(lam, rq[a], wgt, qs[a], horizon, ppp, zc, zr)[0]
+        # modal damping: complex pairs, or real roots paired in sorted order
+        wn = np.empty(3)
+        zt = np.empty(3)
+        nm = 0
+        reals = np.empty(deg)
+        nr = 0
+        for kk in range(deg):
+            if wgt[kk] == 2.0:
+                wn[nm] = abs(lam[kk])
+                zt[nm] = -lam[kk].real / abs(lam[kk])
+                nm += 1
+            elif wgt[kk] == 1.0:
+                reals[nr] = lam[kk].real
+                nr += 1
+        rs = np.sort(reals[:nr])
+        for r in range(0, nr - 1, 2):
+            w0 = math.sqrt(rs[r] * rs[r + 1])
+            wn[nm] = w0
+            zt[nm] = -(rs[r] + rs[r + 1]) / (2.0 * w0)
+            nm += 1
+        order = np.argsort(wn[:nm])
+        for a in range(nb):
+            out[i, cols[a], FREQUENCY] = math.sqrt(max(mu[a], 0.0)) / (2.0 * math.pi)
+            out[i, cols[a], DAMPING] = zt[order[a]] if a < nm else np.nan

@@ -1,0 +1,291 @@
+"""Closed-form statistics of damped single-DoF oscillators (compiled).
+
+``m q'' + c q' + k q = f`` from ``q(0), q'(0)``: the paper's decoupled model of
+Eq. 2-4 and every uncoupled DoF of the rigid-body model. Peaks are found at
+the analytic critical points, so they are exact; envelope times t_p use the
+amplitude envelope ``A exp(-sigma t)`` (or the exact over/critically damped
+envelope). :func:`paper_stats` fuses the chi-estimator
+(:mod:`model._chi_kernel`), Eq. 8 and these statistics in one pass. Outputs
+go to the array described in :mod:`model._layout`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ._chi_kernel import _chi_row
+from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
+
+__all__ = ["sdof_stats", "paper_stats", "sort_rows"]
+
+_CRIT_TOL = 1e-10  # |Delta| / omega_n^2 below which damping is treated as critical
+
+
+@njit(cache=True, inline="always")
+def _cs(Delta, t):
+    """C(t), S(t) with C' = -Delta S, S' = C, C(0) = 1, S(0) = 0."""
+    if Delta > 0.0:
+        w = math.sqrt(Delta)
+        return math.cos(w * t), math.sin(w * t) / w
+    elif Delta < 0.0:
+        kk = math.sqrt(-Delta)
+        return math.cosh(kk * t), math.sinh(kk * t) / kk
+    return 1.0, t
+
+
+@njit(cache=True, inline="always")
+def _u(sigma, Delta, P, beta, t):
+    C, S = _cs(Delta, t)
+    return math.exp(-sigma * t) * (P * C + beta * S)
+
+
+@njit(cache=True, inline="always")
+def _sdof_output(sigma, Delta, w, rho, P, D, yss):
+    """Peak statistics of y = yss + u(t), u the free response with u(0)=P, u'(0)=D.
+
+    ``w = sqrt(|Delta|)`` and ``rho = exp(-sigma pi / w)`` (underdamped) are
+    shared by every output of one oscillator. Returns peak |y|, its time, the
+    first local maximum of |y|, its time, the transient peak max|u| and beta
+    (for the envelope).
+    """
+    beta = D + sigma * P
+    E = -sigma * beta - Delta * P
+    y0 = yss + P
+    t1 = -1.0  # first critical point of u after t = 0 (none if < 0)
+    u1 = 0.0
+    u2 = 0.0
+    t2 = -1.0
+    if Delta > 0.0:
+        # u' = e^{-sigma t} (D cos wt + E sin wt / w) = 0 at tan(wt) = -D w / E
+        a, b = E, -D * w
+        r = math.hypot(a, b)
+        if r == 0.0:  # u is identically zero
+            cphi, sphi, phi = -1.0, 0.0, math.pi
+        else:
+            phi = math.atan2(b, a)
+            cphi, sphi = a / r, b / r
+            if phi <= 0.0:
+                phi += math.pi
+                cphi, sphi = -cphi, -sphi
+        t1 = phi / w
+        u1 = math.exp(-sigma * t1) * (P * cphi + beta * sphi / w)
+        t2 = t1 + math.pi / w
+        u2 = -rho * u1  # the next extremum, half a period later
+    elif Delta < 0.0:
+        if E != 0.0:
+            rr = -D * w / E
+            if 0.0 < rr < 1.0:
+                t1 = math.atanh(rr) / w
+                u1 = _u(sigma, Delta, P, beta, t1)
+    else:
+        if E != 0.0 and -D / E > 0.0:
+            t1 = -D / E
+            u1 = _u(sigma, Delta, P, beta, t1)
+    peak = abs(y0)
+    tpk = 0.0
+    if t1 > 0.0:
+        v = abs(yss + u1)
+        if v > peak:
+            peak, tpk = v, t1
+    if t2 > 0.0:
+        v = abs(yss + u2)
+        if v > peak:
+            peak, tpk = v, t2
+    if abs(yss) > peak:  # supremum approached as t -> infinity
+        peak, tpk = abs(yss), math.inf
+    # first local maximum of |y|: at t = 0 unless |y| is increasing there
+    if (y0 * D > 0.0 or (y0 == 0.0 and D != 0.0)) and t1 > 0.0:
+        first, tfirst = abs(yss + u1), t1
+    else:
+        first, tfirst = abs(y0), 0.0
+    # transient peak, the reference of the envelope times (|u2| < |u1|)
+    ptr = abs(P)
+    if t1 > 0.0:
+        ptr = max(ptr, abs(u1))
+    return peak, tpk, first, tfirst, ptr, beta
+
+
+@njit(cache=True, inline="always")
+def _sdof_tp(sigma, Delta, P, beta, ptr, logp):
+    """Time after which the envelope of u stays below p * ptr."""
+    if ptr == 0.0:
+        return 0.0
+    if sigma <= 0.0:
+        return math.inf
+    if Delta > 0.0:
+        A = math.sqrt(P * P + beta * beta / Delta)
+        return max(0.0, (math.log(A / ptr) - logp) / sigma)
+    return _bisect_envelope(sigma, Delta, P, beta, math.exp(logp) * ptr)
+
+
+@njit(cache=True)
+def _sdof_envelope(sigma, Delta, P, beta, t):
+    if Delta < 0.0:
+        kk = math.sqrt(-Delta)
+        r1 = 0.5 * (P + beta / kk)  # coefficient of exp((-sigma + kk) t)
+        r2 = 0.5 * (P - beta / kk)
+        return abs(r1) * math.exp((-sigma + kk) * t) + abs(r2) * math.exp((-sigma - kk) * t)
+    return (abs(P) + abs(beta) * t) * math.exp(-sigma * t)
+
+
+@njit(cache=True)
+def _bisect_envelope(sigma, Delta, P, beta, target):
+    """Last time the (over/critically damped) envelope is >= target."""
+    lo = 0.0
+    if Delta >= 0.0 and beta != 0.0:  # critical: envelope rises up to its maximum
+        lo = max(0.0, 1.0 / sigma - abs(P) / abs(beta))
+    if _sdof_envelope(sigma, Delta, P, beta, lo) <= target:
+        return lo
+    hi = max(lo, 1.0 / sigma) + 1.0 / sigma
+    while _sdof_envelope(sigma, Delta, P, beta, hi) > target:
+        hi = 2.0 * hi
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if _sdof_envelope(sigma, Delta, P, beta, mid) > target:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-15 * hi:
+            break
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True, inline="always")
+def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j):
+    """Closed-form statistics of one damped oscillator, written at ``out[i, j]``.
+
+    ``m q'' + c q' + k q = f`` from ``q(0) = qi``, ``q'(0) = vi``: the load
+    ``k q + c q'`` (peak, first peak, their times, envelope times, initial
+    value), the deflection peak, the natural frequency and damping ratio.
+    """
+    sigma = 0.5 * ci / mi
+    wn2 = ki / mi
+    Delta = wn2 - sigma * sigma
+    if abs(Delta) <= _CRIT_TOL * wn2:
+        Delta = 0.0
+    w = math.sqrt(abs(Delta))
+    rho = math.exp(-sigma * math.pi / w) if Delta > 0.0 else 0.0
+    a0 = (fi - ci * vi - ki * qi) / mi
+    yl0 = ki * qi + ci * vi
+    P = yl0 - fi
+    pk, tp, fs, tf, ptr, beta = _sdof_output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
+    o = out[i, j]
+    o[PEAK], o[T_PEAK], o[FIRST], o[T_FIRST] = pk, tp, fs, tf
+    for p in range(logps.shape[0]):
+        o[ENVELOPE + p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
+    o[DEFLECTION] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
+    o[INITIAL] = yl0
+    wn = math.sqrt(wn2)
+    o[FREQUENCY] = wn / (2.0 * math.pi)
+    o[DAMPING] = sigma / wn
+
+
+@njit(parallel=True, cache=True)
+def sdof_stats(m, c, k, q0, v0, f, cols, ps, out):
+    """Exact statistics of independent damped oscillators, written in place.
+
+    Parameters
+    ----------
+    m, c, k, q0, v0, f : float arrays (N or 1, n)
+        Mass, damping, stiffness, initial deflection and velocity and constant
+        generalised load of the n DoFs of N cases; a single row is shared by
+        every case (no copy is made of broadcast inputs).
+    cols : int array
+        The DoF columns to treat (the uncoupled ones).
+    ps : float array (P,)
+        Envelope fractions (e.g. 0.5, 0.1).
+    out : float array (N, n, ENVELOPE + P)
+        The output structure of :mod:`model._layout`.
+    """
+    N = out.shape[0]
+    logps = np.log(ps)
+    sm = 1 if m.shape[0] > 1 else 0  # row strides: 0 for a row shared by all cases
+    sc = 1 if c.shape[0] > 1 else 0
+    sk = 1 if k.shape[0] > 1 else 0
+    sf = 1 if f.shape[0] > 1 else 0
+    sq = 1 if q0.shape[0] > 1 else 0
+    sv = 1 if v0.shape[0] > 1 else 0
+    for i in prange(N):
+        for jj in range(cols.shape[0]):
+            j = cols[jj]
+            _oscillator(
+                m[i * sm, j],
+                c[i * sc, j],
+                k[i * sk, j],
+                f[i * sf, j],
+                q0[i * sq, j],
+                v0[i * sv, j],
+                logps,
+                out,
+                i,
+                j,
+            )
+
+
+@njit(cache=True, inline="always")
+def _sort_row(out, i):
+    """Sort the modes of row ``i`` by frequency in place (damping ratios follow)."""
+    n = out.shape[1]
+    for a in range(1, n):  # insertion sort: rows are short (3 or 6)
+        kv, ov = out[i, a, FREQUENCY], out[i, a, DAMPING]
+        b = a - 1
+        while b >= 0 and out[i, b, FREQUENCY] > kv:
+            out[i, b + 1, FREQUENCY] = out[i, b, FREQUENCY]
+            out[i, b + 1, DAMPING] = out[i, b, DAMPING]
+            b -= 1
+        out[i, b + 1, FREQUENCY] = kv
+        out[i, b + 1, DAMPING] = ov
+
+
+@njit(parallel=True, cache=True)
+def sort_rows(out):
+    """Sort every case's modes by frequency in place (damping ratios follow)."""
+    for i in prange(out.shape[0]):
+        _sort_row(out, i)
+
+
+@njit(parallel=True, cache=True)
+def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
+    """The paper's decoupled model straight from designs, fused and in place.
+
+    Per design: the chi-estimator (only the DoFs in ``cols``), Eq. 8 damping
+    ``c = eta sqrt(k m)``, and the closed-form statistics of each DoF as in
+    :func:`sdof_stats`; the frequencies of each row are then sorted (with
+    their damping ratios). ``m``, ``q0``, ``v0``, ``f`` are (N or 1, 6) over
+    all six DoFs; ``out`` is (N, len(cols), ENVELOPE + P).
+    """
+    N = x.shape[0]
+    n = cols.shape[0]
+    logps = np.log(ps)
+    need_psi = False
+    for jj in range(n):
+        if cols[jj] == 5:
+            need_psi = True
+    sm = 1 if m.shape[0] > 1 else 0
+    sq = 1 if q0.shape[0] > 1 else 0
+    sv = 1 if v0.shape[0] > 1 else 0
+    sf = 1 if f.shape[0] > 1 else 0
+    for i in prange(N):
+        kx, kz, kt, kpsi = _chi_row(
+            x[i, 0],
+            x[i, 1],
+            x[i, 2],
+            x[i, 3],
+            x[i, 4],
+            x[i, 5],
+            k0x,
+            k0z,
+            k0t,
+            kpsi_scale,
+            need_psi,
+        )
+        for jj in range(n):
+            g = cols[jj]
+            ki = kx if g <= 1 else (kz if g == 2 else (kt if g <= 4 else kpsi))
+            mi = m[i * sm, g]
+            ci = eta * math.sqrt(ki * mi)
+            _oscillator(mi, ci, ki, f[i * sf, g], q0[i * sq, g], v0[i * sv, g], logps, out, i, jj)
+        _sort_row(out, i)  # the row's modes by frequency
