@@ -9,21 +9,24 @@ from __future__ import annotations
 
 import platform
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import optuna
+import pandas as pd
 
 import model
 from reports import write_reports
 
+from . import steps
 from .errors import StudyError
 from .output import write_atomic, write_json
 from .problem import CONSTRAINTS, Problem
-from .search import optimise
+from .search import SearchResult, optimise
 from .study import Study
 
-__all__ = ["run_study", "ACTIVE_TOL"]
+__all__ = ["run_study", "RunResult", "ACTIVE_TOL", "transient_histories"]
 
 #: A constraint whose normalised margin is below this is reported active.
 ACTIVE_TOL = 1e-3
@@ -51,6 +54,66 @@ def _check_storage(study: Study, out: Path, fresh: bool) -> str:
     return storage
 
 
+@dataclass(frozen=True)
+class RunResult:
+    """The outcome of ``run``: the summary (plain numbers) and the trial table.
+
+    Attributes
+    ----------
+    summary : dict
+        What ``summary.json`` holds.
+    search : SearchResult
+        The deterministic search (answer, polish, check, trial history).
+    folder : Path
+        The output folder.
+    """
+
+    summary: dict
+    search: SearchResult
+    folder: Path
+
+    @property
+    def path(self) -> Path:
+        """``summary.json``."""
+        return self.folder / "summary.json"
+
+    def to_dict(self) -> dict:
+        return self.summary
+
+    def to_pandas(self) -> pd.DataFrame:
+        """One row per finished trial (``trials.csv``)."""
+        return self.search.to_pandas()
+
+
+def transient_histories(problem: Problem, designs: dict[str, np.ndarray], t_end: float) -> dict:
+    """Exact load histories of named designs after latch (F_z, T_y, load-cell channels).
+
+    The data of the reports' transient page: ``t`` and, per signal, one list
+    per design, on 2001 points over [0, t_end].
+    """
+    t = np.linspace(0.0, t_end, 2001)
+    X = np.array(list(designs.values()))
+    h = model.time_response(
+        model.stiffness(X, extrapolate=True),
+        problem.mass,
+        problem.conditions,
+        t,
+        fidelity=problem.fidelity,
+        dofs=problem.study.model.dofs,
+        loss_factor=problem.loss,
+    )
+    return {
+        "t_s": t.tolist(),
+        "designs": list(designs),
+        "signals": {
+            sig: {d: h.signal(sig)[i].tolist() for i, d in enumerate(designs)}
+            for sig in ("F_z", "T_y", "F_ch0", "F_ch1")
+        },
+        "units": {"F_z": "N", "T_y": "N m", "F_ch0": "N", "F_ch1": "N"},
+        "b_lc_m": model.B_LC,
+    }
+
+
 def run_study(
     study: Study,
     out: str | Path | None = None,
@@ -62,11 +125,11 @@ def run_study(
     uq: bool = True,
     backend: str | None = None,
     reports: bool = True,
-) -> Path:
-    """Optimise ``study``; write ``summary.json`` and ``trials.csv`` to ``out``.
+) -> RunResult:
+    """Optimise ``study``; write ``summary.json``, ``trials.csv`` and the rest to ``out``.
 
-    Returns the summary's path. Interrupting it (Ctrl-C, kill) loses no
-    finished trial: the next call with the same ``out`` resumes.
+    Interrupting it (Ctrl-C, kill) loses no finished trial: the next call
+    with the same ``out`` resumes.
     """
     t_start = time.perf_counter()
     out = Path(out) if out is not None else Path("results") / study.name
@@ -91,11 +154,7 @@ def run_study(
             f"{study.model.fidelity} fidelity, {study.model.dofs}, seed {study.search.seed}"
         )
     res = optimise(
-        problem,
-        storage,
-        trials=n_trials,
-        check_samples=check_samples,
-        progress=progress,
+        problem, storage, trials=n_trials, check_samples=check_samples, progress=progress
     )
     base = problem.describe(study.baseline().to_array())
     best = problem.describe(res.best_x)
@@ -145,16 +204,18 @@ def run_study(
         "pareto_front": res.pareto,
         "timings_s": res.timings | {"total": time.perf_counter() - t_start},
     }
+    designs = {"baseline": study.baseline().to_array(), "optimum": np.asarray(res.best_x)}
     if uq and study.uncertainty is not None:
-        summary["uq"] = _run_uq(problem, study, storage, out, base, best, backend, progress)
+        summary["uq"] = _run_uq(problem, study, storage, out, designs, backend, progress)
     summary["timings_s"]["total"] = time.perf_counter() - t_start
-    hist = res.check.get("histogram")
-    write_json(out / "check_histogram.json", hist or {})
-    lines = ["number,objective,feasible,F_z,T_y"] + [
-        f"{h['number']},{h['objective']:.10g},{int(h['feasible'])},{h['F_z']:.10g},{h['T_y']:.10g}"
-        for h in res.history
-    ]
-    write_atomic(out / "trials.csv", "\n".join(lines) + "\n")
+    write_json(out / "check_histogram.json", res.check.get("histogram") or {})
+    t10 = [v for d in (base, best) for v in d.get("t10_s", {}).values() if v is not None]
+    write_json(
+        out / "transient.json",
+        transient_histories(problem, designs, float(min(20.0, max(0.5, 1.2 * max(t10 or [1]))))),
+    )
+    result = RunResult(summary, res, out)
+    write_atomic(out / "trials.csv", result.to_pandas().to_csv(index=False, float_format="%.10g"))
     path = write_json(out / "summary.json", summary)
     if progress:
         f0, f1 = base["objective"], best["objective"]
@@ -174,31 +235,26 @@ def run_study(
         index = write_reports(out)
         if progress:
             progress(f"reports: {index}")
-    return path
+    return result
 
 
-def _run_uq(problem, study, storage, out, base, best, backend, progress) -> dict:
-    """Robust optimum, Sobol sensitivity and Monte-Carlo robustness of a study."""
-    from uq.run import robust_optimum, robustness, sensitivity
+def _run_uq(problem, study, storage, out, designs, backend, progress) -> dict:
+    """Robust optimum, Sobol sensitivity and Monte-Carlo robustness of a study.
 
+    ``designs`` (baseline, optimum) gains the robust optimum when it is searched.
+    """
     t0 = time.perf_counter()
     u = study.uncertainty
-    designs = {
-        "baseline": np.array(list(base["design_si"].values())),
-        "optimum": np.array(list(best["design_si"].values())),
-    }
     result: dict = {"inputs": list(u.inputs)}
+    det = dict(designs)
     if u.robust.enabled:
-        r = robust_optimum(problem, storage, progress=progress)
-        designs["robust"] = np.array(r["x"])
-        r["design"] = problem.describe(designs["robust"])
-        result["robust_optimum"] = r
+        r = steps.robust_optimum(problem, storage, progress=progress)
+        designs["robust"] = np.asarray(r.x)
+        result["robust_optimum"] = r.to_dict()
     if u.sensitivity is not None:
         if progress:
             progress(f"Sobol sensitivity: base N = {u.sensitivity.base_samples} (and 2N)")
-        sens = sensitivity(
-            problem, {k: v for k, v in designs.items() if k != "robust"}, out, backend, progress
-        )
+        sens = steps.sensitivity(problem, det, out, backend, progress)
         result["sensitivity"] = {
             "file": "sensitivity.json",
             "convergence": {k: v["convergence"] for k, v in sens["inputs"].items()}
@@ -212,7 +268,7 @@ def _run_uq(problem, study, storage, out, base, best, backend, progress) -> dict
     if u.robustness is not None:
         if progress:
             progress(f"Monte-Carlo robustness: {u.robustness.samples} paired samples")
-        rob = robustness(problem, designs, out, backend, progress)
+        rob = steps.robustness(problem, designs, out, backend, progress)
         result["robustness"] = {
             "file": "robustness.json",
             "P95_objective": {

@@ -19,8 +19,22 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
+import optuna
+
+import model
+from model import ModelError
+from uq.errors import UQError
+
+from . import steps
+from .app import run_study
+from .bench import LIBRARY, OUTSIDE, generate
+from .calibration import run_calibration
 from .errors import InputFileError
+from .problem import Problem
+from .study import _PINT, _SI, DESIGN_UNITS, load_study
+from .units import QuantityError, to_si
 
 __all__ = ["main"]
 
@@ -71,11 +85,6 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _design_arg(study, text: str):
-    import model
-
-    from .study import _PINT, _SI, DESIGN_UNITS
-    from .units import QuantityError, to_si
-
     if text in ("nominal", "prototype"):
         return getattr(model.JointDesign, text)().to_array()
     x = study.baseline().to_array()
@@ -97,17 +106,12 @@ def _design_arg(study, text: str):
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)  # the CLI prints its own progress
     try:
-        from .study import load_study
-
         if args.cmd == "calibrate":
-            from .calibration import run_calibration
-
             run_calibration(args.campaign, args.out, _print)
             return 0
         if args.cmd == "bench":
-            from .bench import LIBRARY, OUTSIDE, generate
-
             effects = [e for e in args.effects.split(",") if e]
             bad = [e for e in effects if e not in LIBRARY + OUTSIDE]
             if bad:
@@ -132,14 +136,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{args.study}: valid", file=sys.stderr)
             return 0
         if args.cmd == "evaluate":
-            from .problem import Problem
-
             s = load_study(args.study)
             print(json.dumps(Problem(s).describe(_design_arg(s, args.design)), indent=2))
             return 0
         if args.cmd == "run":
-            from .app import run_study
-
             s = load_study(args.study)
             for name in ("trials", "check_samples"):
                 v = getattr(args, name)
@@ -163,12 +163,6 @@ def main(argv: list[str] | None = None) -> int:
             )
             return 0
         if args.cmd in ("sensitivity", "robustness"):
-            from pathlib import Path
-
-            from uq import run as uqrun
-
-            from .problem import Problem
-
             s = load_study(args.study)
             if s.uncertainty is None:
                 raise InputFileError(
@@ -176,18 +170,14 @@ def main(argv: list[str] | None = None) -> int:
                 )
             out = Path(args.out) if args.out else Path("results") / s.name
             label = args.design.split(",")[0].split("=")[0]
-            step = uqrun.sensitivity if args.cmd == "sensitivity" else uqrun.robustness
+            step = steps.sensitivity if args.cmd == "sensitivity" else steps.robustness
             step(Problem(s), {label: _design_arg(s, args.design)}, out, args.backend, _print)
             print(f"{args.cmd}: {out / (args.cmd + '.json')}")
             return 0
     except InputFileError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    except ValueError as e:  # model.ModelError and other value errors of the inputs
-        from model import ModelError
-
-        if not isinstance(e, ModelError):
-            raise
+    except (ModelError, UQError) as e:  # value errors of the inputs, found by the layers below
         print(f"error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -25,13 +25,60 @@ import numpy as np
 
 import model
 from model.design import PARAMETERS
+from uq.inputs import Overrides
 
+from .search import SearchSettings, Space
 from .study import DESIGN_UNITS, Study, load_calibration
 from .units import from_si
 
-__all__ = ["Problem", "Evaluation", "Overrides", "CONSTRAINTS"]
+__all__ = [
+    "Problem",
+    "Evaluation",
+    "Overrides",
+    "CONSTRAINTS",
+    "OUTPUTS",
+    "SOBOL_OUTPUTS",
+    "OUTPUT_UNITS",
+]
 
 CONSTRAINTS = ("f_min", "f_max", "lateral", "angular", "axial", "annulus")
+#: Outputs of the UQ analyses (the constraint values are normalised margins).
+OUTPUTS = (
+    "F_z_hat",
+    "T_y_hat",
+    "objective",
+    "f_1",
+    "f_2",
+    "g_f_min",
+    "g_f_max",
+    "g_lateral",
+    "g_angular",
+    "g_axial",
+)
+#: Outputs of the Sobol analyses: the frequency margins g_f_min, g_f_max are affine
+#: in f_1, f_2 (same indices), so they are left out there.
+SOBOL_OUTPUTS = (
+    "F_z_hat",
+    "T_y_hat",
+    "objective",
+    "f_1",
+    "f_2",
+    "g_lateral",
+    "g_angular",
+    "g_axial",
+)
+OUTPUT_UNITS = {
+    "F_z_hat": "N s/m",
+    "T_y_hat": "N m s/m",
+    "objective": "-",
+    "f_1": "Hz",
+    "f_2": "Hz",
+    "g_f_min": "-",
+    "g_f_max": "-",
+    "g_lateral": "-",
+    "g_angular": "-",
+    "g_axial": "-",
+}
 _DISPLAY = {"mm": ("m", "mm"), "ShA": ("shore_A", "shore_A"), "%": ("dimensionless", "percent")}
 
 
@@ -74,44 +121,29 @@ class Evaluation:
         return np.where(self.valid, np.clip(self.constraints, 0, None).sum(axis=1), np.inf)
 
 
-@dataclass(frozen=True)
-class Overrides:
-    """Per-sample replacements of the study's nominal inputs (N rows each).
-
-    Attributes
-    ----------
-    mass : MassProperties with N samples, optional
-    conditions : Conditions with N rows, optional
-    k_factor : (N, 6) multiplicative error of the stiffness estimate, optional
-    loss_factor : (N,) constant loss factor per sample, optional (Eq. 8)
-    """
-
-    mass: model.MassProperties | None = None
-    conditions: model.Conditions | None = None
-    k_factor: np.ndarray | None = None
-    loss_factor: np.ndarray | None = None
-
-
-def _override_rows(o: Overrides) -> int:
-    sizes = [1]
-    if o.k_factor is not None:
-        sizes.append(len(np.atleast_2d(o.k_factor)))
-    if o.loss_factor is not None:
-        sizes.append(len(np.atleast_1d(o.loss_factor)))
-    if o.mass is not None:
-        sizes.append(o.mass.size)
-    if o.conditions is not None:
-        sizes.append(len(np.atleast_2d(o.conditions.velocity)))
-    return max(sizes)
-
-
 class Problem:
-    """Vectorised objective and constraints of a study."""
+    """Vectorised objective and constraints of a study.
+
+    Satisfies the search engine's :class:`~optimise.search.SearchProblem`
+    (``space``, ``settings``, ``constraint_names``, ``evaluate``) and gives the
+    UQ layer its model function (:meth:`outputs`).
+    """
 
     constraint_names = CONSTRAINTS
 
     def __init__(self, study: Study):
         self.study = study
+        s, c = study.search, study.constraints
+        self.settings = SearchSettings(
+            name=study.name,
+            trials=s.trials,
+            batch=s.batch,
+            seed=s.seed,
+            sampler=s.sampler,
+            polish=s.polish,
+            check_samples=s.check_samples,
+            multi_objective=study.objective.mode == "pareto",
+        )
         self.mass = study.chaser.mass_properties()
         self.conditions = study.docking.conditions()
         self.loss = study.model.loss_factor.build()
@@ -120,8 +152,9 @@ class Problem:
         if study.model.calibration is not None:
             self._apply_calibration()
         self.lo, self.hi = study.bounds()
+        self.space = Space(self.lo, self.hi, c.annulus_min_width)
         base = self._simulate(study.baseline().to_array()[None, :], extrapolate=True)
-        self.ref = np.array([base.normalised_peak("F_z")[0], base.normalised_peak("T_y")[0]])
+        self.ref = np.array([base[0].normalised_peak("F_z"), base[0].normalised_peak("T_y")])
         if not np.all(np.isfinite(self.ref) & (self.ref > 0)):
             raise ValueError(
                 f"{study.source}: docking: the baseline design has zero normalised loads "
@@ -187,7 +220,7 @@ class Problem:
         """
         x = np.atleast_2d(np.asarray(x, float))
         if overrides is not None:
-            n = _override_rows(overrides)
+            n = overrides.rows
             if len(x) == 1 and n > 1:
                 x = np.repeat(x, n, axis=0)
         N = len(x)
@@ -230,6 +263,33 @@ class Problem:
             obj = objs @ wv / wv.sum()
         return Evaluation(x, obj, objs, cons, res, valid)
 
+    def evaluate_samples(self, x, overrides: Overrides) -> Evaluation:
+        """:meth:`evaluate` under per-sample ``overrides`` (the robust problem's hook)."""
+        return self.evaluate(x, overrides=overrides)
+
+    def outputs(self, x, overrides: Overrides | None = None) -> dict[str, np.ndarray]:
+        """The model function of the UQ layer: :data:`OUTPUTS` and ``feasible`` of N rows.
+
+        Under overrides (named designs: baseline, optimum, ``--design``) the
+        design is evaluated even outside Table 1 (e.g. the prototype); the
+        model flags such results.
+        """
+        ev = self.evaluate(
+            x, extrapolate=True if overrides is not None else None, overrides=overrides
+        )
+        r = ev.result
+        out = {
+            "F_z_hat": ev.objectives[:, 0] * self.ref[0],
+            "T_y_hat": ev.objectives[:, 1] * self.ref[1],
+            "objective": ev.objective,
+            "f_1": r.frequencies[:, 0],
+            "f_2": r.frequencies[:, 1],
+        }
+        for j, name in enumerate(("f_min", "f_max", "lateral", "angular", "axial")):
+            out[f"g_{name}"] = ev.constraints[:, j]
+        out["feasible"] = ev.feasible
+        return out
+
     # -- descriptions for the summary ---------------------------------------
     def describe(self, x) -> dict:
         """Everything the summary reports about one design (SI and display units)."""
@@ -248,34 +308,26 @@ class Problem:
                 for j, name in enumerate(CONSTRAINTS)
             },
         }
-        r = ev.result
-        if r is not None:
+        if ev.result is not None:
+            r = ev.result[0]  # the one case, squeezed to scalars
             k = model.stiffness(x, extrapolate=True)
             d |= {
-                "stiffness": {
-                    f"k_{n}": float(v) for n, v in zip(model.DOFS, k.as_array()[0], strict=True)
-                },
-                "frequencies_Hz": r.frequencies[0].tolist(),
-                "damping_ratios": r.damping_ratios[0].tolist(),
-                "peak_loads": {"F_z_N": float(r.peak("F_z")[0]), "T_y_Nm": float(r.peak("T_y")[0])},
+                "stiffness": {f"k_{n}": getattr(k, f"k_{n}") for n in model.DOFS},
+                "frequencies_Hz": r.frequencies.tolist(),
+                "damping_ratios": r.damping_ratios.tolist(),
+                "peak_loads": {"F_z_N": r.peak("F_z"), "T_y_Nm": r.peak("T_y")},
                 "normalised_loads": {
-                    "F_z_Ns_per_m": float(r.normalised_peak("F_z")[0]),
-                    "T_y_Nms_per_m": float(r.normalised_peak("T_y")[0]),
-                    "F_z_initial_Ns_per_m": float(r.normalised_first_peak("F_z")[0]),
-                    "T_y_initial_Nms_per_m": float(r.normalised_first_peak("T_y")[0]),
+                    "F_z_Ns_per_m": r.normalised_peak("F_z"),
+                    "T_y_Nms_per_m": r.normalised_peak("T_y"),
+                    "F_z_initial_Ns_per_m": r.normalised_first_peak("F_z"),
+                    "T_y_initial_Nms_per_m": r.normalised_first_peak("T_y"),
                 },
-                "t50_s": {
-                    "F_z": float(r.envelope_time("F_z", 0.5)[0]),
-                    "T_y": float(r.envelope_time("T_y", 0.5)[0]),
-                },
-                "t10_s": {
-                    "F_z": float(r.envelope_time("F_z", 0.1)[0]),
-                    "T_y": float(r.envelope_time("T_y", 0.1)[0]),
-                },
+                "t50_s": {"F_z": r.envelope_time("F_z", 0.5), "T_y": r.envelope_time("T_y", 0.5)},
+                "t10_s": {"F_z": r.envelope_time("F_z", 0.1), "T_y": r.envelope_time("T_y", 0.1)},
                 "peak_deflections": {
-                    "lateral_mm": float(r.lateral_deflection[0] * 1e3),
-                    "axial_mm": float(r.axial_deflection[0] * 1e3),
-                    "angular_deg": float(np.rad2deg(r.angular_deflection[0])),
+                    "lateral_mm": r.lateral_deflection * 1e3,
+                    "axial_mm": r.axial_deflection * 1e3,
+                    "angular_deg": float(np.rad2deg(r.angular_deflection)),
                 },
             }
         return d

@@ -23,7 +23,9 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
+import cvxpy as cp
 import numpy as np
 import optuna
 from scipy.optimize import minimize
@@ -31,11 +33,59 @@ from scipy.stats import qmc
 
 from model.design import PARAMETERS
 
-from .problem import CONSTRAINTS, Problem
+__all__ = [
+    "EvaluationLike",
+    "SearchProblem",
+    "SearchResult",
+    "SearchSettings",
+    "Space",
+    "optimise",
+]
 
-__all__ = ["SearchResult", "Space", "optimise"]
 
-optuna.logging.set_verbosity(optuna.logging.WARNING)
+class EvaluationLike(Protocol):
+    """What the engine reads of an evaluation of N designs."""
+
+    x: np.ndarray  # (N, 6) SI
+    objective: np.ndarray  # (N,)
+    objectives: np.ndarray  # (N, 2)
+    constraints: np.ndarray  # (N, c), feasible when <= 0
+
+    @property
+    def feasible(self) -> np.ndarray: ...
+
+    @property
+    def violation(self) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    """How to search: Optuna budget and sampler, polish, optimality check.
+
+    ``rows_per_design`` is the number of model evaluations behind one design
+    (the robust problem's samples), used to size the check's chunks.
+    """
+
+    name: str
+    trials: int = 300
+    batch: int = 8
+    seed: int = 0
+    sampler: str = "tpe"
+    polish: bool = True
+    check_samples: int = 1_000_000
+    multi_objective: bool = False
+    polish_maxiter: int = 100
+    rows_per_design: int = 1
+
+
+class SearchProblem(Protocol):
+    """The narrow interface the engine searches: no study, no model inside."""
+
+    space: Space
+    settings: SearchSettings
+    constraint_names: tuple[str, ...]
+
+    def evaluate(self, x: np.ndarray) -> EvaluationLike: ...
 
 
 class Space:
@@ -44,13 +94,20 @@ class Space:
     ``d_i`` is parametrised as a fraction of its admissible range given
     ``d_e`` and the minimum ring width, so every point of the cube is a
     geometrically valid design (d_i < d_e) whenever the bounds allow one.
+
+    Parameters
+    ----------
+    lo, hi : (6,) arrays
+        Bounds of the six parameters in SI (equal where a parameter is fixed).
+    annulus_min_width : float
+        Minimum ring width (d_e - d_i) / 2 [m].
     """
 
-    def __init__(self, problem: Problem):
-        self.lo, self.hi = problem.lo, problem.hi
+    def __init__(self, lo, hi, annulus_min_width: float):
+        self.lo, self.hi = np.asarray(lo, float), np.asarray(hi, float)
         self.free = np.flatnonzero(self.hi > self.lo)
         self.names = [PARAMETERS[j] for j in self.free]
-        self.w2 = 2.0 * problem.study.constraints.annulus_min_width
+        self.w2 = 2.0 * float(annulus_min_width)
 
     @property
     def dim(self) -> int:
@@ -82,10 +139,25 @@ class Space:
         return np.clip(u, 0.0, 1.0)
 
 
-@dataclass
+@dataclass(frozen=True)
 class SearchResult:
+    """What a search found and how (plain numbers only).
+
+    Attributes
+    ----------
+    best_x : (6,) the answer, SI.
+    source : where the answer came from: ``optuna``, ``polish`` or ``check``.
+    trials : finished Optuna trials.
+    optuna_best : best objective among the trials.
+    polish, check : the polish and optimality-check records.
+    history : one record per finished trial (number, objective, feasible, F_z, T_y).
+    pareto : the non-dominated feasible trials (Pareto mode).
+    discarded_in_flight : trials of an interrupted run marked failed on resume.
+    timings : seconds per stage.
+    """
+
     best_x: np.ndarray
-    source: str  # where the answer came from: optuna / polish / check
+    source: str
     trials: int
     optuna_best: float
     polish: dict
@@ -95,6 +167,26 @@ class SearchResult:
     discarded_in_flight: int = 0
     timings: dict = field(default_factory=dict)
 
+    def to_dict(self) -> dict:
+        """The JSON form (without the trial history, see :meth:`to_pandas`)."""
+        return {
+            "best_x": np.asarray(self.best_x, float).tolist(),
+            "answer_from": self.source,
+            "trials": self.trials,
+            "optuna_best": self.optuna_best,
+            "polish": self.polish,
+            "check": {k: v for k, v in self.check.items() if k != "histogram"},
+            "pareto": self.pareto,
+            "discarded_in_flight": self.discarded_in_flight,
+            "timings": self.timings,
+        }
+
+    def to_pandas(self):
+        """One row per finished trial."""
+        import pandas as pd
+
+        return pd.DataFrame(self.history)
+
 
 def _rank(ev, i=None):
     """Sort key: feasible first by objective, infeasible by violation."""
@@ -103,7 +195,7 @@ def _rank(ev, i=None):
     return (0, ev.objective[i]) if ev.feasible[i] else (1, ev.violation[i])
 
 
-def _tell(ost, trial, ev, i, multi: bool, names=CONSTRAINTS):
+def _tell(ost, trial, ev, i, multi: bool, names):
     for j, name in enumerate(names):
         g = float(ev.constraints[i, j])
         trial.set_constraint(name, g if math.isfinite(g) else 1e6)
@@ -117,9 +209,9 @@ def _tell(ost, trial, ev, i, multi: bool, names=CONSTRAINTS):
     ost.tell(trial, vals)
 
 
-def _run_optuna(problem, space, storage, n_trials, progress, name=None):
-    s = problem.study.search
-    multi = problem.study.objective.mode == "pareto"
+def _run_optuna(problem, space, storage, n_trials, progress, name):
+    s = problem.settings
+    multi = s.multi_objective
     if s.sampler == "nsga2":
         sampler = optuna.samplers.NSGAIISampler(seed=s.seed, population_size=max(8, s.batch))
     else:
@@ -133,7 +225,7 @@ def _run_optuna(problem, space, storage, n_trials, progress, name=None):
     ost = optuna.create_study(
         storage=storage,
         sampler=sampler,
-        study_name=name or problem.study.name,
+        study_name=name,
         load_if_exists=True,
         **kw,
     )
@@ -222,15 +314,13 @@ def _polish(problem, space, u0, h=1e-6, maxiter=100):
     }
 
 
-def _project(problem, x):
+def _project(space, x):
     """Project a design onto box bounds and the ring-width constraint (convex QP, cvxpy)."""
-    import cvxpy as cp
-
-    lo, hi = problem.lo, problem.hi
+    lo, hi = space.lo, space.hi
     scale = np.where(hi > lo, hi - lo, 1.0)
     z = cp.Variable(6)
     target = (x - lo) / scale
-    w2 = 2 * problem.study.constraints.annulus_min_width
+    w2 = space.w2
     cons = [
         z >= 0,
         z <= (hi - lo) / scale,
@@ -248,7 +338,7 @@ def _check(problem, space, n, seed, chunk=1 << 16):
     """Best feasible design among >= n scrambled-Sobol designs."""
     if n <= 0:
         return {"samples": 0}
-    chunk = max(1, chunk // getattr(problem, "rows_per_design", 1))
+    chunk = max(1, chunk // problem.settings.rows_per_design)
     m = max(0, math.ceil(math.log2(n)))
     sob = qmc.Sobol(d=max(space.dim, 1), scramble=True, seed=seed)
     best_f, best_x, n_feas, total = np.inf, None, 0, 0
@@ -289,22 +379,26 @@ def _check(problem, space, n, seed, chunk=1 << 16):
 
 
 def optimise(
-    problem: Problem,
+    problem: SearchProblem,
     storage: str,
     *,
     trials: int | None = None,
     check_samples: int | None = None,
     progress: Callable[[str], None] | None = print,
-    name: str | None = None,
 ) -> SearchResult:
-    """Run the three stages on ``problem``; Optuna state lives in ``storage``."""
-    s = problem.study.search
+    """Run the three stages on ``problem``; Optuna state lives in ``storage``.
+
+    ``problem`` is any :class:`SearchProblem`: its ``space``, its
+    ``settings`` (whose ``name`` is the Optuna study name) and a vectorised
+    ``evaluate``. ``trials`` and ``check_samples`` override the settings.
+    """
+    s = problem.settings
     n_trials = s.trials if trials is None else trials
     n_check = s.check_samples if check_samples is None else check_samples
-    space = Space(problem)
+    space = problem.space
     times = {}
     t0 = time.perf_counter()
-    ost, resumed = _run_optuna(problem, space, storage, n_trials, progress, name)
+    ost, resumed = _run_optuna(problem, space, storage, n_trials, progress, s.name)
     times["optuna_s"] = time.perf_counter() - t0
     complete = [t for t in ost.trials if t.state == optuna.trial.TrialState.COMPLETE]
     X = np.array([t.user_attrs["x"] for t in complete])
@@ -326,7 +420,7 @@ def optimise(
     best_feasible = bool(ev.feasible[i_best])
     optuna_best = best_f
     pareto = []
-    if problem.study.objective.mode == "pareto":
+    if s.multi_objective:
         F = ev.objectives
         feas = ev.feasible
         for i in np.flatnonzero(feas):
@@ -348,9 +442,9 @@ def optimise(
             problem,
             space,
             space.to_unit(x_start[None])[0],
-            maxiter=getattr(problem, "polish_maxiter", 100),
+            maxiter=s.polish_maxiter,
         )
-        xp = _project(problem, space.to_design(u[None])[0])
+        xp = _project(space, space.to_design(u[None])[0])
         evp = problem.evaluate(xp[None])
         info |= {"objective": float(evp.objective[0]), "feasible": bool(evp.feasible[0])}
         if evp.feasible[0] and (not best_feasible or evp.objective[0] < best_f):
@@ -362,7 +456,7 @@ def optimise(
 
     t1 = time.perf_counter()
     polish_info = {"run": False}
-    if s.polish and space.dim > 0 and problem.study.objective.mode != "pareto":
+    if s.polish and space.dim > 0 and not s.multi_objective:
         polish_info = {"run": True} | try_polish(best_x)
     times["polish_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()

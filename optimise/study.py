@@ -31,6 +31,7 @@ from pydantic import (
 )
 
 import model
+import uq
 from model.design import BOUNDS, PARAMETERS
 from uq.calibrate.apply import CalibratedModel
 
@@ -238,29 +239,25 @@ class SearchCfg(_Strict):
     check_samples: int = Field(1_000_000, ge=0)
 
 
-#: Uncertain inputs a study may declare: name -> (default unit, SI unit, kind).
-#: ``kind`` "abs" inputs default their centre to the study's nominal value;
-#: "factor" inputs multiply a nominal value and default to 1.
+#: Uncertain inputs a study may declare (the vocabulary is :data:`uq.INPUTS`):
+#: name -> (default unit in study files, SI unit, kind). ``kind`` "abs" inputs
+#: default their centre to the study's nominal value; "factor" inputs multiply
+#: a nominal value and default to 1.
+_INPUT_UNITS = {
+    "mass": ("kg", "kg"),
+    "cm_x": ("mm", "m"),
+    "cm_y": ("mm", "m"),
+    "cm_z": ("mm", "m"),
+    "velocity_x": ("mm/s", "m/s"),
+    "velocity_y": ("mm/s", "m/s"),
+    "velocity_z": ("mm/s", "m/s"),
+    "rate_x": ("deg/s", "rad/s"),
+    "rate_y": ("deg/s", "rad/s"),
+    "rate_z": ("deg/s", "rad/s"),
+}
 UNCERTAIN_INPUTS: dict[str, tuple[str, str, str]] = {
-    "mass": ("kg", "kg", "abs"),
-    "inertia_scale": ("dimensionless", "dimensionless", "factor"),
-    "inertia_x": ("dimensionless", "dimensionless", "factor"),
-    "inertia_y": ("dimensionless", "dimensionless", "factor"),
-    "inertia_z": ("dimensionless", "dimensionless", "factor"),
-    "cm_x": ("mm", "m", "abs"),
-    "cm_y": ("mm", "m", "abs"),
-    "cm_z": ("mm", "m", "abs"),
-    "loss_factor": ("dimensionless", "dimensionless", "abs"),
-    "k_x": ("dimensionless", "dimensionless", "factor"),
-    "k_z": ("dimensionless", "dimensionless", "factor"),
-    "k_theta": ("dimensionless", "dimensionless", "factor"),
-    "k_psi": ("dimensionless", "dimensionless", "factor"),
-    "velocity_x": ("mm/s", "m/s", "abs"),
-    "velocity_y": ("mm/s", "m/s", "abs"),
-    "velocity_z": ("mm/s", "m/s", "abs"),
-    "rate_x": ("deg/s", "rad/s", "abs"),
-    "rate_y": ("deg/s", "rad/s", "abs"),
-    "rate_z": ("deg/s", "rad/s", "abs"),
+    name: (*_INPUT_UNITS.get(name, ("dimensionless", "dimensionless")), spec.kind)
+    for name, spec in uq.INPUTS.items()
 }
 
 
@@ -324,7 +321,7 @@ class Distribution(_Strict):
             if not med > 0:
                 raise StudyError(file, f"{key}.median", self.median, "must be > 0")
             d = stats.lognorm(self.sigma, scale=med)
-        positive = name == "mass" or name == "loss_factor" or kind == "factor"
+        positive = uq.INPUTS[name].positive
         if positive and d.ppf(1e-7) <= 0:
             raise StudyError(
                 file,
@@ -418,6 +415,31 @@ class Study(_Strict):
 
     def baseline(self) -> model.JointDesign:
         return getattr(model.JointDesign, self.design.baseline)()
+
+    # -- the UQ layer's objects ----------------------------------------
+    def nominal(self) -> uq.Nominal:
+        """The nominal model inputs the uncertain inputs perturb."""
+        return uq.Nominal(
+            self.chaser.mass_properties(), self.docking.conditions(), self.model.loss_factor.eta
+        )
+
+    def uncertain_inputs(self) -> uq.UncertainInputs:
+        """The ``uncertainty.inputs`` section as :class:`uq.UncertainInputs` (SI)."""
+        if self.uncertainty is None:
+            raise StudyError(self.source, "uncertainty", ..., "the study declares no uncertainty")
+        nom = self.nominal()
+        return uq.UncertainInputs(
+            [
+                uq.UncertainInput(n, d.frozen(n, nom.value(n), self.source))
+                for n, d in self.uncertainty.inputs.items()
+            ],
+            nom,
+        )
+
+    def backend(self, override: str | None = None) -> uq.Backend:
+        """The joblib backend of the UQ steps (``--backend`` overrides the name)."""
+        b = self.uncertainty.backend if self.uncertainty is not None else BackendCfg()
+        return uq.Backend(override or b.name, b.workers, b.scheduler, b.chunk)
 
 
 # ----------------------------------------------------------------------------
@@ -573,18 +595,7 @@ def _range_checks(study: Study, file: str) -> None:
 
 def nominal_input(study: Study, name: str) -> float:
     """The study's nominal value of uncertain input ``name`` (SI; 1 for factors)."""
-    kind = UNCERTAIN_INPUTS[name][2]
-    if kind == "factor":
-        return 1.0
-    if name == "mass":
-        return study.chaser.mass
-    if name.startswith("cm_"):
-        return study.chaser.cm_offset["xyz".index(name[-1])]
-    if name == "loss_factor":
-        return study.model.loss_factor.eta
-    if name.startswith("velocity_"):
-        return study.docking.velocity["xyz".index(name[-1])]
-    return study.docking.angular_rate["xyz".index(name[-1])]
+    return study.nominal().value(name)
 
 
 def _fmt_loc(loc) -> str:

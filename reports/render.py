@@ -36,7 +36,7 @@ def _trials(path: Path) -> list[dict]:
             {
                 "number": int(r["number"]),
                 "objective": float(r["objective"]),
-                "feasible": r["feasible"] == "1",
+                "feasible": r["feasible"] in ("1", "True", "true"),
                 "F_z": float(r["F_z"]),
                 "T_y": float(r["T_y"]),
             }
@@ -44,53 +44,22 @@ def _trials(path: Path) -> list[dict]:
         ]
 
 
-def _problem_for(summary: dict):
-    from optimise.problem import Problem
-    from optimise.study import load_study
-
-    f = Path(summary["study"]["file"])
-    if not f.exists():
-        return None, f"study file {f} not found"
-    s = load_study(f)
-    if s.sha256 != summary["study"]["sha256"]:
-        return None, f"study file {f} changed since the run (sha256 differs)"
-    return Problem(s), None
-
-
-def _transient(problem, designs: dict[str, np.ndarray], summary: dict):
-    import model
-
-    t10 = [
-        summary["baseline"]["t10_s"]["T_y"],
-        summary["optimum"]["t10_s"]["T_y"],
-        summary["baseline"]["t10_s"]["F_z"],
-        summary["optimum"]["t10_s"]["F_z"],
-    ]
-    t_end = float(min(20.0, max(0.5, 1.2 * max(v for v in t10 if v is not None))))
-    t = np.linspace(0.0, t_end, 2001)
-    X = np.array(list(designs.values()))
-    h = model.time_response(
-        model.stiffness(X, extrapolate=True),
-        problem.mass,
-        problem.conditions,
-        t,
-        fidelity=problem.study.model.fidelity,
-        dofs=problem.study.model.dofs,
-        loss_factor=problem.loss,
-    )
+def _transient(data: dict) -> list:
+    """Figures of the exact load histories the run wrote (``transient.json``)."""
+    t = np.asarray(data["t_s"])
     figs = []
-    for sig, title, yt in (
-        ("F_z", "Axial force on the target, F_z (Eq. 4)", "F_z [N]"),
-        ("T_y", "Torque on the target, T_y (Eq. 4)", "T_y [N m]"),
-        ("F_ch0", "Load cell channel 0 (Eq. 20 inverted, b_LC = 138 mm)", "F_ch0 [N]"),
-        ("F_ch1", "Load cell channel 1 (Eq. 20 inverted, b_LC = 138 mm)", "F_ch1 [N]"),
+    for sig, title in (
+        ("F_z", "Axial force on the target, F_z (Eq. 4)"),
+        ("T_y", "Torque on the target, T_y (Eq. 4)"),
+        ("F_ch0", f"Load cell channel 0 (Eq. 20 inverted, b_LC = {1e3 * data['b_lc_m']:g} mm)"),
+        ("F_ch1", f"Load cell channel 1 (Eq. 20 inverted, b_LC = {1e3 * data['b_lc_m']:g} mm)"),
     ):
-        y = h.signal(sig)
-        figs.append(F.transient_figure(t, {d: y[i] for i, d in enumerate(designs)}, title, yt))
+        series = {d: np.asarray(y) for d, y in data["signals"][sig].items()}
+        figs.append(F.transient_figure(t, series, title, f"{sig} [{data['units'][sig]}]"))
     return figs
 
 
-def write_reports(out: str | Path, problem=None) -> Path:
+def write_reports(out: str | Path) -> Path:
     """Render the five pages into ``out`` from its summary.json (and friends)."""
     out = Path(out)
     summary = _load(out / "summary.json")
@@ -100,14 +69,13 @@ def write_reports(out: str | Path, problem=None) -> Path:
     rob = _load(out / "robustness.json")
     hist = _load(out / "check_histogram.json") or {}
     trials = _trials(out / "trials.csv")
+    transient = _load(out / "transient.json")
     env = Environment(
         loader=PackageLoader("reports", "templates"), autoescape=select_autoescape(["html"])
     )
     env.filters["num"] = lambda v, d=4: (
         "-" if v is None else (f"{v:.{d}g}" if isinstance(v, (int, float)) else str(v))
     )
-    import model
-
     meta = {
         "study": summary["study"],
         "seed": summary["seed"],
@@ -168,11 +136,10 @@ def write_reports(out: str | Path, problem=None) -> Path:
                 F.robustness_cdf(rob["samples"], o, {d: p95[d][o]["p95"] for d in p95})
             )
     transient_note = None
-    if problem is None:
-        problem, transient_note = _problem_for(summary)
-    if problem is not None:
-        X = {d: np.array(list(v["design_si"].values())) for d, v in designs.items()}
-        figs["transient"].extend(_transient(problem, X, summary))
+    if transient:
+        figs["transient"].extend(_transient(transient))
+    else:
+        transient_note = "transient.json not found in the run folder"
     # ---- pages
     constraint_rows = []
     for name in summary["optimum"]["constraints"]:
@@ -193,7 +160,7 @@ def write_reports(out: str | Path, problem=None) -> Path:
         sens_tables=sens_tables,
         rob=rob,
         transient_note=transient_note,
-        model_version=model.__version__,
+        model_version=summary["package_version"],
     )
     for page in PAGES:
         html = env.get_template(f"{page}.html").render(

@@ -10,77 +10,94 @@ function of x), the robust problem is
 with k* the largest count whose Wilson upper 95 % bound on the violation
 probability is still <= p: the limit then holds with confidence, not only
 on the search samples. The constraint is written as the (M - k*)-th smallest
-worst-constraint value <= 0, which is continuous in x. The same optimiser
-as the deterministic problem (:func:`optimise.search.optimise`) searches it.
+worst-constraint value <= 0, which is continuous in x.
+
+:class:`RobustProblem` has the shape of the optimiser's search problem
+(``evaluate``, ``space``, ``settings``, ``constraint_names``), so the same
+search engine (:func:`optimise.search.optimise`, called by the application)
+searches it; it wraps any evaluation function ``evaluate(x, overrides)`` that
+returns objective, objectives, constraints and feasibility for N rows.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
 import numpy as np
 
-from optimise.problem import Evaluation, Problem
-
+from .analyze.robustness import wilson_interval
 from .inputs import UncertainInputs
 from .sample import montecarlo
 
-__all__ = ["RobustProblem"]
+__all__ = ["RobustProblem", "RobustEvaluation", "RobustOptimumResult"]
+
+
+@dataclass(frozen=True)
+class RobustEvaluation:
+    """Quantile objective and the violation-count constraint of N designs."""
+
+    x: np.ndarray
+    objective: np.ndarray
+    objectives: np.ndarray
+    constraints: np.ndarray
+    valid: np.ndarray
+
+    @property
+    def feasible(self) -> np.ndarray:
+        return self.valid & np.all(self.constraints <= 0.0, axis=1)
+
+    @property
+    def violation(self) -> np.ndarray:
+        return np.where(self.valid, np.clip(self.constraints, 0, None).sum(axis=1), np.inf)
 
 
 class RobustProblem:
-    """Problem-like wrapper evaluating quantiles over M shared samples."""
+    """The robust-optimum problem over M shared samples of ``inputs``.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(x, overrides)`` of the deterministic problem: x (N, 6) SI,
+        per-sample overrides of N rows; returns objective (N,), objectives
+        (N, 2), constraints (N, c) and feasible (N,).
+    inputs : UncertainInputs
+    samples, quantile, max_violation, seed
+        M, q, the violation-probability limit p, the sample seed.
+    space, settings
+        The design space and the search settings of the search engine (the
+        settings' ``rows_per_design`` is set to M).
+    """
 
     constraint_names = ("robust_feasibility",)
 
     def __init__(
         self,
-        problem: Problem,
+        evaluate: Callable,
         inputs: UncertainInputs,
         samples: int,
         quantile: float,
         max_violation: float,
         seed: int,
+        space,
+        settings,
     ):
-        self.base = problem
-        self.study = problem.study
-        self.lo, self.hi = problem.lo, problem.hi
+        self.base_evaluate = evaluate
         self.q = quantile
         self.p = max_violation
+        self.seed = seed
+        self.M = samples
         self.U = montecarlo.sample(inputs.dim, samples, seed)
         self.ov = inputs.overrides(inputs.transform(self.U))
-        self.M = samples
-        from .analyze.robustness import wilson_interval
-
         self.k_max = max(
             [k for k in range(samples) if wilson_interval(k, samples)[1] <= max_violation],
             default=0,
         )
-        self.rows_per_design = samples  # model evaluations behind one design
-        self.polish_maxiter = 25  # the quantile objective is only piecewise smooth
+        self.space = space
+        # the quantile objective is only piecewise smooth: a short polish
+        self.settings = replace(settings, rows_per_design=samples, polish_maxiter=25)
 
-    def _tile(self, n: int):
-        import model
-
-        o = self.ov
-        mp = o.mass
-        rep = lambda a: np.tile(a, (n,) + (1,) * (a.ndim - 1))  # noqa: E731
-        mass = model.MassProperties(rep(mp.mass), rep(mp.inertia_cm), rep(mp.cm))
-        c = o.conditions
-        cond = model.Conditions(
-            velocity=rep(np.atleast_2d(c.velocity)),
-            displacement=c.displacement,
-            force=c.force,
-            torque=c.torque,
-        )
-        from optimise.problem import Overrides
-
-        return Overrides(
-            mass=mass,
-            conditions=cond,
-            k_factor=None if o.k_factor is None else rep(o.k_factor),
-            loss_factor=None if o.loss_factor is None else rep(o.loss_factor),
-        )
-
-    def evaluate(self, x, extrapolate=None) -> Evaluation:
+    def evaluate(self, x) -> RobustEvaluation:
         x = np.atleast_2d(np.asarray(x, float))
         N = len(x)
         valid = x[:, 1] < x[:, 0]
@@ -90,19 +107,53 @@ class RobustProblem:
         if valid.any():
             xv = x[valid]
             nv = len(xv)
-            ev = self.base.evaluate(np.repeat(xv, self.M, axis=0), extrapolate, self._tile(nv))
-            f = ev.objective.reshape(nv, self.M)
-            F = ev.objectives.reshape(nv, self.M, 2)
-            g = ev.constraints.max(axis=1).reshape(nv, self.M)
+            ev = self.base_evaluate(np.repeat(xv, self.M, axis=0), self.ov.tile(nv))
+            f = np.asarray(ev.objective).reshape(nv, self.M)
+            F = np.asarray(ev.objectives).reshape(nv, self.M, 2)
+            g = np.asarray(ev.constraints).max(axis=1).reshape(nv, self.M)
             obj[valid] = np.quantile(f, self.q, axis=1)
             objs[valid] = np.quantile(F, self.q, axis=1)
             # at most k_max of the M samples may violate: the (M - k_max)-th smallest
             # worst-constraint value must be <= 0
             kth = self.M - self.k_max - 1
             cons[valid, 0] = np.partition(g, kth, axis=1)[:, kth]
-        return Evaluation(x, obj, objs, cons, None, valid)
+        return RobustEvaluation(x, obj, objs, cons, valid)
 
     def violation_probability(self, x) -> float:
+        """Fraction of the M search samples on which design ``x`` violates a constraint."""
         x = np.asarray(x, float)[None, :]
-        ev = self.base.evaluate(np.repeat(x, self.M, axis=0), overrides=self._tile(1))
-        return float(np.mean(~ev.feasible))
+        ev = self.base_evaluate(np.repeat(x, self.M, axis=0), self.ov.tile(1))
+        return float(np.mean(~np.asarray(ev.feasible, bool)))
+
+
+@dataclass(frozen=True)
+class RobustOptimumResult:
+    """The robust optimum and how it was found (plain numbers only)."""
+
+    x: np.ndarray
+    quantile: float
+    quantile_objective: float
+    feasible: bool
+    violation_probability_on_search_samples: float
+    samples: int
+    seed: int
+    search: dict
+    design: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {
+            "x": np.asarray(self.x, float).tolist(),
+            "quantile": self.quantile,
+            "quantile_objective": self.quantile_objective,
+            "feasible": self.feasible,
+            "violation_probability_on_search_samples": self.violation_probability_on_search_samples,
+            "samples": self.samples,
+            "seed": self.seed,
+            "search": self.search,
+            "design": self.design,
+        }
+
+    def to_pandas(self):
+        import pandas as pd
+
+        return pd.DataFrame([{k: v for k, v in self.to_dict().items() if not isinstance(v, dict)}])

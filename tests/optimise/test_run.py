@@ -16,27 +16,15 @@ from pathlib import Path
 import optuna
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+from optimise import parse_study
+from optimise.app import run_study
+from tests.conftest import ROOT, run_cli, study_dict
+
 FAST = ["--trials", "48", "--check-samples", "32768", "--quiet", "--no-uq", "--no-reports"]
 
 
 def run(study, out, *extra):
-    p = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "optimise",
-            "run",
-            str(ROOT / "studies" / study),
-            "--out",
-            str(out),
-            *extra,
-        ],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=600,
-    )
+    p = run_cli("run", ROOT / "studies" / study, "--out", out, *extra)
     assert p.returncode == 0, p.stderr
     return json.loads((Path(out) / "summary.json").read_text())
 
@@ -194,12 +182,7 @@ def test_interrupt_in_process_exit_130(tmp_path):
 
 
 def test_pareto_mode_returns_a_non_dominated_front(tmp_path):
-    import yaml
-
-    from optimise import parse_study
-    from optimise.app import run_study
-
-    d = yaml.safe_load((ROOT / "studies" / "lab.yaml").read_text())
+    d = study_dict("lab")
     d["objective"]["mode"] = "pareto"
     d["search"] |= {"sampler": "nsga2", "trials": 48, "check_samples": 0}
     s = run_study(
@@ -209,7 +192,9 @@ def test_pareto_mode_returns_a_non_dominated_front(tmp_path):
         uq=False,
         reports=False,
     )
-    front = json.loads(s.read_text())["pareto_front"]
+    assert s.summary == json.loads(s.path.read_text())
+    front = s.summary["pareto_front"]
+    assert len(s.to_pandas()) == 48
     assert len(front) >= 2
     F = [(p["F_z"], p["T_y"]) for p in front]
     for a in F:

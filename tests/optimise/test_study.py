@@ -1,23 +1,20 @@
 """Study files: the loader, units, and every bad-input case."""
 
 import copy
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
 from optimise import StudyError, load_study, parse_study
+from tests.conftest import ROOT, run_cli, study_dict
 
-ROOT = Path(__file__).resolve().parents[2]
 SROC = ROOT / "studies" / "sroc.yaml"
 LAB = ROOT / "studies" / "lab.yaml"
 
 
 def sroc_dict():
-    return yaml.safe_load(SROC.read_text())
+    return study_dict("sroc")
 
 
 def test_both_studies_load_and_convert_units():
@@ -104,16 +101,6 @@ def test_bad_study_names_key_and_allowed(path, value, key, text):
     assert e.value.key == key, str(e.value)
     assert text in str(e.value)
     assert str(e.value).startswith("x.yaml: ")
-
-
-def run_cli(*args, cwd=ROOT):
-    return subprocess.run(
-        [sys.executable, "-m", "optimise", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-    )
 
 
 @pytest.mark.parametrize(

@@ -3,14 +3,13 @@ the reports checked in a real headless browser (Debian's chromium)."""
 
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
-ROOT = Path(__file__).resolve().parents[2]
+from tests.conftest import run_cli, study_dict
+
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 PAGES = ("index", "optimisation", "sensitivity", "robustness", "transient")
 
@@ -18,7 +17,7 @@ PAGES = ("index", "optimisation", "sensitivity", "robustness", "transient")
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("sroc_uq")
-    d = yaml.safe_load((ROOT / "studies" / "sroc.yaml").read_text())
+    d = study_dict("sroc")
     d["search"] |= {"trials": 48, "check_samples": 16384}
     u = d["uncertainty"]
     u["sensitivity"] |= {"base_samples": 512, "bootstrap": 50}
@@ -27,13 +26,7 @@ def run_dir(tmp_path_factory):
     study = tmp / "sroc.yaml"
     study.write_text(yaml.safe_dump(d))
     out = tmp / "out"
-    p = subprocess.run(
-        [sys.executable, "-m", "optimise", "run", str(study), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=900,
-    )
+    p = run_cli("run", study, "--out", out, timeout=900)
     assert p.returncode == 0, p.stderr[-3000:]
     assert "reports:" in p.stdout
     return out
@@ -136,20 +129,8 @@ def test_calibration_report_renders(tmp_path):
 
 def test_reports_command_rerenders(run_dir, tmp_path):
     (run_dir / "index.html").unlink()
-    p = subprocess.run(
-        [sys.executable, "-m", "reports", str(run_dir)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=300,
-    )
+    p = run_cli(run_dir, module="reports")
     assert p.returncode == 0, p.stderr
     assert (run_dir / "index.html").exists()
-    p = subprocess.run(
-        [sys.executable, "-m", "reports", str(tmp_path / "nothing")],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=300,
-    )
+    p = run_cli(tmp_path / "nothing", module="reports")
     assert p.returncode == 2 and "summary.json" in p.stderr and "Traceback" not in p.stderr

@@ -1,18 +1,25 @@
-"""Monte-Carlo robustness statistics. Samples from :mod:`uq.sample.montecarlo`."""
+"""Monte-Carlo robustness statistics. Samples from :mod:`uq.sample.montecarlo`.
+
+Outputs named ``g_*`` are constraint values (violated when > 0) and a boolean
+``feasible`` output marks samples that satisfy every constraint; every other
+output gets its distribution statistics.
+"""
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import stats
 
-__all__ = ["analyze", "wilson_interval", "QUANTILES"]
+__all__ = ["RobustnessResult", "analyze", "wilson_interval", "QUANTILES"]
 
 QUANTILES = (0.5, 0.95, 0.99)
-_CONSTRAINTS = ("g_f_min", "g_f_max", "g_lateral", "g_angular", "g_axial")
 
 
 def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion k / n."""
+    """Wilson score interval of a binomial proportion k / n (two-sided)."""
     if n == 0:
         return (0.0, 1.0)
     z = stats.norm.ppf(0.5 + confidence / 2)
@@ -32,37 +39,108 @@ def _stats(y: np.ndarray) -> dict:
     }
 
 
-def analyze(Y: dict[str, dict[str, np.ndarray]], confidence: float = 0.95) -> dict:
+@dataclass(frozen=True)
+class RobustnessResult:
+    """Statistics of several designs on common samples (plain numbers only).
+
+    Attributes
+    ----------
+    designs : dict
+        ``designs[d]`` has ``samples`` (count), ``outputs`` (per output: mean,
+        std, p50, p95, p99) and ``violation`` (per constraint and ``any``: the
+        probability and its Wilson interval).
+    paired : dict
+        ``paired["d - ref"][output]``: the paired difference with the first
+        design (mean with a t interval, p05, p95, fraction better).
+    confidence : float
+    samples : dict
+        A thinned copy of some outputs per design (for histograms and CDFs).
+    extra : dict
+        Run metadata (inputs, timing, backend) merged into :meth:`to_dict`.
+    """
+
+    designs: dict
+    paired: dict
+    confidence: float
+    samples: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)
+
+    def with_extra(self, **kw) -> RobustnessResult:
+        return RobustnessResult(
+            self.designs, self.paired, self.confidence, self.samples, self.extra | kw
+        )
+
+    def to_dict(self) -> dict:
+        """The JSON form (``robustness.json``)."""
+        return {
+            "designs": self.designs,
+            "paired": self.paired,
+            "confidence": self.confidence,
+            **self.extra,
+            "samples": self.samples,
+        }
+
+    def to_pandas(self):
+        """Tidy table: one row per design and statistic (``robustness.csv``)."""
+        import pandas as pd
+
+        rows = []
+        for d, res in self.designs.items():
+            for out, st in res["outputs"].items():
+                rows.append({"design": d, "output": out, **st, "samples": res["samples"]})
+            for g, v in res["violation"].items():
+                rows.append(
+                    {
+                        "design": d,
+                        "output": f"P(violation {g})",
+                        "mean": v["probability"],
+                        "ci_low": v["interval"][0],
+                        "ci_high": v["interval"][1],
+                        "samples": res["samples"],
+                    }
+                )
+        return pd.DataFrame(rows)
+
+
+def analyze(
+    Y: dict[str, dict[str, np.ndarray]],
+    confidence: float = 0.95,
+    paired: Sequence[str] | None = None,
+    keep: Sequence[str] = ("F_z_hat", "T_y_hat", "objective"),
+    keep_samples: int = 5000,
+) -> RobustnessResult:
     """Statistics of each design's outputs, on common samples, and paired differences.
 
     ``Y[design][output]`` holds the outputs of one design on the shared samples.
-    Returns, per design: load and frequency statistics (mean, std, P50, P95,
-    P99), the probability of violating each constraint and of any violation,
-    each with a Wilson interval; and for every design after the first, the
-    paired difference with the first (mean with a t interval, quantiles).
+    Returns, per design: the statistics of every output (mean, std, P50,
+    P95, P99), the probability of violating each ``g_*`` constraint and of
+    any violation (from ``feasible``), each with a Wilson interval; and for
+    every design after the first, the paired difference with the first on
+    the outputs ``paired`` (default: all but the constraints).
     """
     designs = list(Y)
-    out = {"designs": {}, "paired": {}, "confidence": confidence}
+    out_d = {}
     for d in designs:
         y = Y[d]
-        n = len(y["F_z_hat"])
-        res = {
-            "samples": n,
-            "outputs": {k: _stats(y[k]) for k in ("F_z_hat", "T_y_hat", "objective", "f_1", "f_2")},
-        }
+        names = [k for k in y if k != "feasible" and not k.startswith("g_")]
+        n = len(y[names[0]])
+        res = {"samples": n, "outputs": {k: _stats(np.asarray(y[k], float)) for k in names}}
         viol = {}
-        for g in _CONSTRAINTS:
+        for g in (k for k in y if k.startswith("g_")):
             k = int(np.sum(y[g] > 0))
             viol[g[2:]] = {"probability": k / n, "interval": wilson_interval(k, n, confidence)}
-        k = int(np.sum(~y["feasible"]))
-        viol["any"] = {"probability": k / n, "interval": wilson_interval(k, n, confidence)}
+        if "feasible" in y:
+            k = int(np.sum(~np.asarray(y["feasible"], bool)))
+            viol["any"] = {"probability": k / n, "interval": wilson_interval(k, n, confidence)}
         res["violation"] = viol
-        out["designs"][d] = res
+        out_d[d] = res
     ref = designs[0]
+    pair_names = paired or [k for k in Y[ref] if k != "feasible" and not k.startswith("g_")]
+    pairs = {}
     for d in designs[1:]:
         pd_ = {}
-        for k in ("F_z_hat", "T_y_hat", "objective"):
-            diff = Y[d][k] - Y[ref][k]
+        for k in pair_names:
+            diff = np.asarray(Y[d][k], float) - np.asarray(Y[ref][k], float)
             n = len(diff)
             se = np.std(diff, ddof=1) / np.sqrt(n)
             t = stats.t.ppf(0.5 + confidence / 2, n - 1)
@@ -73,5 +151,13 @@ def analyze(Y: dict[str, dict[str, np.ndarray]], confidence: float = 0.95) -> di
                 "p95": float(np.quantile(diff, 0.95)),
                 "fraction_better": float(np.mean(diff < 0)),
             }
-        out["paired"][f"{d} - {ref}"] = pd_
-    return out
+        pairs[f"{d} - {ref}"] = pd_
+    thin = {
+        d: {
+            k: np.asarray(Y[d][k][:keep_samples], float).round(8).tolist()
+            for k in keep
+            if k in Y[d]
+        }
+        for d in designs
+    }
+    return RobustnessResult(out_d, pairs, confidence, thin)

@@ -1,0 +1,56 @@
+"""Shared helpers of the test suite: the repository root, the command line, study files."""
+
+from __future__ import annotations
+
+import copy
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDIES = ROOT / "studies"
+
+
+def run_cli(*args, module: str = "optimise", cwd=ROOT, timeout: float = 600):
+    """``python -m <module> *args`` in a subprocess; the CompletedProcess (text)."""
+    return subprocess.run(
+        [sys.executable, "-m", module, *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=timeout,
+    )
+
+
+_STUDY_CACHE: dict[str, dict] = {}
+
+
+def study_dict(name: str = "sroc") -> dict:
+    """A fresh, mutable copy of ``studies/<name>.yaml`` parsed as YAML."""
+    if name not in _STUDY_CACHE:
+        _STUDY_CACHE[name] = yaml.safe_load((STUDIES / f"{name}.yaml").read_text())
+    return copy.deepcopy(_STUDY_CACHE[name])
+
+
+@pytest.fixture(scope="session")
+def root() -> Path:
+    return ROOT
+
+
+@pytest.fixture(scope="session")
+def cli():
+    """The command-line runner :func:`run_cli`."""
+    return run_cli
+
+
+@pytest.fixture
+def sroc_dict() -> dict:
+    return study_dict("sroc")
+
+
+@pytest.fixture
+def lab_dict() -> dict:
+    return study_dict("lab")
