@@ -805,8 +805,9 @@ def noise_model(
     Returns
     -------
     dict
-        ``sigma_innovation``, ``sigma_marginal``, ``sigma_white_equivalent``, ``lsb``, ``sos``
-        and the other inputs; ``psd(f)`` is available through ``noise_psd``.
+        ``sigma_innovation``, ``sigma_marginal``, ``sigma_white_equivalent``,
+        ``lag1_autocorrelation``, ``lsb``, ``sos`` and the other inputs; the spectrum is
+        ``noise_psd(model, f)``.
     """
     sos = signal.butter(order, cutoff / (fs / 2), btype="low", output="sos")
     lsb = 2 * adc_range / 2**adc_bits if (adc_bits and sigma > 0) else 0.0
@@ -820,6 +821,7 @@ def noise_model(
     else:
         sw = math.sqrt(max(sigma**2 - qvar, 0.25 * sigma**2) / g2)
     marg = math.sqrt(sw * sw * g2 + qvar) if sigma > 0 else 0.0
+    r1 = float(sw * sw * np.sum(h[1:] * h[:-1]) / marg**2) if sigma > 0 else 0.0
     we = math.sqrt(sw * sw / (1 - rho) ** 2 + qvar) if sigma > 0 else 0.0
     return {
         "sigma_target": float(sigma),
@@ -833,6 +835,7 @@ def noise_model(
         "sigma_innovation": sw,
         "sigma_marginal": marg,
         "sigma_white_equivalent": we,
+        "lag1_autocorrelation": r1,
         "sos": sos.tolist(),
         "psd_definition": (
             "one-sided PSD S1(f) = 2/fs * (sigma_innovation^2 |1/(1 - rho e^-iw)|^2 |H_bw(e^iw)|^2"
@@ -986,6 +989,16 @@ def _triple(v, name):
     return v
 
 
+def _per_run_triples(value, runs: int, name: str) -> list:
+    """None, one triple/mapping for all runs, or one (triple, mapping or None) per run."""
+    if value is None or isinstance(value, Mapping):
+        return [value] * runs
+    items = list(value)
+    if len(items) == 3 and all(np.ndim(v) == 0 and not isinstance(v, Mapping) for v in items):
+        return [items] * runs
+    return _per_run(items, runs, name)
+
+
 def _rng(seed: int, run: int, stream: int) -> np.random.Generator:
     return np.random.default_rng([int(seed), int(run), int(stream)])
 
@@ -1047,12 +1060,7 @@ def _config(
         bad = set(dsg) - set(PROTOTYPE_DESIGN)
         if bad or len(dsg) != 6:
             raise ValueError(f"a design needs exactly the keys {sorted(PROTOTYPE_DESIGN)}")
-    if k_true is None or (len(k_true) == 3 and not isinstance(k_true[0], (Sequence, Mapping))):
-        k_l = [k_true] * runs
-    elif isinstance(k_true, Mapping):
-        k_l = [k_true] * runs
-    else:
-        k_l = _per_run(k_true, runs, "k_true")
+    k_l = _per_run_triples(k_true, runs, "k_true")
     for i in range(runs):
         if k_l[i] is None:
             if {k: float(v) for k, v in designs_l[i].items()} != PROTOTYPE_DESIGN:
@@ -1060,12 +1068,7 @@ def _config(
             k_l[i] = list(K_PROTOTYPE)
         else:
             k_l[i] = _triple(k_l[i], "k_true")
-    if c_true is None or isinstance(c_true, Mapping):
-        c_l = [c_true] * runs
-    elif len(c_true) == 3 and not isinstance(c_true[0], (Sequence, Mapping)):
-        c_l = [c_true] * runs
-    else:
-        c_l = _per_run(c_true, runs, "c_true")
+    c_l = _per_run_triples(c_true, runs, "c_true")
     c_l = [None if c is None else _triple(c, "c_true") for c in c_l]
     lt = [float(v) for v in _per_run(latch_time, runs, "latch_time")]
     noise_pair = (float(noise), float(noise)) if np.ndim(noise) == 0 else tuple(map(float, noise))
@@ -1286,7 +1289,7 @@ def _write_campaign(folder, cfg, sims):
                 "inertia_cm": box_inertia(cfg["masses"][i]),
             }
         runs_yaml.append(entry)
-        data = np.column_stack([s["t"], s["ch0"], s["ch1"], s["camera"]["array"]])
+        data = np.column_stack([s["t"], s["ch0"], s["ch1"], s["camera"]["array"]]) + 0.0  # no -0
         with open(os.path.join(folder, f"{rid}.csv"), "w", encoding="ascii", newline="\n") as fh:
             np.savetxt(
                 fh,
@@ -1616,6 +1619,12 @@ _IDEAL_CAMERA = {"camera_noise": (0.0, 0.0, 0.0), "camera_jitter": 0.0, "camera_
 def _case(effects=(), **fixed) -> Callable[..., dict]:
     def run(folder, seed: int = 0, **kwargs):
         kw = dict(fixed)
+        if "runs" in kwargs and "runs" in fixed:
+            # per-run lists of the scenario are cycled to the requested number of runs
+            n = int(kwargs["runs"])
+            for key in ("designs", "masses", "k_true"):
+                if key in kw:
+                    kw[key] = [kw[key][i % len(kw[key])] for i in range(n)]
         kw.update(kwargs)
         return generate(folder, effects, seed=seed, **kw)
 

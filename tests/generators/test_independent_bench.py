@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 
 import numpy as np
 import pytest
 import yaml
-from scipy import signal
+from scipy import linalg, signal
 
 from tests.generators import independent_bench as ib
 
@@ -234,3 +235,45 @@ def test_noise_equivalent_size(tmp_path, effect):
     rms = np.sqrt(np.mean(np.concatenate(diffs) ** 2))
     sigma = ib.noise_model(0.004)["sigma_white_equivalent"]
     assert rms == pytest.approx(sigma, rel=0.02)
+
+
+@pytest.mark.parametrize("effects", [(), ["bias_load"]])
+def test_expm_path_written_from_scratch(tmp_path, effects):
+    """Third path, sharing nothing with the module: state-transition matrix by expm."""
+    truth = ib.generate(tmp_path, effects, runs=2, noise=0.0, duration=1.5)
+    _, runs = _read_campaign(tmp_path)
+    f_bias = 0.076 if effects else 0.0
+    for i, run in enumerate(runs):
+        r = truth["runs"][i]
+        m, d = r["mass"], r["d_true"]
+        iy = m * (0.10**2 + 0.10**2) / 12
+        M = np.array([[m, 0, m * d], [0, m, 0], [m * d, 0, iy + m * d * d]])
+        K, C = np.diag(r["k"]), np.diag(r["c"])
+        Mi = np.linalg.inv(M)
+        A = np.zeros((7, 7))  # state (q, q', 1): the constant load rides on the last entry
+        A[:3, 3:6] = np.eye(3)
+        A[3:6, :3] = -Mi @ K
+        A[3:6, 3:6] = -Mi @ C
+        A[3:6, 6] = Mi @ np.array([0.0, f_bias, 0.0])
+        step = linalg.expm(A * 1e-3)
+        y = np.array([*r["initial_state"], 1.0])
+        il = r["latch_index"]
+        fz, ty = [], []
+        for _ in range(run.shape[0] - il):
+            fz.append(K[1, 1] * y[1] + C[1, 1] * y[4])
+            ty.append(K[2, 2] * y[2] + C[2, 2] * y[5])
+            y = step @ y
+        fz, ty = np.array(fz), np.array(ty)
+        got_fz = run[il:, 1] + run[il:, 2]
+        got_ty = ib.B_LC / 2 * (run[il:, 1] - run[il:, 2])
+        assert np.max(np.abs(got_fz - fz)) <= 1e-8 * np.max(np.abs(fz))
+        assert np.max(np.abs(got_ty - ty)) <= 1e-8 * np.max(np.abs(ty))
+
+
+def test_all_cases_run_and_truth_is_plain(tmp_path):
+    for name, case in ib.CASES.items():
+        truth = case(tmp_path / name, seed=1, runs=1, duration=0.4)
+        json.dumps(truth)
+        assert os.path.exists(tmp_path / name / "run01.csv"), name
+    m = truth["noise"]["ch0"]
+    assert 0.5 < m["lag1_autocorrelation"] < 0.95
