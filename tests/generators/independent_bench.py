@@ -86,7 +86,8 @@ The camera sees the approach: ``q(t) = q0 + q'0 (t - t_latch)``.
 Camera
 ------
 10 fps (Logitech C270): frames at ``t_k = phi + k / f_cam`` (random phase ``phi`` per run),
-written on the load-sample row nearest ``t_k`` but taken at ``t_k + U(-5, 5)`` ms (jitter);
+written on the load-sample row nearest ``t_k`` but taken at ``t_k + U(-5, 5)`` ms (jitter,
+unlogged; ``camera_rows="actual"`` writes it on the row nearest the jittered time instead);
 Gaussian pose noise 0.2 mm on ``x, z`` and 0.1 deg on ``theta``; each frame dropped with
 probability 3 %; NaN on all other rows.  The pose is that of the chaser (CJ) relative to
 the laboratory, i.e. the deflection ``q`` plus any support motion.
@@ -1036,6 +1037,7 @@ def _config(
     camera_noise=CAMERA_NOISE,
     camera_jitter=0.005,
     camera_drop=0.03,
+    camera_rows="nominal",
     eta=0.15,
     cm_declared=D0,
     initial_states=None,
@@ -1048,6 +1050,8 @@ def _config(
     runs = int(runs)
     if runs < 1:
         raise ValueError("runs must be >= 1")
+    if camera_rows not in ("nominal", "actual"):
+        raise ValueError("camera_rows must be 'nominal' or 'actual'")
     eff = _resolve_effects(effects, eta)
     masses_l = [MASS0 if m is None else float(m) for m in _per_run(masses, runs, "masses")]
     if designs is None:
@@ -1101,6 +1105,7 @@ def _config(
         "camera_noise": tuple(float(v) for v in camera_noise),
         "camera_jitter": float(camera_jitter),
         "camera_drop": float(camera_drop),
+        "camera_rows": camera_rows,
         "eta": float(eta),
         "d_true": float(d_true),
         "d_declared": float(d_decl),
@@ -1245,8 +1250,9 @@ def _camera(cfg, i, t, tl, y0, phys, sol, tau_max):
     jit = rng.uniform(-cfg["camera_jitter"], cfg["camera_jitter"], size=tk.size)
     keep = rng.uniform(size=tk.size) >= cfg["camera_drop"]
     noise = rng.standard_normal((3, tk.size)) * np.array(cfg["camera_noise"])[:, None]
-    rows = np.clip(np.round(tk * fs).astype(int), 0, t.size - 1)
     ta = np.clip(tk + jit, 0.0, t[-1])
+    stamp = tk if cfg["camera_rows"] == "nominal" else ta
+    rows = np.clip(np.round(stamp * fs).astype(int), 0, t.size - 1)
     pose = np.empty((3, tk.size))
     n = phys.n
     for j, tj in enumerate(ta):
@@ -1263,6 +1269,8 @@ def _camera(cfg, i, t, tl, y0, phys, sol, tau_max):
         "frames": int(tk.size),
         "dropped": int((~keep).sum()),
         "dropped_rows": rows[~keep].tolist(),
+        "rows": rows[keep].tolist(),
+        "times_actual": ta[keep].tolist(),
     }
 
 
@@ -1343,6 +1351,7 @@ def generate(
     camera_noise: Sequence[float] = CAMERA_NOISE,
     camera_jitter: float = 0.005,
     camera_drop: float = 0.03,
+    camera_rows: str = "nominal",
     eta: float = 0.15,
     cm_declared: float = D0,
     initial_states: Sequence[Sequence[float]] | None = None,
@@ -1390,6 +1399,10 @@ def generate(
         Half-width of the uniform frame-time jitter (s).
     camera_drop : float
         Probability of a dropped frame.
+    camera_rows : {"nominal", "actual"}
+        Row a frame is written on: nearest the nominal frame time (default; the jitter is an
+        unlogged timing error, the pose belongs to ``t_k + jitter``) or nearest the actual,
+        jittered time (irregular row spacing, pose error only from the 0.5 ms rounding).
     eta : float
         Loss factor, written as ``loss_factor`` and used for the true damping.
     cm_declared : float
@@ -1436,6 +1449,7 @@ def generate(
         camera_noise=camera_noise,
         camera_jitter=camera_jitter,
         camera_drop=camera_drop,
+        camera_rows=camera_rows,
         eta=eta,
         cm_declared=cm_declared,
         initial_states=initial_states,
@@ -1453,6 +1467,8 @@ def generate(
         rt["camera_frames"] = s["camera"]["frames"]
         rt["camera_dropped"] = s["camera"]["dropped"]
         rt["camera_dropped_rows"] = s["camera"]["dropped_rows"]
+        rt["camera_rows"] = s["camera"]["rows"]
+        rt["camera_times_actual"] = s["camera"]["times_actual"]
         runs_truth.append(rt)
     we = [m["sigma_white_equivalent"] for m in nm]
     return {
@@ -1469,6 +1485,7 @@ def generate(
             "noise": list(cfg["camera_noise"]),
             "jitter": cfg["camera_jitter"],
             "drop_probability": cfg["camera_drop"],
+            "rows": cfg["camera_rows"],
         },
         "offsets": list(cfg["offsets"]),
         "duration": cfg["duration"],

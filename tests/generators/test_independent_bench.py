@@ -174,6 +174,28 @@ def test_camera_frames_jitter_and_drops(tmp_path):
         assert np.all(~have[rt["camera_dropped_rows"]])
         rows = np.flatnonzero(have)
         assert np.all(np.abs(np.diff(rows) % 100) <= 1)  # 10 fps on a 1 kHz grid
+        assert rows.tolist() == rt["camera_rows"]
+        # the pose belongs to the jittered instant, not to the row's time
+        lag = np.array(rt["camera_times_actual"]) - r[rows, 0]
+        assert 0.002 < np.max(np.abs(lag)) <= 0.0055
+
+
+def test_camera_pose_is_the_deflection(tmp_path):
+    truth = ib.generate(
+        tmp_path, runs=1, noise=0.0, camera_noise=(0, 0, 0), camera_drop=0.0, camera_rows="actual"
+    )
+    _, (run,) = _read_campaign(tmp_path)
+    rt = truth["runs"][0]
+    p = _physics_from_truth(truth, 0)
+    have = np.flatnonzero(np.isfinite(run[:, 3]))
+    ta = np.array(rt["camera_times_actual"])
+    post = ta >= rt["latch_time"]
+    ref = ib.closed_form_run(p, ta[post] - rt["latch_time"])["y"][:3]
+    np.testing.assert_allclose(run[have[post], 3:].T, ref, rtol=1e-7, atol=1e-12)
+    y0 = np.array(rt["initial_state"])
+    pre = y0[:3, None] + y0[3:, None] * (ta[~post] - rt["latch_time"])
+    np.testing.assert_allclose(run[have[~post], 3:].T, pre, rtol=1e-9, atol=1e-12)
+    assert np.max(np.abs(run[have, 0] - ta)) <= 0.0005 + 1e-9
 
 
 def _amp_spectrum(x, fs, f0, half=0.6):
@@ -277,3 +299,7 @@ def test_all_cases_run_and_truth_is_plain(tmp_path):
         assert os.path.exists(tmp_path / name / "run01.csv"), name
     m = truth["noise"]["ch0"]
     assert 0.5 < m["lag1_autocorrelation"] < 0.95
+    sup = ib.CASES["support_mode_near_tilt"](tmp_path / "near", runs=1, duration=0.2)
+    info = sup["runs"][0]["support"]["theta"]
+    assert 1.0 < info["f_support_alone_hz"] / info["f_tilt_joint_hz"] < 1.2
+    assert 3.5 < info["f_tilt_joint_hz"] < 4.2
