@@ -50,9 +50,11 @@ Linear springs and viscous dampers per DoF at CJ; the loads of the joint ON THE 
            \; C = diag(c_x, c_z, c_\theta)
 
 and the chaser obeys ``M q'' = -L + Q_b`` (``Q_b`` an external generalised load, zero unless
-``bias_load`` is on).  Default TRUE stiffnesses are the bench's measured ones for the Table 2
-prototype: ``k_z = 3265`` N/m, ``k_theta = 12.88`` N m/rad (Table 3, with joint),
-``k_x = 16570`` N/m (Eq. 19).  Damping follows Eq. 8, ``c_j = eta_j sqrt(k_j m_j)`` with
+``bias_load`` is on).  Sign convention: ``z > 0`` pushes the chaser into the joint, so a
+positive ``F_z`` is compression of the stator and both channels read positive in compression.
+Default TRUE stiffnesses are the bench's measured ones for the Table 2 prototype:
+``k_z = 3265`` N/m, ``k_theta = 12.88`` N m/rad (Table 3, with joint), ``k_x = 16570`` N/m
+(Eq. 19).  Damping follows Eq. 8, ``c_j = eta_j sqrt(k_j m_j)`` with
 ``m_j = diag(M) = (m, m, I_y^CJ)`` of the TRUE mass properties and ``eta_j = 0.15`` (or the
 frequency law below); the caller may give ``c`` directly.  With the defaults the undamped
 coupled modes are 3.86 Hz (tilt, with some lateral motion), 6.00 Hz (axial) and 32.3 Hz
@@ -72,7 +74,20 @@ Initial state at latch (run-to-run random, around Eq. 18): ``x' = +-U(2, 7)`` mm
 LSODA with the analytic Jacobian when a sharp friction regularisation makes it stiff; Radau
 on request), dense output sampled at the load rate.
 ``closed_form_run`` is an independent second path for the linear cases: the eigen-solution
-``y(t) = y_p + V exp(Lambda t) V^-1 (y0 - y_p)`` of ``y' = A y + b``.
+``y(t) = y_p + V exp(Lambda t) V^-1 (y0 - y_p)`` of ``y' = A y + b``,
+``A = [[0, I], [-M^-1 K, -M^-1 C]]``, ``b = [0, M^-1 Q_b]``, ``y_p = -A^-1 b``.
+
+General form (used by the integrator, covers every effect): coordinates
+``Q = (x, z_a, theta_a[, phi_s][, z_s])`` (chaser pose relative to the laboratory, then the
+support DoFs of ``support_mode``), joint deflection ``delta = S Q = (x, z_a - z_s,
+theta_a - phi_s)``, and
+
+.. math::
+    M_Q \ddot Q = Q_b - S^T L(\delta, \dot\delta) - K_s Q - C_s \dot Q,
+
+with ``M_Q = blockdiag(M, J_s, m_s)``, ``L`` the joint load on the stator (linear, or with
+the hardening/friction laws below) and ``K_s``, ``C_s`` the support springs/dampers to
+ground.  Without support, ``Q = q`` and this is ``M q'' = -L + Q_b``.
 
 Record before the latch
 -----------------------
@@ -158,6 +173,24 @@ Use
 ``CASES[name](folder, seed=...)`` are named scenarios; ``noise_equivalent_size(effect)`` is
 the size at which an effect's noise-free contribution to the post-latch record has an RMS
 equal to ``sigma_we``; ``sized_effect(effect, size)`` turns a size into effect parameters.
+
+Notes for users
+---------------
+* Sizes: ``sized_effect(effect, 0)`` is the reference of ``noise_equivalent_size``.  For
+  ``cm_offset_coupling`` that reference is a campaign with ``d_true = d_declared = 0`` (not
+  the default -0.085 m campaign); for ``frequency_dependent_loss`` it is constant
+  ``eta_1 = eta``.  ``support_mode`` has no scalar size (its frequency is its parameter).
+* The default ``cm_offset_coupling`` changes only the DECLARATION (the default truth already
+  has ``d = -0.085`` m); the records equal those of the clean campaign of the same seed.
+* Random draws come from independent streams per (seed, run, purpose): switching an effect
+  on or off never changes the initial states, the noise, the camera or the pulses.
+* The truth holds the coupled modes of each run (``modes``), the support-dominated coupled
+  mode (``support``), the noise models (``noise``) and the camera rows/times.
+* Damping from Eq. 8 uses the TRUE mass properties; when ``d_true`` differs from the
+  declaration, the true ``c_theta`` differs from the one a model built on the declaration
+  would compute.  Give ``c_true`` to pin it.
+* ``duration`` is the post-latch length: a record is ``latch_time + duration`` long,
+  ``round((latch_time + duration) * load_rate) + 1`` samples.
 """
 
 from __future__ import annotations
@@ -186,6 +219,7 @@ __all__ = [
     "noise_equivalent_size",
     "effect_contribution_rms",
     "noise_model",
+    "noise_psd",
     "box_inertia",
     "mass_matrix",
     "build_run_physics",
