@@ -70,7 +70,7 @@ The cells lie in the plane of CJ, so ``F_x`` does not load them (no lever arm).
 Initial state at latch (run-to-run random, around Eq. 18): ``x' = +-U(2, 7)`` mm/s,
 ``z' = U(8, 16)`` mm/s (closing direction is ``+z``), ``theta' = +-U(8, 25)`` deg/s,
 ``x0, z0 = U(-0.1, 0.1)`` mm, ``theta0 = U(-0.2, 0.2)`` deg.  The ODE is integrated with
-``scipy.integrate.solve_ivp`` (DOP853, ``rtol = 1e-10`` and ``atol = rtol * scale`` per state;
+``scipy.integrate.solve_ivp`` (DOP853, ``rtol = 1e-11`` and ``atol = rtol * scale`` per state;
 LSODA with the analytic Jacobian when a sharp friction regularisation makes it stiff; Radau
 on request), dense output sampled at the load rate.
 ``closed_form_run`` is an independent second path for the linear cases: the eigen-solution
@@ -619,10 +619,16 @@ def _state_scale(p: RunPhysics) -> np.ndarray:
     n = p.n
     scale = np.empty(2 * n)
     # positions: translations ~1e-4 m, rotations ~1e-2 rad; velocities ~1e-2 m/s, 0.3 rad/s
-    for i in range(n):
-        rot = i == 2 or i == p.it_sup
+    for i in range(3):
+        rot = i == 2
         scale[i] = 1e-2 if rot else 1e-4
         scale[n + i] = 0.3 if rot else 1e-2
+    # support DoFs: deflection under a typical joint load (0.3 N m, 1 N), velocity at f_s
+    for idx, load in ((p.it_sup, 0.3), (p.iz_sup, 1.0)):
+        if idx is not None:
+            k = p.ksup[idx, idx]
+            scale[idx] = load / k
+            scale[n + idx] = load / k * math.sqrt(k / p.M[idx, idx])
     return scale
 
 
@@ -630,7 +636,7 @@ def simulate_run(
     p: RunPhysics,
     tau: np.ndarray,
     *,
-    rtol: float = 1e-10,
+    rtol: float = 1e-11,
     method: str | None = None,
     dense: bool = False,
 ):
@@ -1078,7 +1084,7 @@ def _config(
     offsets=(0.0, 0.0),
     contact_pulse=True,
     name=None,
-    rtol=1e-10,
+    rtol=1e-11,
     method=None,
 ):
     runs = int(runs)
@@ -1392,7 +1398,7 @@ def generate(
     offsets: Sequence[float] = (0.0, 0.0),
     contact_pulse: bool = True,
     name: str | None = None,
-    rtol: float = 1e-10,
+    rtol: float = 1e-11,
     method: str | None = None,
 ) -> dict:
     """Write a campaign folder (campaign.yaml + one CSV per run) and return the truth.
