@@ -528,13 +528,13 @@ def build_run_physics(
     if "friction" in eff:
         p = eff["friction"]
         fric = {
-            "Fc": np.array([p["F_c"], p["T_c"]]),
-            "Fs": np.array([p["F_c"], p["T_c"]]) * p["static_ratio"],
-            "vs": np.array([p["v_s"], p["w_s"]]),
-            "vr": np.array([p["v_s"], p["w_s"]]) * p["reg"],
-            "delta": p["delta"],
+            "Fc": (p["F_c"], p["T_c"]),
+            "Fs": (p["F_c"] * p["static_ratio"], p["T_c"] * p["static_ratio"]),
+            "vs": (p["v_s"], p["w_s"]),
+            "vr": (p["v_s"] * p["reg"], p["w_s"] * p["reg"]),
+            "delta": float(p["delta"]),
         }
-        if not np.any(fric["Fc"] > 0):
+        if not (fric["Fc"][0] > 0 or fric["Fc"][1] > 0):
             fric = None
 
     y = np.zeros(2 * n)
@@ -567,15 +567,14 @@ def build_run_physics(
     )
 
 
-def _friction(fr, v):
-    """Stribeck friction load (on the stator) and its derivative for velocities ``v`` (2,)."""
-    a = np.abs(v) / fr["vs"]
-    ex = np.exp(-(a ** fr["delta"]))
-    g = fr["Fc"] + (fr["Fs"] - fr["Fc"]) * ex
-    th = np.tanh(v / fr["vr"])
-    dg = -(fr["Fs"] - fr["Fc"]) * ex * fr["delta"] * a ** (fr["delta"] - 1) / fr["vs"] * np.sign(v)
-    dF = dg * th + g * (1 - th * th) / fr["vr"]
-    return g * th, dF
+def _stribeck(fc, fs, vs, vr, delta, v):
+    """Regularised Stribeck friction ``F(v)`` and ``dF/dv`` (scalars, pure math for speed)."""
+    a = abs(v) / vs
+    ex = math.exp(-(a**delta))
+    g = fc + (fs - fc) * ex
+    th = math.tanh(v / vr)
+    dg = -(fs - fc) * ex * delta * a ** (delta - 1) / vs * math.copysign(1.0, v) if v else 0.0
+    return g * th, dg * th + g * (1 - th * th) / vr
 
 
 def _joint_load(p: RunPhysics, dq, dv):
@@ -589,9 +588,13 @@ def _joint_load(p: RunPhysics, dq, dv):
             L[i] = p.kj[i] * q0 * math.sinh(u) + p.cj[i] * dv[i]
             dLdq[i] = p.kj[i] * math.cosh(u)
     if p.fric is not None:
-        f, df = _friction(p.fric, dv[1:3])
-        L[1:3] += f
-        dLdv[1:3] += df
+        fr = p.fric
+        for j in (0, 1):
+            f, df = _stribeck(
+                fr["Fc"][j], fr["Fs"][j], fr["vs"][j], fr["vr"][j], fr["delta"], float(dv[j + 1])
+            )
+            L[j + 1] += f
+            dLdv[j + 1] += df
     return L, dLdq, dLdv
 
 
@@ -702,7 +705,7 @@ def simulate_run(
         method = "DOP853"
         if p.fric is not None:
             # rate of the regularised friction near v = 0 (its "viscous" slope over the inertia)
-            rate = float(np.max(p.fric["Fs"] / p.fric["vr"] / p.mj[1:3]))
+            rate = max(p.fric["Fs"][j] / p.fric["vr"][j] / p.mj[j + 1] for j in (0, 1))
             if rate > 2000.0:
                 method = "LSODA"
     t_end = float(tau[-1]) if len(tau) else 0.0
