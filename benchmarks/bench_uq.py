@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from optimise import Problem, load_study
+from optimise.problem import SOBOL_OUTPUTS
 from uq import evaluate as E
 from uq.analyze import robustness as rob
 from uq.analyze import sobol as sob
-from uq.inputs import UncertainInputs
 from uq.parallel import map_chunks
 from uq.sample import montecarlo
 from uq.sample import sobol as sobol_sample
@@ -32,11 +32,11 @@ ROOT = Path(__file__).resolve().parents[1]
 def main() -> None:
     study = load_study(ROOT / "studies" / "sroc.yaml")
     problem = Problem(study)
-    inputs = UncertainInputs(study)
+    inputs = study.uncertain_inputs()
     x_nom = study.baseline().to_array()
     x_opt = np.array([0.09, 0.03004, 0.014634, 0.0015, 73.0, 2.3e-7])  # the sroc optimum
     U0 = montecarlo.sample(inputs.dim, 1000, 0)
-    E.outputs_under_inputs(problem, inputs, x_nom, U0)  # warm up (numba cache)
+    E.outputs_under_inputs(problem.outputs, inputs, x_nom, U0)  # warm up (numba cache)
     print(f"{inputs.dim} uncertain inputs: {', '.join(inputs.names)}")
     for backend in ("sequential", "loky"):
         t0 = time.perf_counter()
@@ -44,7 +44,7 @@ def main() -> None:
         parts = map_chunks(
             E.outputs_under_inputs,
             [U],
-            extra=(problem, inputs, x_nom),
+            extra=(problem.outputs, inputs, x_nom),
             chunk=1 << 15,
             backend_name=backend,
             workers=2,
@@ -52,7 +52,7 @@ def main() -> None:
         Y = E.concat(parts)
         t_eval = time.perf_counter() - t0
         sob.analyze(
-            inputs.salib_problem(), {k: Y[k] for k in E.SOBOL_OUTPUTS}, 1 << 14, bootstrap=100
+            inputs.salib_problem(), {k: Y[k] for k in SOBOL_OUTPUTS}, 1 << 14, bootstrap=100
         )
         t_sobol = time.perf_counter() - t0
         t1 = time.perf_counter()
@@ -63,7 +63,7 @@ def main() -> None:
                 map_chunks(
                     E.outputs_under_inputs,
                     [Um],
-                    extra=(problem, inputs, x),
+                    extra=(problem.outputs, inputs, x),
                     chunk=1 << 15,
                     backend_name=backend,
                     workers=2,
