@@ -248,7 +248,7 @@ def _run_uq(problem, study, storage, out, designs, backend, progress) -> dict:
     result: dict = {"inputs": list(u.inputs)}
     det = dict(designs)
     if u.robust.enabled:
-        r = steps.robust_optimum(problem, storage, progress=progress)
+        r = steps.robust_optimum(problem, storage, progress=progress, backend=backend)
         designs["robust"] = np.asarray(r.x)
         result["robust_optimum"] = r.to_dict()
     if u.sensitivity is not None:

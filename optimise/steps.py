@@ -116,7 +116,9 @@ def robustness(
     return d
 
 
-def robust_optimum(problem: Problem, storage: str, progress=print) -> uq.RobustOptimumResult:
+def robust_optimum(
+    problem: Problem, storage: str, progress=print, backend: str | None = None
+) -> uq.RobustOptimumResult:
     """Search the quantile objective under the violation-probability limit."""
     study = problem.study
     cfg = study.uncertainty.robust
@@ -138,6 +140,7 @@ def robust_optimum(problem: Problem, storage: str, progress=print) -> uq.RobustO
             polish=study.search.polish,
             check_samples=cfg.check_samples,
         ),
+        backend=study.backend(backend),
     )
     if progress:
         progress(

@@ -27,7 +27,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .analyze.robustness import wilson_interval
-from .inputs import UncertainInputs
+from .inputs import Overrides, UncertainInputs
+from .parallel import map_chunks
 from .sample import montecarlo
 
 __all__ = ["RobustProblem", "RobustEvaluation", "RobustOptimumResult"]
@@ -67,6 +68,9 @@ class RobustProblem:
     space, settings
         The design space and the search settings of the search engine (the
         settings' ``rows_per_design`` is set to M).
+    backend : Backend, optional
+        Where the M samples of each design are evaluated (:mod:`uq.parallel`,
+        chunks of whole designs); results do not depend on it.
     """
 
     constraint_names = ("robust_feasibility",)
@@ -81,8 +85,10 @@ class RobustProblem:
         seed: int,
         space,
         settings,
+        backend=None,
     ):
         self.base_evaluate = evaluate
+        self.backend = backend
         self.q = quantile
         self.p = max_violation
         self.seed = seed
@@ -106,11 +112,14 @@ class RobustProblem:
         cons = np.full((N, 1), np.inf)
         if valid.any():
             xv = x[valid]
-            nv = len(xv)
-            ev = self.base_evaluate(np.repeat(xv, self.M, axis=0), self.ov.tile(nv))
-            f = np.asarray(ev.objective).reshape(nv, self.M)
-            F = np.asarray(ev.objectives).reshape(nv, self.M, 2)
-            g = np.asarray(ev.constraints).max(axis=1).reshape(nv, self.M)
+            if self.backend is None:
+                parts = [_sample_rows(self.base_evaluate, self.ov, self.M, xv)]
+            else:
+                kw = self.backend.kwargs() | {"chunk": max(1, self.backend.chunk // self.M)}
+                parts = map_chunks(
+                    _sample_rows, [xv], extra=(self.base_evaluate, self.ov, self.M), **kw
+                )
+            f, F, g = (np.concatenate([pt[k] for pt in parts]) for k in ("f", "F", "g"))
             obj[valid] = np.quantile(f, self.q, axis=1)
             objs[valid] = np.quantile(F, self.q, axis=1)
             # at most k_max of the M samples may violate: the (M - k_max)-th smallest
@@ -124,6 +133,17 @@ class RobustProblem:
         x = np.asarray(x, float)[None, :]
         ev = self.base_evaluate(np.repeat(x, self.M, axis=0), self.ov.tile(1))
         return float(np.mean(~np.asarray(ev.feasible, bool)))
+
+
+def _sample_rows(evaluate, ov: Overrides, M: int, xv: np.ndarray) -> dict:
+    """Objective, objectives and worst constraint of designs ``xv`` on the M samples."""
+    nv = len(xv)
+    ev = evaluate(np.repeat(xv, M, axis=0), ov.tile(nv))
+    return {
+        "f": np.asarray(ev.objective).reshape(nv, M),
+        "F": np.asarray(ev.objectives).reshape(nv, M, 2),
+        "g": np.asarray(ev.constraints).max(axis=1).reshape(nv, M),
+    }
 
 
 @dataclass(frozen=True)

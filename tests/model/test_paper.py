@@ -6,7 +6,7 @@ Model-vs-measurement figures asserted here are tabulated in docs/validation.md.
 import numpy as np
 import pytest
 
-from model import PRESETS, MassProperties, Stiffness, simulate
+from model import PRESETS, JointDesign, MassProperties, Stiffness, simulate
 
 FEM = MassProperties.fem_mockup()
 BENCH = MassProperties.bench_mockup()
@@ -32,48 +32,57 @@ def test_fig8_low_damping_decays_slower():
         assert lo.peak(load) > hi.peak(load)
 
 
-def _table3(fidelity, eta_rigid=0.15):
-    # Table 3 (errata item 6): rigid k_z = 29206 N/m, k_theta = 41.93 N m/rad;
-    # with joint 3265 N/m, 12.88 N m/rad. k_x: the prototype estimate 17.9 kN/m
-    # for both (F_z and T_y of the paper model do not depend on it).
-    def run(kz, kt, eta):
-        k = Stiffness.from_array([17913.0, 17913.0, kz, kt, kt, 40.6])
-        return simulate(k, BENCH, fidelity=fidelity, loss_factor=eta)
+RIGID = (29206.0, 41.93)  # Table 3, no joint: k_z [N/m], k_theta [N m/rad] (errata item 6)
+JOINT = (3265.0, 12.88)  # Table 3, with joint
+K_X = 17913.0  # the prototype's estimate; F_z and T_y of the planar bench hardly depend on it
 
-    rigid, joint = run(29206.0, 41.93, eta_rigid), run(3265.0, 12.88, 0.15)
+
+def _bench(kz, kt, fidelity):
+    k = Stiffness.from_array([K_X, K_X, kz, kt, kt, 40.6])
+    return simulate(k, BENCH, fidelity=fidelity)
+
+
+def _reductions(rigid, joint):
     red = lambda a, b: b / a - 1  # noqa: E731
-    # the flexional (theta) mode is the lowest of both configurations
-    assert rigid.frequencies[0] == pytest.approx(7.2, abs=0.7)
-    assert joint.frequencies[0] == pytest.approx(4.0, abs=0.15)
-
-    def f_theta(r):
-        return r.frequencies[0]
-
     return {
         "F_z_max": red(rigid.normalised_peak("F_z"), joint.normalised_peak("F_z")),
         "T_y_max": red(rigid.normalised_peak("T_y"), joint.normalised_peak("T_y")),
-        "f_theta": red(f_theta(rigid), f_theta(joint)),
+        "f_theta": red(rigid.frequencies[0], joint.frequencies[0]),  # the lowest (tilt) mode
     }
 
 
-def test_table3_reductions_paper_model():
-    r = _table3("paper")
-    # measured: -63 %, -47 %, -45 %. Model (paper fidelity, eta = 0.15 both):
-    # -66.6 %, -44.6 %, -44.6 %. Tolerance: 5 percentage points, about half the
-    # spread of the measured F^_z_max (std/mean 0.23 to 0.28 per configuration).
-    assert r["F_z_max"] == pytest.approx(-0.666, abs=0.002)
-    assert r["T_y_max"] == pytest.approx(-0.446, abs=0.002)
-    assert r["f_theta"] == pytest.approx(-0.446, abs=0.002)
-    assert r["F_z_max"] == pytest.approx(-0.63, abs=0.05)
-    assert r["T_y_max"] == pytest.approx(-0.47, abs=0.05)
-    assert r["f_theta"] == pytest.approx(-0.45, abs=0.05)
+# Measured (Table 3): F^_z,max -63 %, T^_y,max -47 %, f_theta -45 %. Tolerance 5 percentage
+# points, about half the spread of the measured F^_z,max (std/mean 0.23 to 0.28). The
+# frequencies are not compared in absolute terms: the bench's CM offset was derived from
+# f_theta = 4.00 Hz and k_theta = 12.88 N m/rad (errata item 7), so 4.0 Hz would be circular.
 
 
-def test_table3_rigid_body_model_same_signs():
-    r = _table3("rigid-body")
-    assert r["F_z_max"] == pytest.approx(-0.63, abs=0.05)
-    assert r["T_y_max"] == pytest.approx(-0.47, abs=0.07)
-    assert r["f_theta"] < 0
+def test_table3_reductions_with_the_measured_stiffness():
+    r = _reductions(_bench(*RIGID, "paper"), _bench(*JOINT, "paper"))
+    assert r["F_z_max"] == pytest.approx(-0.63, abs=0.05)  # model -66.6 %
+    assert r["T_y_max"] == pytest.approx(-0.47, abs=0.05)  # model -44.6 %
+    assert r["f_theta"] == pytest.approx(-0.45, abs=0.05)  # model -44.6 %
+
+
+def test_table3_rigid_body_model():
+    r = _reductions(_bench(*RIGID, "rigid-body"), _bench(*JOINT, "rigid-body"))
+    assert r["F_z_max"] == pytest.approx(-0.63, abs=0.05)  # model -66.6 %
+    assert r["T_y_max"] == pytest.approx(-0.47, abs=0.07)  # model -41.5 %
+    assert r["f_theta"] == pytest.approx(-0.45, abs=0.05)  # model -40.7 %
+
+
+def test_table3_through_the_stiffness_estimator():
+    """The Table 2 prototype design -> chi-estimator (Eq. 13-16) -> model, against the rigid
+    set-up: the estimator's own k_z = 3235 N/m and k_theta = 15.42 N m/rad, not Table 3's."""
+    for fid in ("paper", "rigid-body"):
+        joint = simulate(JointDesign.prototype(), BENCH, fidelity=fid)
+        r = _reductions(_bench(*RIGID, fid), joint)
+        measured_k = _reductions(_bench(*RIGID, fid), _bench(*JOINT, fid))
+        assert r["F_z_max"] == pytest.approx(-0.63, abs=0.05), fid  # model -66.7 %
+        # the estimator's k_theta is 20 % above the measured 12.88 N m/rad: a stiffer tilt
+        # mode, so less torque reduction (-39 % paper, -37 % rigid-body, against -47 %)
+        assert r["T_y_max"] == pytest.approx(-0.47, abs=0.12), fid
+        assert measured_k["T_y_max"] < r["T_y_max"] < 0, fid
 
 
 def test_table3_stiffness_ratios_erratum_E6():

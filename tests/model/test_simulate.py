@@ -4,19 +4,22 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
 
 from model import (
     Conditions,
     JointDesign,
     MassProperties,
     Stiffness,
+    box_inertia,
     simulate,
     stiffness,
     time_response,
 )
 from model._modal import modal_stats
 from model.assembly import _assemble
-from model.reference import reference_peaks
+from model.conditions import DOF_SETS
+from model.reference import reference_peaks, reference_system
 
 NOMINAL = JointDesign.nominal()
 OFFSET_MASS = MassProperties(
@@ -57,14 +60,80 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("fidelity,dofs,eta,mass,cond", CASES)
-def test_exact_peaks_match_solve_ivp_within_1e6(fidelity, dofs, eta, mass, cond):
+def _quiet_start(fidelity, dofs, eta, mass, cond):
+    """The same case started with zero joint loads (q0 = -c v0 / k): every load peak then
+    lies at t > 0, whatever the damping (heavily damped loads otherwise peak at t = 0)."""
+    cond = Conditions() if cond is None else cond
+    ((M, k, c, q0, v0, Q),) = reference_system(
+        NOMINAL, mass, cond, fidelity=fidelity, dofs=dofs, loss_factor=eta
+    )
+    disp = np.zeros(6)
+    disp[list(DOF_SETS[dofs])] = -c * v0 / k
+    return Conditions(
+        velocity=cond.velocity, displacement=disp, force=cond.force, torque=cond.torque
+    )
+
+
+QUIET = [
+    (f, d, eta, m, _quiet_start(f, d, eta, m, c))
+    for f, d, eta, m, c in CASES
+    if eta >= 2.0  # the over- and critically damped cases
+]
+
+
+@pytest.mark.parametrize("fidelity,dofs,eta,mass,cond", CASES + QUIET)
+def test_exact_peaks_match_solve_ivp(fidelity, dofs, eta, mass, cond):
+    # The reference builds M, K, C and Q itself (model/reference.py), integrates with RK45 at
+    # rtol 1e-11 and puts each peak at a root of y'(t). Measured agreement 1e-11..1e-14 on the
+    # peaks; tolerances: 1e-9 relative on peaks, 1e-8 s on peak times, 1e-6 s on envelope times.
     horizon = 3.0
     kw = dict(fidelity=fidelity, dofs=dofs, loss_factor=eta)
     r = simulate(NOMINAL, mass, cond, horizon=horizon, squeeze=False, **kw)
     ref = reference_peaks(NOMINAL, mass, cond, t_end=horizon, **kw)
-    np.testing.assert_allclose(r.peak_load, ref["peak_load"], rtol=1e-6)
-    np.testing.assert_allclose(r.peak_deflection, ref["peak_deflection"], rtol=1e-6)
+    np.testing.assert_allclose(r.peak_load, ref["peak_load"], rtol=1e-9)
+    np.testing.assert_allclose(r.peak_deflection, ref["peak_deflection"], rtol=1e-9)
+    np.testing.assert_allclose(r.peak_time, ref["peak_time"], rtol=0, atol=1e-8)
+    ok = np.isfinite(ref["envelope_times"])  # NaN: defective (critically damped) modes
+    np.testing.assert_allclose(r.envelope_times[ok], ref["envelope_times"][ok], rtol=0, atol=1e-6)
+    if cond is not None and np.any(cond.displacement):
+        assert np.all(ref["peak_time"] > 1e-3), "a quiet start must peak after t = 0"
+
+
+def test_exact_path_against_equations_written_in_the_test():
+    """The bench (2.3 kg, CM 85 mm behind CJ) on the Table 3 compliant joint, rigid body:
+    M, K, C and the fan load assembled here by hand, integrated by DOP853."""
+    m, d = 2.3, -0.085
+    Iy_cm = 2.3 / 12 * (0.10**2 + 0.10**2)  # box 10 x 20 x 10 cm, about y (vertical)
+    kx, kz, kt = 16570.0, 3265.0, 12.88
+    # q = (x, z, theta): the CM moves by (x + d theta, z), so M_x,theta = m d
+    M = np.array([[m, 0, m * d], [0, m, 0], [m * d, 0, Iy_cm + m * d * d]])
+    K = np.array([kx, kz, kt])
+    C = 0.15 * np.sqrt(K * np.diagonal(M))  # Eq. 8 with the Eq. 2 masses
+    v0 = np.array([0.005, 0.012, np.deg2rad(23.0)])  # Eq. 18
+    f = 0.076  # the fans (Sec. 5.1), along z at the CM
+    Q = np.array([0.0, f, 0.0])
+    Minv = np.linalg.inv(M)
+
+    def rhs(_t, s):
+        q, v = s[:3], s[3:]
+        return np.r_[v, Minv @ (Q - K * q - C * v)]
+
+    t = np.linspace(0, 3, 300001)
+    sol = solve_ivp(
+        rhs, (0, 3), np.r_[0, 0, 0, v0], method="DOP853", rtol=1e-12, atol=1e-15, t_eval=t
+    )
+    loads = K[:, None] * sol.y[:3] + C[:, None] * sol.y[3:]
+    r = simulate(
+        Stiffness.from_array([kx, kx, kz, kt, kt, 40.0]),
+        MassProperties(m, box_inertia(m, (0.10, 0.20, 0.10)), (0, 0, d)),
+        Conditions(velocity=[0.005, 0, 0.012, 0, np.deg2rad(23.0), 0], force=[0, 0, f]),
+        fidelity="rigid-body",
+        damping_coefficients=[C[0], C[0], C[1], C[2], C[2], 0.1],
+        horizon=3.0,
+    )
+    # a 10 us grid resolves the peaks to (2 pi f dt)^2 / 8 ~ 2e-7 relative
+    np.testing.assert_allclose(r.peak_load, np.abs(loads).max(axis=1), rtol=1e-6)
+    assert np.all(np.abs(loads).max(axis=1) <= r.peak_load * (1 + 1e-10))
 
 
 def test_vectorised_batch_equals_one_by_one():

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import optuna
 import pytest
+import yaml
 
 from optimise import parse_study
 from optimise.app import run_study
@@ -35,21 +36,87 @@ def summary(request, tmp_path_factory):
     return run(request.param, out, *FAST), out
 
 
-def test_optimum_beats_nominal(summary):
+#: Measured at the CI budget (FAST, the studies' seeds): improvement over the nominal design
+#: sroc 0.420, lab 0.271; the optimality check's best sample alone reaches 0.373 and 0.164,
+#: so the pins below can only be met by the optimiser (Optuna + polish), not by the check.
+PINS = {"sroc.yaml": 0.40, "lab.yaml": 0.25}
+#: The answer must beat the check sample's best by this relative margin (measured 7.6 %, 12.7 %).
+CHECK_MARGIN = 0.05
+#: Constraints that bind at the optimum, recomputed below from the physical values.
+ACTIVE = {"sroc.yaml": {"f_min", "axial"}, "lab.yaml": {"angular"}}
+
+
+def beats_nominal_via_optimiser(s: dict, pin: float) -> tuple[bool, str]:
+    """The claim "the optimiser lowers the peak loads by at least ``pin``", from a summary."""
+    best, check = s["optimum"], s["optimality_check"]
+    if s["search"]["answer_from"] not in ("optuna", "polish"):
+        return False, f"answer taken from {s['search']['answer_from']!r}, not the optimiser"
+    if not best["feasible"]:
+        return False, "optimum infeasible"
+    improvement = 1.0 - best["objective"] / s["baseline"]["objective"]
+    if improvement < pin:
+        return False, f"improvement {improvement:.3f} < {pin}"
+    if best["objective"] > (1.0 - CHECK_MARGIN) * check["best_objective"]:
+        return False, f"objective {best['objective']:.4f} not {CHECK_MARGIN:.0%} below the check"
+    return True, ""
+
+
+def test_optimum_beats_nominal(summary, request):
     s, _ = summary
-    base, best = s["baseline"], s["optimum"]
-    assert best["feasible"]
-    if base["feasible"]:
-        assert best["objective"] <= 0.9 * base["objective"], (best["objective"], base["objective"])
+    name = request.node.callspec.params["summary"]
+    ok, why = beats_nominal_via_optimiser(s, PINS[name])
+    assert ok, why
     assert s["optimum_beats_baseline"]
 
 
-def test_some_constraint_is_active(summary):
+def test_the_claim_fails_without_the_optimiser(tmp_path):
+    """Mutation check: polish off and only 8 Optuna trials: the claim above must fail."""
+    d = study_dict("lab")
+    d["search"] |= {"polish": False, "trials": 8}
+    f = tmp_path / "lab.yaml"
+    f.write_text(yaml.safe_dump(d))
+    p = run_cli(
+        "run",
+        f,
+        "--out",
+        tmp_path / "out",
+        "--check-samples",
+        "32768",
+        "--quiet",
+        "--no-uq",
+        "--no-reports",
+    )
+    assert p.returncode == 0, p.stderr
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    ok, why = beats_nominal_via_optimiser(s, PINS["lab.yaml"])
+    assert not ok, "a crippled optimiser passed the optimiser test"
+
+
+def test_the_expected_constraints_bind(summary, request):
     s, _ = summary
-    # a study where nothing binds at the optimum is mis-posed
-    assert s["active_constraints"], "no constraint binds at the optimum: the study is mis-posed"
-    for name in s["active_constraints"]:
-        assert abs(s["optimum"]["constraints"][name]["g"]) < 1e-3
+    name = request.node.callspec.params["summary"]
+    d = study_dict(name.split(".")[0])
+    best = s["optimum"]
+    # recomputed from the physical values and the study's limits, not from the code's g
+    f1 = best["frequencies_Hz"][0]
+    defl = best["peak_deflections"]
+    c = d["constraints"]
+    limits = {
+        "f_min": (f1, float(str(c["frequency"]["min"]).split()[0])),
+        "axial": (defl["axial_mm"], float(str(c["axial_stroke"]).split()[0])),
+        "angular": (
+            defl["angular_deg"] + float(str(c["misalignment"]["approach_angular"]).split()[0]),
+            float(str(c["misalignment"]["capture_angular"]).split()[0]),
+        ),
+    }
+    binding = {k for k, (v, lim) in limits.items() if abs(v - lim) <= 1e-4 * lim}
+    assert binding == ACTIVE[name], (binding, {k: v for k, v in limits.items()})
+    assert set(s["active_constraints"]) == ACTIVE[name]
+    for k, (v, lim) in limits.items():  # and none of them is violated
+        if k == "f_min":
+            assert v >= lim * (1 - 1e-6)
+        else:
+            assert v <= lim * (1 + 1e-6)
 
 
 def test_optimality_check(summary):

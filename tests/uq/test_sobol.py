@@ -1,6 +1,7 @@
 """uq.sample.sobol with its partner uq.analyze.sobol: Sobol indices on a known answer."""
 
 import numpy as np
+import pytest
 
 from uq.analyze import sobol as sob
 from uq.sample import sobol as sobol_sample
@@ -27,17 +28,25 @@ def test_sobol_ishigami_within_bootstrap_interval():
     d = r.indices["y"]
     assert np.all(np.abs(d["S1"] - S1) <= d["S1_conf"]), (d["S1"], S1, d["S1_conf"])
     assert np.all(np.abs(d["ST"] - ST) <= d["ST_conf"]), (d["ST"], ST, d["ST_conf"])
+    # and the intervals are narrow enough to mean something (measured at N = 2^13 over seeds
+    # 0-4: S1_conf <= 0.023, ST_conf <= 0.032; a broken bootstrap would widen them)
+    assert d["S1_conf"].max() <= 0.03 and d["ST_conf"].max() <= 0.04, (d["S1_conf"], d["ST_conf"])
     assert set(r.to_pandas().columns) >= {"output", "input", "S1", "S1_conf", "ST", "ST_conf"}
 
 
-def test_sobol_convergence_report():
-    rs = []
-    for n in (256, 512):
-        U = sobol_sample.sample(PROBLEM, n, seed=1)
-        rs.append(sob.analyze(PROBLEM, {"y": ishigami(U)}, n, bootstrap=20, seed=1))
-    c = sob.convergence(rs[0], rs[1], tol=1e-6)
-    assert c["max_change"] > 1e-6 and not c["converged"]  # "not converged" is reported
-    assert sob.convergence(rs[0], rs[1], tol=1.0)["converged"]
+@pytest.mark.parametrize("seed", range(5))
+def test_sobol_convergence_check_flags_a_too_small_n(seed):
+    # Ishigami: max change of S1/ST from N to 2N is 0.036-0.127 at N = 64 and < 0.002 at
+    # N = 4096 (seeds 0-4); with tol 0.02 the first must be "not converged", the second not.
+    def at(n):
+        U = sobol_sample.sample(PROBLEM, n, seed=seed)
+        return sob.analyze(PROBLEM, {"y": ishigami(U)}, n, bootstrap=20, seed=seed)
+
+    small = sob.convergence(at(64), at(128), tol=0.02)
+    large = sob.convergence(at(4096), at(8192), tol=0.02)
+    assert not small["converged"] and small["max_change"] > 0.02
+    assert large["converged"] and large["max_change"] < 0.005
+    assert large["N"] == 4096 and large["2N"] == 8192 and large["output"] == "y"
 
 
 def test_same_seed_same_sample():

@@ -66,7 +66,7 @@ def test_forward_model_matches_exact_solution():
         damping_coefficients=[c[0], c[0], c[1], c[2], c[2], 1.0],
     )
     for j, name in ((1, "F_z"), (2, "T_y")):
-        ref = h.signal(name)[0]
+        ref = h.signal(name)
         assert np.abs(loads[:, j] - ref).max() <= 1e-6 * np.abs(ref).max()
 
 
