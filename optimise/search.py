@@ -146,7 +146,8 @@ class SearchResult:
     Attributes
     ----------
     best_x : (6,) the answer, SI.
-    source : where the answer came from: ``optuna``, ``polish`` or ``check``.
+    source : where the answer came from: ``optuna``, ``polish`` (from the best trial),
+        ``check`` (the optimality check's best sample) or ``check+polish`` (polished from it).
     trials : finished Optuna trials.
     optuna_best : best objective among the trials.
     polish, check : the polish and optimality-check records.
@@ -468,9 +469,14 @@ def optimise(
         if best_feasible and best_f <= cb:
             check["verdict"] = "optimiser at least as good as the best sample"
         else:
-            # the sample beat the optimiser: polish from the sample's best
-            info = try_polish(np.asarray(check["best_x"]))
-            if not info["accepted"] or best_f > cb:
+            # the sample beat the optimiser: the answer comes from the sample, polished
+            # from there when the study polishes ("check+polish"), else as sampled ("check")
+            info = {"run": False}
+            if s.polish and space.dim > 0 and not s.multi_objective:
+                info = {"run": True} | try_polish(np.asarray(check["best_x"]))
+            if info.get("accepted") and best_f <= cb:
+                source = "check+polish"
+            else:
                 best_x, best_f, best_feasible, source = (
                     np.asarray(check["best_x"]),
                     cb,
@@ -478,7 +484,7 @@ def optimise(
                     "check",
                 )
             check["verdict"] = "the sample beat the optimiser; answer taken from the sample" + (
-                " after polishing it" if source == "polish" else ""
+                " after polishing it" if source == "check+polish" else ""
             )
             check["repolish"] = info
             check["final_objective"] = best_f

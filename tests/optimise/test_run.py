@@ -109,7 +109,9 @@ def test_the_expected_constraints_bind(summary, request):
             float(str(c["misalignment"]["capture_angular"]).split()[0]),
         ),
     }
-    binding = {k for k, (v, lim) in limits.items() if abs(v - lim) <= 1e-4 * lim}
+    binding = {k for k, (v, lim) in limits.items() if abs(v - lim) <= 1e-3 * lim}
+    slack = {k for k, (v, lim) in limits.items() if abs(v - lim) >= 1e-2 * lim}
+    assert binding | slack == set(limits), limits  # each clearly binds or clearly does not
     assert binding == ACTIVE[name], (binding, {k: v for k, v in limits.items()})
     assert set(s["active_constraints"]) == ACTIVE[name]
     for k, (v, lim) in limits.items():  # and none of them is violated
