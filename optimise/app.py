@@ -23,7 +23,7 @@ from . import steps
 from .errors import StudyError
 from .output import write_atomic, write_json
 from .problem import CONSTRAINTS, Problem
-from .search import SearchResult, optimise
+from .search import SearchResult, is_shared, make_storage, optimise
 from .study import Study
 
 __all__ = ["run_study", "RunResult", "ACTIVE_TOL", "transient_histories"]
@@ -32,12 +32,26 @@ __all__ = ["run_study", "RunResult", "ACTIVE_TOL", "transient_histories"]
 ACTIVE_TOL = 1e-3
 
 
-def _check_storage(study: Study, out: Path, fresh: bool) -> str:
-    db = out / "optuna.db"
-    if fresh and db.exists():
-        db.unlink()
-    storage = f"sqlite:///{db}"
-    if db.exists():
+def _check_storage(study: Study, out: Path, fresh: bool, url: str | None = None):
+    """The Optuna storage of a run: SQLite in the output folder, or a server URL."""
+    if url is None:
+        db = out / "optuna.db"
+        if fresh and db.exists():
+            db.unlink()
+        url = f"sqlite:///{db}"
+        exists = db.exists()
+    else:
+        exists = True
+    storage = make_storage(url)
+    if fresh and is_shared(storage):
+        for s in optuna.get_all_study_summaries(storage):
+            if (
+                s.study_name == study.name
+                or s.study_name.startswith(f"{study.name}:final:")
+                or (s.study_name.startswith(f"{study.name}-robust"))
+            ):
+                optuna.delete_study(study_name=s.study_name, storage=storage)
+    if exists:
         try:
             prev = optuna.load_study(study_name=study.name, storage=storage)
         except KeyError:
@@ -125,16 +139,19 @@ def run_study(
     uq: bool = True,
     backend: str | None = None,
     reports: bool = True,
+    storage: str | None = None,
 ) -> RunResult:
     """Optimise ``study``; write ``summary.json``, ``trials.csv`` and the rest to ``out``.
 
     Interrupting it (Ctrl-C, kill) loses no finished trial: the next call
-    with the same ``out`` resumes.
+    with the same ``out`` resumes. ``storage`` (or the study's ``search.storage``) is
+    an SQLAlchemy URL of a shared Optuna storage (e.g. PostgreSQL): several workers
+    started on the same study then share its trials; default SQLite in ``out``.
     """
     t_start = time.perf_counter()
     out = Path(out) if out is not None else Path("results") / study.name
     out.mkdir(parents=True, exist_ok=True)
-    storage = _check_storage(study, out, fresh)
+    storage = _check_storage(study, out, fresh, storage or study.search.storage)
     problem = Problem(study)
     ost = optuna.create_study(
         storage=storage,

@@ -52,6 +52,12 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--no-uq", action="store_true", help="skip the study's uncertainty steps")
     r.add_argument("--no-reports", action="store_true", help="skip the HTML reports")
     r.add_argument(
+        "--storage",
+        help="SQLAlchemy URL of a shared Optuna storage (e.g. postgresql://host/db): start "
+        "the same command on several machines and they share the trials "
+        "(default: SQLite in --out; overrides search.storage)",
+    )
+    r.add_argument(
         "--backend",
         choices=["loky", "sequential", "dask", "ray"],
         help="override uncertainty.backend.name",
@@ -160,6 +166,7 @@ def main(argv: list[str] | None = None) -> int:
                 uq=not args.no_uq,
                 backend=args.backend,
                 reports=not args.no_reports,
+                storage=args.storage,
             )
             return 0
         if args.cmd in ("sensitivity", "robustness"):

@@ -19,8 +19,10 @@
 
 from __future__ import annotations
 
+import json
 import math
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -28,6 +30,7 @@ from typing import Protocol
 import cvxpy as cp
 import numpy as np
 import optuna
+import sqlalchemy
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
@@ -210,8 +213,64 @@ def _tell(ost, trial, ev, i, multi: bool, names):
     ost.tell(trial, vals)
 
 
+def is_shared(storage) -> bool:
+    """True for a server storage that several workers may share (not a SQLite file)."""
+    url = storage if isinstance(storage, str) else getattr(storage, "url", "")
+    return not str(url).startswith("sqlite")
+
+
+def make_storage(url: str):
+    """The Optuna storage of ``url``: the URL itself for SQLite (one worker per folder), an
+    RDB storage with heartbeats and a retry of failed trials for a shared server storage
+    (a worker that dies leaves its trials to the others: Optuna marks them failed after the
+    grace period and enqueues them again)."""
+    if not is_shared(url):
+        return url
+    for attempt in range(6):
+        try:
+            with warnings.catch_warnings():  # heartbeats are "experimental" in Optuna 5
+                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                return optuna.storages.RDBStorage(
+                    url,
+                    heartbeat_interval=1,
+                    grace_period=8,
+                    heartbeat_stale_trial_callback=optuna.storages.RetryFailedTrialCallback(
+                        max_retry=3
+                    ),
+                )
+        except sqlalchemy.exc.DBAPIError:
+            # workers started together race to create Optuna's tables: the losers retry
+            if attempt == 5:
+                raise
+            time.sleep(0.2 * (attempt + 1))
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+_LIVE = (
+    optuna.trial.TrialState.COMPLETE,
+    optuna.trial.TrialState.RUNNING,
+    optuna.trial.TrialState.WAITING,
+)
+
+
+def _claim(ost, trials, n_trials):
+    """Keep the asked trials that fit in the budget (by trial number among the live ones);
+    the others, asked concurrently by another worker, are pruned as surplus unevaluated."""
+    live = sorted(t.number for t in ost.get_trials(deepcopy=False, states=_LIVE))
+    allowed = set(live[:n_trials])
+    keep = []
+    for t in trials:
+        if t.number in allowed:
+            keep.append(t)
+        else:
+            t.set_user_attr("surplus", True)
+            ost.tell(t, state=optuna.trial.TrialState.PRUNED)
+    return keep
+
+
 def _run_optuna(problem, space, storage, n_trials, progress, name):
     s = problem.settings
+    shared = is_shared(storage)
     multi = s.multi_objective
     if s.sampler == "nsga2":
         sampler = optuna.samplers.NSGAIISampler(seed=s.seed, population_size=max(8, s.batch))
@@ -230,29 +289,44 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
         load_if_exists=True,
         **kw,
     )
-    # trials in flight when a previous run was killed: mark them failed (their
-    # evaluation never finished); every completed trial is kept
-    stale = [
-        t for t in ost.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.RUNNING
-    ]
-    for t in stale:
-        ost.tell(t.number, state=optuna.trial.TrialState.FAIL)
-    resumed = len(stale)
-    done = lambda: sum(  # noqa: E731
-        t.state == optuna.trial.TrialState.COMPLETE for t in ost.get_trials(deepcopy=False)
-    )
-    n_done = done()
+    resumed = 0
+    if not shared:
+        # one worker per folder: trials in flight when a previous run was killed are
+        # marked failed (their evaluation never finished); every completed trial is kept
+        stale = ost.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+        for t in stale:
+            ost.tell(t.number, state=optuna.trial.TrialState.FAIL)
+        resumed = len(stale)
     t0 = time.perf_counter()
-    while n_done < n_trials:
-        nb = min(s.batch, n_trials - n_done)
-        trials = [ost.ask() for _ in range(nb)]
+    while True:
+        if shared:  # a dead worker's trials: failed after the grace period, then retried
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                optuna.storages.fail_stale_trials(ost)
+        live = ost.get_trials(deepcopy=False, states=_LIVE)
+        n_done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in live)
+        if n_done >= n_trials:
+            break
+        nb = min(s.batch, n_trials - len(live) + sum(t.state.name == "WAITING" for t in live))
+        if nb <= 0:  # the budget is claimed: other workers are finishing their trials
+            time.sleep(0.25)
+            continue
+        trials = []
+        for _ in range(nb):
+            trials.append(ost.ask())
+            if shared:  # at once: a worker killed from here on leaves a stale, retried trial
+                storage.record_heartbeat(trials[-1]._trial_id)
+        if shared:
+            trials = _claim(ost, trials, n_trials)
+            if not trials:
+                continue
         u = np.array([[t.suggest_float(f"u_{n}", 0.0, 1.0) for n in space.names] for t in trials])
         ev = problem.evaluate(space.to_design(u))
         for i, t in enumerate(trials):
             _tell(ost, t, ev, i, multi, problem.constraint_names)
-        n_done += nb
         if progress:
-            progress(_progress_line(ost, n_done, n_trials, multi, time.perf_counter() - t0))
+            n_now = n_done + len(trials)
+            progress(_progress_line(ost, n_now, n_trials, multi, time.perf_counter() - t0))
     return ost, resumed
 
 
@@ -455,49 +529,91 @@ def optimise(
             info["accepted"] = False
         return info
 
-    t1 = time.perf_counter()
-    polish_info = {"run": False}
-    if s.polish and space.dim > 0 and not s.multi_objective:
-        polish_info = {"run": True} | try_polish(best_x)
-    times["polish_s"] = time.perf_counter() - t1
-    t2 = time.perf_counter()
-    check = _check(problem, space, n_check, s.seed)
-    if check.get("best_x") is not None:
-        cb = check["best_objective"]
-        check["optimiser_objective"] = best_f
-        check["gap"] = (best_f - cb) / abs(cb) if cb else None
-        if best_feasible and best_f <= cb:
-            check["verdict"] = "optimiser at least as good as the best sample"
-        else:
-            # the sample beat the optimiser: the answer comes from the sample, polished
-            # from there when the study polishes ("check+polish"), else as sampled ("check")
-            info = {"run": False}
-            if s.polish and space.dim > 0 and not s.multi_objective:
-                info = {"run": True} | try_polish(np.asarray(check["best_x"]))
-            if info.get("accepted") and best_f <= cb:
-                source = "check+polish"
+    def final() -> dict:
+        """Polish, then the optimality check; the record every worker reports."""
+        nonlocal best_x, best_f, best_feasible, source
+        t1 = time.perf_counter()
+        polish_info = {"run": False}
+        if s.polish and space.dim > 0 and not s.multi_objective:
+            polish_info = {"run": True} | try_polish(best_x)
+        t_polish = time.perf_counter() - t1
+        t2 = time.perf_counter()
+        check = _check(problem, space, n_check, s.seed)
+        if check.get("best_x") is not None:
+            cb = check["best_objective"]
+            check["optimiser_objective"] = best_f
+            check["gap"] = (best_f - cb) / abs(cb) if cb else None
+            if best_feasible and best_f <= cb:
+                check["verdict"] = "optimiser at least as good as the best sample"
             else:
-                best_x, best_f, best_feasible, source = (
-                    np.asarray(check["best_x"]),
-                    cb,
-                    True,
-                    "check",
+                # the sample beat the optimiser: the answer comes from the sample, polished
+                # from there when the study polishes ("check+polish"), else as sampled ("check")
+                info = {"run": False}
+                if s.polish and space.dim > 0 and not s.multi_objective:
+                    info = {"run": True} | try_polish(np.asarray(check["best_x"]))
+                if info.get("accepted") and best_f <= cb:
+                    source = "check+polish"
+                else:
+                    best_x, best_f, best_feasible, source = (
+                        np.asarray(check["best_x"]),
+                        cb,
+                        True,
+                        "check",
+                    )
+                check["verdict"] = "the sample beat the optimiser; answer taken from the sample" + (
+                    " after polishing it" if source == "check+polish" else ""
                 )
-            check["verdict"] = "the sample beat the optimiser; answer taken from the sample" + (
-                " after polishing it" if source == "check+polish" else ""
-            )
-            check["repolish"] = info
-            check["final_objective"] = best_f
-    times["check_s"] = time.perf_counter() - t2
+                check["repolish"] = info
+                check["final_objective"] = best_f
+        return {
+            "best_x": np.asarray(best_x, float).tolist(),
+            "source": source,
+            "polish": polish_info,
+            "check": check,
+            "polish_s": t_polish,
+            "check_s": time.perf_counter() - t2,
+        }
+
+    rec = (
+        _shared_final(storage, s.name, n_trials, n_check, final) if is_shared(storage) else final()
+    )
+    times["polish_s"], times["check_s"] = rec["polish_s"], rec["check_s"]
     return SearchResult(
-        best_x=np.asarray(best_x, float),
-        source=source,
+        best_x=np.asarray(rec["best_x"], float),
+        source=rec["source"],
         trials=len(complete),
         optuna_best=optuna_best,
-        polish=polish_info,
-        check=check,
+        polish=rec["polish"],
+        check=rec["check"],
         history=history,
         pareto=pareto,
         discarded_in_flight=resumed,
         timings=times,
     )
+
+
+def _shared_final(storage, name: str, n_trials: int, n_check: int, final, wait: float = 3600.0):
+    """Run ``final`` once for every worker sharing a server storage.
+
+    The worker that creates the Optuna study ``<name>:final:<trials>:<check>`` (a unique
+    name in the storage, so exactly one succeeds) runs the polish and the check and stores
+    the record there; the others wait for it, so every worker reports the same answer.
+    """
+    lock_name = f"{name}:final:{n_trials}:{n_check}"
+    try:
+        lock = optuna.create_study(storage=storage, study_name=lock_name)
+    except optuna.exceptions.DuplicatedStudyError:
+        lock = optuna.load_study(study_name=lock_name, storage=storage)
+        t0 = time.perf_counter()
+        while "record" not in lock.user_attrs:
+            if time.perf_counter() - t0 > wait:
+                raise TimeoutError(
+                    f"storage study {lock_name!r}: the worker running the polish and check "
+                    f"did not finish within {wait:.0f} s; delete that study to retry"
+                ) from None
+            time.sleep(0.5)
+            lock = optuna.load_study(study_name=lock_name, storage=storage)
+        return json.loads(lock.user_attrs["record"])
+    rec = final()
+    lock.set_user_attr("record", json.dumps(rec, default=float))
+    return json.loads(lock.user_attrs["record"])

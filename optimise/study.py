@@ -237,6 +237,7 @@ class SearchCfg(_Strict):
     sampler: Literal["tpe", "nsga2"] = "tpe"
     polish: bool = True
     check_samples: int = Field(1_000_000, ge=0)
+    storage: str | None = None  # SQLAlchemy URL of a shared Optuna storage; default SQLite in --out
 
 
 #: Uncertain inputs a study may declare (the vocabulary is :data:`uq.INPUTS`):

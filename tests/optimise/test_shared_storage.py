@@ -1,0 +1,160 @@
+"""Several optimisation workers on one study through a real PostgreSQL server.
+
+.ci/run starts a throw-away cluster and exports CJW_POSTGRES_URL; without it the fixture
+starts one itself (initdb into a temporary folder, as the ``postgres`` system user when
+run as root). Nothing here is skipped: if no server can be started the tests fail and say
+why.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+import optuna
+import pytest
+import yaml
+
+from tests.conftest import ROOT, run_cli, study_dict
+
+BUDGET = 48
+COMMON = ["--check-samples", "8192", "--quiet", "--no-uq", "--no-reports"]
+
+
+def _pg_bin() -> Path:
+    cands = sorted(Path("/usr/lib/postgresql").glob("*/bin/initdb"))
+    if cands:
+        return cands[-1].parent
+    found = shutil.which("initdb")
+    if found:
+        return Path(found).parent
+    pytest.fail("PostgreSQL is not installed (Debian: apt-get install postgresql); .ci/run does it")
+
+
+@pytest.fixture(scope="session")
+def postgres_server():
+    """A server URL without a database name: the CI's, or one started here."""
+    url = os.environ.get("CJW_POSTGRES_URL")
+    if url:
+        yield url.rstrip("/")
+        return
+    bindir = _pg_bin()
+    tmp = Path(tempfile.mkdtemp(prefix="cjw-pg-"))  # the server's user must reach it
+    port = 55000 + os.getpid() % 1000
+    as_root = os.geteuid() == 0
+    if as_root:
+        shutil.chown(tmp, "postgres")
+
+    def pg(*cmd):
+        line = " ".join(map(str, cmd))
+        full = ["su", "postgres", "-s", "/bin/sh", "-c", line] if as_root else ["sh", "-c", line]
+        p = subprocess.run(full, capture_output=True, text=True, timeout=120)
+        if p.returncode != 0:
+            pytest.fail(f"cannot start PostgreSQL: {line}: {p.stderr.strip()[-500:]}")
+
+    pg(bindir / "initdb", "-D", tmp / "data", "-A", "trust", "-U", "cjw")
+    pg(
+        bindir / "pg_ctl",
+        "-D",
+        tmp / "data",
+        "-l",
+        tmp / "log",
+        "-w",
+        "-o",
+        f"'-p {port} -k {tmp} -c listen_addresses=127.0.0.1'",
+        "start",
+    )
+    try:
+        yield f"postgresql://cjw@127.0.0.1:{port}"
+    finally:
+        pg(bindir / "pg_ctl", "-D", tmp / "data", "-m", "immediate", "stop")
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+@pytest.fixture
+def database(postgres_server):
+    """A fresh database on the server for one test."""
+    import sqlalchemy as sa
+
+    name = f"cjw_{uuid.uuid4().hex[:10]}"
+    eng = sa.create_engine(f"{postgres_server}/postgres", isolation_level="AUTOCOMMIT")
+    with eng.connect() as c:
+        c.execute(sa.text(f"CREATE DATABASE {name}"))
+    eng.dispose()
+    return f"{postgres_server}/{name}"
+
+
+def _study_file(tmp_path, trials=BUDGET) -> Path:
+    d = study_dict("lab")
+    d["search"] |= {"trials": trials, "batch": 8}
+    f = tmp_path / "lab.yaml"
+    f.write_text(yaml.safe_dump(d))
+    return f
+
+
+def _workers(study, storage, outs):
+    cmd = [sys.executable, "-m", "optimise", "run", str(study), "--storage", storage, *COMMON]
+    return [
+        subprocess.Popen(cmd + ["--out", str(o)], cwd=ROOT, stderr=subprocess.PIPE, text=True)
+        for o in outs
+    ]
+
+
+def _states(storage, name="lab"):
+    st = optuna.load_study(study_name=name, storage=storage)
+    return [t.state.name for t in st.get_trials(deepcopy=False)]
+
+
+def test_three_workers_share_one_study(tmp_path, database):
+    study = _study_file(tmp_path)
+    outs = [tmp_path / f"w{i}" for i in range(3)]
+    procs = _workers(study, database, outs)
+    for p in procs:
+        _, err = p.communicate(timeout=900)
+        assert p.returncode == 0, err[-2000:]
+    states = _states(database)
+    assert states.count("COMPLETE") == BUDGET, states  # none lost, none duplicated
+    assert "RUNNING" not in states and "WAITING" not in states
+    sums = [json.loads((o / "summary.json").read_text()) for o in outs]
+    for s in sums[1:]:  # every worker reports the same answer
+        assert s["optimum"]["design_si"] == sums[0]["optimum"]["design_si"]
+        assert s["search"] == sums[0]["search"]
+    # and it is the single-worker optimum within the optimiser's tolerance
+    single = run_cli("run", study, "--out", tmp_path / "single", *COMMON)
+    assert single.returncode == 0, single.stderr
+    ref = json.loads((tmp_path / "single" / "summary.json").read_text())
+    assert sums[0]["optimum"]["objective"] == pytest.approx(ref["optimum"]["objective"], rel=1e-4)
+    assert sums[0]["search"]["trials"] == ref["search"]["trials"] == BUDGET
+
+
+def test_a_killed_worker_leaves_a_study_the_others_finish(tmp_path, database):
+    budget = 160
+    study = _study_file(tmp_path, trials=budget)
+    outs = [tmp_path / f"w{i}" for i in range(3)]
+    procs = _workers(study, database, outs)
+    t0 = time.time()
+    while time.time() - t0 < 300:  # kill worker 0 once the study is under way
+        try:
+            if _states(database).count("COMPLETE") >= 24:
+                break
+        except KeyError:
+            pass
+        time.sleep(0.2)
+    os.kill(procs[0].pid, signal.SIGKILL)
+    procs[0].wait(timeout=60)
+    for p in procs[1:]:
+        _, err = p.communicate(timeout=900)
+        assert p.returncode == 0, err[-2000:]
+    states = _states(database)
+    assert states.count("COMPLETE") == budget, states
+    assert "RUNNING" not in states and "WAITING" not in states
+    a, b = (json.loads((o / "summary.json").read_text()) for o in outs[1:])
+    assert a["optimum"]["design_si"] == b["optimum"]["design_si"]
