@@ -6,9 +6,24 @@ package imports nothing from ``optimise``, ``uq`` or ``reports``.
 """
 
 from .chi import DOFS, K0, K_3D, Stiffness, modifiers, stiffness, youngs_modulus
+from .contact import (
+    OUTCOMES,
+    TABLE3_JOINTS,
+    Approach,
+    CaptureResult,
+    ContactHistory,
+    Interface,
+    capture,
+)
 from .damping import PRESETS, KCPreset, LossFactor, damping
 from .design import BOUNDS, PARAMETERS, JointDesign
-from .errors import DesignRangeError, DesignValueError, MassPropertiesError, ModelError
+from .errors import (
+    ContactParameterError,
+    DesignRangeError,
+    DesignValueError,
+    MassPropertiesError,
+    ModelError,
+)
 from .mass import MassProperties, box_inertia
 from .simulate import (
     B_LC,
@@ -35,7 +50,15 @@ __all__ = [
     "K_3D",
     "LOADS",
     "PARAMETERS",
+    "OUTCOMES",
     "PRESETS",
+    "TABLE3_JOINTS",
+    "Approach",
+    "CaptureResult",
+    "ContactHistory",
+    "ContactParameterError",
+    "Interface",
+    "capture",
     "Conditions",
     "DesignRangeError",
     "DesignValueError",

@@ -8,7 +8,13 @@ allowed range.
 
 from __future__ import annotations
 
-__all__ = ["ModelError", "DesignRangeError", "DesignValueError", "MassPropertiesError"]
+__all__ = [
+    "ModelError",
+    "DesignRangeError",
+    "DesignValueError",
+    "MassPropertiesError",
+    "ContactParameterError",
+]
 
 
 class ModelError(Exception):
@@ -46,3 +52,22 @@ class DesignRangeError(DesignValueError):
 
 class MassPropertiesError(ModelError, ValueError):
     """Mass properties are not physical (negative mass, inertia not positive definite)."""
+
+
+class ContactParameterError(ModelError, ValueError):
+    """A soft-docking input (interface geometry, contact law, approach state,
+    integrator option) is not finite or lies outside its allowed range.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name.
+    value : float
+        The offending value (SI).
+    allowed : str
+        The allowed range, e.g. ``"(0, inf)"``.
+    """
+
+    def __init__(self, name: str, value, allowed: str):
+        self.name, self.value, self.allowed = name, value, allowed
+        super().__init__(f"{name} = {value!r} is outside the allowed range {allowed}")
