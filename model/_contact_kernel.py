@@ -230,7 +230,7 @@ def rhs(y, p, active, vin, dy, fn, pen, pdot):
         pen[j] = -g
         fn[j] = 0.0
         pdot[j] = 0.0
-        if g >= 0.0 or g > 1e299:
+        if g > 1e-3:  # far from contact: no rate needed (onsets are located at g = 0)
             continue
         # to the world frame
         nwx = nx * cth + nz * sth
@@ -246,7 +246,7 @@ def rhs(y, p, active, vin, dy, fn, pen, pdot):
         vrx, vrz = vpx - vdx, vpz - vdz
         ddot = -(vrx * nwx + vrz * nwz)
         pdot[j] = ddot
-        if not active[j]:
+        if g >= 0.0 or not active[j]:
             continue
         delta = -g
         dn = delta**nc
@@ -293,8 +293,8 @@ def energy(y, p, epot):
 
 @njit(cache=True)
 def latch_function(y, p):
-    """>= 0 when the latch condition holds: tip centre past the latch depth and
-    within the latch radius (drogue frame)."""
+    """>= 0 when the latch condition holds: the tip pressed into the receptacle
+    bottom by the latch penetration, within the latch radius (drogue frame)."""
     px, pz, sx, sz, cth, sth, cph, sph = _probe(y, p)
     a = pz - p[P_ZLATCH]
     b = p[P_RLATCH] - abs(px)
@@ -438,7 +438,6 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
         lv1 = np.zeros(4)
         pk = np.zeros(4)
         first = np.zeros(4)
-        got_first = np.zeros(4, np.bool_)
         nsamp = 0
         ih = 0
         kx, kz, kt = p[P_KX], p[P_KZ], p[P_KT]
@@ -466,11 +465,12 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                         ref = _parabola_max(lt0[q], lv0[q], lt1[q], lv1[q], t, v)
                         if ref > pk[q]:
                             pk[q] = ref
-                        if not got_first[q] and lv1[q] > 1e-12:
+                        if ncont <= 1 and ref > first[q]:
                             first[q] = ref
-                            got_first[q] = True
                     if v > pk[q]:
                         pk[q] = v
+                    if ncont <= 1 and v > first[q]:
+                        first[q] = v
                     lt0[q], lv0[q] = lt1[q], lv1[q]
                     lt1[q], lv1[q] = t, v
                 nsamp += 1
@@ -660,8 +660,8 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
             for q in range(4):
                 if vals4[q] > pk[q]:
                     pk[q] = vals4[q]
-                if not got_first[q]:
-                    first[q] = pk[q]
+                if ncont <= 1 and vals4[q] > first[q]:
+                    first[q] = vals4[q]
         while ih < T:
             for i in range(NH):
                 hist[c, i, ih] = np.nan

@@ -172,9 +172,9 @@ class Interface:
         Floor of v_in in the damping term [m/s] (grazing onsets).
     drogue_mass, drogue_inertia : float
         Mobile part B with the drogue: mass [kg] and I_y about CJ [kg m^2].
-    latch_gap : float
-        The latch fires when the tip sphere is within this distance of the
-        receptacle bottom [m] ...
+    latch_penetration : float
+        The latch (the hard-docking switch at the receptacle bottom) fires
+        when the tip sphere presses into the bottom by this much [m] ...
     latch_radius : float
         ... and its centre within this lateral distance of the axis [m].
     backout_distance : float
@@ -199,7 +199,7 @@ class Interface:
     min_approach_velocity: float = 1e-3
     drogue_mass: float = 0.12
     drogue_inertia: float = 1.2e-4
-    latch_gap: float = 5e-4
+    latch_penetration: float = 2e-6
     latch_radius: float = np.inf
     backout_distance: float = 0.02
     start_gap: float = 1e-4
@@ -237,7 +237,9 @@ class Interface:
         )
         object.__setattr__(self, "mouth_z", float(_check("interface.mouth_z", self.mouth_z)))
         object.__setattr__(
-            self, "latch_gap", float(_check("interface.latch_gap", self.latch_gap, 0.0))
+            self,
+            "latch_penetration",
+            float(_check("interface.latch_penetration", self.latch_penetration, 0.0)),
         )
         lr = float(self.latch_radius)
         if not lr > 0:
@@ -254,12 +256,6 @@ class Interface:
                 "interface.tip_radius",
                 self.tip_radius,
                 f"(0, receptacle_radius = {self.receptacle_radius:g})",
-            )
-        if self.latch_gap >= self.receptacle_depth - self.tip_radius:
-            raise ContactParameterError(
-                "interface.latch_gap",
-                self.latch_gap,
-                f"[0, receptacle_depth - tip_radius = {self.receptacle_depth - self.tip_radius:g})",
             )
 
     @classmethod
@@ -286,8 +282,9 @@ class Interface:
           bends), e = 0.5 (polymer pairs at cm/s), mu = 0.2, v_eps = 1 mm/s;
         * drogue + joint part B: 0.12 kg and I_y = 1.2e-4 kg m^2 about CJ
           (a 60 mm printed cone with an aluminium ring);
-        * latch when the tip is 0.5 mm from the receptacle bottom, any
-          lateral offset inside the receptacle; back-out at 20 mm.
+        * latch when the tip presses the receptacle bottom by 2 um (~0.1 N on
+          the bottom switch), any lateral offset inside the receptacle;
+          back-out at 20 mm.
 
         Its computed envelope (:func:`model.misalignment_tolerance`) covers
         the +-20 mm, +-5 deg rectangle with the rigid joint of Table 3 (see
@@ -309,7 +306,7 @@ class Interface:
             min_approach_velocity=1e-3,
             drogue_mass=0.12,
             drogue_inertia=1.2e-4,
-            latch_gap=5e-4,
+            latch_penetration=2e-6,
             latch_radius=np.inf,
             backout_distance=0.02,
             start_gap=1e-4,
@@ -438,7 +435,8 @@ class CaptureResult:
         Peak |F_x|, |F_z|, |T_y| on the stator from first contact to the end
         of the contact phase [N, N m].
     contact_first : (N, 3)
-        The first local maximum of the same (the initial peak of Eq. 21).
+        The initial peak of Eq. 21: the largest |load| from first contact to
+        the onset of the second contact episode (or the end).
     end_time : (N,) [s] from the start pose.
     n_steps : (N,) accepted integrator steps.
     captured_index : (M,) indices of the captured cases.
@@ -497,7 +495,7 @@ class CaptureResult:
             return self.peak(load, phase) / self.contact_velocity
 
     def first_peak(self, load: str = "F_z"):
-        """Initial peak |load| (first local maximum after first contact)."""
+        """Initial peak |load|: largest from first contact to the second contact episode."""
         return np.asarray(self.contact_first)[..., self._col(load)]
 
     def normalised_first_peak(self, load: str = "F_z"):
@@ -682,7 +680,7 @@ def _assemble(joint, mass, approach, iface, *, thrust, t_max, loss_factor, dampi
     P[:, K.P_MU] = iface.friction
     P[:, K.P_VEPS] = iface.friction_velocity
     P[:, K.P_THRUST] = float(thrust)
-    P[:, K.P_ZLATCH] = iface.bottom_z - iface.tip_radius - iface.latch_gap
+    P[:, K.P_ZLATCH] = iface.bottom_z - iface.tip_radius + iface.latch_penetration
     P[:, K.P_RLATCH] = iface.latch_radius if np.isfinite(iface.latch_radius) else 1e300
     P[:, K.P_ZBACK] = iface.mouth_z - iface.backout_distance
     P[:, K.P_VINMIN] = iface.min_approach_velocity
