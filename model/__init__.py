@@ -5,6 +5,7 @@ Plain floats and arrays in SI inside (H in Shore A, eps_r a fraction); this
 package imports nothing from ``optimise``, ``uq`` or ``reports``.
 """
 
+from .capture_envelope import CaptureMap, Tolerance, capture_map, misalignment_tolerance
 from .chi import DOFS, K0, K_3D, Stiffness, modifiers, stiffness, youngs_modulus
 from .contact import (
     OUTCOMES,
@@ -54,6 +55,10 @@ __all__ = [
     "PRESETS",
     "TABLE3_JOINTS",
     "Approach",
+    "CaptureMap",
+    "Tolerance",
+    "capture_map",
+    "misalignment_tolerance",
     "CaptureResult",
     "ContactHistory",
     "ContactParameterError",

@@ -50,7 +50,9 @@ P_CX, P_CZ, P_MC, P_IC, P_MD, P_ID = 8, 9, 10, 11, 12, 13
 P_KX, P_KZ, P_KT, P_DX, P_DZ, P_DT = 14, 15, 16, 17, 18, 19
 P_KC, P_NC, P_E, P_MU, P_VEPS, P_THRUST = 20, 21, 22, 23, 24, 25
 P_ZLATCH, P_RLATCH, P_ZBACK, P_VINMIN, P_TMAX = 26, 27, 28, 29, 30
-NP = 31
+P_UX, P_UZ, P_L0, P_LR, P_IW2 = 31, 32, 33, 34, 35  # derived: cone-wall unit vector, lengths
+NP = 36
+CUT = 1e-3  # gaps above this are reported as CUT (no contact is near)
 
 NF = 5  # contact features: tip/shaft x right/left wall, tip/bottom
 NS = 12  # state size
@@ -97,50 +99,40 @@ _E1, _E3, _E4, _E5, _E6, _E7 = (
 
 
 @njit(cache=True)
-def _seg_point(ax, az, bx, bz, qx, qz):
-    """Signed distance of q to the interior of segment a->b along its inward
-    (left-hand, toward the cavity) normal; returns (d, nx, nz, ok)."""
-    ux, uz = bx - ax, bz - az
-    L = math.sqrt(ux * ux + uz * uz)
-    ux /= L
-    uz /= L
-    s = (qx - ax) * ux + (qz - az) * uz
-    nx, nz = -uz, ux
-    if s <= 0.0 or s >= L:
-        return 0.0, nx, nz, False
-    d = (qx - ax) * nx + (qz - az) * nz
-    return d, nx, nz, d >= 0.0
-
-
-@njit(cache=True)
 def _polyline(p, part, px, pz, sx, sz):
     """Right wall polyline (x >= 0 side, drogue frame) against one part of the probe.
 
     ``part`` 0: the tip -- the tip-sphere centre P against the wall segments
-    (rim -> throat, throat -> bottom corner) and against the vertices that lie
+    (rim -> throat: the cone wall; throat -> bottom corner: the receptacle
+    wall) and against the vertices (rim, throat and bottom corners) that lie
     in front of the tip centre's cross-section; 1: the shaft -- the vertices
     whose projection falls on the shaft axis S -> P strictly behind P. The two
     parts partition the capsule's surface, so no contact is counted twice.
 
-    Returns (gap, nx, nz, cx, cz): gap = distance - r_t, n the unit normal on
-    the probe (from the drogue toward the probe), c the drogue surface point.
+    Returns (gap, nx, nz, cx, cz): gap = distance - r_t (reported as CUT when
+    larger), n the unit normal on the probe (from the drogue toward the
+    probe), c the drogue surface point.
     """
     rm, zm, rr, zb, ze, rt = p[P_RM], p[P_ZM], p[P_RR], p[P_ZB], p[P_ZE], p[P_RT]
-    best = 1e300
+    best = rt + CUT
     bnx, bnz, bcx, bcz = 0.0, -1.0, 0.0, 0.0
     wx, wz = px - sx, pz - sz
-    w2 = wx * wx + wz * wz
     if part == 0:
-        for k in range(2):
-            if k == 0:
-                ax, az, bx, bz = rm, zm, rr, zb
-            else:
-                ax, az, bx, bz = rr, zb, rr, ze
-            d, nx, nz, ok = _seg_point(ax, az, bx, bz, px, pz)
-            # the left-hand normal of a -> b (inward on the right side) points
-            # to -x, -z: into the cavity
-            if ok and d < best:
-                best, bnx, bnz, bcx, bcz = d, nx, nz, px - d * nx, pz - d * nz
+        # cone wall: from the rim corner inward; its left-hand normal
+        # (-u_z, u_x) points into the cavity (-x, -z)
+        ux, uz = p[P_UX], p[P_UZ]
+        dx, dz = px - rm, pz - zm
+        s = dx * ux + dz * uz
+        if s > 0.0 and s < p[P_L0]:
+            d = -dx * uz + dz * ux
+            if d >= 0.0 and d < best:
+                best, bnx, bnz = d, -uz, ux
+                bcx, bcz = px + d * uz, pz - d * ux
+        # receptacle wall x = r_r, z_b < z < z_e, normal -x
+        if pz > zb and pz < ze:
+            d = rr - px
+            if d >= 0.0 and d < best:
+                best, bnx, bnz, bcx, bcz = d, -1.0, 0.0, rr, pz
     for k in range(3):
         if k == 0:
             vx, vz = rm, zm
@@ -148,15 +140,17 @@ def _polyline(p, part, px, pz, sx, sz):
             vx, vz = rr, zb
         else:
             vx, vz = rr, ze
-        s = ((vx - sx) * wx + (vz - sz) * wz) / w2
         if part == 0:
-            if s < 1.0:
+            if (vx - px) * wx + (vz - pz) * wz < 0.0:  # behind the tip's cross-section
                 continue
             qx, qz = px - vx, pz - vz
         else:
+            s = ((vx - sx) * wx + (vz - sz) * wz) * p[P_IW2]
             if s <= 0.0 or s >= 1.0:
                 continue
             qx, qz = sx + s * wx - vx, sz + s * wz - vz
+        if abs(qx) >= best or abs(qz) >= best:
+            continue
         d = math.sqrt(qx * qx + qz * qz)
         if d < best and d > 0.0:
             best, bnx, bnz, bcx, bcz = d, qx / d, qz / d, vx, vz
@@ -178,16 +172,27 @@ def _feature(p, j, px, pz, sx, sz):
     rr, ze, rt = p[P_RR], p[P_ZE], p[P_RT]
     if abs(px) < rr:
         d = ze - pz
-        if d >= 0.0:
+        if d >= 0.0 and d < rt + CUT:
             return d - rt, 0.0, -1.0, px, ze
-    return 1e300, 0.0, -1.0, px, ze
+    return CUT, 0.0, -1.0, px, ze
+
+
+@njit(cache=True)
+def _sincos_small(a):
+    """cos, sin of a small angle (the drogue's tilt) by Taylor series when |a| < 0.01."""
+    if abs(a) < 0.01:
+        a2 = a * a
+        return 1.0 - a2 * (0.5 - a2 * (1.0 / 24.0 - a2 / 720.0)), a * (
+            1.0 - a2 * (1.0 / 6.0 - a2 * (1.0 / 120.0 - a2 / 5040.0))
+        )
+    return math.cos(a), math.sin(a)
 
 
 @njit(cache=True)
 def _probe(y, p):
     """Tip centre P and shaft end S in the drogue frame, and the trig values."""
     cph, sph = math.cos(y[2]), math.sin(y[2])
-    cth, sth = math.cos(y[5]), math.sin(y[5])
+    cth, sth = _sincos_small(y[5])
     bx = -p[P_CX]
     bzt = p[P_TIPZ] - p[P_CZ]
     bzs = bzt - p[P_LS]
@@ -215,11 +220,15 @@ def gaps(y, p, out):
 
 
 @njit(cache=True)
-def rhs(y, p, active, vin, dy, fn, pen, pdot):
-    """Equations of motion. Fills dy (12,), the normal force fn, penetration pen
-    and penetration rate pdot (NF,) of every feature; returns the contact
-    potential energy sum k_c delta^(n+1) / (n+1) over the active features."""
+def rhs(y, p, active, vin, dy, fn, gap, pdot):
+    """Equations of motion. Fills dy (12,); the normal force fn, gap and
+    penetration rate pdot of every feature (NF,), and gap[NF] = the latch
+    function; returns the contact potential energy sum k_c delta^(n+1) / (n+1)
+    over the active features."""
     px, pz, sx, sz, cth, sth, cph, sph = _probe(y, p)
+    a = pz - p[P_ZLATCH]
+    b = p[P_RLATCH] - abs(px)
+    gap[NF] = a if a < b else b
     mc, ic, md, idr = p[P_MC], p[P_IC], p[P_MD], p[P_ID]
     kc, nc, e, mu, veps = p[P_KC], p[P_NC], p[P_E], p[P_MU], p[P_VEPS]
     Fcx, Fcz, Tc = 0.0, 0.0, 0.0
@@ -227,10 +236,10 @@ def rhs(y, p, active, vin, dy, fn, pen, pdot):
     epot = 0.0
     for j in range(NF):
         g, nx, nz, cx, cz = _feature(p, j, px, pz, sx, sz)
-        pen[j] = -g
+        gap[j] = g
         fn[j] = 0.0
         pdot[j] = 0.0
-        if g > 1e-3:  # far from contact: no rate needed (onsets are located at g = 0)
+        if g >= CUT:  # far from contact: no rate needed (onsets are located at g = 0)
             continue
         # to the world frame
         nwx = nx * cth + nz * sth
@@ -302,30 +311,30 @@ def latch_function(y, p):
 
 
 @njit(cache=True)
-def _dp_step(y, f0, h, p, active, vin, ynew, fnew, k2, k3, k4, k5, k6, yt, fn, pen, pd, sc):
+def _dp_step(y, f0, h, p, active, vin, ynew, fnew, k2, k3, k4, k5, k6, yt, fn, gp, pd, sc):
     """One Dormand-Prince step from (y, f0); returns the scaled max-norm error.
 
     ``sc`` holds per-component (absolute scale, relative factor)."""
     for i in range(NS):
         yt[i] = y[i] + h * _A21 * f0[i]
-    rhs(yt, p, active, vin, k2, fn, pen, pd)
+    rhs(yt, p, active, vin, k2, fn, gp, pd)
     for i in range(NS):
         yt[i] = y[i] + h * (_A31 * f0[i] + _A32 * k2[i])
-    rhs(yt, p, active, vin, k3, fn, pen, pd)
+    rhs(yt, p, active, vin, k3, fn, gp, pd)
     for i in range(NS):
         yt[i] = y[i] + h * (_A41 * f0[i] + _A42 * k2[i] + _A43 * k3[i])
-    rhs(yt, p, active, vin, k4, fn, pen, pd)
+    rhs(yt, p, active, vin, k4, fn, gp, pd)
     for i in range(NS):
         yt[i] = y[i] + h * (_A51 * f0[i] + _A52 * k2[i] + _A53 * k3[i] + _A54 * k4[i])
-    rhs(yt, p, active, vin, k5, fn, pen, pd)
+    rhs(yt, p, active, vin, k5, fn, gp, pd)
     for i in range(NS):
         yt[i] = y[i] + h * (
             _A61 * f0[i] + _A62 * k2[i] + _A63 * k3[i] + _A64 * k4[i] + _A65 * k5[i]
         )
-    rhs(yt, p, active, vin, k6, fn, pen, pd)
+    rhs(yt, p, active, vin, k6, fn, gp, pd)
     for i in range(NS):
         ynew[i] = y[i] + h * (_B1 * f0[i] + _B3 * k3[i] + _B4 * k4[i] + _B5 * k5[i] + _B6 * k6[i])
-    rhs(ynew, p, active, vin, fnew, fn, pen, pd)
+    rhs(ynew, p, active, vin, fnew, fn, gp, pd)
     err = 0.0
     for i in range(NS):
         ei = h * (
@@ -358,19 +367,13 @@ def _parabola_max(t0, v0, t1, v1, t2, v2):
 
 
 @njit(cache=True)
-def _events(y, p, active, out):
-    """Event functions, positive once triggered: onset (delta of an inactive
-    feature), separation (gap of an active one), latch. Fills out (NF + 1,)."""
-    px, pz, sx, sz, cth, sth, cph, sph = _probe(y, p)
+def _events(gap, active, out):
+    """Event functions, positive once triggered, from rhs's gap array: onset
+    (penetration of an inactive feature), separation (gap of an active one),
+    latch. Fills out (NF + 1,)."""
     for j in range(NF):
-        g, nx, nz, cx, cz = _feature(p, j, px, pz, sx, sz)
-        if g > 1e299:
-            g = 1.0
-        out[j] = g if active[j] else -g
-    a = pz - p[P_ZLATCH]
-    b = p[P_RLATCH] - abs(px)
-    out[NF] = a if a < b else b
-    return px, pz
+        out[j] = gap[j] if active[j] else -gap[j]
+    out[NF] = gap[NF]
 
 
 @njit(parallel=True, cache=True)
@@ -406,10 +409,10 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
         yt = np.empty(NS)
         ylo = np.empty(NS)
         fn = np.empty(NF)
-        pen = np.empty(NF)
+        pen = np.empty(NF + 1)
         pd = np.empty(NF)
         fnh = np.empty(NF)
-        penh = np.empty(NF)
+        penh = np.empty(NF + 1)
         pdh = np.empty(NF)
         ev0 = np.empty(NF + 1)
         ev1 = np.empty(NF + 1)
@@ -421,6 +424,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
         tmax = p[P_TMAX]
         h = min(1e-4, h_max)
         rhs(y, p, active, vin, f0, fn, pen, pd)
+        _events(pen, active, ev0)
         outcome = TIMEOUT
         t_first = -1.0
         t_last_sep = -1e300
@@ -451,8 +455,8 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                 for j in range(NF):
                     if fn[j] > fmax:
                         fmax = fn[j]
-                    if pen[j] > pmax and active[j]:
-                        pmax = pen[j]
+                    if -pen[j] > pmax and active[j]:
+                        pmax = -pen[j]
                 vals = (
                     abs(kx * y[3] + dx * y[9]),
                     abs(kz * y[4] + dz * y[10]),
@@ -495,8 +499,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
             fac = 0.9 * err ** (-0.2) if err > 0.0 else 5.0
             hnext = min(h_max, hh * min(5.0, max(0.2, fac)))
             # ---- events
-            _events(y, p, active, ev0)
-            _events(ynew, p, active, ev1)
+            _events(pen, active, ev1)  # pen holds rhs(ynew)'s gaps
             trig = False
             for k in range(NF + 1):
                 if ev1[k] > 0.0 and ev0[k] <= 0.0:
@@ -539,7 +542,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                         pd,
                         sc,
                     )
-                    _events(yt, p, active, ev1)
+                    _events(pen, active, ev1)
                     gm = -1e300
                     for k in range(NF + 1):
                         if ev0[k] <= 0.0 and ev1[k] > gm:
@@ -560,7 +563,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                 _dp_step(
                     y, f0, hh, p, active, vin, ynew, fnew, k2, k3, k4, k5, k6, yt, fn, pen, pd, sc
                 )
-                _events(ynew, p, active, ev1)
+                _events(pen, active, ev1)
                 hnext = max(hnext, 1e-7)
             # ---- history on (t, t + hh]
             if T > 0:
@@ -634,9 +637,10 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                     done = True
                 if changed:
                     rhs(y, p, active, vin, f0, fn, pen, pd)
+            _events(pen, active, ev0)
             # ---- exits
             if not done:
-                px, pz = _events(y, p, active, ev0)
+                px, pz, _sx, _sz, _a, _b, _c, _d = _probe(y, p)
                 if pz < p[P_ZBACK]:
                     outcome = BACKED_OUT
                     done = True

@@ -685,6 +685,11 @@ def _assemble(joint, mass, approach, iface, *, thrust, t_max, loss_factor, dampi
     P[:, K.P_ZBACK] = iface.mouth_z - iface.backout_distance
     P[:, K.P_VINMIN] = iface.min_approach_velocity
     P[:, K.P_TMAX] = float(t_max)
+    a = iface.half_angle
+    P[:, K.P_UX], P[:, K.P_UZ] = -np.sin(a), np.cos(a)
+    P[:, K.P_L0] = (iface.mouth_radius - iface.receptacle_radius) / np.sin(a)
+    P[:, K.P_LR] = iface.receptacle_depth
+    P[:, K.P_IW2] = 1.0 / iface.shaft_length**2
     ap = approach.arrays(N)
     vx = np.ascontiguousarray(ap["lateral_velocity"], float)
     vz = np.ascontiguousarray(ap["axial_velocity"], float)

@@ -97,7 +97,7 @@ def _one(p, y0, t_max, episode_gap, rtol, atol, method, sample_dt):
     vin = np.ones(K.NF)
     dy = np.empty(K.NS)
     fn = np.empty(K.NF)
-    pen = np.empty(K.NF)
+    pen = np.empty(K.NF + 1)
     pd = np.empty(K.NF)
     g = np.empty(K.NF)
 
@@ -108,7 +108,7 @@ def _one(p, y0, t_max, episode_gap, rtol, atol, method, sample_dt):
     def gap_event(j):
         def ev(_t, y):
             K.gaps(y, p, g)
-            return g[j] if g[j] < 1e299 else 1.0
+            return g[j]
 
         ev.terminal = True
         ev.direction = 1.0 if active[j] else -1.0
@@ -165,7 +165,7 @@ def _one(p, y0, t_max, episode_gap, rtol, atol, method, sample_dt):
                 V[i, 0] = abs(p[K.P_KZ] * yi[4] + p[K.P_DZ] * yi[10])
                 V[i, 1] = abs(p[K.P_KT] * yi[5] + p[K.P_DT] * yi[11])
                 V[i, 2] = fn.max()
-                pa = pen[active]
+                pa = -pen[: K.NF][active]
                 V[i, 3] = pa.max() if pa.size else 0.0
             ts_all.append(ts)
             v_all.append(V)
