@@ -78,7 +78,8 @@ O_PFX, O_PFZ, O_PTY, O_FFX, O_FFZ, O_FTY, O_VI, O_NSIM, O_NSTEP, O_NREJ = (
     14,
     15,
 )
-NO = 16
+O_VZMIN = 16
+NO = 17
 
 # Dormand-Prince 5(4) tableau
 _C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
@@ -415,6 +416,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
         penh = np.empty(NF + 1)
         pdh = np.empty(NF)
         ev0 = np.empty(NF + 1)
+        pd0 = np.empty(NF)
         ev1 = np.empty(NF + 1)
         yi = np.empty(NS)
         dyi = np.empty(NS)
@@ -425,6 +427,8 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
         h = min(1e-4, h_max)
         rhs(y, p, active, vin, f0, fn, pen, pd)
         _events(pen, active, ev0)
+        for j in range(NF):
+            pd0[j] = pd[j]
         outcome = TIMEOUT
         t_first = -1.0
         t_last_sep = -1e300
@@ -443,6 +447,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
         pk = np.zeros(4)
         first = np.zeros(4)
         nsamp = 0
+        vzmin = 1e300
         ih = 0
         kx, kz, kt = p[P_KX], p[P_KZ], p[P_KT]
         dx, dz, dt_ = p[P_DX], p[P_DZ], p[P_DT]
@@ -478,6 +483,8 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                     lt0[q], lv0[q] = lt1[q], lv1[q]
                     lt1[q], lv1[q] = t, v
                 nsamp += 1
+                if y[7] < vzmin:
+                    vzmin = y[7]
             fresh = False
             if t >= tmax:
                 break
@@ -504,9 +511,81 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
             for k in range(NF + 1):
                 if ev1[k] > 0.0 and ev0[k] <= 0.0:
                     trig = True
+            h_hi = hh
+            if not trig:
+                # a grazing contact that begins and ends inside the step: the gap
+                # has a minimum inside (approaching at the start, receding at the
+                # end); look for it on the cubic Hermite of the gap and re-step
+                s_best, g_best = 0.0, 0.0
+                for j in range(NF):
+                    if active[j] or not (ev0[j] < 0.0 and ev1[j] < 0.0):
+                        continue
+                    g0, g1 = -ev0[j], -ev1[j]
+                    if g0 >= CUT or g1 >= CUT or not (pd0[j] > 0.0 and pd[j] < 0.0):
+                        continue
+                    d0, d1 = -pd0[j] * hh, -pd[j] * hh
+                    for m in range(1, 16):
+                        u = m / 16.0
+                        gu = (
+                            (2 * u**3 - 3 * u**2 + 1) * g0
+                            + (u**3 - 2 * u**2 + u) * d0
+                            + (-2 * u**3 + 3 * u**2) * g1
+                            + (u**3 - u**2) * d1
+                        )
+                        if gu < g_best:
+                            g_best, s_best = gu, u
+                if g_best < 0.0:
+                    h_hi = s_best * hh
+                    _dp_step(
+                        y,
+                        f0,
+                        h_hi,
+                        p,
+                        active,
+                        vin,
+                        yt,
+                        fnew,
+                        k2,
+                        k3,
+                        k4,
+                        k5,
+                        k6,
+                        ylo,
+                        fn,
+                        pen,
+                        pd,
+                        sc,
+                    )
+                    _events(pen, active, ev1)
+                    for k in range(NF + 1):
+                        if ev1[k] > 0.0 and ev0[k] <= 0.0:
+                            trig = True
+                    if not trig:  # not confirmed: restore the full step's values
+                        _dp_step(
+                            y,
+                            f0,
+                            hh,
+                            p,
+                            active,
+                            vin,
+                            ynew,
+                            fnew,
+                            k2,
+                            k3,
+                            k4,
+                            k5,
+                            k6,
+                            yt,
+                            fn,
+                            pen,
+                            pd,
+                            sc,
+                        )
+                        _events(pen, active, ev1)
+                        h_hi = hh
             if trig:
                 # Illinois on G(h) = max over candidate events, re-stepping from y
-                lo, hi = 0.0, hh
+                lo, hi = 0.0, h_hi
                 glo = -1e300
                 for k in range(NF + 1):
                     if ev0[k] <= 0.0 and ev0[k] > glo:
@@ -638,6 +717,8 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                 if changed:
                     rhs(y, p, active, vin, f0, fn, pen, pd)
             _events(pen, active, ev0)
+            for j in range(NF):
+                pd0[j] = pd[j]
             # ---- exits
             if not done:
                 px, pz, _sx, _sz, _a, _b, _c, _d = _probe(y, p)
@@ -686,6 +767,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
         out[c, O_NSIM] = nsim
         out[c, O_NSTEP] = nstep
         out[c, O_NREJ] = nrej
+        out[c, O_VZMIN] = vzmin
         for i in range(NS):
             yend[c, i] = y[i]
 

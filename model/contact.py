@@ -431,6 +431,9 @@ class CaptureResult:
     max_penetration : (N,) [m]
     max_simultaneous : int (N,)
         Largest number of simultaneous contacts (2: a double contact).
+    min_closing_speed : (N,)
+        Smallest z velocity of the chaser's CM after first contact [m/s];
+        negative when the chaser bounced back (a rebound).
     contact_peak : (N, 3)
         Peak |F_x|, |F_z|, |T_y| on the stator from first contact to the end
         of the contact phase [N, N m].
@@ -455,6 +458,7 @@ class CaptureResult:
     first_contact_time: np.ndarray
     max_penetration: np.ndarray
     max_simultaneous: np.ndarray
+    min_closing_speed: np.ndarray
     contact_peak: np.ndarray
     contact_first: np.ndarray
     end_time: np.ndarray
@@ -488,6 +492,11 @@ class CaptureResult:
         idx = np.atleast_1d(self.captured_index)
         v[idx] = np.maximum(v[idx], post)
         return v[0] if self.squeezed else v
+
+    @property
+    def rebound(self):
+        """True where the chaser bounced back (its CM's z velocity went negative)."""
+        return np.asarray(self.min_closing_speed) < 0.0
 
     def normalised_peak(self, load: str = "F_z", phase: str = "contact"):
         """Eq. 21: peak |load| / v_i [N s/m, N m s/m]."""
@@ -530,6 +539,7 @@ class CaptureResult:
             "v_i": a(self.contact_velocity),
             "max_penetration": a(self.max_penetration),
             "max_simultaneous": a(self.max_simultaneous),
+            "rebound": a(self.rebound),
         }
         cp = np.atleast_2d(self.contact_peak)
         cf = np.atleast_2d(self.contact_first)
@@ -921,6 +931,7 @@ def capture(
         first_contact_time=t_first,
         max_penetration=out[:, K.O_PEN],
         max_simultaneous=out[:, K.O_NSIM].astype(int),
+        min_closing_speed=np.where(out[:, K.O_VZMIN] < 1e299, out[:, K.O_VZMIN], np.nan),
         contact_peak=out[:, [K.O_PFX, K.O_PFZ, K.O_PTY]],
         contact_first=out[:, [K.O_FFX, K.O_FFZ, K.O_FTY]],
         end_time=out[:, K.O_TEND],

@@ -3,7 +3,8 @@
 The same equations of motion as :mod:`model._contact_kernel` (its ``rhs``,
 ``gaps`` and ``latch_function`` are called, so the reference checks the
 integrator, the event handling and the bookkeeping, not the contact law),
-integrated one case at a time, contact by contact: LSODA at rtol 1e-10 with
+integrated one case at a time, contact by contact: LSODA at rtol 1e-10 (max
+step 1 ms, so that no brief contact falls between two event checks) with
 terminal events at every contact onset (a gap crossing zero downward),
 separation (upward), latch, back-out and miss; at each event the contact set
 is switched (v_in taken at the located onset) and the integration restarts.
@@ -45,6 +46,7 @@ def reference_capture(
     rtol: float = 1e-10,
     method: str = "LSODA",
     sample_dt: float = 1e-5,
+    max_step: float = 1e-3,
 ) -> dict[str, np.ndarray]:
     """Per-case solve_ivp integration of :func:`model.capture`'s contact phase.
 
@@ -82,7 +84,9 @@ def reference_capture(
     res["y_end"] = np.empty((N, K.NS))
     atol = np.array([1e-13, 1e-13, 1e-12, 1e-13, 1e-13, 1e-12] + [1e-12] * 6)
     for c in range(N):
-        out = _one(asm.params[c], asm.y0[c], t_max, episode_gap, rtol, atol, method, sample_dt)
+        out = _one(
+            asm.params[c], asm.y0[c], t_max, episode_gap, rtol, atol, method, sample_dt, max_step
+        )
         for k in keys:
             res[k][c] = out[k]
         res["outcome"][c] = out["outcome"]
@@ -92,7 +96,7 @@ def reference_capture(
     return res
 
 
-def _one(p, y0, t_max, episode_gap, rtol, atol, method, sample_dt):
+def _one(p, y0, t_max, episode_gap, rtol, atol, method, sample_dt, max_step):
     active = np.zeros(K.NF, np.bool_)
     vin = np.ones(K.NF)
     dy = np.empty(K.NS)
@@ -150,6 +154,7 @@ def _one(p, y0, t_max, episode_gap, rtol, atol, method, sample_dt):
             atol=atol,
             events=evs,
             dense_output=True,
+            max_step=max_step,
         )
         if sol.status < 0:  # pragma: no cover
             raise RuntimeError(sol.message)
