@@ -15,13 +15,15 @@ State y (12): chaser CM (X, Z), chaser angle phi, drogue CJ deflection
 coordinates (b_x, b_z) to (b_x cos a + b_z sin a, -b_x sin a + b_z cos a);
 a moment about +y of a force F at r is ``r_z F_x - r_x F_z``.
 
-Contacts (three features per case, all in the drogue frame): the right and
-the left wall polylines (mouth rim corner -> cone wall -> throat corner ->
-receptacle wall -> bottom corner) against the whole probe capsule (tip sphere
-and shaft: the double contact of Sec. 5.2 is the tip on one wall and the
-shaft on the opposite rim), and the receptacle bottom against the tip. Each
-feature's gap is the signed distance between the feature and the capsule
-axis minus ``r_t``. The normal force is the Hunt-Crossley law
+Contacts (five features per case, all in the drogue frame): on each side
+the wall polyline (mouth rim corner -> cone wall -> throat corner ->
+receptacle wall -> bottom corner) against the tip sphere, and the same
+polyline's corners against the shaft (the double contact of Sec. 5.2 is the
+tip on one wall and the shaft on the opposite rim); and the receptacle
+bottom against the tip. The tip and shaft features partition the probe
+capsule's surface at the tip centre's cross-section, so no contact is counted
+twice. Each feature's gap is the signed distance to the probe axis minus
+``r_t``. The normal force is the Hunt-Crossley law
 
     F_n = k_c delta^n (1 + 3 (1 - e) / 2 * delta_dot / v_in),  F_n >= 0,
 
@@ -29,12 +31,19 @@ axis minus ``r_t``. The normal force is the Hunt-Crossley law
 the regularised Coulomb law ``F_t = -mu F_n tanh(v_t / v_eps)``; both act
 with opposite signs on the two bodies at the drogue's surface point.
 
+Equations of motion (Newton-Euler, planar): ``m_c X'' = F_c + T e``,
+``I_c phi'' = M_c`` for the chaser (thrust T along its axis e through the
+CM); ``m_d q'' = -F_c - k q - c q'`` per DoF for the drogue, with the joint
+reaction ``k q + c q'`` of Eq. 4 and c from Eq. 8.
+
 Integration: Dormand-Prince 5(4) with step-size control (max norm), FSAL.
 Contact onset, separation and the latch are located by re-stepping from the
 start of the step with an Illinois (regula falsi) iteration on the earliest
 event function, so the contact law switches on at the located onset and
-``v_in`` is taken there. Histories are interpolated on a uniform grid by
-cubic Hermite interpolation of the accepted steps.
+``v_in`` is taken there; a contact that would begin and end inside one step
+is caught from the minimum of the cubic Hermite of its gap. Histories are
+interpolated on a uniform grid by cubic Hermite interpolation of the
+accepted steps.
 """
 
 from __future__ import annotations

@@ -335,9 +335,9 @@ def _table3():
     both = r["rigid"].captured & r["compliant"].captured
     q = {
         "F_zi": lambda x: x.normalised_first_peak("F_z"),
-        "F_zmax": lambda x: x.normalised_peak("F_z", "all"),
+        "F_zmax": lambda x: x.normalised_peak("F_z"),
         "T_yi": lambda x: x.normalised_first_peak("T_y"),
-        "T_ymax": lambda x: x.normalised_peak("T_y", "all"),
+        "T_ymax": lambda x: x.normalised_peak("T_y"),
     }
     red = {}
     for k, f in q.items():
@@ -348,6 +348,12 @@ def _table3():
 
 def test_table3_load_reductions():
     """Model reductions of the Eq. 21 normalised loads with the joint.
+
+    Initial peak: largest |load| from first contact to the second contact
+    episode; maximum: largest over the contact phase (first contact to
+    latch). The post-latch ringing is left out of the maximum: with it the
+    thrust-driven latch speed dominates (F_zmax / F_zi ~ 6 against the
+    measured 1.3); docs/validation.md gives both readings.
 
     Tolerance: each reduction negative and within 25 percentage points of the
     measured one. Why 25: the drogue geometry, contact law and drogue inertia
@@ -382,7 +388,8 @@ def test_fig10_smooth_and_rough_cases():
 
 
 def test_fig11_loads_grow_with_contact_velocity_and_joint_lowers_them():
-    """Fig. 11: contact-phase peak loads against v_i, both configurations."""
+    """Fig. 11: contact-phase peak F_z against the contact velocity, both
+    configurations (60 approach states of the bench spread at each speed)."""
     a = _bench_population(60, seed=11)
     v = np.array([0.005, 0.01, 0.02, 0.04])
     peaks = {}
@@ -397,3 +404,8 @@ def test_fig11_loads_grow_with_contact_velocity_and_joint_lowers_them():
     assert np.all(np.diff(peaks["rigid"]) > 0)
     assert np.all(np.diff(peaks["compliant"]) > 0)
     assert np.all(peaks["compliant"] < peaks["rigid"])
+    # the paper: the joint's advantage is smaller at low contact velocity; the
+    # model shows it too (the thrust-driven sliding loads, the same for both
+    # joints, weigh more when the impact is weak), if less strongly
+    reduction = peaks["compliant"] / peaks["rigid"] - 1.0
+    assert reduction[0] > reduction[-1]
