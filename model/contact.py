@@ -182,6 +182,13 @@ class Interface:
         plane [m].
     start_gap : float
         Distance of the start pose before first contact along the path [m].
+    probe_offset : float or None
+        Distance of the tip-sphere centre ahead of the chaser's reference
+        point (the origin of ``MassProperties.cm``) along the chaser axis [m].
+        None: ``bottom_z - tip_radius``, i.e. the reference point is the point
+        that coincides with CJ when the probe is fully home, so that a
+        ``MassProperties`` whose ``cm`` is given relative to CJ in the docked
+        state (as ``bench_mockup``) is read unchanged.
     """
 
     mouth_radius: float
@@ -203,6 +210,7 @@ class Interface:
     latch_radius: float = np.inf
     backout_distance: float = 0.02
     start_gap: float = 1e-4
+    probe_offset: float | None = None
 
     def __post_init__(self) -> None:
         pos = (
@@ -241,6 +249,10 @@ class Interface:
             "latch_penetration",
             float(_check("interface.latch_penetration", self.latch_penetration, 0.0)),
         )
+        if self.probe_offset is not None:
+            object.__setattr__(
+                self, "probe_offset", float(_check("interface.probe_offset", self.probe_offset))
+            )
         lr = float(self.latch_radius)
         if not lr > 0:
             raise ContactParameterError("interface.latch_radius", lr, "(0, inf]")
@@ -329,7 +341,15 @@ class Interface:
     @property
     def tip_offset(self) -> float:
         """Tip-centre position ahead of the chaser reference point [m]."""
+        if self.probe_offset is not None:
+            return self.probe_offset
         return self.bottom_z - self.tip_radius
+
+    @property
+    def reference_z(self) -> float:
+        """z of the chaser reference point relative to CJ when docked, aligned and
+        fully home [m] (0 unless ``probe_offset`` is given)."""
+        return self.bottom_z - self.tip_radius - self.tip_offset
 
 
 # ----------------------------------------------------------------------------
@@ -441,6 +461,10 @@ class CaptureResult:
         The initial peak of Eq. 21: the largest |load| from first contact to
         the onset of the second contact episode (or the end).
     end_time : (N,) [s] from the start pose.
+    end_state : (N, 12)
+        State at the end of the contact phase (at latch, before the plastic
+        latch, for captured cases): chaser CM X, Z, angle, drogue deflection
+        x, z, theta, then the six velocities (joint frame, SI).
     n_steps : (N,) accepted integrator steps.
     captured_index : (M,) indices of the captured cases.
     histories : ContactHistory or None
@@ -462,6 +486,7 @@ class CaptureResult:
     contact_peak: np.ndarray
     contact_first: np.ndarray
     end_time: np.ndarray
+    end_state: np.ndarray
     n_steps: np.ndarray
     captured_index: np.ndarray
     histories: ContactHistory | None = None
@@ -625,6 +650,10 @@ def _joint_kc(joint, m6_docked, loss_factor, damping_coefficients):
 
 def _docked_modal_masses(mass: MassProperties, iface: Interface) -> np.ndarray:
     """Eq. 2 masses of chaser + drogue docked at the nominal pose (rows, 6)."""
+    if iface.reference_z != 0.0:
+        mass = MassProperties(
+            mass.mass, mass.inertia_cm, np.asarray(mass.cm) + [0.0, 0.0, iface.reference_z]
+        )
     m6 = np.atleast_2d(mass.modal_masses()).reshape(-1, 6).copy()
     m6[:, :3] += iface.drogue_mass
     m6[:, 3:] += iface.drogue_inertia  # drogue inertia isotropic (ASSUMPTION)
@@ -935,6 +964,7 @@ def capture(
         contact_peak=out[:, [K.O_PFX, K.O_PFZ, K.O_PTY]],
         contact_first=out[:, [K.O_FFX, K.O_FFZ, K.O_FTY]],
         end_time=out[:, K.O_TEND],
+        end_state=yend,
         n_steps=out[:, K.O_NSTEP].astype(int),
         captured_index=idx,
         histories=ContactHistory(np.arange(T) * history_dt, hist) if histories else None,

@@ -232,16 +232,36 @@ def test_aligned_slow_approach_with_thrust_is_captured_with_one_contact():
 
 
 def test_latch_conserves_momentum_about_cj():
+    """The plastic latch: linear momentum and angular momentum about CJ of the
+    two bodies just before equal the combined body's just after."""
     r = capture("compliant", None, Approach([0.0052, 0.0102], [-2.7 * DEG, 4.1 * DEG], 0, 0.02, 0))
     assert r.captured.all()
-    mp, cond = r.latch_mass, r.latch_conditions
-    # the combined body's momentum at CJ equals M_cj @ velocity (planar block)
+    mp, cond, y = r.latch_mass, r.latch_conditions, r.end_state
+    mc, md, Ic, Id = (
+        2.3,
+        BENCH.drogue_mass,
+        MassProperties.bench_mockup().inertia_cm[1, 1],
+        (BENCH.drogue_inertia),
+    )
+    P = np.stack([mc * y[:, 6] + md * y[:, 9], mc * y[:, 7] + md * y[:, 10]], 1)
+    rx, rz = y[:, 0] - y[:, 3], y[:, 1] - y[:, 4]
+    H = Ic * y[:, 8] + mc * (rz * y[:, 6] - rx * y[:, 7]) + Id * y[:, 11]
     M = mp.mass_matrix()[:, [0, 2, 4]][:, :, [0, 2, 4]]
-    p = np.einsum("nij,nj->ni", M, cond.velocity[:, [0, 2, 4]])
-    assert np.all(np.isfinite(p))
-    assert np.allclose(mp.mass, 2.3 + BENCH.drogue_mass)
+    after = np.einsum("nij,nj->ni", M, cond.velocity[:, [0, 2, 4]])
+    np.testing.assert_allclose(after[:, :2], P, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(after[:, 2], H, rtol=1e-10, atol=1e-15)
+    np.testing.assert_allclose(cond.displacement[:, [0, 2, 4]], y[:, 3:6])
+    assert np.allclose(mp.mass, mc + md)
     # the post-latch transient is the rigid-body fidelity of model.simulate
     assert r.post_latch.fidelity == "rigid-body" and len(r.post_latch) == 2
+
+
+def test_probe_offset_moves_the_reference_point_only():
+    """Giving the default probe offset explicitly changes nothing."""
+    a = Approach(0.008, 2 * DEG, 0.0, 0.02, 0.0)
+    r0 = capture("rigid", None, a)
+    r1 = capture("rigid", None, a, BENCH.replace(probe_offset=BENCH.tip_offset))
+    assert r0.n_contacts == r1.n_contacts and r0.latch_time == r1.latch_time
 
 
 def test_api_squeeze_len_index_pandas_and_errors():
