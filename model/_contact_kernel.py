@@ -88,7 +88,8 @@ O_PFX, O_PFZ, O_PTY, O_FFX, O_FFZ, O_FTY, O_VI, O_NSIM, O_NSTEP, O_NREJ = (
     15,
 )
 O_VZMIN = 16
-NO = 17
+O_NLOC = 17
+NO = 18
 
 # Dormand-Prince 5(4) tableau
 _C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
@@ -448,6 +449,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
         vi = 0.0
         nstep = 0
         nrej = 0
+        nloc = 0
         # peak trackers for F_x, F_z, T_y and the normal force: last two samples
         lt0 = np.zeros(4)
         lv0 = np.zeros(4)
@@ -607,6 +609,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                 for _it in range(60):
                     if hi - lo <= 1e-12 + 1e-10 * hh:
                         break
+                    nloc += 1
                     hm = hi - ghi * (hi - lo) / (ghi - glo)
                     if not (hm > lo and hm < hi):
                         hm = 0.5 * (lo + hi)
@@ -777,6 +780,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
         out[c, O_NSTEP] = nstep
         out[c, O_NREJ] = nrej
         out[c, O_VZMIN] = vzmin
+        out[c, O_NLOC] = nloc
         for i in range(NS):
             yend[c, i] = y[i]
 
