@@ -36,7 +36,7 @@ Equations of motion (Newton-Euler, planar): ``m_c X'' = F_c + T e``,
 CM); ``m_d q'' = -F_c - k q - c q'`` per DoF for the drogue, with the joint
 reaction ``k q + c q'`` of Eq. 4 and c from Eq. 8.
 
-Integration: Dormand-Prince 5(4) with step-size control (max norm), FSAL.
+Integration: Dormand-Prince 5(4) with step-size control (RMS norm), FSAL.
 Contact onset, separation and the latch are located by re-stepping from the
 start of the step with an Illinois (regula falsi) iteration on the earliest
 event function, so the contact law switches on at the located onset and
@@ -323,7 +323,8 @@ def latch_function(y, p):
 
 @njit(cache=True)
 def _dp_step(y, f0, h, p, active, vin, ynew, fnew, k2, k3, k4, k5, k6, yt, fn, gp, pd, sc):
-    """One Dormand-Prince step from (y, f0); returns the scaled max-norm error.
+    """One Dormand-Prince step from (y, f0); returns the scaled RMS error norm
+    (Hairer, Norsett & Wanner's DOPRI5 norm).
 
     ``sc`` holds per-component (absolute scale, relative factor)."""
     for i in range(NS):
@@ -352,10 +353,9 @@ def _dp_step(y, f0, h, p, active, vin, ynew, fnew, k2, k3, k4, k5, k6, yt, fn, g
             _E1 * f0[i] + _E3 * k3[i] + _E4 * k4[i] + _E5 * k5[i] + _E6 * k6[i] + _E7 * fnew[i]
         )
         s = sc[i, 0] + sc[i, 1] * max(abs(y[i]), abs(ynew[i]))
-        r = abs(ei) / s
-        if r > err:
-            err = r
-    return err
+        r = ei / s
+        err += r * r
+    return math.sqrt(err / NS)
 
 
 @njit(cache=True)
