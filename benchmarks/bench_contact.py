@@ -56,17 +56,23 @@ def main() -> None:
     a = approaches(n, rng)
     opts = dict(thrust=0.076, t_max=1.0)
     model.capture("rigid", None, model.Approach(0.01, 0.0), **opts)  # compile / warm up
-    best = np.inf
+    best, cpu = np.inf, np.nan
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = model.capture("rigid", None, a, post_latch=False, **opts)
-        best = min(best, time.perf_counter() - t0)
+        wall = time.perf_counter() - t0
+        if wall < best:
+            best, cpu = wall, time.process_time() - c0
     rate = n / best
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
     print(
         f"compiled contact path: {n} cases in {best:.3f} s -> {rate:,.0f} cases/s "
         f"(target >= 10,000 cases/s); mean {res.n_steps.mean():.0f} steps/case, "
         f"{100 * res.captured.mean():.0f} % latched within 1 s"
+    )
+    print(
+        f"  CPU time {cpu:.3f} s = {cpu / best:.2f} cores on average -> "
+        f"{n / cpu * os.cpu_count():,.0f} cases/s if both cores were free"
     )
     sub = model.Approach(*(np.asarray(getattr(a, f))[:n_ref] for f in a.__dataclass_fields__))
     for rtol in (1e-10, 1e-6):
