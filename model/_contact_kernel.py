@@ -15,15 +15,16 @@ State y (12): chaser CM (X, Z), chaser angle phi, drogue CJ deflection
 coordinates (b_x, b_z) to (b_x cos a + b_z sin a, -b_x sin a + b_z cos a);
 a moment about +y of a force F at r is ``r_z F_x - r_x F_z``.
 
-Contacts (five features per case, all in the drogue frame): on each side
+Contacts (three features per case, all in the drogue frame): on each side
 the wall polyline (mouth rim corner -> cone wall -> throat corner ->
-receptacle wall -> bottom corner) against the tip sphere, and the same
-polyline's corners against the shaft (the double contact of Sec. 5.2 is the
-tip on one wall and the shaft on the opposite rim); and the receptacle
-bottom against the tip. The tip and shaft features partition the probe
-capsule's surface at the tip centre's cross-section, so no contact is counted
-twice. Each feature's gap is the signed distance to the probe axis minus
-``r_t``. The normal force is the Hunt-Crossley law
+receptacle wall -> bottom corner) against the whole probe capsule, tip
+sphere and shaft (the double contact of Sec. 5.2 is the tip on one wall and
+the shaft on the opposite rim: one contact on each side), and the receptacle
+bottom against the tip. Each feature's gap is the exact distance between
+the polyline and the probe axis minus ``r_t`` (one contact per feature, at
+its deepest point; two parts of the probe pressing the same side at once
+are represented by the deeper one). The normal force is the Hunt-Crossley
+law
 
     F_n = k_c delta^n (1 + 3 (1 - e) / 2 * delta_dot / v_in),  F_n >= 0,
 
@@ -63,7 +64,7 @@ P_UX, P_UZ, P_L0, P_LR, P_IW2 = 31, 32, 33, 34, 35  # derived: cone-wall unit ve
 NP = 36
 CUT = 1e-3  # gaps above this are reported as CUT (no contact is near)
 
-NF = 5  # contact features: tip/shaft x right/left wall, tip/bottom
+NF = 3  # contact features: right wall, left wall (probe capsule), bottom (tip)
 NS = 12  # state size
 # history channels
 H_STATE = 0  # 0..11 the state
@@ -110,15 +111,28 @@ _E1, _E3, _E4, _E5, _E6, _E7 = (
 
 
 @njit(cache=True)
-def _polyline(p, part, px, pz, sx, sz):
-    """Right wall polyline (x >= 0 side, drogue frame) against one part of the probe.
+def _wall_point(ux, uz, L, ax, az, qx, qz, best):
+    """Signed distance of q to the interior of the wall a + s u, 0 < s < L, along
+    its left-hand normal (-u_z, u_x), which points into the cavity; returns
+    (d, ok) with ok when the interior is closer than ``best``."""
+    dx, dz = qx - ax, qz - az
+    s = dx * ux + dz * uz
+    if s <= 0.0 or s >= L:
+        return 0.0, False
+    d = -dx * uz + dz * ux
+    return d, d >= 0.0 and d < best
 
-    ``part`` 0: the tip -- the tip-sphere centre P against the wall segments
-    (rim -> throat: the cone wall; throat -> bottom corner: the receptacle
-    wall) and against the vertices (rim, throat and bottom corners) that lie
-    in front of the tip centre's cross-section; 1: the shaft -- the vertices
-    whose projection falls on the shaft axis S -> P strictly behind P. The two
-    parts partition the capsule's surface, so no contact is counted twice.
+
+@njit(cache=True)
+def _polyline(p, px, pz, sx, sz):
+    """Right wall polyline (x >= 0 side, drogue frame) against the probe capsule.
+
+    The polyline runs rim corner -> cone wall -> throat corner -> receptacle
+    wall -> bottom corner; the capsule is the axis S -> P (shaft end to tip
+    centre) dilated by r_t. Their distance is the smallest of: either axis end
+    against either wall's interior (signed, toward the cavity) and every
+    corner against the axis segment -- the exact distance of a segment to a
+    polyline it does not cross. One contact per polyline: the deepest point.
 
     Returns (gap, nx, nz, cx, cz): gap = distance - r_t (reported as CUT when
     larger), n the unit normal on the probe (from the drogue toward the
@@ -127,23 +141,19 @@ def _polyline(p, part, px, pz, sx, sz):
     rm, zm, rr, zb, ze, rt = p[P_RM], p[P_ZM], p[P_RR], p[P_ZB], p[P_ZE], p[P_RT]
     best = rt + CUT
     bnx, bnz, bcx, bcz = 0.0, -1.0, 0.0, 0.0
+    ux, uz, L0 = p[P_UX], p[P_UZ], p[P_L0]
+    for e in range(2):
+        qx, qz = (px, pz) if e == 0 else (sx, sz)
+        # cone wall from the rim corner inward; normal (-u_z, u_x) = (-x, -z)
+        d, ok = _wall_point(ux, uz, L0, rm, zm, qx, qz, best)
+        if ok:
+            best, bnx, bnz = d, -uz, ux
+            bcx, bcz = qx + d * uz, qz - d * ux
+        # receptacle wall x = r_r from the throat to the bottom corner; normal -x
+        d, ok = _wall_point(0.0, 1.0, ze - zb, rr, zb, qx, qz, best)
+        if ok:
+            best, bnx, bnz, bcx, bcz = d, -1.0, 0.0, rr, qz
     wx, wz = px - sx, pz - sz
-    if part == 0:
-        # cone wall: from the rim corner inward; its left-hand normal
-        # (-u_z, u_x) points into the cavity (-x, -z)
-        ux, uz = p[P_UX], p[P_UZ]
-        dx, dz = px - rm, pz - zm
-        s = dx * ux + dz * uz
-        if s > 0.0 and s < p[P_L0]:
-            d = -dx * uz + dz * ux
-            if d >= 0.0 and d < best:
-                best, bnx, bnz = d, -uz, ux
-                bcx, bcz = px + d * uz, pz - d * ux
-        # receptacle wall x = r_r, z_b < z < z_e, normal -x
-        if pz > zb and pz < ze:
-            d = rr - px
-            if d >= 0.0 and d < best:
-                best, bnx, bnz, bcx, bcz = d, -1.0, 0.0, rr, pz
     for k in range(3):
         if k == 0:
             vx, vz = rm, zm
@@ -151,15 +161,12 @@ def _polyline(p, part, px, pz, sx, sz):
             vx, vz = rr, zb
         else:
             vx, vz = rr, ze
-        if part == 0:
-            if (vx - px) * wx + (vz - pz) * wz < 0.0:  # behind the tip's cross-section
-                continue
-            qx, qz = px - vx, pz - vz
-        else:
-            s = ((vx - sx) * wx + (vz - sz) * wz) * p[P_IW2]
-            if s <= 0.0 or s >= 1.0:
-                continue
-            qx, qz = sx + s * wx - vx, sz + s * wz - vz
+        s = ((vx - sx) * wx + (vz - sz) * wz) * p[P_IW2]
+        if s < 0.0:
+            s = 0.0
+        elif s > 1.0:
+            s = 1.0
+        qx, qz = sx + s * wx - vx, sz + s * wz - vz
         if abs(qx) >= best or abs(qz) >= best:
             continue
         d = math.sqrt(qx * qx + qz * qz)
@@ -172,12 +179,12 @@ def _polyline(p, part, px, pz, sx, sz):
 def _feature(p, j, px, pz, sx, sz):
     """Gap, normal (on the probe) and surface point of feature j, drogue frame.
 
-    j = 0 tip / right wall, 1 shaft / right corners, 2 tip / left wall,
-    3 shaft / left corners (mirror images), 4 tip / receptacle bottom."""
-    if j < 2:
-        return _polyline(p, j, px, pz, sx, sz)
-    if j < 4:
-        g, nx, nz, cx, cz = _polyline(p, j - 2, -px, pz, -sx, sz)
+    j = 0 right wall polyline / probe, 1 left (mirror image), 2 receptacle
+    bottom / tip sphere."""
+    if j == 0:
+        return _polyline(p, px, pz, sx, sz)
+    if j == 1:
+        g, nx, nz, cx, cz = _polyline(p, -px, pz, -sx, sz)
         return g, -nx, nz, -cx, cz
     # bottom: tip sphere only, plane z = z_e, normal -z, |x| < r_r
     rr, ze, rt = p[P_RR], p[P_ZE], p[P_RT]
