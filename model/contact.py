@@ -47,6 +47,7 @@ import numpy as np
 from . import _contact_kernel as K
 from .chi import Stiffness, stiffness
 from .damping import KCPreset, LossFactor, damping
+from .design import JointDesign
 from .errors import ContactParameterError
 from .mass import MassProperties
 from .simulate import B_LC, Conditions, TransientResult, simulate
@@ -622,22 +623,25 @@ def _take(res: CaptureResult, i: int) -> CaptureResult:
 
 
 def _joint_kc(joint, m6_docked, loss_factor, damping_coefficients):
-    """(k6, c6, extrapolated) rows (1 or N) for the joint input."""
+    """(k6, c6) rows (1 or N) for the joint input: k from the preset, the
+    Stiffness, Table 3 or the chi-estimator (Eq. 13-16); c printed (preset)
+    or Eq. 8 ``c_j = eta sqrt(k_j m_j)`` with the docked modal masses."""
     if isinstance(joint, KCPreset):
         k6, c6 = joint.k6()[None, :], joint.c6()[None, :]
     else:
         if isinstance(joint, Stiffness):
             k6 = np.asarray(joint.as_array(), float)
-        elif isinstance(joint, str) and joint in TABLE3_JOINTS:
+        elif isinstance(joint, str):
+            if joint not in TABLE3_JOINTS:
+                raise ContactParameterError("joint", joint, f"one of {tuple(TABLE3_JOINTS)}")
             k6 = TABLE3_JOINTS[joint][None, :]
+        elif isinstance(joint, (JointDesign, list, tuple, np.ndarray)):
+            k6 = stiffness(joint).as_array()  # design errors propagate
         else:
-            try:
-                k6 = stiffness(joint).as_array()
-            except Exception as exc:  # a design input that is not one
-                raise TypeError(
-                    "joint must be a Stiffness, KCPreset, JointDesign / design array, or one of "
-                    f"{tuple(TABLE3_JOINTS)}; got {type(joint).__name__}"
-                ) from exc
+            raise TypeError(
+                "joint must be a Stiffness, KCPreset, JointDesign / design array, or one of "
+                f"{tuple(TABLE3_JOINTS)}; got {type(joint).__name__}"
+            )
         k6 = np.atleast_2d(k6)
         c6 = damping(k6, m6_docked, loss_factor)
     if damping_coefficients is not None:

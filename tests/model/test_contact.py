@@ -278,6 +278,10 @@ def test_api_squeeze_len_index_pandas_and_errors():
     assert len(sq) == 1 and sq.captured.shape == (1,)
     with pytest.raises(TypeError):
         capture("rigid", None, Approach(0.01, 0.0), not_an_option=1)
+    with pytest.raises(TypeError):
+        capture(42, None, Approach(0.01, 0.0))
+    with pytest.raises(model.DesignRangeError):  # a design outside Table 1 is refused
+        capture([0.08, 0.04, 0.03, 0.0015, 73.0, 0.0], None, Approach(0.01, 0.0))
     with pytest.raises(ContactParameterError, match="restitution"):
         BENCH.replace(restitution=1.5)
     with pytest.raises(ValueError, match="axial_velocity"):
