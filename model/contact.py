@@ -25,12 +25,25 @@ Chaser
     receptacle bottom, axes aligned); so ``MassProperties.bench_mockup()``
     (CM 85 mm behind CJ when docked, erratum 7) is read unchanged. The probe
     tip centre is ``z_e - r_tip`` ahead of the reference point on the chaser
-    axis (``z_e`` the receptacle bottom in the drogue frame).
+    axis (``z_e`` the receptacle bottom in the drogue frame), or
+    ``Interface.probe_offset`` when given.
 Drogue
     The joint's mobile part B with the drogue: mass and I_y from
     :class:`Interface`, its CM at CJ (ASSUMPTION: B is symmetric about the
     plane between the two rubber rings and the drogue is short), carried by
     the joint's k and c in x, z, theta.
+
+Contact law (per contact, normal n, penetration delta): Hunt-Crossley
+``F_n = k_c delta^n (1 + 3 (1 - e) / 2 * delta_dot / v_in)``, never pulling,
+``v_in`` the penetration rate at the located onset; regularised Coulomb
+friction ``F_t = -mu F_n tanh(v_t / v_eps)``; both on the chaser and, with
+the opposite sign, on the drogue at the drogue's surface point.
+
+Latch: perfectly plastic at the relative pose reached (no pull-in);
+linear momentum and the angular momentum about CJ are conserved, the
+combined body's mass properties about CJ and its velocity at CJ become the
+:class:`~model.Conditions` of the post-latch solution (the thrust stays on,
+applied at the chaser's CM).
 
 Joint damping is one set of dampers for the contact and the post-latch
 phases: Eq. 8 ``c_j = eta sqrt(k_j m_j)`` with the modal masses of Eq. 2 of
