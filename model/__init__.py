@@ -5,11 +5,27 @@ Plain floats and arrays in SI inside (H in Shore A, eps_r a fraction); this
 package imports nothing from ``optimise``, ``uq`` or ``reports``.
 """
 
+from .capture_envelope import CaptureMap, Tolerance, capture_map, misalignment_tolerance
 from .chi import DOFS, K0, K_3D, Stiffness, modifiers, stiffness, youngs_modulus
 from .conditions import DOF_SETS, FIDELITIES, Conditions
+from .contact import (
+    OUTCOMES,
+    TABLE3_JOINTS,
+    Approach,
+    CaptureResult,
+    ContactHistory,
+    Interface,
+    capture,
+)
 from .damping import PRESETS, KCPreset, LossFactor, damping
 from .design import BOUNDS, PARAMETERS, JointDesign
-from .errors import DesignRangeError, DesignValueError, MassPropertiesError, ModelError
+from .errors import (
+    ContactParameterError,
+    DesignRangeError,
+    DesignValueError,
+    MassPropertiesError,
+    ModelError,
+)
 from .mass import MassProperties, box_inertia
 from .results import B_LC, LOADS, TimeHistory, TransientResult
 from .simulate import simulate, simulate_chunks, time_response
@@ -26,7 +42,19 @@ __all__ = [
     "K_3D",
     "LOADS",
     "PARAMETERS",
+    "OUTCOMES",
     "PRESETS",
+    "TABLE3_JOINTS",
+    "Approach",
+    "CaptureMap",
+    "Tolerance",
+    "capture_map",
+    "misalignment_tolerance",
+    "CaptureResult",
+    "ContactHistory",
+    "ContactParameterError",
+    "Interface",
+    "capture",
     "Conditions",
     "DesignRangeError",
     "DesignValueError",
