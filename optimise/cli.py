@@ -59,14 +59,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     r.add_argument(
         "--backend",
-        choices=["loky", "sequential", "dask", "ray"],
+        choices=["loky", "sequential", "dask"],
         help="override uncertainty.backend.name",
     )
     for name in ("sensitivity", "robustness"):
         q = sub.add_parser(name, help=f"{name} step alone")
         q.add_argument("study")
         q.add_argument("--out", help="output folder (default results/<study name>/)")
-        q.add_argument("--backend", choices=["loky", "sequential", "dask", "ray"])
+        q.add_argument("--backend", choices=["loky", "sequential", "dask"])
         q.add_argument("--design", default="nominal", help="as for evaluate")
     c = sub.add_parser("calibrate", help="calibrate the model on a test campaign")
     c.add_argument("campaign", help="campaign folder (campaign.yaml and run files)")

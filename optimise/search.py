@@ -19,6 +19,7 @@
 
 from __future__ import annotations
 
+import datetime
 import json
 import math
 import time
@@ -253,6 +254,29 @@ _LIVE = (
 )
 
 
+#: A RUNNING trial that no worker claimed (heartbeat and ``claimed`` mark) this long after its
+#: creation belongs to a worker that died inside ``ask`` (TPE samples after creating it).
+UNCLAIMED_AGE = 30.0
+
+
+def _fail_unclaimed(ost, retry) -> None:
+    """Fail (and retry) trials left RUNNING without a claim by a worker that died in ``ask``.
+
+    Optuna's heartbeat covers a trial only from its first heartbeat on; a worker killed
+    between the trial's creation and that heartbeat leaves a trial no heartbeat check sees.
+    """
+    now = datetime.datetime.now()
+    for t in ost.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        if "claimed" in t.user_attrs or t.datetime_start is None:
+            continue
+        if (now - t.datetime_start).total_seconds() > UNCLAIMED_AGE:
+            try:
+                if ost._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL):
+                    retry(ost, ost._storage.get_trial(t._trial_id))
+            except optuna.exceptions.UpdateFinishedTrialError:
+                pass  # another worker got there first
+
+
 def _claim(ost, trials, n_trials):
     """Keep the asked trials that fit in the budget (by trial number among the live ones);
     the others, asked concurrently by another worker, are pruned as surplus unevaluated."""
@@ -303,6 +327,7 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
                 optuna.storages.fail_stale_trials(ost)
+                _fail_unclaimed(ost, storage.get_heartbeat_stale_trial_callback())
         live = ost.get_trials(deepcopy=False, states=_LIVE)
         n_done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in live)
         if n_done >= n_trials:
@@ -316,6 +341,7 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
             trials.append(ost.ask())
             if shared:  # at once: a worker killed from here on leaves a stale, retried trial
                 storage.record_heartbeat(trials[-1]._trial_id)
+                trials[-1].set_user_attr("claimed", True)
         if shared:
             trials = _claim(ost, trials, n_trials)
             if not trials:

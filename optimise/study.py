@@ -365,7 +365,7 @@ class RobustCfg(_Strict):
 
 
 class BackendCfg(_Strict):
-    name: Literal["loky", "sequential", "dask", "ray"] = "loky"
+    name: Literal["loky", "sequential", "dask"] = "loky"
     workers: int = Field(2, ge=1)
     chunk: int = Field(1 << 15, ge=256)
     scheduler: str | None = None  # dask scheduler address; None starts a LocalCluster

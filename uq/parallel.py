@@ -20,7 +20,12 @@ __all__ = ["map_chunks", "backend"]
 
 @contextmanager
 def backend(name: str, workers: int, scheduler: str | None = None):
-    """Context in which joblib runs on ``name`` (loky, sequential, dask, ray)."""
+    """Context in which joblib runs on ``name`` (loky, sequential, dask).
+
+    Ray is not offered: it is not tested here (no ``ray start --head`` in CI).
+    """
+    if name not in ("loky", "sequential", "dask"):
+        raise ValueError(f"backend {name!r}; allowed: loky, sequential, dask")
     if name == "dask":
         try:
             from dask.distributed import Client, LocalCluster
@@ -41,17 +46,6 @@ def backend(name: str, workers: int, scheduler: str | None = None):
             client.close()
             if cluster is not None:
                 cluster.close()
-    elif name == "ray":
-        try:
-            import ray
-            from ray.util.joblib import register_ray
-        except ImportError as e:
-            raise RuntimeError("backend 'ray' needs: pip install 'ray[default]'") from e
-        register_ray()
-        if not ray.is_initialized():
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        with parallel_backend("ray"):
-            yield workers
     elif name == "sequential":
         yield 1
     else:

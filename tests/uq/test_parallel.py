@@ -1,7 +1,5 @@
 """uq.parallel: chunked evaluation gives identical results on every backend."""
 
-import importlib.util
-
 import numpy as np
 import pytest
 
@@ -52,9 +50,7 @@ def test_backends_give_identical_results():
                 assert np.array_equal(r.indices[out][key], ref.indices[out][key]), (name, out, key)
 
 
-def test_unknown_backend_engine_message():
-    if importlib.util.find_spec("ray") is not None:
-        pytest.skip("ray is installed here")
-    with pytest.raises(RuntimeError, match="pip install"):
+def test_unknown_backend_is_refused_by_name():
+    with pytest.raises(ValueError, match="backend 'ray'; allowed: loky, sequential, dask"):
         with backend("ray", 1):
             pass
