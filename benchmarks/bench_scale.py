@@ -102,22 +102,18 @@ def storage_overhead():
             )
 
 
-def dask_overhead():
+def dask_overhead(address):
     U = np.random.default_rng(0).random((64 * 100, 1))
     for name in ("sequential", "dask"):
-        map_chunks(_identity, [U[:200]], chunk=100, backend_name=name, workers=2)  # warm
+        kw = dict(chunk=100, backend_name=name, workers=2, scheduler=address)
+        map_chunks(_identity, [U[:200]], **kw)  # warm
         t0 = time.perf_counter()
-        map_chunks(_identity, [U], chunk=100, backend_name=name, workers=2)
+        map_chunks(_identity, [U], **kw)
         dt = time.perf_counter() - t0
-        print(
-            f"trivial chunks on {name:10s}: {dt / 64 * 1e3:.2f} ms per chunk "
-            "(includes the LocalCluster start for dask)"
-            if name == "dask"
-            else f"trivial chunks on {name:10s}: {dt / 64 * 1e3:.3f} ms per chunk"
-        )
+        print(f"trivial chunks on {name:10s}: {dt / 64 * 1e3:.3f} ms per chunk")
 
 
-def chunk_sizes():
+def chunk_sizes(address):
     study = load_study(ROOT / "studies" / "sroc.yaml")
     problem, inputs = Problem(study), study.uncertain_inputs()
     x = study.baseline().to_array()
@@ -135,11 +131,12 @@ def chunk_sizes():
                 chunk=chunk,
                 backend_name=name,
                 workers=2,
+                scheduler=address,
             )
             rates[name] = n / (time.perf_counter() - t0)
         print(
             f"SROC outputs, chunk {chunk:6d}: sequential {rates['sequential']:.3g}/s, "
-            f"dask x2 {rates['dask']:.3g}/s (incl. cluster start)"
+            f"dask x2 {rates['dask']:.3g}/s"
         )
 
 

@@ -230,7 +230,7 @@ def make_storage(url: str):
     for attempt in range(6):
         try:
             with warnings.catch_warnings():  # heartbeats are "experimental" in Optuna 5
-                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                warnings.simplefilter("ignore")
                 return optuna.storages.RDBStorage(
                     url,
                     heartbeat_interval=1,
@@ -338,7 +338,9 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
             continue
         trials = []
         for _ in range(nb):
-            trials.append(ost.ask())
+            with warnings.catch_warnings():  # heartbeats with ask-and-tell are deliberate
+                warnings.filterwarnings("ignore", message="Heartbeat of storage")
+                trials.append(ost.ask())
             if shared:  # at once: a worker killed from here on leaves a stale, retried trial
                 storage.record_heartbeat(trials[-1]._trial_id)
                 trials[-1].set_user_attr("claimed", True)
