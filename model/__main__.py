@@ -7,12 +7,22 @@ loads for both printed (k, c) sets under the Eq. 18 conditions.
 
 from __future__ import annotations
 
+import argparse
 import sys
 
-from . import PRESETS, JointDesign, MassProperties, simulate, stiffness
+from . import PRESETS, JointDesign, MassProperties, __version__, simulate, stiffness
 
 
 def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m model",
+        description="Print the chi-estimator's stiffness (Eq. 13-16) at the Table 1 nominal and "
+        "Table 2 prototype designs beside Eq. 12 / Eq. 19, and the exact transient after latch "
+        "for the printed (k, c) sets under the Eq. 18 conditions.",
+        epilog="exit status: 0 success",
+    )
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    ap.parse_args(argv)
     rows = [
         ("nominal (Table 1)", JointDesign.nominal(), PRESETS["nominal"]),
         ("prototype (Table 2)", JointDesign.prototype(), PRESETS["prototype"]),

@@ -1,17 +1,7 @@
-"""Command line: ``python -m optimise SUBCOMMAND``.
+"""Command line of the workbench: ``python -m optimise SUBCOMMAND`` (or ``cjw``).
 
-Subcommands
------------
-run STUDY        optimise a study, run its UQ steps, write summary.json and reports
-sensitivity STUDY  Sobol indices only (design space; inputs at the baseline)
-robustness STUDY   Monte-Carlo robustness of the baseline only
-calibrate DIR    compare the model with a measured campaign, find and add missing effects
-bench DIR        write a campaign from the virtual test bench (for trying calibrate)
-validate STUDY   check a study file and print its resolved values
-evaluate STUDY   objective, constraints and loads of one design
-
-Exit status: 0 success, 2 bad input (the message names file, key, value and
-what is allowed), 130 interrupted (rerun the same command to resume).
+Subcommands: run, sensitivity, robustness, calibrate, bench, validate, evaluate;
+``--help`` on each says what it does, its arguments and their defaults.
 """
 
 from __future__ import annotations
@@ -39,16 +29,52 @@ from .units import QuantityError, to_si
 __all__ = ["main"]
 
 
+EPILOG = """exit status:
+  0    success
+  2    bad input: the message names the file, the key or row, the value and what is allowed
+  130  interrupted: finished trials are kept; rerun the same command to resume
+
+example:
+  python -m optimise run studies/sroc.yaml
+  python -m optimise evaluate studies/lab.yaml --design d_e=85mm,t=2mm
+"""
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    """Keep the epilog's layout and show every default."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """Every (sub)command shows its defaults and the exit codes."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", _Formatter)
+        kwargs.setdefault("epilog", EPILOG)
+        super().__init__(*args, **kwargs)
+
+
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m optimise", description=__doc__.splitlines()[0])
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run", help="optimise a study")
-    r.add_argument("study")
+    ap = _Parser(
+        prog="python -m optimise",
+        description="Design optimisation and uncertainty quantification of the compliant "
+        "docking joint (chi-estimator Eq. 13-16, exact transient, Optuna search, Sobol and "
+        "Monte-Carlo UQ, calibration on test data).",
+    )
+    ap.add_argument("--version", action="version", version=f"%(prog)s {model.__version__}")
+    sub = ap.add_subparsers(dest="cmd", required=True, parser_class=_Parser, metavar="COMMAND")
+    r = sub.add_parser(
+        "run",
+        help="optimise a study, run its UQ steps, write summary.json and the reports",
+        description="Optimise the joint design of a study (Optuna, SLSQP polish, optimality "
+        "check), then its Sobol sensitivity, Monte-Carlo robustness and robust optimum, and "
+        "write summary.json, trials.csv and the HTML reports. Resumable.",
+    )
+    r.add_argument("study", help="study file (YAML), e.g. studies/sroc.yaml")
     r.add_argument("--out", help="output folder (default results/<study name>/)")
     r.add_argument("--trials", type=int, help="override search.trials")
     r.add_argument("--check-samples", type=int, help="override search.check_samples")
     r.add_argument("--fresh", action="store_true", help="discard a previous run in --out")
-    r.add_argument("--quiet", action="store_true")
+    r.add_argument("--quiet", action="store_true", help="print nothing but errors")
     r.add_argument("--no-uq", action="store_true", help="skip the study's uncertainty steps")
     r.add_argument("--no-reports", action="store_true", help="skip the HTML reports")
     r.add_argument(
@@ -63,11 +89,24 @@ def _parser() -> argparse.ArgumentParser:
         help="override uncertainty.backend.name",
     )
     for name in ("sensitivity", "robustness"):
-        q = sub.add_parser(name, help=f"{name} step alone")
-        q.add_argument("study")
+        q = sub.add_parser(
+            name,
+            help=f"the {name} step of a study alone",
+            description=f"Run the study's {name} step for one design and write {name}.json "
+            f"and {name}.csv.",
+        )
+        q.add_argument("study", help="study file (YAML) with an uncertainty section")
         q.add_argument("--out", help="output folder (default results/<study name>/)")
-        q.add_argument("--backend", choices=["loky", "sequential", "dask"])
-        q.add_argument("--design", default="nominal", help="as for evaluate")
+        q.add_argument(
+            "--backend",
+            choices=["loky", "sequential", "dask"],
+            help="override uncertainty.backend.name",
+        )
+        q.add_argument(
+            "--design",
+            default="nominal",
+            help="nominal, prototype, or comma list d_e=80mm,d_i=40mm,...",
+        )
     c = sub.add_parser("calibrate", help="calibrate the model on a test campaign")
     c.add_argument("campaign", help="campaign folder (campaign.yaml and run files)")
     c.add_argument("--out", help="output folder (default results/<campaign name>/)")
@@ -78,10 +117,19 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--runs", type=int, default=6)
     b.add_argument("--masses", default="", help="comma list of chaser masses [kg] per run")
     b.add_argument("--noise", type=float, default=0.004, help="load-cell noise per channel [N]")
-    v = sub.add_parser("validate", help="check a study file")
-    v.add_argument("study")
-    e = sub.add_parser("evaluate", help="evaluate one design of a study")
-    e.add_argument("study")
+    v = sub.add_parser(
+        "validate",
+        help="check a study file and print it resolved in SI",
+        description="Check a study file; print it resolved in SI (JSON) or the error.",
+    )
+    v.add_argument("study", help="study file (YAML)")
+    e = sub.add_parser(
+        "evaluate",
+        help="objective, constraints and loads of one design",
+        description="Evaluate one design of a study: objective, every constraint, "
+        "frequencies, loads, deflections (JSON).",
+    )
+    e.add_argument("study", help="study file (YAML)")
     e.add_argument(
         "--design",
         default="nominal",

@@ -19,15 +19,11 @@ QUANTILES = (0.5, 0.95, 0.99)
 
 
 def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion k / n (two-sided)."""
+    """Wilson score interval of a binomial proportion k / n (two-sided, scipy)."""
     if n == 0:
         return (0.0, 1.0)
-    z = stats.norm.ppf(0.5 + confidence / 2)
-    p = k / n
-    den = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence, method="wilson")
+    return (float(ci.low), float(ci.high))
 
 
 def _stats(y: np.ndarray) -> dict:
@@ -141,12 +137,14 @@ def analyze(
         pd_ = {}
         for k in pair_names:
             diff = np.asarray(Y[d][k], float) - np.asarray(Y[ref][k], float)
-            n = len(diff)
-            se = np.std(diff, ddof=1) / np.sqrt(n)
-            t = stats.t.ppf(0.5 + confidence / 2, n - 1)
+            if np.ptp(diff) == 0.0:  # identical outputs: a zero-width interval
+                ci = (float(diff[0]), float(diff[0]))
+            else:
+                c = stats.ttest_1samp(diff, 0.0).confidence_interval(confidence)
+                ci = (float(c.low), float(c.high))
             pd_[k] = {
                 "mean": float(diff.mean()),
-                "interval": (float(diff.mean() - t * se), float(diff.mean() + t * se)),
+                "interval": ci,
                 "p05": float(np.quantile(diff, 0.05)),
                 "p95": float(np.quantile(diff, 0.95)),
                 "fraction_better": float(np.mean(diff < 0)),
