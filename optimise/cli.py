@@ -9,9 +9,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
+import traceback
 from pathlib import Path
 
 import optuna
+import sqlalchemy
 
 import model
 from model import ModelError
@@ -159,89 +162,121 @@ def _design_arg(study, text: str):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one subcommand behind the error boundary: exit 0, 2 (bad input), 1 (a bug), 130."""
     args = _parser().parse_args(argv)
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # the CLI prints its own progress
     try:
-        if args.cmd == "calibrate":
-            run_calibration(args.campaign, args.out, _print)
-            return 0
-        if args.cmd == "bench":
-            effects = [e for e in args.effects.split(",") if e]
-            bad = [e for e in effects if e not in LIBRARY + OUTSIDE]
-            if bad:
-                raise InputFileError("--effects", bad[0], ..., f"one of {LIBRARY + OUTSIDE}")
-            masses = [float(m) for m in args.masses.split(",") if m] or None
-            generate(
-                args.folder,
-                effects,
-                n_runs=args.runs,
-                masses=masses,
-                noise=args.noise,
-                seed=args.seed,
-            )
-            print(
-                f"campaign written to {args.folder} (effects on, undeclared: "
-                f"{', '.join(effects) or 'none'})"
-            )
-            return 0
-        if args.cmd == "validate":
-            s = load_study(args.study)
-            print(json.dumps(s.model_dump(mode="json", by_alias=True), indent=2))
-            print(f"{args.study}: valid", file=sys.stderr)
-            return 0
-        if args.cmd == "evaluate":
-            s = load_study(args.study)
-            print(json.dumps(Problem(s).describe(_design_arg(s, args.design)), indent=2))
-            return 0
-        if args.cmd == "run":
-            s = load_study(args.study)
-            for name in ("trials", "check_samples"):
-                v = getattr(args, name)
-                if v is not None and v < (1 if name == "trials" else 0):
-                    raise InputFileError(
-                        "command line",
-                        f"--{name.replace('_', '-')}",
-                        v,
-                        "must be >= 1" if name == "trials" else "must be >= 0",
-                    )
-            run_study(
-                s,
-                args.out,
-                trials=args.trials,
-                check_samples=args.check_samples,
-                fresh=args.fresh,
-                progress=None if args.quiet else _print,
-                uq=not args.no_uq,
-                backend=args.backend,
-                reports=not args.no_reports,
-                storage=args.storage,
-            )
-            return 0
-        if args.cmd in ("sensitivity", "robustness"):
-            s = load_study(args.study)
-            if s.uncertainty is None:
-                raise InputFileError(
-                    s.source, "uncertainty", ..., "this step needs an 'uncertainty' section"
-                )
-            out = Path(args.out) if args.out else Path("results") / s.name
-            label = args.design.split(",")[0].split("=")[0]
-            step = steps.sensitivity if args.cmd == "sensitivity" else steps.robustness
-            step(Problem(s), {label: _design_arg(s, args.design)}, out, args.backend, _print)
-            print(f"{args.cmd}: {out / (args.cmd + '.json')}")
-            return 0
-    except InputFileError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except (ModelError, UQError) as e:  # value errors of the inputs, found by the layers below
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return _dispatch(args)
+    except (InputFileError, ModelError, UQError) as e:  # bad input, found by any layer
+        return _fail(f"error: {e}")
+    except UnicodeDecodeError as e:
+        return _fail(f"error: {getattr(e, 'filename', '') or 'input'}: not UTF-8 text ({e.reason})")
+    except json.JSONDecodeError as e:
+        return _fail(f"error: not valid JSON: {e.msg} (line {e.lineno}, column {e.colno})")
+    except OSError as e:  # unreadable, unwritable, missing, a folder where a file should be
+        where = e.filename or getattr(args, "out", None) or "file"
+        return _fail(f"error: {where}: {e.strerror or e}")
+    except sqlalchemy.exc.SQLAlchemyError as e:
+        first = str(e).splitlines()[0]
+        return _fail(f"error: --storage / search.storage: cannot use the storage: {first}")
     except KeyboardInterrupt:
+        if args.cmd in ("run",):
+            msg = "interrupted: finished trials are saved; rerun the same command to resume"
+        else:
+            msg = f"interrupted: {args.cmd} stopped; nothing of this run was written"
+        print(msg, file=sys.stderr)
+        return 130
+    except Exception:  # a bug: say where the traceback is, never fail silently
+        folder = Path(getattr(args, "out", None) or ".")
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            log = folder / f"cjw-crash-{time.strftime('%Y%m%d-%H%M%S')}.txt"
+            log.write_text(traceback.format_exc())
+        except OSError:
+            log = None
         print(
-            "interrupted: finished trials are saved; rerun the same command to resume",
+            "internal error (a bug, please report it): "
+            + (f"traceback saved to {log}" if log else traceback.format_exc()),
             file=sys.stderr,
         )
-        return 130
-    return 1  # pragma: no cover
+        return 1
+
+
+def _fail(message: str) -> int:
+    print(message, file=sys.stderr)
+    return 2
+
+
+def _dispatch(args) -> int:
+    """One subcommand; errors propagate to :func:`main`'s boundary."""
+    if args.cmd == "calibrate":
+        run_calibration(args.campaign, args.out, _print)
+        return 0
+    if args.cmd == "bench":
+        effects = [e for e in args.effects.split(",") if e]
+        bad = [e for e in effects if e not in LIBRARY + OUTSIDE]
+        if bad:
+            raise InputFileError("--effects", bad[0], ..., f"one of {LIBRARY + OUTSIDE}")
+        masses = [float(m) for m in args.masses.split(",") if m] or None
+        generate(
+            args.folder,
+            effects,
+            n_runs=args.runs,
+            masses=masses,
+            noise=args.noise,
+            seed=args.seed,
+        )
+        print(
+            f"campaign written to {args.folder} (effects on, undeclared: "
+            f"{', '.join(effects) or 'none'})"
+        )
+        return 0
+    if args.cmd == "validate":
+        s = load_study(args.study)
+        print(json.dumps(s.model_dump(mode="json", by_alias=True), indent=2))
+        print(f"{args.study}: valid", file=sys.stderr)
+        return 0
+    if args.cmd == "evaluate":
+        s = load_study(args.study)
+        print(json.dumps(Problem(s).describe(_design_arg(s, args.design)), indent=2))
+        return 0
+    if args.cmd == "run":
+        s = load_study(args.study)
+        for name in ("trials", "check_samples"):
+            v = getattr(args, name)
+            if v is not None and v < (1 if name == "trials" else 0):
+                raise InputFileError(
+                    "command line",
+                    f"--{name.replace('_', '-')}",
+                    v,
+                    "must be >= 1" if name == "trials" else "must be >= 0",
+                )
+        run_study(
+            s,
+            args.out,
+            trials=args.trials,
+            check_samples=args.check_samples,
+            fresh=args.fresh,
+            progress=None if args.quiet else _print,
+            uq=not args.no_uq,
+            backend=args.backend,
+            reports=not args.no_reports,
+            storage=args.storage,
+        )
+        return 0
+    if args.cmd in ("sensitivity", "robustness"):
+        s = load_study(args.study)
+        if s.uncertainty is None:
+            raise InputFileError(
+                s.source, "uncertainty", ..., "this step needs an 'uncertainty' section"
+            )
+        out = Path(args.out) if args.out else Path("results") / s.name
+        label = args.design.split(",")[0].split("=")[0]
+        step = steps.sensitivity if args.cmd == "sensitivity" else steps.robustness
+        step(Problem(s), {label: _design_arg(s, args.design)}, out, args.backend, _print)
+        print(f"{args.cmd}: {out / (args.cmd + '.json')}")
+        return 0
+    raise AssertionError(f"unhandled subcommand {args.cmd!r}")  # pragma: no cover
 
 
 def _print(line: str) -> None:

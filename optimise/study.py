@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-import yaml
 from pydantic import (
     BaseModel,
     BeforeValidator,
@@ -35,8 +34,9 @@ import uq
 from model.design import BOUNDS, PARAMETERS
 from uq.calibrate.apply import CalibratedModel
 
-from .errors import StudyError
+from .errors import InputFileError, StudyError
 from .units import QuantityError, to_si
+from .yamlload import load_yaml
 
 __all__ = [
     "Study",
@@ -634,13 +634,9 @@ def load_study(path: str | Path) -> Study:
     except OSError as e:
         raise StudyError(str(p), "", ..., f"cannot read: {e.strerror}") from None
     try:
-        data = yaml.safe_load(raw)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise StudyError(
-            str(p), where, ..., f"not valid YAML: {getattr(e, 'problem', e)}"
-        ) from None
+        data = load_yaml(raw, str(p))
+    except InputFileError as e:
+        raise StudyError(e.file, e.key, e.value, e.allowed) from None
     return parse_study(data, str(p), hashlib.sha256(raw).hexdigest())
 
 
