@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
-from ._modal import _eval, _modal_peak, envelope_time
+from ._modal import SCRATCH, _eval, _modal_peak, envelope_time
 
 __all__ = ["block_stats"]
 
@@ -253,8 +253,8 @@ def block_stats(
         rf = np.empty((3, deg), np.complex128)
         wgt = np.empty(deg)
         mu = np.empty(3)
-        zc = np.empty((2, deg), np.complex128)
-        zr = np.empty((2, deg))
+        zc = np.empty((SCRATCH, deg), np.complex128)
+        zr = np.empty((SCRATCH, deg))
         _block_modes(nb, Mb, kb, cb, qb, vb, lam, rq, rf, wgt, mu)
         for a in range(nb):
             j = cols[a]

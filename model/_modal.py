@@ -96,6 +96,62 @@ def _refine(lam, res, wgt, yss, a, b):
     return best, tb
 
 
+@njit(cache=True, inline="always")
+def _eval_012(lam, res, wgt, yss, t):
+    """(y(t), y'(t), y''(t)) sharing one exponential per mode."""
+    y = yss
+    d1 = 0.0
+    d2 = 0.0
+    for k in range(lam.shape[0]):
+        if wgt[k] == 0.0:
+            continue
+        z = res[k] * np.exp(lam[k] * t)
+        y += wgt[k] * z.real
+        z = z * lam[k]
+        d1 += wgt[k] * z.real
+        d2 += wgt[k] * (z * lam[k]).real
+    return y, d1, d2
+
+
+@njit(cache=True)
+def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
+    """:func:`_refine` given y and y' at both ends (known from the march).
+
+    y' changes sign on [a, b]; safeguarded Newton on y' from the secant point,
+    each step one exponential per mode for y, y' and y'' together; returns
+    (max |y| on [a, b], its time).
+    """
+    best, tb = abs(ya), a
+    if abs(yb) > best:
+        best, tb = abs(yb), b
+    if da * db > 0.0:
+        return best, tb
+    lo, hi = a, b
+    dlo = da
+    t = a + (b - a) * (da / (da - db)) if da != db else 0.5 * (a + b)
+    if not (lo < t < hi):
+        t = 0.5 * (lo + hi)
+    v = -1.0
+    for _ in range(100):
+        y, d, d2 = _eval_012(lam, res, wgt, yss, t)
+        v = abs(y)
+        if d == 0.0:
+            break
+        if (d > 0.0) == (dlo > 0.0):
+            lo, dlo = t, d
+        else:
+            hi = t
+        tn = t - d / d2 if d2 != 0.0 else 0.5 * (lo + hi)
+        if not (lo < tn < hi):
+            tn = 0.5 * (lo + hi)
+        if abs(tn - t) <= 1e-15 * max(1.0, abs(t)) or hi - lo <= 1e-15 * max(1.0, hi):
+            break
+        t = tn
+    if v > best:
+        best, tb = v, t
+    return best, tb
+
+
 @njit(cache=True)
 def _envelope(lam, res, wgt, t, order):
     s = 0.0
@@ -110,8 +166,10 @@ def _envelope(lam, res, wgt, t, order):
 
 
 @njit(cache=True)
-def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr):
-    """(peak, t_peak, first, t_first) of |y| on [0, horizon].
+def _modal_peak_grid(lam, res, wgt, yss, horizon, ppp, zc, zr):
+    """The former fixed-density march (kept as the comparison path of the tests).
+
+    (peak, t_peak, first, t_first) of |y| on [0, horizon].
 
     ``zc`` (2, K) complex and ``zr`` (2, K) float are scratch space, so that
     the kernel allocates nothing per signal.
@@ -168,6 +226,146 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr):
             break
         if first >= 0.0 and bound < best:  # no later value can exceed the best
             break
+    if first < 0.0:
+        first, tfirst = best, tbest
+    return best, tbest, first, tfirst
+
+
+LEVELS = 30  #: step ladder: steps of 2^j dt, j < LEVELS
+SCRATCH = 2 + LEVELS  #: rows of the complex and float scratch arrays of _modal_peak
+
+
+@njit(cache=True)
+def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr):
+    """(peak, t_peak, first, t_first) of |y| on [0, horizon].
+
+    Adaptive march on the grid t = i dt, dt = 1 / (ppp f_fastest), in steps
+    of 2^j dt (each one complex multiply per mode, by a ladder of step
+    factors built by squaring). From t = a, with M2 = sum w |R| |lam|^2
+    e^{Re(lam) a} >= |y''| on [a, inf) (every mode decays):
+
+    * a *prune* step of length h is taken when |y(a)| + |y'(a)| h + M2 h^2 / 2
+      < best (no value in it can beat the best found), once the first local
+      maximum is known;
+    * a *monotone* step of length h <= |y'(a)| / M2 (y' keeps its sign, so
+      |y| has no interior maximum);
+    * otherwise one step of dt, refined by safeguarded Newton when y' changes
+      sign the way of a maximum of |y| that could beat the best (curvature
+      bound), as in the fixed march.
+
+    So the cost follows the structure of the signal (a few steps per slow
+    half period, and per fast period only while the fast modes are alive),
+    not the ratio of the fastest frequency to the slowest decay. The march
+    stops when the modal envelope proves no later value exceeds the best, or
+    at the horizon. ``zc`` (SCRATCH, K) complex and ``zr`` (SCRATCH, K) float
+    are scratch space, so that the kernel allocates nothing per signal.
+    """
+    K = lam.shape[0]
+    fastest = 0.0
+    decays = True
+    for k in range(K):
+        if wgt[k] != 0.0 and res[k] != 0.0:
+            fastest = max(fastest, abs(lam[k]))
+            if lam[k].real > 0.0:
+                decays = False
+    y0 = _eval(lam, res, wgt, yss, 0.0, 0)
+    if fastest == 0.0:
+        return abs(y0), 0.0, abs(y0), 0.0
+    dt = 2.0 * math.pi / (fastest * ppp)
+    imax = max(1, int(math.ceil(horizon / dt)))
+    nlev = 1
+    while nlev < LEVELS and (1 << nlev) <= imax:
+        nlev += 1
+    z = zc[0]
+    zl = zc[1]  # lam_k
+    env = zr[0]
+    l2 = zr[1]  # |lam_k|^2
+    y = yss
+    d = 0.0
+    for k in range(K):
+        if wgt[k] == 0.0 or res[k] == 0.0:
+            z[k] = 0.0
+            env[k] = 0.0
+            l2[k] = 0.0
+            zl[k] = 0.0
+            for j in range(nlev):
+                zc[2 + j, k] = 1.0
+                zr[2 + j, k] = 1.0
+            continue
+        z[k] = res[k]
+        zl[k] = lam[k]
+        env[k] = wgt[k] * abs(res[k])
+        l2[k] = abs(lam[k]) ** 2
+        y += wgt[k] * res[k].real
+        d += wgt[k] * (res[k] * lam[k]).real
+        st = np.exp(lam[k] * dt)
+        es = math.exp(lam[k].real * dt)
+        zc[2, k] = st
+        zr[2, k] = es
+        for j in range(1, nlev):
+            st = st * st
+            es = es * es
+            zc[2 + j, k] = st
+            zr[2 + j, k] = es
+    best, tbest = abs(y0), 0.0
+    first, tfirst = -1.0, 0.0
+    if y0 != 0.0:
+        if y0 * d < 0.0:
+            first, tfirst = abs(y0), 0.0
+        elif d == 0.0 and y0 * _eval(lam, res, wgt, yss, 0.0, 2) < 0.0:
+            first, tfirst = abs(y0), 0.0
+    ayss = abs(yss)
+    i = 0
+    while True:
+        M2 = 0.0
+        bound = ayss
+        for k in range(K):
+            bound += env[k]
+            M2 += env[k] * l2[k]
+        if first >= 0.0 and bound < best:  # no later value can exceed the best
+            break
+        if i >= imax:
+            break
+        h = 0.0
+        if decays and M2 > 0.0:
+            ad = abs(d)
+            if first >= 0.0:
+                g = best - abs(y)
+                if g > 0.0:
+                    h = 2.0 * g / (ad + math.sqrt(ad * ad + 2.0 * M2 * g))
+            h = max(h, ad / M2)
+        n = int(min(0.9 * h / dt, 1e18))
+        j = 0
+        safe = n >= 1
+        if safe:
+            while j + 1 < nlev and (2 << j) <= n:
+                j += 1
+        while j > 0 and i + (1 << j) > imax:
+            j -= 1
+        a = i * dt
+        i += 1 << j
+        yn = yss
+        dn = 0.0
+        for k in range(K):
+            zk = z[k] * zc[2 + j, k]
+            z[k] = zk
+            env[k] *= zr[2 + j, k]
+            yn += wgt[k] * zk.real
+            dn += wgt[k] * (zk * zl[k]).real
+        t = i * dt
+        if not safe:
+            cand = (d > 0.0 and dn <= 0.0 and (y > 0.0 or yn > 0.0)) or (
+                d < 0.0 and dn >= 0.0 and (y < 0.0 or yn < 0.0)
+            )
+            if cand and (first < 0.0 or max(abs(y), abs(yn)) + 0.125 * M2 * dt * dt >= best):
+                v, tv = _refine_bracket(lam, res, wgt, yss, a, t, y, yn, d, dn)
+                if first < 0.0:
+                    first, tfirst = v, tv
+                if v > best:
+                    best, tbest = v, tv
+        if abs(yn) > best:
+            best, tbest = abs(yn), t
+        y, d = yn, dn
     if first < 0.0:
         first, tfirst = best, tbest
     return best, tbest, first, tfirst
@@ -231,8 +429,8 @@ def modal_stats(lam, res, wgt, yss, ps, horizon, ppp):
     out = np.empty((n, 5 + npp))
     K = lam.shape[1]
     for i in prange(n):
-        zc = np.empty((2, K), np.complex128)
-        zr = np.empty((2, K))
+        zc = np.empty((SCRATCH, K), np.complex128)
+        zr = np.empty((SCRATCH, K))
         pk, tpk, fst, tfst = _modal_peak(lam[i], res[i], wgt[i], yss[i], horizon, ppp, zc, zr)
         out[i, 0] = pk
         out[i, 1] = tpk
