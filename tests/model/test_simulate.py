@@ -25,6 +25,10 @@ NOMINAL = JointDesign.nominal()
 OFFSET_MASS = MassProperties(
     3.1, [[0.02, 0.001, 0.0], [0.001, 0.03, 0.002], [0.0, 0.002, 0.025]], [0.012, -0.008, -0.09]
 )
+# the SROC chaser (studies/sroc.yaml) with a 5 mm lateral CM offset: widely separated modes
+SROC_OFFSET = MassProperties(20.0, [0.278, 0.278, 0.170], [0.005, 0.0, -0.21])
+# symmetric about the joint axis, CM off it in x and y alike: repeated frequencies in 6 DoF
+SYMMETRIC_OFFSET = MassProperties(2.3, [0.02, 0.02, 0.01], [0.006, 0.006, -0.085])
 
 CASES = [
     # (fidelity, dofs, loss factor, mass, conditions)
@@ -56,6 +60,19 @@ CASES = [
             displacement=[1e-4, 0, -2e-4, 0, 0.01, 0],
             torque=[0.0, 0.002, 0.0],
         ),
+    ),
+    # lightly damped off-axis 3-DoF block (many slow periods before the envelope proves the peak)
+    ("rigid-body", "planar", 0.02, OFFSET_MASS, Conditions(force=[0.01, 0.0, 0.076])),
+    # widely separated frequencies (f_max / f_min ~ 20) in the off-axis 3-DoF block
+    ("rigid-body", "planar", 0.15, SROC_OFFSET, Conditions(force=[0.0, 0.0, 0.076])),
+    ("rigid-body", "planar", 0.02, SROC_OFFSET, None),
+    # repeated frequencies: x-theta and y-phi pairs coincide (6-DoF block)
+    (
+        "rigid-body",
+        "6dof",
+        0.15,
+        SYMMETRIC_OFFSET,
+        Conditions(velocity=[0.004, 0.004, 0.012, 0.1, 0.1, 0.0]),
     ),
 ]
 
