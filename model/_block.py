@@ -19,6 +19,8 @@ from ._modal import SCRATCH, _eval, _modal_peak, envelope_time
 
 __all__ = ["block_stats"]
 
+_CHUNKS = 256  #: parallel tasks of block_stats (each allocates its scratch once)
+
 
 @njit(cache=True, inline="always")
 def _pmul(a, na, b, nb, out):
@@ -32,12 +34,13 @@ def _pmul(a, na, b, nb, out):
 
 
 @njit(cache=True)
-def _det_poly(n, Dq, out):
-    """Coefficients of det D(s), D_ij(s) = Dq[i, j, 0] + Dq[i, j, 1] s + Dq[i, j, 2] s^2."""
+def _det_poly(n, Dq, out, t1, t2):
+    """Coefficients of det D(s), D_ij(s) = Dq[i, j, 0] + Dq[i, j, 1] s + Dq[i, j, 2] s^2.
+
+    ``t1``, ``t2`` (7,) are scratch.
+    """
     for i in range(2 * n + 1):
         out[i] = 0.0
-    t1 = np.empty(7)
-    t2 = np.empty(7)
     if n == 2:
         _pmul(Dq[0, 0], 3, Dq[1, 1], 3, t1)
         _pmul(Dq[0, 1], 3, Dq[1, 0], 3, t2)
@@ -60,17 +63,19 @@ def _det_poly(n, Dq, out):
 
 
 @njit(cache=True)
-def _undamped_mu(n, M, k, mu):
-    """Eigenvalues mu = omega^2 of K phi = mu M phi (ascending) for n = 2 or 3."""
+def _undamped_mu(n, M, k, mu, Dq, cf, t1, t2):
+    """Eigenvalues mu = omega^2 of K phi = mu M phi (ascending) for n = 2 or 3.
+
+    ``Dq`` (3, 3, 3), ``cf``, ``t1``, ``t2`` (7,) are scratch.
+    """
     # det(K - mu M) = sum c_i mu^i
-    Dq = np.zeros((3, 3, 3))
+    Dq[:] = 0.0
     for i in range(n):
         for j in range(n):
             Dq[i, j, 1] = -M[i, j]
         Dq[i, i, 0] = k[i]
-    cf = np.zeros(7)
     # reuse _det_poly with s -> mu, entries linear in mu
-    _det_poly(n, Dq, cf)
+    _det_poly(n, Dq, cf, t1, t2)
     if n == 2:
         a, b, c = cf[2], cf[1], cf[0]
         disc = math.sqrt(max(b * b - 4.0 * a * c, 0.0))
@@ -92,7 +97,7 @@ def _undamped_mu(n, M, k, mu):
     th = math.acos(arg) / 3.0
     for i in range(3):
         mu[i] = shift + m * math.cos(th - 2.0 * math.pi * i / 3.0)
-    mu[:3] = np.sort(mu[:3])
+    _sort3(mu)
     # polish each root by Newton on the cubic
     for i in range(3):
         x = mu[i]
@@ -102,6 +107,17 @@ def _undamped_mu(n, M, k, mu):
             if dfx != 0.0:
                 x -= fx / dfx
         mu[i] = x
+
+
+@njit(cache=True, inline="always")
+def _sort3(v):
+    """Sort v[0], v[1], v[2] ascending in place."""
+    if v[1] < v[0]:
+        v[0], v[1] = v[1], v[0]
+    if v[2] < v[1]:
+        v[1], v[2] = v[2], v[1]
+        if v[1] < v[0]:
+            v[0], v[1] = v[1], v[0]
 
 
 @njit(cache=True)
@@ -131,32 +147,30 @@ def _aberth(cf, deg, z):
 
 
 @njit(cache=True)
-def _block_modes(n, M, k, c, q, v, lam, rq, rf, wgt, mu):
+def _block_modes(n, M, k, c, q, v, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t2, z, A, b):
     """Eigenvalues and residues of an n-DoF block (n = 2, 3), in place.
 
     Q(s) = adj D(s) b(s) / det D(s), D(s) = s^2 M + s C + K,
     b(s) = M (s q0 + v0) + C q0; residue at a simple root l:
-    adj D(l) b(l) / det'(l).
+    adj D(l) b(l) / det'(l). ``Dq``, ``Dq2`` (3, 3, 3), ``cf``, ``cf2``,
+    ``t1``, ``t2`` (7,), ``z`` (6,) complex, ``A`` (3, 3) and ``b`` (3,)
+    complex are scratch (allocated once per thread by the caller).
     """
     deg = 2 * n
-    Dq = np.zeros((3, 3, 3))
+    Dq[:] = 0.0
     for i in range(n):
         for j in range(n):
             Dq[i, j, 2] = M[i, j]
         Dq[i, i, 1] = c[i]
         Dq[i, i, 0] = k[i]
-    cf = np.zeros(7)
-    _det_poly(n, Dq, cf)
-    _undamped_mu(n, M, k, mu)
-    z = np.empty(deg, np.complex128)
+    _det_poly(n, Dq, cf, t1, t2)
+    _undamped_mu(n, M, k, mu, Dq2, cf2, t1, t2)
     for j in range(n):
         w = math.sqrt(max(mu[j], 1e-300))
         zeta = min(0.5 * c[j] / math.sqrt(k[j] * M[j, j]), 0.9) + 0.013 * (j + 1)
         z[2 * j] = complex(-zeta * w, w * math.sqrt(1.0 - zeta * zeta))
         z[2 * j + 1] = complex(-zeta * w, -w * math.sqrt(1.0 - zeta * zeta)) * 1.0001
     _aberth(cf, deg, z)
-    A = np.empty((3, 3), np.complex128)
-    b = np.empty(3, np.complex128)
     for kk in range(deg):
         l = z[kk]
         if abs(l.imag) <= 1e-9 * abs(l):
@@ -232,22 +246,15 @@ def block_stats(
     sv = 1 if v0.shape[0] > 1 else 0
     sf = 1 if f.shape[0] > 1 else 0
     npp = ps.shape[0]
-    for i in prange(N):
+    # scratch allocated once per chunk of cases (one chunk per task), not per case
+    nch = min(N, _CHUNKS)
+    for ch in prange(nch):
         Mb = np.empty((3, 3))
         kb = np.empty(3)
         cb = np.empty(3)
         qb = np.empty(3)
         vb = np.empty(3)
         qs = np.empty(3)
-        for a in range(nb):
-            ca = cols[a]
-            for b in range(nb):
-                Mb[a, b] = M[i * sM, ca, cols[b]]
-            kb[a] = k[i * sk, ca]
-            cb[a] = c[i * sc, ca]
-            qs[a] = f[i * sf, ca] / kb[a]
-            qb[a] = q0[i * sq, ca] - qs[a]
-            vb[a] = v0[i * sv, ca]
         lam = np.empty(deg, np.complex128)
         rq = np.empty((3, deg), np.complex128)
         rf = np.empty((3, deg), np.complex128)
@@ -255,41 +262,88 @@ def block_stats(
         mu = np.empty(3)
         zc = np.empty((SCRATCH, deg), np.complex128)
         zr = np.empty((SCRATCH, deg))
-        _block_modes(nb, Mb, kb, cb, qb, vb, lam, rq, rf, wgt, mu)
-        for a in range(nb):
-            j = cols[a]
-            yss = f[i * sf, j]
-            o = out[i, j]
-            pk, tp, fs, tf = _modal_peak(lam, rf[a], wgt, yss, horizon, ppp, zc, zr)
-            o[PEAK], o[T_PEAK], o[FIRST], o[T_FIRST] = pk, tp, fs, tf
-            o[INITIAL] = _eval(lam, rf[a], wgt, yss, 0.0, 0)
-            ptr = pk
-            if yss != 0.0:
-                ptr = _modal_peak(lam, rf[a], wgt, 0.0, horizon, ppp, zc, zr)[0]
-            for p in range(npp):
-                o[ENVELOPE + p] = envelope_time(lam, rf[a], wgt, ps[p] * ptr)
-            o[DEFLECTION] = _modal_peak(lam, rq[a], wgt, qs[a], horizon, ppp, zc, zr)[0]
-        # modal damping: complex pairs, or real roots paired in sorted order
+        Dq = np.empty((3, 3, 3))
+        Dq2 = np.empty((3, 3, 3))
+        cf = np.empty(7)
+        cf2 = np.empty(7)
+        t1 = np.empty(7)
+        t2 = np.empty(7)
+        zz = np.empty(deg, np.complex128)
+        A = np.empty((3, 3), np.complex128)
+        bb = np.empty(3, np.complex128)
         wn = np.empty(3)
         zt = np.empty(3)
-        nm = 0
         reals = np.empty(deg)
-        nr = 0
-        for kk in range(deg):
-            if wgt[kk] == 2.0:
-                wn[nm] = abs(lam[kk])
-                zt[nm] = -lam[kk].real / abs(lam[kk])
-                nm += 1
-            elif wgt[kk] == 1.0:
-                reals[nr] = lam[kk].real
-                nr += 1
-        rs = np.sort(reals[:nr])
-        for r in range(0, nr - 1, 2):
-            w0 = math.sqrt(rs[r] * rs[r + 1])
-            wn[nm] = w0
-            zt[nm] = -(rs[r] + rs[r + 1]) / (2.0 * w0)
+        for i in range(ch * N // nch, (ch + 1) * N // nch):
+            _block_case(
+                i, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
+                nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr,
+                Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
+            )  # fmt: skip
+
+
+@njit(cache=True)
+def _block_case(
+    i, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
+    nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr,
+    Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
+):  # fmt: skip
+    """Case ``i`` of :func:`block_stats` (the arrays after ``npp`` are scratch)."""
+    for a in range(nb):
+        ca = cols[a]
+        for b in range(nb):
+            Mb[a, b] = M[i * sM, ca, cols[b]]
+        kb[a] = k[i * sk, ca]
+        cb[a] = c[i * sc, ca]
+        qs[a] = f[i * sf, ca] / kb[a]
+        qb[a] = q0[i * sq, ca] - qs[a]
+        vb[a] = v0[i * sv, ca]
+    _block_modes(nb, Mb, kb, cb, qb, vb, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb)
+    for a in range(nb):
+        j = cols[a]
+        yss = f[i * sf, j]
+        o = out[i, j]
+        pk, tp, fs, tf = _modal_peak(lam, rf[a], wgt, yss, horizon, ppp, zc, zr)
+        o[PEAK], o[T_PEAK], o[FIRST], o[T_FIRST] = pk, tp, fs, tf
+        o[INITIAL] = _eval(lam, rf[a], wgt, yss, 0.0, 0)
+        ptr = pk
+        if yss != 0.0:
+            ptr = _modal_peak(lam, rf[a], wgt, 0.0, horizon, ppp, zc, zr)[0]
+        for p in range(npp):
+            o[ENVELOPE + p] = envelope_time(lam, rf[a], wgt, ps[p] * ptr)
+        o[DEFLECTION] = _modal_peak(lam, rq[a], wgt, qs[a], horizon, ppp, zc, zr)[0]
+    # modal damping: complex pairs, or real roots paired in sorted order
+    nm = 0
+    nr = 0
+    for kk in range(deg):
+        if wgt[kk] == 2.0:
+            wn[nm] = abs(lam[kk])
+            zt[nm] = -lam[kk].real / abs(lam[kk])
             nm += 1
-        order = np.argsort(wn[:nm])
-        for a in range(nb):
-            out[i, cols[a], FREQUENCY] = math.sqrt(max(mu[a], 0.0)) / (2.0 * math.pi)
-            out[i, cols[a], DAMPING] = zt[order[a]] if a < nm else np.nan
+        elif wgt[kk] == 1.0:
+            reals[nr] = lam[kk].real
+            nr += 1
+    for r in range(1, nr):  # insertion sort of the real roots
+        v = reals[r]
+        s = r - 1
+        while s >= 0 and reals[s] > v:
+            reals[s + 1] = reals[s]
+            s -= 1
+        reals[s + 1] = v
+    for r in range(0, nr - 1, 2):
+        w0 = math.sqrt(reals[r] * reals[r + 1])
+        wn[nm] = w0
+        zt[nm] = -(reals[r] + reals[r + 1]) / (2.0 * w0)
+        nm += 1
+    for r in range(1, nm):  # stable insertion sort of the modes by frequency
+        v, u = wn[r], zt[r]
+        s = r - 1
+        while s >= 0 and wn[s] > v:
+            wn[s + 1] = wn[s]
+            zt[s + 1] = zt[s]
+            s -= 1
+        wn[s + 1] = v
+        zt[s + 1] = u
+    for a in range(nb):
+        out[i, cols[a], FREQUENCY] = math.sqrt(max(mu[a], 0.0)) / (2.0 * math.pi)
+        out[i, cols[a], DAMPING] = zt[a] if a < nm else np.nan

@@ -132,6 +132,7 @@ def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
     if not (lo < t < hi):
         t = 0.5 * (lo + hi)
     v = -1.0
+    small = 1e-6 * (b - a)
     for _ in range(100):
         y, d, d2 = _eval_012(lam, res, wgt, yss, t)
         v = abs(y)
@@ -141,7 +142,17 @@ def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
             lo, dlo = t, d
         else:
             hi = t
-        tn = t - d / d2 if d2 != 0.0 else 0.5 * (lo + hi)
+        if d2 != 0.0:
+            s = -d / d2
+            tn = t + s
+            if lo < tn < hi and abs(s) <= small:
+                # Newton has converged: the error after this step is ~ s^2 / period,
+                # and the quadratic model's maximum y + d s / 2 is exact to O(s^3)
+                v = abs(y + 0.5 * d * s)
+                t = tn
+                break
+        else:
+            tn = 0.5 * (lo + hi)
         if not (lo < tn < hi):
             tn = 0.5 * (lo + hi)
         if abs(tn - t) <= 1e-15 * max(1.0, abs(t)) or hi - lo <= 1e-15 * max(1.0, hi):
@@ -268,7 +279,10 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr):
             fastest = max(fastest, abs(lam[k]))
             if lam[k].real > 0.0:
                 decays = False
-    y0 = _eval(lam, res, wgt, yss, 0.0, 0)
+    y0 = yss
+    for k in range(K):
+        if wgt[k] != 0.0:
+            y0 += wgt[k] * res[k].real
     if fastest == 0.0:
         return abs(y0), 0.0, abs(y0), 0.0
     dt = 2.0 * math.pi / (fastest * ppp)
