@@ -3,36 +3,70 @@
 In one run, on the same random designs inside Table 1:
 
 1. paper fidelity, 10^6 designs: stiffness + peaks + t_50/t_10 + frequencies;
-2. rigid-body fidelity (planar, CM 85 mm behind the joint), 10^5 designs;
-3. the reference ``solve_ivp`` path (RK45, max step 1 ms) on a handful of the
-   same designs, per fidelity, giving the speed-up of the exact path;
-4. 10^7 paper-fidelity designs in chunks, printing the peak resident memory.
+2. rigid-body fidelity (planar, bench mock-up: CM 85 mm behind the joint, on
+   its axis; x-theta is a 2-DoF block), 10^5 designs;
+3. rigid-body fidelity with the CM off the joint axis (the SROC chaser of
+   studies/sroc.yaml with a 5 mm lateral CM offset: x, z, theta form one
+   3-DoF block), 10^5 designs;
+4. the reference ``solve_ivp`` path (RK45, max step 1 ms) on a handful of the
+   same designs, per path, giving the speed-up of the exact path;
+5. a machine-limit loop per path: the same number of transcendental calls
+   (exp, pow, log, sin, cos, atan2, acos) per design as the kernel makes
+   (counted by running the kernels as plain Python with counting math
+   functions on 50 of the designs), compiled, parallel, on the same design
+   arrays; the kernel's throughput is printed as a fraction of it;
+6. 10^7 paper-fidelity designs in chunks, printing the peak resident memory.
 
-Usage: ``python benchmarks/bench_model.py [--quick]``. Figures are printed;
-the README records them. Timings are wall clock on this machine; numba
+Usage: ``python benchmarks/bench_model.py [--quick]``. Figures are printed
+with their targets; the README records them. Timings are wall clock on this
+machine (2 cores shared: compare figures of one run only); numba
 compilation happens in a warm-up call and is excluded.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
+import re
 import resource
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+from numba import njit, prange
 
-import model
-from model.design import BOUNDS, PARAMETERS
-from model.reference import reference_peaks
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # measure the checkout this file is in
+
+import model  # noqa: E402
+from model.design import BOUNDS, PARAMETERS  # noqa: E402
+from model.reference import reference_peaks  # noqa: E402
 
 LO = np.array([BOUNDS[p][0] for p in PARAMETERS])
 HI = np.array([BOUNDS[p][1] for p in PARAMETERS])
+FUNCS = ("exp", "pow", "log", "sin", "cos", "atan2", "acos")
 
 
 def random_designs(n: int, rng: np.random.Generator) -> np.ndarray:
     x = LO + (HI - LO) * rng.random((n, 6))
     x[:, 1] = np.minimum(x[:, 1], x[:, 0] - 1e-3)  # keep d_i < d_e
     return x
+
+
+def sroc_offset_mass() -> model.MassProperties:
+    """The SROC chaser (studies/sroc.yaml) with its CM 5 mm off the joint axis in x."""
+    return model.MassProperties(20.0, [0.278, 0.278, 0.170], [0.005, 0.0, -0.21], "SROC +5 mm")
+
+
+PATHS = {  # label: (fidelity, mass, designs, target designs/s, target speed-up)
+    "paper": ("paper", model.MassProperties.bench_mockup, 10**6, 5e6, 1e6),
+    "rigid-body": ("rigid-body", model.MassProperties.bench_mockup, 10**5, 5e5, 1e5),
+    "off-axis 3-DoF": ("rigid-body", sroc_offset_mass, 10**5, 3e5, None),
+}
 
 
 def timed(fn, repeat: int = 3) -> float:
@@ -44,19 +78,109 @@ def timed(fn, repeat: int = 3) -> float:
     return best
 
 
+# ----------------------------------------------------------------- machine limit
+
+_COUNTER = r"""
+import json, math, os, sys
+import numpy as np
+sys.path.insert(0, {root!r})
+counts = dict.fromkeys({funcs!r}, 0.0)
+def wrap(mod, name, key, per_complex=None):
+    f = getattr(mod, name)
+    def g(*a):
+        n = np.size(a[0]) if a else 1
+        if per_complex and np.iscomplexobj(a[0]):
+            for k in per_complex:
+                counts[k] += n
+        else:
+            counts[key] += n
+        return f(*a)
+    setattr(mod, name, g)
+for name in ("exp", "log", "sin", "cos", "atan2", "acos", "pow", "atanh", "cosh", "sinh"):
+    wrap(math, name, {{"atanh": "log", "cosh": "exp", "sinh": "exp"}}.get(name, name))
+wrap(np, "exp", "exp", per_complex=("exp", "sin", "cos"))  # complex exp = exp + sin + cos
+wrap(np, "log", "log")
+import model
+x = np.asarray(json.loads(sys.argv[1]))
+fid, which = sys.argv[2], sys.argv[3]
+mass = model.MassProperties.bench_mockup() if which == "bench" else model.MassProperties(
+    20.0, [0.278, 0.278, 0.170], [0.005, 0.0, -0.21])
+model.simulate(x, mass, fidelity=fid)
+counts["pow"] += len(x) * {npow}
+print(json.dumps({{k: v / len(x) for k, v in counts.items()}}))
+"""
+
+
+def _chi_pow_calls() -> int:
+    """Non-integer powers in the chi-estimator (``a**b``, not hookable in Python)."""
+    src = (ROOT / "model" / "_chi_kernel.py").read_text()
+    body = src.split("def _chi_row", 1)[1].split("\n    kpsi = 0.0", 1)[0]
+    return len(re.findall(r"\*\*\s*-?\d*\.\d+", body))
+
+
+def transcendental_counts(x: np.ndarray, fidelity: str, which: str) -> dict[str, float]:
+    """Mean transcendental calls per design of the kernels (run with numba's JIT off)."""
+    npow = _chi_pow_calls() if fidelity == "paper" else 0
+    code = _COUNTER.format(root=str(ROOT), funcs=FUNCS, npow=npow)
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    r = subprocess.run(
+        [sys.executable, "-c", code, json.dumps(x.tolist()), fidelity, which],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    )
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+@njit(parallel=True, cache=True)
+def _limit_loop(x, n_exp, n_pow, n_log, n_sin, n_cos, n_atan2, n_acos):
+    """The same number of transcendental calls per design, on the same design arrays."""
+    N = x.shape[0]
+    out = np.empty(N)
+    for i in prange(N):
+        s = 0.0
+        for j in range(n_exp):
+            s += math.exp(-x[i, j % 6] * (j + 1.0))
+        for j in range(n_pow):
+            s += x[i, j % 6] ** (0.5 + 0.1 * j)
+        for j in range(n_log):
+            s += math.log(x[i, j % 6] + j)
+        for j in range(n_sin):
+            s += math.sin(x[i, j % 6] * (j + 1.0))
+        for j in range(n_cos):
+            s += math.cos(x[i, j % 6] * (j + 1.0))
+        for j in range(n_atan2):
+            s += math.atan2(x[i, j % 6], j + 1.0)
+        for j in range(n_acos):
+            s += math.acos(x[i, j % 6] / (j + 2.0))
+        out[i] = s
+    return out
+
+
+def limit_rate(x: np.ndarray, counts: dict[str, float]) -> float:
+    n = [int(round(counts[f])) for f in FUNCS]
+    _limit_loop(x[:64], *n)
+    return len(x) / timed(lambda: _limit_loop(x, *n))
+
+
+# ----------------------------------------------------------------- main
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="10x smaller sizes")
     args = ap.parse_args()
     scale = 10 if args.quick else 1
     rng = np.random.default_rng(2026)
-    mass = model.MassProperties.bench_mockup()
     rows = []
-    for fid, n in (("paper", 10**6 // scale), ("rigid-body", 10**5 // scale)):
+    for label, (fid, make_mass, n, target, sp_target) in PATHS.items():
+        n //= scale
+        mass = make_mass()
         x = random_designs(n, rng)
         model.simulate(x[:64], mass, fidelity=fid)  # compile / warm up
 
-        def run(x=x, fid=fid):
+        def run(x=x, fid=fid, mass=mass):
             # designs in, stiffness estimated inside (fused with the solution at paper fidelity)
             r = model.simulate(x, mass, fidelity=fid)
             return r.peak("F_z"), r.peak("T_y"), r.envelope_times, r.frequencies
@@ -66,15 +190,28 @@ def main() -> None:
         t0 = time.perf_counter()
         reference_peaks(few, mass, fidelity=fid, t_end=3.0, rtol=1e-8, atol=1e-12)
         t_ivp = (time.perf_counter() - t0) / len(few)
+        which = "sroc" if "off-axis" in label else "bench"
+        counts = transcendental_counts(x[:50], fid, which)
+        lim = limit_rate(x, counts)
         rate = n / t_exact
-        rows.append((fid, n, t_exact, rate, 1 / t_ivp, rate * t_ivp))
+        rows.append((label, n, t_exact, rate, target, rate * t_ivp, sp_target, lim, counts))
     print(
-        f"{'fidelity':12s} {'designs':>9s} {'time s':>8s} {'designs/s':>11s} "
-        f"{'ivp cases/s':>12s} {'speed-up':>9s}"
+        f"{'path':15s} {'designs':>8s} {'time s':>7s} {'designs/s':>10s} {'target':>8s} "
+        f"{'x target':>8s} {'vs ivp':>8s} {'target':>7s} {'limit/s':>9s} {'of limit':>8s}"
     )
-    for fid, n, t, rate, ivp, ratio in rows:
-        print(f"{fid:12s} {n:9d} {t:8.3f} {rate:11.3g} {ivp:12.3g} {ratio:9.3g}")
+    for label, n, t, rate, target, ratio, sp_t, lim, _ in rows:
+        sp = f"{sp_t:7.0e}" if sp_t else f"{'-':>7s}"
+        print(
+            f"{label:15s} {n:8d} {t:7.3f} {rate:10.3g} {target:8.0e} {rate / target:8.2f} "
+            f"{ratio:8.3g} {sp} {lim:9.3g} {rate / lim:8.2f}"
+        )
+    for label, *_, counts in rows:
+        print(
+            f"  transcendental calls per design, {label}: "
+            + ", ".join(f"{k} {v:.1f}" for k, v in counts.items() if v)
+        )
 
+    mass = model.MassProperties.bench_mockup()
     n_big = 10**7 // scale
     chunk = 1 << 17
     t0 = time.perf_counter()

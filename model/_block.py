@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
-from ._modal import SCRATCH, _eval, _modal_peak, envelope_time
+from ._modal import NTAYLOR, SCRATCH, _eval, _modal_peak, envelope_time
 
 __all__ = ["block_stats"]
 
@@ -262,6 +262,7 @@ def block_stats(
         mu = np.empty(3)
         zc = np.empty((SCRATCH, deg), np.complex128)
         zr = np.empty((SCRATCH, deg))
+        ct = np.empty(NTAYLOR)
         Dq = np.empty((3, 3, 3))
         Dq2 = np.empty((3, 3, 3))
         cf = np.empty(7)
@@ -277,7 +278,7 @@ def block_stats(
         for i in range(ch * N // nch, (ch + 1) * N // nch):
             _block_case(
                 i, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
-                nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr,
+                nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct,
                 Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
             )  # fmt: skip
 
@@ -285,7 +286,7 @@ def block_stats(
 @njit(cache=True)
 def _block_case(
     i, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
-    nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr,
+    nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct,
     Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
 ):  # fmt: skip
     """Case ``i`` of :func:`block_stats` (the arrays after ``npp`` are scratch)."""
@@ -303,15 +304,15 @@ def _block_case(
         j = cols[a]
         yss = f[i * sf, j]
         o = out[i, j]
-        pk, tp, fs, tf = _modal_peak(lam, rf[a], wgt, yss, horizon, ppp, zc, zr)
+        pk, tp, fs, tf = _modal_peak(lam, rf[a], wgt, yss, horizon, ppp, zc, zr, ct)
         o[PEAK], o[T_PEAK], o[FIRST], o[T_FIRST] = pk, tp, fs, tf
         o[INITIAL] = _eval(lam, rf[a], wgt, yss, 0.0, 0)
         ptr = pk
         if yss != 0.0:
-            ptr = _modal_peak(lam, rf[a], wgt, 0.0, horizon, ppp, zc, zr)[0]
+            ptr = _modal_peak(lam, rf[a], wgt, 0.0, horizon, ppp, zc, zr, ct)[0]
         for p in range(npp):
             o[ENVELOPE + p] = envelope_time(lam, rf[a], wgt, ps[p] * ptr)
-        o[DEFLECTION] = _modal_peak(lam, rq[a], wgt, qs[a], horizon, ppp, zc, zr)[0]
+        o[DEFLECTION] = _modal_peak(lam, rq[a], wgt, qs[a], horizon, ppp, zc, zr, ct)[0]
     # modal damping: complex pairs, or real roots paired in sorted order
     nm = 0
     nr = 0

@@ -163,6 +163,78 @@ def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
     return best, tb
 
 
+NTAYLOR = 18  #: Taylor terms of the refinement: |lam h| <= 2 pi / 8 leaves < 1e-17 relative
+
+
+@njit(cache=True)
+def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
+    """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a.
+
+    Requires |lam_k| h <= 2 pi / 8 for every mode (one step of the march at
+    ``ppp >= 8``). y is expanded once (one exponential per mode for the exact
+    value of each mode at a, ``ct`` (NTAYLOR,) receiving the coefficients);
+    each Newton step is then a polynomial evaluation of y, y' and y''.
+    """
+    best, tb = abs(ya), a
+    if abs(yb) > best:
+        best, tb = abs(yb), a + h
+    if da * db > 0.0:
+        return best, tb
+    for n in range(NTAYLOR):
+        ct[n] = 0.0
+    ct[0] = yss
+    for k in range(lam.shape[0]):
+        if wgt[k] == 0.0:
+            continue
+        zk = res[k] * np.exp(lam[k] * a) * wgt[k]
+        fac = 1.0
+        for n in range(NTAYLOR):
+            ct[n] += zk.real * fac
+            zk = zk * lam[k]
+            fac /= n + 1.0
+    lo, hi = 0.0, h
+    dlo = da
+    x = h * (da / (da - db)) if da != db else 0.5 * h
+    if not (lo < x < hi):
+        x = 0.5 * (lo + hi)
+    small = 1e-6 * h
+    v = -1.0
+    for _ in range(100):
+        y = ct[NTAYLOR - 1]
+        d = 0.0
+        d2 = 0.0
+        for n in range(NTAYLOR - 2, -1, -1):
+            d2 = d2 * x + d
+            d = d * x + y
+            y = y * x + ct[n]
+        d2 *= 2.0
+        v = abs(y)
+        if d == 0.0:
+            break
+        if (d > 0.0) == (dlo > 0.0):
+            lo, dlo = x, d
+        else:
+            hi = x
+        if d2 != 0.0:
+            st = -d / d2
+            xn = x + st
+            if lo < xn < hi and abs(st) <= small:
+                # converged: error after this step ~ st^2 / period, value exact to O(st^3)
+                v = abs(y + 0.5 * d * st)
+                x = xn
+                break
+        else:
+            xn = 0.5 * (lo + hi)
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= 1e-15 * max(1.0, abs(a + x)) or hi - lo <= 1e-15 * max(1.0, a + hi):
+            break
+        x = xn
+    if v > best:
+        best, tb = v, a + x
+    return best, tb
+
+
 @njit(cache=True)
 def _envelope(lam, res, wgt, t, order):
     s = 0.0
@@ -247,7 +319,7 @@ SCRATCH = 2 + LEVELS  #: rows of the complex and float scratch arrays of _modal_
 
 
 @njit(cache=True)
-def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr):
+def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr, ct):
     """(peak, t_peak, first, t_first) of |y| on [0, horizon].
 
     Adaptive march on the grid t = i dt, dt = 1 / (ppp f_fastest), in steps
@@ -268,8 +340,9 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr):
     half period, and per fast period only while the fast modes are alive),
     not the ratio of the fastest frequency to the slowest decay. The march
     stops when the modal envelope proves no later value exceeds the best, or
-    at the horizon. ``zc`` (SCRATCH, K) complex and ``zr`` (SCRATCH, K) float
-    are scratch space, so that the kernel allocates nothing per signal.
+    at the horizon. ``zc`` (SCRATCH, K) complex, ``zr`` (SCRATCH, K) and ``ct``
+    (NTAYLOR,) float are scratch space, so that the kernel allocates nothing
+    per signal.
     """
     K = lam.shape[0]
     fastest = 0.0
@@ -372,7 +445,10 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr):
                 d < 0.0 and dn >= 0.0 and (y < 0.0 or yn < 0.0)
             )
             if cand and (first < 0.0 or max(abs(y), abs(yn)) + 0.125 * M2 * dt * dt >= best):
-                v, tv = _refine_bracket(lam, res, wgt, yss, a, t, y, yn, d, dn)
+                if ppp >= 8:
+                    v, tv = _refine_taylor(lam, res, wgt, yss, a, dt, y, yn, d, dn, ct)
+                else:
+                    v, tv = _refine_bracket(lam, res, wgt, yss, a, t, y, yn, d, dn)
                 if first < 0.0:
                     first, tfirst = v, tv
                 if v > best:
@@ -396,8 +472,15 @@ def envelope_time(lam, res, wgt, target):
     # log B is a log-sum-exp of linear functions of t: convex and decreasing,
     # so Newton on log B - log target from the left converges monotonically,
     # and fast, since log B is nearly linear once the fastest modes are gone.
-    t = 0.0
+    # start at the latest time any single term reaches the target: B >= that term,
+    # so the root lies to the right and Newton still converges from the left
     lt = math.log(target)
+    t = 0.0
+    for k in range(lam.shape[0]):
+        if wgt[k] != 0.0 and res[k] != 0.0:
+            tk = (math.log(wgt[k] * abs(res[k])) - lt) / -lam[k].real
+            if tk > t:
+                t = tk
     for _ in range(200):
         B = 0.0
         dB = 0.0
@@ -407,8 +490,8 @@ def envelope_time(lam, res, wgt, target):
                 B += a
                 dB += a * lam[k].real
         tn = t - (math.log(B) - lt) * B / dB
-        if abs(tn - t) <= 1e-14 * max(tn, 1e-300):
-            return tn
+        if abs(tn - t) <= 1e-7 * max(tn, 1e-300):
+            return tn  # quadratic convergence: tn is exact to ~1e-14 relative
         t = tn
     return t
 
@@ -445,7 +528,8 @@ def modal_stats(lam, res, wgt, yss, ps, horizon, ppp):
     for i in prange(n):
         zc = np.empty((SCRATCH, K), np.complex128)
         zr = np.empty((SCRATCH, K))
-        pk, tpk, fst, tfst = _modal_peak(lam[i], res[i], wgt[i], yss[i], horizon, ppp, zc, zr)
+        ct = np.empty(NTAYLOR)
+        pk, tpk, fst, tfst = _modal_peak(lam[i], res[i], wgt[i], yss[i], horizon, ppp, zc, zr, ct)
         out[i, 0] = pk
         out[i, 1] = tpk
         out[i, 2] = fst
@@ -454,7 +538,7 @@ def modal_stats(lam, res, wgt, yss, ps, horizon, ppp):
         if yss[i] == 0.0:
             ptr = pk
         else:
-            ptr = _modal_peak(lam[i], res[i], wgt[i], 0.0, horizon, ppp, zc, zr)[0]
+            ptr = _modal_peak(lam[i], res[i], wgt[i], 0.0, horizon, ppp, zc, zr, ct)[0]
         for j in range(npp):
             out[i, 5 + j] = envelope_time(lam[i], res[i], wgt[i], ps[j] * ptr)
     return out
