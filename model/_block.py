@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
-from ._modal import NTAYLOR, SCRATCH, _eval, _modal_peak, envelope_time
+from ._modal import NTAYLOR, SCRATCH, _grid, _ladder, _march, envelope_time
 
 __all__ = ["block_stats"]
 
@@ -122,7 +122,14 @@ def _sort3(v):
 
 @njit(cache=True)
 def _aberth(cf, deg, z):
-    """Refine the deg roots z of sum cf[i] s^i in place (Aberth-Ehrlich)."""
+    """Refine the deg roots z of sum cf[i] s^i in place (Aberth-Ehrlich).
+
+    Stops when the largest relative correction is below 1e-15, or below 1e-6
+    while converging superlinearly (at least with order 1.5 over the last
+    sweep): Aberth's convergence is cubic, so the correction just applied
+    leaves an error of order its cube. Reciprocals are taken as conj(w) / |w|^2.
+    """
+    prev = 1.0
     for _ in range(200):
         worst = 0.0
         for k in range(deg):
@@ -135,15 +142,24 @@ def _aberth(cf, deg, z):
             if p == 0:
                 continue
             ratio = p / dp
-            s = 0j
+            sr = 0.0
+            si = 0.0
             for m in range(deg):
                 if m != k:
-                    s += 1.0 / (zk - z[m])
-            step = ratio / (1.0 - ratio * s)
-            z[k] = zk - step
-            worst = max(worst, abs(step) / max(abs(z[k]), 1e-300))
-        if worst < 1e-15:
+                    w = zk - z[m]
+                    q = 1.0 / (w.real * w.real + w.imag * w.imag)
+                    sr += w.real * q
+                    si -= w.imag * q
+            step = ratio / (1.0 - ratio * complex(sr, si))
+            zn = zk - step
+            z[k] = zn
+            a2 = zn.real * zn.real + zn.imag * zn.imag
+            r2 = (step.real * step.real + step.imag * step.imag) / max(a2, 1e-300)
+            worst = max(worst, r2)
+        worst = math.sqrt(worst)
+        if worst < 1e-15 or (worst < 1e-6 and worst < prev**1.5):
             break
+        prev = worst
 
 
 @njit(cache=True)
@@ -263,6 +279,9 @@ def block_stats(
         zc = np.empty((SCRATCH, deg), np.complex128)
         zr = np.empty((SCRATCH, deg))
         ct = np.empty(NTAYLOR)
+        lc = np.empty(deg, np.complex128)
+        wc = np.empty(deg)
+        rc = np.empty(deg, np.complex128)
         Dq = np.empty((3, 3, 3))
         Dq2 = np.empty((3, 3, 3))
         cf = np.empty(7)
@@ -278,7 +297,7 @@ def block_stats(
         for i in range(ch * N // nch, (ch + 1) * N // nch):
             _block_case(
                 i, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
-                nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct,
+                nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct, lc, wc, rc,
                 Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
             )  # fmt: skip
 
@@ -286,7 +305,7 @@ def block_stats(
 @njit(cache=True)
 def _block_case(
     i, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
-    nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct,
+    nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct, lc, wc, rc,
     Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
 ):  # fmt: skip
     """Case ``i`` of :func:`block_stats` (the arrays after ``npp`` are scratch)."""
@@ -300,19 +319,49 @@ def _block_case(
         qb[a] = q0[i * sq, ca] - qs[a]
         vb[a] = v0[i * sv, ca]
     _block_modes(nb, Mb, kb, cb, qb, vb, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb)
+    # the modes that carry the signals (one member of each complex pair), with their
+    # weights folded into the residues; one grid and step ladder for every signal
+    na = 0
+    fastest = 0.0
+    decays = True
+    for kk in range(deg):
+        if wgt[kk] != 0.0:
+            lc[na] = lam[kk]
+            wc[na] = 1.0
+            fastest = max(fastest, abs(lam[kk]))
+            if lam[kk].real > 0.0:
+                decays = False
+            na += 1
+    lamc = lc[:na]
+    wgc = wc[:na]
+    resc = rc[:na]
+    dt, imax, nlev = _grid(fastest, horizon, ppp)
+    _ladder(lamc, wgc, dt, nlev, zc, zr)
     for a in range(nb):
         j = cols[a]
         yss = f[i * sf, j]
         o = out[i, j]
-        pk, tp, fs, tf = _modal_peak(lam, rf[a], wgt, yss, horizon, ppp, zc, zr, ct)
+        m = 0
+        y0 = yss
+        for kk in range(deg):
+            if wgt[kk] != 0.0:
+                resc[m] = wgt[kk] * rf[a, kk]
+                y0 += resc[m].real
+                m += 1
+        pk, tp, fs, tf = _march(lamc, resc, wgc, yss, ppp, dt, imax, nlev, decays, zc, zr, ct)
         o[PEAK], o[T_PEAK], o[FIRST], o[T_FIRST] = pk, tp, fs, tf
-        o[INITIAL] = _eval(lam, rf[a], wgt, yss, 0.0, 0)
+        o[INITIAL] = y0
         ptr = pk
         if yss != 0.0:
-            ptr = _modal_peak(lam, rf[a], wgt, 0.0, horizon, ppp, zc, zr, ct)[0]
+            ptr = _march(lamc, resc, wgc, 0.0, ppp, dt, imax, nlev, decays, zc, zr, ct)[0]
         for p in range(npp):
-            o[ENVELOPE + p] = envelope_time(lam, rf[a], wgt, ps[p] * ptr)
-        o[DEFLECTION] = _modal_peak(lam, rq[a], wgt, qs[a], horizon, ppp, zc, zr, ct)[0]
+            o[ENVELOPE + p] = envelope_time(lamc, resc, wgc, ps[p] * ptr)
+        m = 0
+        for kk in range(deg):
+            if wgt[kk] != 0.0:
+                resc[m] = wgt[kk] * rq[a, kk]
+                m += 1
+        o[DEFLECTION] = _march(lamc, resc, wgc, qs[a], ppp, dt, imax, nlev, decays, zc, zr, ct)[0]
     # modal damping: complex pairs, or real roots paired in sorted order
     nm = 0
     nr = 0

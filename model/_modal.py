@@ -352,17 +352,56 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr, ct):
             fastest = max(fastest, abs(lam[k]))
             if lam[k].real > 0.0:
                 decays = False
-    y0 = yss
-    for k in range(K):
-        if wgt[k] != 0.0:
-            y0 += wgt[k] * res[k].real
     if fastest == 0.0:
+        y0 = yss
+        for k in range(K):
+            if wgt[k] != 0.0:
+                y0 += wgt[k] * res[k].real
         return abs(y0), 0.0, abs(y0), 0.0
+    dt, imax, nlev = _grid(fastest, horizon, ppp)
+    _ladder(lam, wgt, dt, nlev, zc, zr)
+    return _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct)
+
+
+@njit(cache=True, inline="always")
+def _grid(fastest, horizon, ppp):
+    """(dt, imax, nlev): grid step, horizon index and ladder levels of the march."""
     dt = 2.0 * math.pi / (fastest * ppp)
     imax = max(1, int(math.ceil(horizon / dt)))
     nlev = 1
     while nlev < LEVELS and (1 << nlev) <= imax:
         nlev += 1
+    return dt, imax, nlev
+
+
+@njit(cache=True)
+def _ladder(lam, wgt, dt, nlev, zc, zr):
+    """Step factors e^{lam 2^j dt} (rows 2.. of ``zc``) and e^{Re(lam) 2^j dt} (of ``zr``)."""
+    for k in range(lam.shape[0]):
+        if wgt[k] == 0.0:
+            for j in range(nlev):
+                zc[2 + j, k] = 1.0
+                zr[2 + j, k] = 1.0
+            continue
+        st = np.exp(lam[k] * dt)
+        es = math.exp(lam[k].real * dt)
+        zc[2, k] = st
+        zr[2, k] = es
+        for j in range(1, nlev):
+            st = st * st
+            es = es * es
+            zc[2 + j, k] = st
+            zr[2 + j, k] = es
+
+
+@njit(cache=True)
+def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
+    """The march of :func:`_modal_peak` given its grid and step ladder (rows 2.. of zc, zr).
+
+    ``decays``: every mode of the signal decays (Re(lam) <= 0), which the
+    step bounds need. A ladder built for a finer grid (a faster mode) is valid.
+    """
+    K = lam.shape[0]
     z = zc[0]
     zl = zc[1]  # lam_k
     env = zr[0]
@@ -375,25 +414,20 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr, ct):
             env[k] = 0.0
             l2[k] = 0.0
             zl[k] = 0.0
-            for j in range(nlev):
-                zc[2 + j, k] = 1.0
-                zr[2 + j, k] = 1.0
             continue
         z[k] = res[k]
         zl[k] = lam[k]
         env[k] = wgt[k] * abs(res[k])
-        l2[k] = abs(lam[k]) ** 2
+        l2[k] = lam[k].real * lam[k].real + lam[k].imag * lam[k].imag
         y += wgt[k] * res[k].real
         d += wgt[k] * (res[k] * lam[k]).real
-        st = np.exp(lam[k] * dt)
-        es = math.exp(lam[k].real * dt)
-        zc[2, k] = st
-        zr[2, k] = es
-        for j in range(1, nlev):
-            st = st * st
-            es = es * es
-            zc[2 + j, k] = st
-            zr[2 + j, k] = es
+    y0 = y
+    quiet = True
+    for k in range(K):
+        if env[k] != 0.0:
+            quiet = False
+    if quiet:  # no mode is excited: y is constant
+        return abs(y0), 0.0, abs(y0), 0.0
     best, tbest = abs(y0), 0.0
     first, tfirst = -1.0, 0.0
     if y0 != 0.0:
