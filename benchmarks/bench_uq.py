@@ -12,21 +12,23 @@ Usage: ``python benchmarks/bench_uq.py``.
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from optimise import Problem, load_study
-from optimise.problem import SOBOL_OUTPUTS
-from uq import evaluate as E
-from uq.analyze import robustness as rob
-from uq.analyze import sobol as sob
-from uq.parallel import map_chunks
-from uq.sample import montecarlo
-from uq.sample import sobol as sobol_sample
-
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # measure the checkout this file is in
+
+from optimise import Problem, load_study  # noqa: E402
+from optimise.problem import SOBOL_OUTPUTS  # noqa: E402
+from uq import evaluate as E  # noqa: E402
+from uq.analyze import robustness as rob  # noqa: E402
+from uq.analyze import sobol as sob  # noqa: E402
+from uq.parallel import map_chunks  # noqa: E402
+from uq.sample import montecarlo  # noqa: E402
+from uq.sample import sobol as sobol_sample  # noqa: E402
 
 
 def main() -> None:
