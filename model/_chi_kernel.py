@@ -13,15 +13,23 @@ from numba import njit, prange
 
 __all__ = ["chi_stiffness"]
 
+_LN_B0 = math.log(0.0165)  #: ln of the reference width b0 = 16.5 mm of Eq. 13
+
 
 @njit(cache=True, inline="always")
 def _chi_row(de, di, b, t, H, er, k0x, k0z, k0t, kpsi_scale, need_psi):
     """(k_x, k_z, k_theta, k_psi) of one design: Eq. 13-16 (errata E1, E2), k_psi formula."""
+    # the eight non-integer powers share the logarithms of their four bases:
+    # x**a = exp(a ln x), one log per base instead of one pow per term
     lnH = math.log(H)
+    lde = math.log(de)
+    lb = math.log(b)
+    lt = math.log(t)
+    ler = math.log(er) if er > 0.0 else (-math.inf if er == 0.0 else math.nan)  # as er**a
     chix = (
-        (5.298e-5 * de**-3.598 + 0.528)
+        (5.298e-5 * math.exp(-3.598 * lde) + 0.528)
         * (0.262 * math.exp(33.3 * di) + 7.48e-6 * math.exp(178.1 * di))
-        * (b / 0.0165) ** 0.914
+        * math.exp(0.914 * (lb - _LN_B0))
         * (668.7 * t)
         * (3.27e-7 * math.exp(3.444 * lnH) + 0.1465)
     )
@@ -29,17 +37,17 @@ def _chi_row(de, di, b, t, H, er, k0x, k0z, k0t, kpsi_scale, need_psi):
     chiz = (
         (3.844e6 * math.exp(-228.9 * de) + 108.1 * math.exp(-59.08 * de))
         * (0.056 * math.exp(70.86 * di) + 4.341e-6 * math.exp(235.9 * di))
-        * (1.596e7 * t**2.523 - 0.1985)
+        * (1.596e7 * math.exp(2.523 * lt) - 0.1985)
         * (3.438e-7 * math.exp(3.432 * lnH) + 0.145)
-        * (346.7 * er**0.9688 + 1.0)
+        * (346.7 * math.exp(0.9688 * ler) + 1.0)
     )
     chit = (
-        (4.062e-6 * de**-4.556 + 0.5945)
+        (4.062e-6 * math.exp(-4.556 * lde) + 0.5945)
         * (0.211 * math.exp(37.28 * di) + 1.137e-4 * math.exp(158.2 * di))
-        * (2197.0 * b**1.872)
-        * (1.688e4 * t**1.545 + 0.269)
+        * (2197.0 * math.exp(1.872 * lb))
+        * (1.688e4 * math.exp(1.545 * lt) + 0.269)
         * (1.167e-6 * math.exp(3.157 * lnH) + 0.110)
-        * (19.35 * er**0.9073 + 1.0)
+        * (19.35 * math.exp(0.9073 * ler) + 1.0)
     )
     kpsi = 0.0
     if need_psi:

@@ -174,8 +174,14 @@ def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j):
     pk, tp, fs, tf, ptr, beta = _sdof_output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
     o = out[i, j]
     o[PEAK], o[T_PEAK], o[FIRST], o[T_FIRST] = pk, tp, fs, tf
-    for p in range(logps.shape[0]):
-        o[ENVELOPE + p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
+    if Delta > 0.0 and sigma > 0.0 and ptr != 0.0:
+        # amplitude envelope A e^{-sigma t}: one logarithm for every fraction p
+        lA = math.log(math.sqrt(P * P + beta * beta / Delta) / ptr)
+        for p in range(logps.shape[0]):
+            o[ENVELOPE + p] = max(0.0, (lA - logps[p]) / sigma)
+    else:
+        for p in range(logps.shape[0]):
+            o[ENVELOPE + p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
     o[DEFLECTION] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
     o[INITIAL] = yl0
     wn = math.sqrt(wn2)
