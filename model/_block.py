@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
-from ._modal import NTAYLOR, SCRATCH, _grid, _ladder, _march, envelope_time
+from ._modal import NTAYLOR, SCRATCH, _amplitudes, _envelope_time_amp, _grid, _ladder, _march
 
 __all__ = ["block_stats"]
 
@@ -282,6 +282,8 @@ def block_stats(
         lc = np.empty(deg, np.complex128)
         wc = np.empty(deg)
         rc = np.empty(deg, np.complex128)
+        amp = np.empty(deg)
+        lamp = np.empty(deg)
         Dq = np.empty((3, 3, 3))
         Dq2 = np.empty((3, 3, 3))
         cf = np.empty(7)
@@ -298,7 +300,7 @@ def block_stats(
             _block_case(
                 i, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
                 nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct, lc, wc, rc,
-                Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
+                amp, lamp, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
             )  # fmt: skip
 
 
@@ -306,7 +308,7 @@ def block_stats(
 def _block_case(
     i, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
     nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct, lc, wc, rc,
-    Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
+    amp, lamp, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
 ):  # fmt: skip
     """Case ``i`` of :func:`block_stats` (the arrays after ``npp`` are scratch)."""
     for a in range(nb):
@@ -354,8 +356,10 @@ def _block_case(
         ptr = pk
         if yss != 0.0:
             ptr = _march(lamc, resc, wgc, 0.0, ppp, dt, imax, nlev, decays, zc, zr, ct)[0]
-        for p in range(npp):
-            o[ENVELOPE + p] = envelope_time(lamc, resc, wgc, ps[p] * ptr)
+        if npp > 0:
+            _amplitudes(resc, wgc, amp, lamp)
+            for p in range(npp):
+                o[ENVELOPE + p] = _envelope_time_amp(lamc, amp, lamp, ps[p] * ptr)
         m = 0
         for kk in range(deg):
             if wgt[kk] != 0.0:

@@ -530,6 +530,51 @@ def envelope_time(lam, res, wgt, target):
     return t
 
 
+@njit(cache=True)
+def _amplitudes(res, wgt, amp, lamp):
+    """amp_k = w_k |R_k| and its logarithm (-inf for a mode that carries nothing)."""
+    for k in range(res.shape[0]):
+        a = 0.0
+        if wgt[k] != 0.0:
+            a = wgt[k] * math.sqrt(res[k].real * res[k].real + res[k].imag * res[k].imag)
+        amp[k] = a
+        lamp[k] = math.log(a) if a > 0.0 else -math.inf
+
+
+@njit(cache=True)
+def _envelope_time_amp(lam, amp, lamp, target):
+    """:func:`envelope_time` given the modal amplitudes and their logs (:func:`_amplitudes`),
+    which every envelope fraction of one signal shares."""
+    B0 = 0.0
+    for k in range(lam.shape[0]):
+        B0 += amp[k]
+    if B0 <= target:
+        return 0.0
+    for k in range(lam.shape[0]):
+        if amp[k] > 0.0 and lam[k].real >= 0.0:
+            return math.inf
+    lt = math.log(target)
+    t = 0.0
+    for k in range(lam.shape[0]):
+        if amp[k] > 0.0:
+            tk = (lamp[k] - lt) / -lam[k].real
+            if tk > t:
+                t = tk
+    for _ in range(200):
+        B = 0.0
+        dB = 0.0
+        for k in range(lam.shape[0]):
+            if amp[k] > 0.0:
+                a = amp[k] * math.exp(lam[k].real * t)
+                B += a
+                dB += a * lam[k].real
+        tn = t - (math.log(B) - lt) * B / dB
+        if abs(tn - t) <= 1e-7 * max(tn, 1e-300):
+            return tn
+        t = tn
+    return t
+
+
 @njit(parallel=True, cache=True)
 def modal_stats(lam, res, wgt, yss, ps, horizon, ppp):
     """Exact peak statistics of N signals given in modal form.
