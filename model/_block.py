@@ -197,6 +197,11 @@ def _block_modes(n, M, k, c, q, v, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t
         else:
             wgt[kk] = 0.0
         lam[kk] = l
+        if wgt[kk] == 0.0:  # the conjugate member of a pair carries no weight: no residue
+            for i in range(n):
+                rq[i, kk] = 0.0
+                rf[i, kk] = 0.0
+            continue
         for i in range(n):
             for j in range(n):
                 A[i, j] = (Dq[i, j, 2] * l + Dq[i, j, 1]) * l + Dq[i, j, 0]
@@ -330,7 +335,7 @@ def _block_case(
         if wgt[kk] != 0.0:
             lc[na] = lam[kk]
             wc[na] = 1.0
-            fastest = max(fastest, abs(lam[kk]))
+            fastest = max(fastest, math.sqrt(lam[kk].real ** 2 + lam[kk].imag ** 2))
             if lam[kk].real > 0.0:
                 decays = False
             na += 1

@@ -417,7 +417,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
             continue
         z[k] = res[k]
         zl[k] = lam[k]
-        env[k] = wgt[k] * abs(res[k])
+        env[k] = wgt[k] * math.sqrt(res[k].real * res[k].real + res[k].imag * res[k].imag)
         l2[k] = lam[k].real * lam[k].real + lam[k].imag * lam[k].imag
         y += wgt[k] * res[k].real
         d += wgt[k] * (res[k] * lam[k]).real
