@@ -105,11 +105,14 @@ def main() -> None:
     z = np.zeros((1 << 12, 1))
     for backend in ("loky", "dask"):
         times = {}
-        for k in (4, 64):
-            t0 = time.perf_counter()
-            map_chunks(np.sum, [z], chunk=len(z) // k, backend_name=backend, workers=2)
-            times[k] = time.perf_counter() - t0
-        per_chunk = (times[64] - times[4]) / 60
+        for k in (4, 256):
+            best = np.inf
+            for _ in range(2):  # best of two: the cores are shared
+                t0 = time.perf_counter()
+                map_chunks(np.sum, [z], chunk=len(z) // k, backend_name=backend, workers=2)
+                best = min(best, time.perf_counter() - t0)
+            times[k] = best
+        per_chunk = max((times[256] - times[4]) / 252, 0.0)
         start = times[4] - 4 * per_chunk
         # the chunk pays when its model time (per worker: one numba thread) is 10x the overhead
         pays = 10 * per_chunk * rate / 2
