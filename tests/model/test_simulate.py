@@ -368,3 +368,38 @@ def test_fused_paper_path_equals_general_path(dofs):
             getattr(fast, name), getattr(slow, name), rtol=1e-12, err_msg=name
         )
     assert fast.dofs == slow.dofs
+
+
+def test_adaptive_peak_search_never_below_fixed_march_or_dense_grid():
+    """The adaptive modal peak search against the former fixed 12-points-per-period march and
+    a dense grid, on random signals of three modes: lightly damped (zeta down to 0.002),
+    widely separated (up to 50x) and repeated frequencies, with and without a steady part."""
+    from model._modal import NTAYLOR, SCRATCH, _modal_peak, _modal_peak_grid
+
+    rng = np.random.default_rng(11)
+    for case in range(300):
+        f = np.exp(rng.uniform(np.log(0.5), np.log(25.0), 3))
+        if case % 3 == 1:
+            f[1] = f[0] * (1 + 1e-9)  # repeated frequency
+        zeta = np.exp(rng.uniform(np.log(0.002), np.log(0.3), 3))
+        w = 2 * np.pi * f
+        lam = np.empty(6, complex)
+        lam[0::2] = -zeta * w + 1j * w * np.sqrt(1 - zeta**2)
+        lam[1::2] = np.conj(lam[0::2])
+        res = np.empty(6, complex)
+        res[0::2] = rng.normal(size=3) + 1j * rng.normal(size=3)
+        res[1::2] = np.conj(res[0::2])
+        wgt = np.array([2.0, 0.0] * 3)
+        yss = 0.0 if case % 2 else rng.normal()
+        zc = np.empty((SCRATCH, 6), complex)
+        zr = np.empty((SCRATCH, 6))
+        ct = np.empty(NTAYLOR)
+        new = _modal_peak(lam, res, wgt, yss, 20.0, 12, zc, zr, ct)
+        old = _modal_peak_grid(lam, res, wgt, yss, 20.0, 12, zc, zr)
+        assert new[0] >= old[0] * (1 - 1e-13), (case, new, old)
+        t = np.linspace(0.0, min(20.0, new[1] + 2.0 / f.min()), 200001)
+        y = yss + (wgt * res * np.exp(np.outer(t, lam))).real.sum(axis=1)
+        assert np.abs(y).max() <= new[0] * (1 + 1e-12), (case, np.abs(y).max(), new)
+        # the value reported is |y| at the time reported
+        y_at = yss + (wgt * res * np.exp(lam * new[1])).real.sum()
+        assert abs(y_at) == pytest.approx(new[0], rel=1e-12)
