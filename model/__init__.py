@@ -5,6 +5,7 @@ Plain floats and arrays in SI inside (H in Shore A, eps_r a fraction); this
 package imports nothing from ``optimise``, ``uq`` or ``reports``.
 """
 
+from . import _cache  # noqa: F401  (first: drops stale numba caches, model/_cache.py)
 from .capture_envelope import CaptureMap, Tolerance, capture_map, misalignment_tolerance
 from .chi import DOFS, K0, K_3D, Stiffness, modifiers, stiffness, youngs_modulus
 from .conditions import DOF_SETS, FIDELITIES, Conditions
