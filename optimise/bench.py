@@ -8,10 +8,12 @@ Deterministic by seed.
 Each run: the chaser drifts toward the target under the fans' thrust
 (camera frames at ``camera_rate``, load cells reading noise only), latches at
 ``latch_time``, then rings on the joint. The post-latch dynamics are the
-planar x, z, theta model of :mod:`uq.calibrate.forward`, integrated
-with 16 RK4 substeps per load sample, from random latch conditions (around
-Eq. 18). The stiffness truth differs from the chi-estimate by a few per cent
-(the estimator error the calibration re-identifies). Load cells add white
+planar x, z, theta rigid-body model of :mod:`uq.calibrate.forward` (the
+CM offset couples x and theta), integrated with 16 RK4 substeps per load
+sample, from random latch conditions (around Eq. 18). ``cm_offset_coupling``
+declares the CM on the joint axis (0) while the truth has it at -85 mm.
+The stiffness truth differs from the chi-estimate by a few per cent (the
+estimator error the calibration re-identifies). Load cells add white
 noise at ``load_rate``; the camera adds pose noise.
 
 Effects outside the library, for testing honesty: ``support_resonance`` (a
@@ -44,7 +46,8 @@ OUTSIDE = ("support_resonance",)
 #: Default size of each effect in the bench truth.
 DEFAULT_SIZES = {
     "frequency_dependent_loss": {"eta_10": 0.24},  # Sec. 3 (0.15 at 1 Hz)
-    "cm_offset_coupling": {"kappa": 1.0},  # the full rigid-body coupling
+    # the true CM offset differs from the declared one (the declaration omits it)
+    "cm_offset_coupling": {"d_true": -0.085, "d_declared": 0.0},
     "bias_load": {"F_z": 0.076, "T_y": 0.0},  # the fans' 76 mN (Sec. 5.1)
     "cubic_stiffness": {"beta_z": 0.25, "beta_theta": 0.25},
     "coulomb_friction": {"F_c": 0.03, "T_c": 0.0012},
@@ -92,6 +95,9 @@ def generate(
     base = model.MassProperties.bench_mockup()
     I_cm = np.diagonal(base.inertia_cm).copy()
     d_cm = float(base.cm[2])
+    cm_eff = eff.get("cm_offset_coupling", {})
+    d_true = float(cm_eff.get("d_true", d_cm))
+    d_decl = float(cm_eff.get("d_declared", d_cm))
     proto = model.JointDesign.prototype().to_array()
     masses = masses or [2.3] * n_runs
     designs = designs or [proto] * n_runs
@@ -100,14 +106,11 @@ def generate(
         m = float(masses[i % len(masses)])
         x = np.asarray(designs[i % len(designs)], float)
         mom = I_cm * m / 2.3
-        mp = model.MassProperties(m, mom, (0.0, 0.0, d_cm))
+        mp = model.MassProperties(m, mom, (0.0, 0.0, d_true))
         k6 = model.stiffness(x, extrapolate=True).as_array()[0]
         k = k6[[0, 2, 4]] * np.asarray(k_error)
-        M = mp.mass_matrix()[np.ix_([0, 2, 4], [0, 2, 4])]
-        kappa = eff.get("cm_offset_coupling", {}).get("kappa", 0.0)
-        Mc = np.diag(np.diagonal(M)).astype(float)
-        Mc[0, 2] = Mc[2, 0] = kappa * M[0, 2]
-        mj = np.diagonal(M)
+        Mc = mp.mass_matrix()[np.ix_([0, 2, 4], [0, 2, 4])]
+        mj = np.diagonal(Mc)
         f_n = np.sqrt(k / mj) / (2 * np.pi)
         e = (
             _eta_law(eta, eff["frequency_dependent_loss"]["eta_10"], f_n)
@@ -173,7 +176,7 @@ def generate(
         records[fname] = np.column_stack([t_all, c0, c1, pose])
         run = {"id": f"run{i + 1:02d}", "file": fname, "latch_time": latch_time}
         if m != 2.3:
-            run["chaser"] = {"mass": m, "inertia_cm": mom.tolist(), "cm_offset": [0, 0, d_cm]}
+            run["chaser"] = {"mass": m, "inertia_cm": mom.tolist(), "cm_offset": [0, 0, d_decl]}
         if not np.allclose(x, proto):
             run["joint"] = {
                 "d_e": x[0] * 1e3,
@@ -196,7 +199,7 @@ def generate(
     meta = {
         "name": name or f"bench-{seed}",
         "joint": {"d_e": 80.0, "d_i": 40.0, "b": 20.5, "t": 1.5, "H": 73.0, "eps_r": 0.25},
-        "chaser": {"mass": 2.3, "inertia_cm": I_cm.tolist(), "cm_offset": [0.0, 0.0, d_cm]},
+        "chaser": {"mass": 2.3, "inertia_cm": I_cm.tolist(), "cm_offset": [0.0, 0.0, d_decl]},
         "loss_factor": eta,
         "sensors": {"load_cell_spacing": b_lc, "load_rate": load_rate, "camera_rate": camera_rate},
         "runs": runs,

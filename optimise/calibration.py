@@ -18,27 +18,39 @@ from .output import write_json
 __all__ = ["run_calibration"]
 
 
-def run_calibration(folder, out=None, progress=print) -> Path:
-    """Calibrate the campaign in ``folder``; write calibration.json and calibration.html."""
+def run_calibration(folder, out=None, progress=print, time_budget: float | None = None) -> Path:
+    """Calibrate the campaign in ``folder``; write calibration.json and calibration.html.
+
+    ``time_budget`` (seconds) ends the effect selection early with what it
+    has; the output says so.
+    """
     camp = load_campaign(folder)
     out = Path(out) if out is not None else Path("results") / camp.name
-    res = calibrate(camp, progress=progress)
-    series = res.pop("_series")
-    path = write_json(out / "calibration.json", res)
-    html = write_calibration_report(out, res, series)
+    res = calibrate(camp, progress=progress, time_budget=time_budget)
+    path = write_json(out / "calibration.json", res.to_dict())
+    html = write_calibration_report(out, res)
     if progress:
-        eb, ea = res["error_before"], res["error_after"]
-        found = ", ".join(e["name"] for e in res["effects"]) or "none"
+        r = res.to_dict()
+        found = ", ".join(e["name"] for e in r["effects"]) or "none"
         progress(f"effects found: {found}")
-        if res["confounded"]:
-            for c in res["confounded"]:
-                progress(f"confounded: {' / '.join(c['effects'])}: {c['reason']}")
+        for line in res.summary_lines():
+            progress(line)
+        for c in r["confounded"]:
+            progress(f"confounded: {' / '.join(c['effects'])}: {c['reason']}")
+        for n in r["notes"]:
+            progress(f"note: {n}")
+        if r["time_budget"]["stopped_early"]:
+            progress(
+                f"time budget of {r['time_budget']['seconds']:g} s reached: "
+                f"{r['time_budget']['reason']}; the result holds what was found so far"
+            )
+        eb, ea = r["error_before"], r["error_after"]
         progress(
             f"error before: F_z {eb['F_z']:.4f}, T_y {eb['T_y']:.4f} (normalised RMS); "
             f"after: F_z {ea['F_z']:.4f}, T_y {ea['T_y']:.4f}"
         )
-        if res["unexplained"]:
-            sg = res["signature"]
+        if r["unexplained"]:
+            sg = r["signature"]
             progress(
                 f"unexplained: true; residual signature: spectral line at "
                 f"{sg['spectral_peak_Hz']:.2f} Hz ({sg['spectral_peak_ratio']:.0f}x the "

@@ -51,6 +51,12 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("calibrate", help="calibrate the model on a test campaign")
     c.add_argument("campaign", help="campaign folder (campaign.yaml and run files)")
     c.add_argument("--out", help="output folder (default results/<campaign name>/)")
+    c.add_argument(
+        "--time-budget",
+        type=float,
+        metavar="SECONDS",
+        help="end the effect selection early with what it has (said in the output)",
+    )
     b = sub.add_parser("bench", help="write a virtual-bench campaign")
     b.add_argument("folder")
     b.add_argument("--effects", default="", help="comma list of effects to switch on (undeclared)")
@@ -103,7 +109,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.cmd == "calibrate":
             from .calibration import run_calibration
 
-            run_calibration(args.campaign, args.out, _print)
+            if args.time_budget is not None and not args.time_budget > 0:
+                raise InputFileError("command line", "--time-budget", args.time_budget, "> 0")
+            run_calibration(args.campaign, args.out, _print, time_budget=args.time_budget)
             return 0
         if args.cmd == "bench":
             from .bench import LIBRARY, OUTSIDE, generate

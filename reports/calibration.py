@@ -1,20 +1,28 @@
-"""calibration.html: the loop closed on measured data, for review."""
+"""calibration.html: the loop closed on measured data, for review.
+
+Renders a :class:`uq.calibrate.CalibrationResult` only: the time series and
+the residual spectra are computed in :mod:`uq.calibrate` and stored on the
+result; nothing is simulated or transformed here.
+"""
 
 from __future__ import annotations
 
 import datetime as _dt
 from pathlib import Path
 
-import numpy as np
 import plotly.graph_objects as go
 from jinja2 import Environment, PackageLoader, select_autoescape
-from scipy import signal
+from plotly.offline import get_plotlyjs
 
+import model
 from optimise.output import write_atomic
+from uq.calibrate import EFFECTS
 
 __all__ = ["write_calibration_report"]
 
 _LAYOUT = dict(template="plotly_white", margin=dict(l=70, r=20, t=50, b=60), height=380)
+_COLOURS = {"measured": "#999", "declared": "#636efa", "calibrated": "#ef553b"}
+_LABELS = {"measured": "measured", "declared": "declared model", "calibrated": "calibrated model"}
 
 
 def _fig(title, xt, yt):
@@ -23,72 +31,54 @@ def _fig(title, xt, yt):
     return f
 
 
-def write_calibration_report(out: str | Path, res: dict, series: dict, max_runs: int = 3) -> Path:
-    import model
-
+def write_calibration_report(out: str | Path, res, folder: str | None = None) -> Path:
+    """Write ``calibration.html`` (and plotly.min.js) into ``out`` from the result ``res``."""
     out = Path(out)
-    cal, dec, fin = series["cal"], series["declared"], series["final"]
+    r = res.to_dict()
     figs = []
-    for i, rd in enumerate(cal.runs[:max_runs]):
-        for j, (name, unit) in enumerate((("F_z", "N"), ("T_y", "N m"))):
+    for run in res.series.get("runs", []):
+        for name, unit in (("F_z", "N"), ("T_y", "N m")):
             f = _fig(
-                f"{res['runs'][i]}: {name} after latch, measured and simulated",
+                f"{run['run']}: {name} after latch, measured and simulated",
                 "time after latch [s]",
                 f"{name} [{unit}]",
             )
-            meas = rd.Fz if j == 0 else rd.Ty
-            step = max(1, len(rd.t) // 1500)
-            f.add_trace(
-                go.Scatter(
-                    x=rd.t[::step],
-                    y=meas[::step],
-                    mode="lines",
-                    name="measured",
-                    line=dict(color="#999"),
+            for key in ("measured", "declared", "calibrated"):
+                f.add_trace(
+                    go.Scatter(
+                        x=run["t"],
+                        y=run[name][key],
+                        mode="lines",
+                        name=_LABELS[key],
+                        line=dict(color=_COLOURS[key]),
+                    )
                 )
-            )
-            f.add_trace(
-                go.Scatter(
-                    x=rd.t[::step],
-                    y=dec.prediction[i][j][::step],
-                    mode="lines",
-                    name="declared model",
-                    line=dict(color="#636efa"),
-                )
-            )
-            f.add_trace(
-                go.Scatter(
-                    x=rd.t[::step],
-                    y=fin.prediction[i][j][::step],
-                    mode="lines",
-                    name="calibrated model",
-                    line=dict(color="#ef553b"),
-                )
-            )
             figs.append(f)
-    fs = cal.camp.load_rate
-    for j, (name, unit) in enumerate((("F_z", "N"), ("T_y", "N m"))):
+    sp = r["spectra"]
+    for name, unit in (("F_z", "N"), ("T_y", "N m")):
         f = _fig(
             f"Residual spectrum of {name} (Welch, mean over runs)",
             "frequency [Hz]",
             f"PSD [{unit}^2/Hz]",
         )
-        for label, fit, colour in (
-            ("declared model", dec, "#636efa"),
-            ("calibrated model", fin, "#ef553b"),
-        ):
-            P = []
-            for r in fit.residual:
-                fr, p = signal.welch(r[j], fs=fs, nperseg=min(512, len(r[j])))
-                P.append(p)
+        for key in ("declared", "calibrated"):
             f.add_trace(
                 go.Scatter(
-                    x=fr, y=np.mean(P, axis=0), mode="lines", name=label, line=dict(color=colour)
+                    x=sp["frequency_Hz"],
+                    y=sp[name][key],
+                    mode="lines",
+                    name=_LABELS[key],
+                    line=dict(color=_COLOURS[key]),
                 )
             )
-        noise = (cal.sigma[j] ** 2) * 2 / fs
-        f.add_hline(
-            y=noise, line_dash="dot", line_color="#555", annotation_text="noise floor (pre-contact)"
+        f.add_trace(
+            go.Scatter(
+                x=sp["frequency_Hz"],
+                y=sp[name]["noise_floor"],
+                mode="lines",
+                name="noise floor (AR model, pre-contact)",
+                line=dict(color="#555", dash="dot"),
+            )
         )
         f.update_yaxes(type="log")
         figs.append(f)
@@ -99,23 +89,22 @@ def write_calibration_report(out: str | Path, res: dict, series: dict, max_runs:
         "-" if v is None else (f"{v:.{d}g}" if isinstance(v, (int, float)) else str(v))
     )
     meta = {
-        "study": {"name": res["campaign"], "file": str(cal.camp.folder), "sha256": "-"},
+        "study": {"name": r["campaign"], "file": folder or "-", "sha256": "-"},
         "seed": "-",
         "version": model.__version__,
-        "run_time": res["seconds"],
+        "run_time": r["seconds"],
         "generated": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "pages": (),
     }
     html = env.get_template("calibration.html").render(
         page="calibration",
         meta=meta,
-        r=res,
+        r=r,
+        library={n: e.description for n, e in EFFECTS.items()},
         figures=[f.to_json().replace("</", "<\\/") for f in figs],
     )
     path = write_atomic(out / "calibration.html", html)
     js = out / "plotly.min.js"
     if not js.exists():
-        from plotly.offline import get_plotlyjs
-
         write_atomic(js, get_plotlyjs())
     return path

@@ -1,22 +1,18 @@
-"""Forward model of one bench run after latch, with the effect library.
+"""Forward model of one bench run after latch, for the effect library.
 
 The planar DoFs x, z, theta of the chaser on the joint (Sec. 5.1), joint
-loads F_z, T_y measured by two load cells (Eq. 20). The linear part is the
-workbench model (chi-estimator stiffness, Eq. 8 damping, paper or
-rigid-body mass matrix); the effects of the library add terms to it:
+loads measured by two load cells (Eq. 20); effect laws in
+:mod:`.effects`.
 
-=========================  ==================================================
-``frequency_dependent_loss``  eta per DoF from the log-linear law, Sec. 3
-``cm_offset_coupling``     fraction kappa of the rigid-body x/theta coupling
-                           m d through the CM offset (0 = paper model)
-``bias_load``              constant F_z, T_y on the chaser after latch
-``cubic_stiffness``        k q (1 + beta (q / q_ref)^2), q_ref 1 mm / 1 deg
-``coulomb_friction``       dry friction F_c tanh(q' / v_eps) in z and theta
-``channel_gain_mismatch``  channel 0 reads (1 + g) times its load
-=========================  ==================================================
-
-Integrated by fixed-step RK4 (compiled), ``substeps`` per sample; for
-linear hypotheses the tests check it against :func:`model.time_response`.
+* Linear hypotheses: :func:`propagate_linear`, the exact discrete-time
+  solution (matrix exponential of the state matrix over one sample, the
+  constant loads carried as states), no time-stepping error.
+* Nonlinear hypotheses (cubic stiffness, friction): compiled fixed-step RK4,
+  :func:`integrate`, with the number of substeps per sample chosen by
+  :func:`choose_substeps` from a measured error bound (step doubling,
+  Richardson estimate) so that the relative error of the loads is below a
+  tolerance; the tests check it against :func:`scipy.integrate.solve_ivp`
+  at tight tolerance.
 """
 
 from __future__ import annotations
@@ -24,14 +20,19 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-__all__ = ["integrate", "integrate_many", "Q_REF", "V_EPS"]
+from .effects import Q_REF, V_EPS
 
-#: Reference amplitudes of the cubic stiffness terms (z [m], theta [rad]).
-Q_REF = np.array([1e-3, 1e-3, np.deg2rad(1.0)])
-#: Velocity scale of the smoothed Coulomb friction [m/s or rad/s].
-V_EPS = np.array([2e-5, 2e-5, 2e-4])
+__all__ = [
+    "integrate",
+    "integrate_many",
+    "choose_substeps",
+    "propagate_linear",
+    "transition_matrix",
+    "Q_REF",
+    "V_EPS",
+]
 
 
 @njit(cache=True, inline="always")
@@ -134,21 +135,107 @@ def integrate(M, k, c, beta, fc, f, q0, v0, t, substeps):
     return loads, defl
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True)
 def integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, substeps):
-    """:func:`integrate` for J cases at once (compiled, in parallel).
+    """:func:`integrate` for J cases at once (compiled; serial, the cores are shared).
 
     All inputs have a leading case axis (J, ...); ``t`` is (J, Tmax) and
     ``lens`` (J,) the number of valid samples of each case. Returns the
-    joint loads (J, Tmax, 3); samples past ``lens`` are zero.
+    joint loads and the deflections, each (J, Tmax, 3); samples past
+    ``lens`` are zero.
     """
     J = M.shape[0]
     Tm = t.shape[1]
     out = np.zeros((J, Tm, 3))
-    for j in prange(J):
+    dfl = np.zeros((J, Tm, 3))
+    for j in range(J):
         n = lens[j]
-        loads, _ = integrate(
+        loads, defl = integrate(
             M[j], k[j], c[j], beta[j], fc[j], f[j], q0[j], v0[j], t[j, :n], substeps
         )
         out[j, :n] = loads
+        dfl[j, :n] = defl
+    return out, dfl
+
+
+def choose_substeps(M, k, c, beta, fc, f, q0, v0, t, tol=2e-5, max_substeps=256):
+    """Smallest power-of-two substep count whose RK4 loads meet ``tol``.
+
+    The error of the solution with ``n`` substeps is estimated by step
+    doubling, ``|L_n - L_2n| * 16 / 15`` relative to ``max |L_2n|`` (RK4 is
+    fourth order). Inputs as for :func:`integrate_many` (a leading case
+    axis); the worst case decides.
+
+    Returns
+    -------
+    n : int
+    err : float
+        The estimated relative error at ``n``.
+    """
+    lens = np.array([t.shape[1]] * M.shape[0], np.int64)
+    n = 1
+    L1 = integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, n)[0]
+    while True:
+        L2 = integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, 2 * n)[0]
+        scale = np.abs(L2).max(axis=(1, 2)) + 1e-300
+        err = float(np.max(np.abs(L1 - L2).max(axis=(1, 2)) / scale) * 16.0 / 15.0)
+        if (err < tol and np.all(np.isfinite(L1))) or 2 * n >= max_substeps:
+            return (n if err < tol else 2 * n), err
+        n, L1 = 2 * n, L2
+
+
+def transition_matrix(M, k, c, h):
+    """Exact one-sample transition (9, 9) of the linear planar model.
+
+    State ``[q (3), v (3), f (3)]`` with ``M q'' + C q' + K q = f`` and the
+    constant load ``f`` carried as a state; the matrix exponential by
+    scaling and squaring of a degree-18 Taylor series (:func:`_expm`).
+    """
+    Minv = np.linalg.inv(M)
+    A = np.zeros((9, 9))
+    A[0:3, 3:6] = np.eye(3)
+    A[3:6, 0:3] = -Minv * k[None, :]
+    A[3:6, 3:6] = -Minv * c[None, :]
+    A[3:6, 6:9] = Minv
+    return _expm(A * h)
+
+
+@njit(cache=True)
+def _expm(A):
+    """exp(A) of a small matrix: scaling to norm <= 0.5, Taylor to degree 18, squaring."""
+    n = A.shape[0]
+    nrm = np.max(np.sum(np.abs(A), axis=0))
+    s = 0
+    while nrm > 0.5:
+        nrm *= 0.5
+        s += 1
+    B = A / (2.0**s)
+    E = np.eye(n)
+    term = np.eye(n)
+    for j in range(1, 19):
+        term = term @ B / j
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+@njit(cache=True)
+def propagate_linear(Phi, S0, T):
+    """States (T, 9, m) from the initial states S0 (9, m) by the transition Phi."""
+    n, m = S0.shape
+    out = np.empty((T, n, m))
+    S = S0.copy()
+    for i in range(T):
+        for a in range(n):
+            for b in range(m):
+                out[i, a, b] = S[a, b]
+        Sn = np.zeros((n, m))
+        for a in range(n):
+            for j in range(n):
+                p = Phi[a, j]
+                if p != 0.0:
+                    for b in range(m):
+                        Sn[a, b] += p * S[j, b]
+        S = Sn
     return out

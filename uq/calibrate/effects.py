@@ -1,0 +1,189 @@
+"""The effect library: ONE table read by the fit, :mod:`.apply`, the report and the docs.
+
+Each :class:`Effect` names its parameters (unit, null value, bounds, start),
+whether the model stays linear with it (then the fit solves it exactly and
+profiles linear parameters out), and whether a study can apply it and how.
+
+=========================  ==================================================
+``frequency_dependent_loss`` eta per DoF from the log-linear law of Sec. 3:
+                           eta(f) = eta_1 + (eta_10 - eta_1) log10(f / 1 Hz)
+``cm_offset_coupling``     the CM offset along z differs from the declared one
+                           by delta_cm_z: the coupling m d of x and theta and
+                           I_y about the joint centre follow; I_y about the CM
+                           is kept, so the mass matrix stays positive definite
+``bias_load``              constant F_z, T_y on the chaser after latch
+``cubic_stiffness``        k q (1 + beta (q / q_ref)^2), q_ref 1 mm / 1 deg
+``coulomb_friction``       dry friction F_c tanh(q' / v_eps) in z and theta
+``channel_gain_mismatch``  channel 0 reads (1 + g) times its load
+=========================  ==================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "Param",
+    "Effect",
+    "EFFECTS",
+    "SCALES",
+    "SCALE_UNITS",
+    "DECLARED_ETA",
+    "Q_REF",
+    "V_EPS",
+    "parameter_owner",
+]
+
+#: Marker of a null value equal to the campaign's declared loss factor.
+DECLARED_ETA = "declared loss factor"
+
+#: Reference amplitudes of the cubic stiffness terms (x, z [m], theta [rad]).
+Q_REF = np.array([1e-3, 1e-3, np.deg2rad(1.0)])
+#: Velocity scale of the smoothed Coulomb friction [m/s, m/s, rad/s].
+V_EPS = np.array([2e-4, 2e-4, 4e-3])
+
+
+@dataclass(frozen=True)
+class Param:
+    """One effect parameter.
+
+    Attributes
+    ----------
+    name, unit : str
+        Name (unique over the library) and unit.
+    null : float or str
+        Value at which the effect is absent (:data:`DECLARED_ETA` for the
+        declared loss factor).
+    bounds : tuple of float
+        Search bounds.
+    start : float or None
+        Start of the search (None: the null value plus a small step).
+    step : float
+        A typical small change, for finite differences and screening.
+    """
+
+    name: str
+    unit: str
+    null: float | str
+    bounds: tuple[float, float]
+    start: float | None
+    step: float
+
+
+@dataclass(frozen=True)
+class Effect:
+    """One library effect.
+
+    Attributes
+    ----------
+    name : str
+    params : tuple of Param
+    linear : bool
+        The model stays linear in the state (exact solution, initial
+        conditions profiled out).
+    applied : bool
+        Whether a study applies it (``model: {calibration: FILE}``).
+    how : str
+        How a study applies it, or why it cannot.
+    description : str
+    """
+
+    name: str
+    params: tuple[Param, ...]
+    linear: bool
+    applied: bool
+    how: str
+    description: str
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.params)
+
+
+EFFECTS: dict[str, Effect] = {
+    e.name: e
+    for e in (
+        Effect(
+            "frequency_dependent_loss",
+            (Param("eta_10", "-", DECLARED_ETA, (0.0, 1.5), None, 0.01),),
+            True,
+            True,
+            "loss-factor law: eta(1 Hz) declared, eta(10 Hz) fitted",
+            "loss factor rising with frequency, log-linear between 1 and 10 Hz (Sec. 3)",
+        ),
+        Effect(
+            "cm_offset_coupling",
+            (Param("delta_cm_z", "m", 0.0, (-0.25, 0.25), None, 0.005),),
+            True,
+            True,
+            "rigid-body fidelity (CM-offset coupling) with the CM at the identified offset",
+            "the CM sits delta_cm_z further along z than declared: the x / theta coupling "
+            "m d and I_y about the joint centre follow (I_y about the CM kept, so the mass "
+            "matrix stays positive definite)",
+        ),
+        Effect(
+            "bias_load",
+            (
+                Param("F_z", "N", 0.0, (-1.0, 1.0), 0.0, 0.01),
+                Param("T_y", "N m", 0.0, (-0.1, 0.1), 0.0, 1e-4),
+            ),
+            True,
+            True,
+            "constant load after latch added to the docking conditions",
+            "constant force and torque on the chaser after latch (e.g. the fans' thrust)",
+        ),
+        Effect(
+            "cubic_stiffness",
+            (
+                Param("beta_z", "-", 0.0, (-3.0, 3.0), 0.02, 0.05),
+                Param("beta_theta", "-", 0.0, (-3.0, 3.0), 0.02, 0.05),
+            ),
+            False,
+            False,
+            "nonlinear: the exact linear model cannot represent it",
+            "hardening stiffness k q (1 + beta (q / q_ref)^2), q_ref = 1 mm and 1 deg",
+        ),
+        Effect(
+            "coulomb_friction",
+            (
+                Param("F_c", "N", 0.0, (0.0, 0.3), 0.005, 0.005),
+                Param("T_c", "N m", 0.0, (0.0, 0.01), 0.0002, 2e-4),
+            ),
+            False,
+            False,
+            "nonlinear: the exact linear model cannot represent it",
+            "dry friction F_c tanh(q' / v_eps) in z and theta",
+        ),
+        Effect(
+            "channel_gain_mismatch",
+            (Param("g", "-", 0.0, (-0.3, 0.3), 0.0, 0.01),),
+            True,
+            False,
+            "a sensor effect: it changes the measurement, not the joint",
+            "load-cell channel 0 reads (1 + g) times its load",
+        ),
+    )
+}
+
+#: Parameter-update scale factors (on the chi-estimate of k and on Eq. 8's c).
+SCALES = ("k_x", "k_z", "k_theta", "c_x", "c_z", "c_theta")
+SCALE_UNITS = {
+    "k_x": "N/m",
+    "k_z": "N/m",
+    "k_theta": "N m/rad",
+    "c_x": "N s/m",
+    "c_z": "N s/m",
+    "c_theta": "N m s/rad",
+}
+
+
+def parameter_owner() -> dict[str, str]:
+    """Map each effect parameter name to the name of its effect."""
+    return {p.name: e.name for e in EFFECTS.values() for p in e.params}
+
+
+def null_value(p: Param, eta: float) -> float:
+    """The null value of ``p`` for a campaign with declared loss factor ``eta``."""
+    return float(eta) if p.null == DECLARED_ETA else float(p.null)

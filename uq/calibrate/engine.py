@@ -1,0 +1,761 @@
+"""The fit: prewhitened least squares over every measured channel, variable projection.
+
+:class:`Problem` holds a campaign prepared for fitting: per run the
+post-latch load-cell channels (tared by the pre-latch mean), the camera
+frames after latch, the chi-estimate of k, the rigid-body mass matrix and
+the design group; the noise model of :mod:`.noise`.
+
+The residual of a hypothesis stacks, per run, the whitened residuals of the
+two load-cell channels (innovations of the AR noise model, unit variance)
+and the camera residuals of x, z, theta divided by their noise levels (NaN
+frames skipped, a constant pose offset per run and channel profiled out).
+Its squared norm is -2 log L up to a constant; :meth:`Problem.fit`
+minimises it with :func:`scipy.optimize.least_squares` (trust region,
+bounds):
+
+* linear hypotheses: the response is linear in the initial conditions of
+  each run (and in a bias load), which are solved exactly by linear least
+  squares inside the nonlinear fit (variable projection); the forward model
+  is the exact discrete-time solution.
+* nonlinear hypotheses: the initial conditions become outer parameters
+  (started from the linear fit); the forward model is RK4 with substeps
+  from a measured error bound.
+
+The parameter update is a log-scale factor on each of k_x, k_z, k_theta,
+c_x, c_z, c_theta per design group (runs with the same joint design share
+them). The declared model is the rigid-body mass matrix of the declared
+mass properties (the paper's decoupled model when the declared CM offset is
+zero); the CM coupling effect moves the CM along z, keeping I_y about the CM,
+so the mass matrix stays positive definite for every parameter value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+import model
+
+from ..errors import CalibrationDataError
+from .campaign import Campaign
+from .effects import EFFECTS, SCALES, null_value
+from .forward import choose_substeps, integrate_many, propagate_linear, transition_matrix
+from .noise import ARNoise, camera_sigma, fit_ar
+
+__all__ = ["Problem", "Fit", "RunData", "IC_UNITS", "CHANNELS"]
+
+#: Units of the initial conditions (x0, z0, th0, vx0, vz0, vth0) inside the fit.
+IC_UNITS = np.array([1e-4, 1e-4, 1e-3, 1e-3, 1e-2, 1e-1])
+#: Measured channels of the likelihood.
+CHANNELS = ("F_ch0", "F_ch1", "x", "z", "theta")
+_POSE_FLOOR = (1e-6, 1e-6, 1e-5)
+_LOG_BOUND = np.log(5.0)
+_SCALE_UNIT = 0.01  # internal unit of the log scales
+
+
+@dataclass
+class RunData:
+    """One run prepared for the fit (post-latch, SI)."""
+
+    id: str
+    group: int
+    t: np.ndarray
+    ch0: np.ndarray
+    ch1: np.ndarray
+    frames: list[np.ndarray]  # per pose channel: indices into t of valid frames
+    pose: list[np.ndarray]  # per pose channel: measured values at those frames
+    k_est: np.ndarray  # (3,) chi-estimate (x, z, theta)
+    M: np.ndarray  # (3, 3) rigid-body mass matrix about CJ
+    mj: np.ndarray  # (3,) its diagonal (Eq. 2)
+    cm_z: float
+    m: float
+    pre0: np.ndarray = None  # pre-latch noise segment of channel 0 (tared)
+    pre1: np.ndarray = None
+
+    @property
+    def Fz(self) -> np.ndarray:
+        return self.ch0 + self.ch1
+
+    def Ty(self, b: float) -> np.ndarray:
+        return 0.5 * b * (self.ch0 - self.ch1)
+
+    def f_n(self, k_scale=(1.0, 1.0, 1.0)) -> np.ndarray:
+        return np.sqrt(self.k_est * np.asarray(k_scale) / self.mj) / (2 * np.pi)
+
+
+@dataclass
+class Fit:
+    """A fitted hypothesis.
+
+    Attributes
+    ----------
+    effects : tuple of str
+    names : list of str
+        Reported parameters (log-scales as ``log_<scale>[group]``, effect
+        parameters by name).
+    values, cov : ndarray
+        Their values and covariance (inflated by the residual variance
+        ratio when above one).
+    chi2 : float
+        Squared norm of the whitened residual (-2 log L + const).
+    n, n_params : int
+        Number of residual terms and of fitted parameters (all of them).
+    p : dict
+        Parameter values by internal name (for restarts).
+    ics : ndarray
+        (R, 6) initial conditions (x0, z0, th0, vx0, vz0, vth0).
+    pred : list of dict
+        Per run: predicted ``F_z``, ``T_y`` (N, N m) and pose at the frames.
+    wres : list of dict
+        Per run and channel: whitened residual (unit variance under the
+        noise model).
+    substeps : int
+        RK4 substeps (0 for the exact linear solution).
+    """
+
+    effects: tuple[str, ...]
+    names: list[str]
+    values: np.ndarray
+    cov: np.ndarray
+    chi2: float
+    n: int
+    n_params: int
+    p: dict
+    ics: np.ndarray
+    pred: list[dict] = field(default_factory=list)
+    wres: list[dict] = field(default_factory=list)
+    substeps: int = 0
+    nfev: int = 0
+    jac: np.ndarray | None = field(default=None, repr=False)  # residual Jacobian (all params)
+
+    def se(self, name: str) -> float:
+        j = self.names.index(name)
+        return float(np.sqrt(max(self.cov[j, j], 0.0)))
+
+    def value(self, name: str) -> float:
+        return float(self.values[self.names.index(name)])
+
+    @property
+    def bic(self) -> float:
+        return self.chi2 + self.n_params * np.log(self.n)
+
+
+def _design_groups(designs: list[np.ndarray]) -> list[int]:
+    keys: list[tuple] = []
+    out = []
+    for x in designs:
+        key = tuple(np.round(np.asarray(x, float), 12))
+        if key not in keys:
+            keys.append(key)
+        out.append(keys.index(key))
+    return out
+
+
+class Problem:
+    """A campaign prepared for fitting, and the fit of hypotheses to it.
+
+    Parameters
+    ----------
+    camp : Campaign
+    max_ar_order : int
+        Largest AR order of the load-cell noise model.
+    """
+
+    def __init__(self, camp: Campaign, max_ar_order: int = 8):
+        self.camp = camp
+        self.b = float(camp.b_lc)
+        self.eta = float(camp.loss_factor)
+        self.h = 1.0 / float(camp.load_rate)
+        groups = _design_groups([r.design for r in camp.runs])
+        self.n_groups = max(groups) + 1
+        self.runs: list[RunData] = []
+        seg0, seg1, pre_frames = [], [], [[], [], []]
+        for r, g in zip(camp.runs, groups, strict=True):
+            pre = np.flatnonzero(r.t < r.latch_time)
+            half = pre[: max(8, len(pre) // 2)] if len(pre) >= 16 else pre
+            if len(half) < 8:
+                raise CalibrationDataError(
+                    f"{camp.folder / 'campaign.yaml'}: run {r.id}: latch_time {r.latch_time!r}: "
+                    "at least 16 samples before latch are needed to estimate the noise"
+                )
+            m0, m1 = float(np.mean(r.F_ch0[half])), float(np.mean(r.F_ch1[half]))
+            seg0.append(r.F_ch0[half] - m0)
+            seg1.append(r.F_ch1[half] - m1)
+            for j in range(3):
+                ok = pre[np.isfinite(r.pose[pre, j])]
+                pre_frames[j].append((r.t[ok], r.pose[ok, j]))
+            post = np.flatnonzero(r.t >= r.latch_time)
+            t = r.t[post] - r.t[post[0]]
+            if not np.allclose(t, np.arange(len(t)) * self.h, atol=1e-9 + 1e-6 * self.h):
+                raise CalibrationDataError(
+                    f"{camp.folder / 'campaign.yaml'}: sensors.load_rate = {camp.load_rate!r}: "
+                    f"run {r.id}: the post-latch samples must be uniformly spaced at this rate"
+                )
+            frames, pose = [], []
+            for j in range(3):
+                ok = np.flatnonzero(np.isfinite(r.pose[post, j]))
+                frames.append(ok)
+                pose.append(r.pose[post][ok, j])
+            mp = r.mass_properties()
+            M = mp.mass_matrix()[np.ix_([0, 2, 4], [0, 2, 4])]
+            k = model.stiffness(r.design, extrapolate=True).as_array()[0][[0, 2, 4]]
+            self.runs.append(
+                RunData(
+                    r.id,
+                    g,
+                    t,
+                    r.F_ch0[post] - m0,
+                    r.F_ch1[post] - m1,
+                    frames,
+                    pose,
+                    k,
+                    M,
+                    np.diagonal(M).copy(),
+                    float(np.asarray(r.cm_offset)[2]),
+                    float(r.mass),
+                    r.F_ch0[half] - m0,
+                    r.F_ch1[half] - m1,
+                )
+            )
+        self.noise: tuple[ARNoise, ARNoise] = (
+            fit_ar(seg0, max_ar_order),
+            fit_ar(seg1, max_ar_order),
+        )
+        self.pose_sigma = np.array([camera_sigma(pre_frames[j], _POSE_FLOOR[j]) for j in range(3)])
+        p0, p1 = self.noise[0].order, self.noise[1].order
+        self.n = sum(
+            len(rd.t)
+            - p0
+            + len(rd.t)
+            - p1
+            + sum(len(f) for f in rd.frames)
+            + len(rd.pre0)
+            - p0
+            + len(rd.pre1)
+            - p1
+            for rd in self.runs
+        )
+        #: linear nuisance parameters profiled out of every fit: per run the two
+        #: load-cell zeros (shared by the pre- and post-latch records) and the
+        #: three camera offsets
+        self.n_fixed = 5 * len(camp.runs)
+        #: whether the lateral scales k_x, c_x are fitted without the CM coupling
+        self.x_identified = False
+        self._nuisance: list[np.ndarray] | None = None  # per run orthonormal residual columns
+        self._lens = np.array([len(rd.t) for rd in self.runs], np.int64)
+        self._tpad = np.zeros((len(self.runs), int(self._lens.max())))
+        for i, rd in enumerate(self.runs):
+            self._tpad[i, : len(rd.t)] = rd.t
+        self._data = [self._data_vector(rd) for rd in self.runs]
+        self._Qzero = [self._zero_basis(rd) for rd in self.runs]
+        self._Q = self._Qzero
+
+    # ------------------------------------------------------------ names, bounds
+    def scale_names(self) -> list[str]:
+        sfx = (lambda g: "") if self.n_groups == 1 else (lambda g: f"[{g}]")
+        return [f"log_{s}{sfx(g)}" for g in range(self.n_groups) for s in SCALES]
+
+    def _scale_of(self, p: dict, s: str, g: int) -> float:
+        key = f"log_{s}" if self.n_groups == 1 else f"log_{s}[{g}]"
+        return float(np.exp(p.get(key, 0.0)))
+
+    def outer_names(self, effects: tuple[str, ...], linear: bool, update: bool = True):
+        names = self.scale_names() if update else []
+        if not (self.x_identified or "cm_offset_coupling" in effects):
+            names = [n for n in names if not (n.startswith("log_k_x") or n.startswith("log_c_x"))]
+        for e in effects:
+            if linear and e == "bias_load":
+                continue  # solved by the inner linear least squares
+            names += list(EFFECTS[e].param_names)
+        return names
+
+    def bounds(self, name: str) -> tuple[float, float]:
+        if name.startswith("log_"):
+            return (-_LOG_BOUND, _LOG_BOUND)
+        for e in EFFECTS.values():
+            for q in e.params:
+                if q.name == name:
+                    return q.bounds
+        raise KeyError(name)
+
+    def unit(self, name: str) -> float:
+        if name.startswith("log_"):
+            return _SCALE_UNIT
+        for e in EFFECTS.values():
+            for q in e.params:
+                if q.name == name:
+                    return q.step
+        raise KeyError(name)
+
+    def start(self, name: str) -> float:
+        if name.startswith("log_"):
+            return 0.0
+        for e in EFFECTS.values():
+            for q in e.params:
+                if q.name == name:
+                    if q.start is not None:
+                        return q.start
+                    return null_value(q, self.eta) + 2 * q.step
+        raise KeyError(name)
+
+    # ------------------------------------------------------------ physics
+    def physics(self, rd: RunData, p: dict):
+        """Mass matrix, k, c, cubic coefficients and friction levels of one run."""
+        g = rd.group
+        ks = np.array([self._scale_of(p, s, g) for s in ("k_x", "k_z", "k_theta")])
+        cs = np.array([self._scale_of(p, s, g) for s in ("c_x", "c_z", "c_theta")])
+        k = rd.k_est * ks
+        M = self.mass_matrix(rd, p.get("delta_cm_z", 0.0))
+        mj = np.diagonal(M)
+        eta = np.full(3, self.eta)
+        if "eta_10" in p:
+            f = np.sqrt(k / mj) / (2 * np.pi)
+            eta = np.maximum(self.eta + (p["eta_10"] - self.eta) * np.log10(f), 0.0)
+        c = eta * np.sqrt(k * mj) * cs
+        beta = np.array([0.0, p.get("beta_z", 0.0), p.get("beta_theta", 0.0)])
+        fc = np.array([0.0, p.get("F_c", 0.0), p.get("T_c", 0.0)])
+        return M, k, c, beta, fc
+
+    @staticmethod
+    def mass_matrix(rd: RunData, shift: float = 0.0) -> np.ndarray:
+        """Rigid-body mass matrix (x, z, theta) about CJ with the CM moved by ``shift`` along z.
+
+        ``M[x, theta] = m d`` and ``M[theta, theta] = I_y^CM + m (d^2 + c_x^2)`` follow the
+        offset ``d``; ``I_y^CM`` is kept, so ``det = m^2 I_y^CM > 0`` (positive definite).
+        """
+        if shift == 0.0:
+            return rd.M
+        d = rd.cm_z + shift
+        M = rd.M.copy()
+        M[0, 2] = M[2, 0] = rd.m * d
+        M[2, 2] = rd.M[2, 2] + rd.m * (d * d - rd.cm_z * rd.cm_z)
+        return M
+
+    def channels(self, Fz, Ty, p):
+        """Load-cell channels (Eq. 20 inverted) with the gain mismatch of channel 0."""
+        ch0 = (0.5 * Fz + Ty / self.b) * (1.0 + p.get("g", 0.0))
+        ch1 = 0.5 * Fz - Ty / self.b
+        return ch0, ch1
+
+    # ------------------------------------------------------------ residual space
+    def _to_space(self, rd: RunData, ch0, ch1, q, pre=None):
+        """Stack whitened load channels, scaled demeaned camera frames, pre-latch noise.
+
+        ``ch0``, ``ch1`` (T, ...) and ``q`` (T, 3, ...) share trailing axes;
+        ``pre`` is the pair of pre-latch segments (data only; the model
+        predicts zero load there, up to the channel zeros).
+        """
+        a0, a1 = self.noise
+        parts = [a0.whiten(ch0, axis=0), a1.whiten(ch1, axis=0)]
+        for j in range(3):
+            v = q[rd.frames[j], j]
+            if len(v):
+                v = (v - v.mean(axis=0)) / self.pose_sigma[j]
+            parts.append(v)
+        trail = ch0.shape[1:]
+        for seg, a in zip((rd.pre0, rd.pre1), (a0, a1), strict=True):
+            if pre is None:
+                parts.append(np.zeros((len(seg) - a.order,) + trail))
+            else:
+                parts.append(a.whiten(pre[0] if a is a0 else pre[1], axis=0))
+        return np.concatenate(parts, axis=0)
+
+    def _data_vector(self, rd: RunData) -> np.ndarray:
+        T = len(rd.t)
+        q = np.zeros((T, 3))
+        for j in range(3):
+            q[rd.frames[j], j] = rd.pose[j]
+        return self._to_space(rd, rd.ch0, rd.ch1, q, pre=(rd.pre0, rd.pre1))
+
+    def _zero_basis(self, rd: RunData) -> np.ndarray:
+        """Orthonormal columns of the two channel zeros (pre- and post-latch rows)."""
+        a0, a1 = self.noise
+        T = len(rd.t)
+        one = np.ones(T)
+        z = np.zeros(T)
+        q0 = np.zeros((T, 3))
+        c0 = self._to_space(rd, one, z, q0, pre=(np.ones(len(rd.pre0)), np.zeros(len(rd.pre1))))
+        c1 = self._to_space(rd, z, one, q0, pre=(np.zeros(len(rd.pre0)), np.ones(len(rd.pre1))))
+        return np.linalg.qr(np.column_stack([c0, c1]))[0]
+
+    @property
+    def nuisance(self):
+        """Extra per-run residual columns projected out of every fit (None: none)."""
+        return self._nuisance
+
+    @nuisance.setter
+    def nuisance(self, cols):
+        self._nuisance = cols
+        if cols is None:
+            self._Q = self._Qzero
+        else:
+            self._Q = [
+                np.linalg.qr(np.hstack([Z, B]))[0] for Z, B in zip(self._Qzero, cols, strict=True)
+            ]
+
+    def _proj(self, a: np.ndarray, i: int) -> np.ndarray:
+        Q = self._Q[i]
+        return a - Q @ (Q.T @ a)
+
+    def _split(self, rd: RunData, v: np.ndarray) -> dict:
+        n0 = len(rd.t) - self.noise[0].order
+        n1 = len(rd.t) - self.noise[1].order
+        out = {"F_ch0": v[:n0], "F_ch1": v[n0 : n0 + n1]}
+        o = n0 + n1
+        for j, name in enumerate(("x", "z", "theta")):
+            m = len(rd.frames[j])
+            out[name] = v[o : o + m]
+            o += m
+        return out
+
+    # ------------------------------------------------------------ linear model
+    def _linear_basis(self, rd: RunData, p: dict, bias: bool):
+        """Responses (T, ...) to unit initial conditions (and unit bias loads)."""
+        M, k, c, _, _ = self.physics(rd, p)
+        Phi = transition_matrix(M, k, c, self.h)
+        m = 8 if bias else 6
+        S0 = np.zeros((9, m))
+        for j in range(6):
+            S0[j, j] = IC_UNITS[j]
+        if bias:
+            S0[7, 6] = 1.0  # F_z [N]
+            S0[8, 7] = 0.01  # T_y [N m]
+        st = propagate_linear(Phi, S0, len(rd.t))  # (T, 9, m)
+        q, v = st[:, 0:3], st[:, 3:6]
+        loads = k[None, :, None] * q + c[None, :, None] * v
+        ch0, ch1 = self.channels(loads[:, 1], loads[:, 2], p)
+        return ch0, ch1, q, loads
+
+    def linear_solve(self, p: dict, effects: tuple[str, ...], detail: bool = False):
+        """Variable projection: residual with the linear parameters solved."""
+        bias = "bias_load" in effects
+        R = len(self.runs)
+        nb = 6
+        ncols = nb * R + (2 if bias else 0)
+        G = np.zeros((ncols, ncols))
+        hv = np.zeros(ncols)
+        blocks, raw = [], []
+        for i, rd in enumerate(self.runs):
+            ch0, ch1, q, loads = self._linear_basis(rd, p, bias)
+            A = self._proj(self._to_space(rd, ch0, ch1, q), i)
+            y = self._proj(self._data[i], i)
+            cols = list(range(i * nb, (i + 1) * nb)) + ([ncols - 2, ncols - 1] if bias else [])
+            G[np.ix_(cols, cols)] += A.T @ A
+            hv[cols] += A.T @ y
+            blocks.append((A, y, cols))
+            if detail:
+                raw.append((ch0, ch1, q, loads))
+        d = np.sqrt(np.maximum(np.diag(G), 1e-300))
+        coef = np.linalg.lstsq(G / np.outer(d, d), hv / d, rcond=1e-12)[0] / d
+        r = np.concatenate([y - A @ coef[cols] for A, y, cols in blocks])
+        if not detail:
+            return r
+        return r, coef, blocks, raw
+
+    # ------------------------------------------------------------ nonlinear model
+    def _nl_arrays(self, p: dict, ic: np.ndarray, bias: bool):
+        R = len(self.runs)
+        Ms = np.empty((R, 3, 3))
+        ks, cs, bs, fcs = (np.empty((R, 3)) for _ in range(4))
+        fs = np.zeros((R, 3))
+        for i, rd in enumerate(self.runs):
+            Ms[i], ks[i], cs[i], bs[i], fcs[i] = self.physics(rd, p)
+            if bias:
+                fs[i, 1:] = (p.get("F_z", 0.0), p.get("T_y", 0.0))
+        q0s = np.ascontiguousarray(ic[:, :3])
+        v0s = np.ascontiguousarray(ic[:, 3:])
+        return Ms, ks, cs, bs, fcs, fs, q0s, v0s
+
+    def nl_simulate(self, p, ic, bias, substeps):
+        """Loads (R, Tmax, 3) and deflections of every run (compiled RK4)."""
+        arrs = self._nl_arrays(p, ic, bias)
+        return integrate_many(*arrs, self._tpad, self._lens, substeps)
+
+    def nl_residual(self, p, ic, bias, substeps, detail=False):
+        loads, defl = self.nl_simulate(p, ic, bias, substeps)
+        out, raw = [], []
+        for i, rd in enumerate(self.runs):
+            T = len(rd.t)
+            L, Q = loads[i, :T], defl[i, :T]
+            ch0, ch1 = self.channels(L[:, 1], L[:, 2], p)
+            pred = self._to_space(rd, ch0, ch1, Q)
+            out.append(self._proj(self._data[i] - pred, i))
+            if detail:
+                raw.append((ch0, ch1, Q, L))
+        r = np.concatenate(out)
+        return (r, raw) if detail else r
+
+    # ------------------------------------------------------------ fitting
+    def fit(
+        self,
+        effects: tuple[str, ...],
+        start: dict | None = None,
+        *,
+        update: bool = True,
+        max_nfev: int | None = None,
+        tol: float = 1e-9,
+    ) -> Fit:
+        """Fit ``effects`` (with the parameter update unless ``update=False``).
+
+        ``start`` maps internal parameter names to start values (e.g. the
+        converged values of the current model); missing ones start at the
+        library's start values.
+        """
+        effects = tuple(effects)
+        linear = all(EFFECTS[e].linear for e in effects)
+        if linear:
+            return self._fit_linear(effects, start or {}, update, max_nfev or 100, tol)
+        return self._fit_nonlinear(effects, start or {}, update, max_nfev or 40, tol)
+
+    def _x0(self, names, start):
+        x0, lo, hi, u = [], [], [], []
+        for n in names:
+            b = self.bounds(n)
+            un = self.unit(n)
+            v = float(start.get(n, self.start(n)))
+            w = 1e-6 * (b[1] - b[0])
+            x0.append(np.clip(v, b[0] + w, b[1] - w) / un)
+            lo.append(b[0] / un)
+            hi.append(b[1] / un)
+            u.append(un)
+        return np.array(x0), np.array(lo), np.array(hi), np.array(u)
+
+    def _fit_linear(self, effects, start, update, max_nfev, tol) -> Fit:
+        names = self.outer_names(effects, True, update)
+        x0, lo, hi, u = self._x0(names, start)
+
+        def fun(x):
+            return self.linear_solve(dict(zip(names, x * u, strict=True)), effects)
+
+        nfev = 0
+        if names:
+            res = least_squares(
+                fun,
+                x0,
+                bounds=(lo, hi),
+                x_scale="jac",
+                diff_step=1e-6,
+                xtol=tol,
+                ftol=tol,
+                gtol=tol,
+                max_nfev=max_nfev,
+            )
+            x, J, nfev = res.x, res.jac / u[None, :], res.nfev
+        else:
+            x, J = x0, np.zeros((self.n, 0))
+        p = dict(zip(names, x * u, strict=True))
+        r, coef, blocks, raw = self.linear_solve(p, effects, detail=True)
+        bias = "bias_load" in effects
+        R = len(self.runs)
+        # covariance of outer and linear parameters together (dense Jacobian)
+        ncols = coef.size
+        A = np.zeros((len(r), ncols))
+        row = 0
+        for Ab, y, cols in blocks:
+            A[row : row + len(y), cols] = Ab
+            row += len(y)
+        bunits = np.array([1.0, 0.01]) if bias else np.zeros(0)
+        Jf = np.hstack([J, -A])
+        cov_all = self._cov(Jf, r)
+        nout = len(names)
+        keep = list(range(nout)) + (list(range(nout + ncols - 2, nout + ncols)) if bias else [])
+        cov = cov_all[np.ix_(keep, keep)]
+        if bias:
+            cov[nout:, :] *= bunits[:, None]
+            cov[:, nout:] *= bunits[None, :]
+            p["F_z"], p["T_y"] = float(coef[-2]), float(coef[-1] * 0.01)
+        all_names = names + (["F_z", "T_y"] if bias else [])
+        vals = np.array([p[n] for n in all_names])
+        ics = coef[: 6 * R].reshape(R, 6) * IC_UNITS
+        fit = Fit(
+            effects,
+            all_names,
+            vals,
+            cov,
+            float(r @ r),
+            self.n,
+            nout + ncols + self.n_fixed,
+            p,
+            ics,
+            nfev=nfev,
+            jac=Jf,
+        )
+        self._fill(fit, r, raw, coef if False else None)
+        return fit
+
+    def _fit_nonlinear(self, effects, start, update, max_nfev, tol) -> Fit:
+        lin = tuple(e for e in effects if EFFECTS[e].linear)
+        if "ics" in start:
+            st, ic0 = start, np.asarray(start["ics"], float)
+        else:
+            base = self.fit(lin, start, update=update)
+            st, ic0 = {**start, **base.p}, base.ics
+        names = self.outer_names(effects, False, update)
+        x0, lo, hi, u = self._x0(names, st)
+        R = len(self.runs)
+        units = np.tile(IC_UNITS, R)
+        xf = np.r_[x0, ic0.ravel() / units]
+        uf = np.r_[u, units]
+        lof = np.r_[lo, np.full(6 * R, -np.inf)]
+        hif = np.r_[hi, np.full(6 * R, np.inf)]
+        ng = len(names)
+        bias = "bias_load" in effects
+
+        def unpack(xx):
+            p = dict(zip(names, xx[:ng] * u, strict=True))
+            return p, (xx[ng:] * units).reshape(R, 6)
+
+        def substeps_at(xx):
+            p, ic = unpack(xx)
+            arrs = self._nl_arrays(p, ic, bias)
+            n, _ = choose_substeps(*arrs, self._tpad[:, : int(self._lens.min())])
+            return n
+
+        sizes = [len(self._data[i]) for i in range(R)]
+        bounds_rows = np.cumsum([0] + sizes)
+
+        def make(sub):
+            def fun(xx):
+                p, ic = unpack(xx)
+                return self.nl_residual(p, ic, bias, sub)
+
+            def jac(xx):
+                # forward differences; the initial conditions of all runs at once
+                f0 = fun(xx)
+                J = np.zeros((len(f0), len(xx)))
+                for j in range(ng):
+                    h = 1e-6 * max(1.0, abs(xx[j]))
+                    x1 = xx.copy()
+                    x1[j] = min(xx[j] + h, hif[j]) if xx[j] + h <= hif[j] else xx[j] - h
+                    J[:, j] = (fun(x1) - f0) / (x1[j] - xx[j])
+                for j in range(6):
+                    x1 = xx.copy()
+                    idx = ng + 6 * np.arange(R) + j
+                    hs = 1e-6 * np.maximum(1.0, np.abs(xx[idx]))
+                    x1[idx] += hs
+                    d = fun(x1) - f0
+                    for i in range(R):
+                        a, b = bounds_rows[i], bounds_rows[i + 1]
+                        J[a:b, idx[i]] = d[a:b] / hs[i]
+                return J
+
+            return fun, jac
+
+        sub = substeps_at(xf)
+        for _attempt in range(2):
+            fun, jac = make(sub)
+            res = least_squares(
+                fun,
+                xf,
+                jac=jac,
+                bounds=(lof, hif),
+                x_scale="jac",
+                tr_solver="exact",
+                xtol=tol,
+                ftol=tol,
+                gtol=tol,
+                max_nfev=max_nfev,
+            )
+            sub2 = substeps_at(res.x)
+            if sub2 <= sub:
+                break
+            sub, xf = sub2, res.x
+        p, ic = unpack(res.x)
+        r, raw = self.nl_residual(p, ic, bias, sub, detail=True)
+        J = np.asarray(res.jac) / uf[None, :]
+        cov = self._cov(J, r)[:ng, :ng]
+        fit = Fit(
+            effects,
+            names,
+            np.array([p[n] for n in names]),
+            cov,
+            float(r @ r),
+            self.n,
+            len(xf) + self.n_fixed,
+            p,
+            ic,
+            substeps=sub,
+            nfev=int(res.nfev),
+            jac=J,
+        )
+        fit.p = dict(p)
+        self._fill(fit, r, raw, None)
+        return fit
+
+    def _cov(self, J, r):
+        dof = max(1, len(r) - J.shape[1])
+        s2 = max(1.0, float(r @ r) / dof)  # inflate when the model does not fit to noise
+        JtJ = J.T @ J
+        d = np.sqrt(np.maximum(np.diag(JtJ), 1e-300))
+        C = np.linalg.pinv(JtJ / np.outer(d, d), rcond=1e-12) / np.outer(d, d)
+        return C * s2
+
+    def _fill(self, fit: Fit, r: np.ndarray, raw, _):
+        """Per-run predictions (physical units) and whitened residuals."""
+        row = 0
+        fit.pred, fit.wres = [], []
+        for i, rd in enumerate(self.runs):
+            n = len(self._data[i])
+            fit.wres.append(self._split(rd, r[row : row + n]))
+            row += n
+            ch0, ch1, q, loads = raw[i]
+            if ch0.ndim == 2:  # linear basis: combine with the solved coefficients
+                c = np.r_[fit.ics[i] / IC_UNITS]
+                if "bias_load" in fit.effects:
+                    c = np.r_[c, fit.p["F_z"], fit.p["T_y"] / 0.01]
+                ch0, ch1 = ch0 @ c, ch1 @ c
+                q = q @ c
+            Fz = ch0 + ch1
+            Ty = 0.5 * self.b * (ch0 - ch1)
+            pose = []
+            for j in range(3):
+                fr = rd.frames[j]
+                v = q[fr, j]
+                if len(v):
+                    v = v + (rd.pose[j].mean() - v.mean())
+                pose.append(v)
+            fit.pred.append({"F_ch0": ch0, "F_ch1": ch1, "F_z": Fz, "T_y": Ty, "pose": pose})
+
+    # ------------------------------------------------------------ score test
+    def score(self, fit: Fit, effect: str) -> float:
+        """Score (Rao) statistic of adding ``effect`` to ``fit``, first order at its null.
+
+        The candidate's columns ``d r / d theta`` (finite differences, initial
+        conditions held) are projected off the span of the fit's Jacobian;
+        ``g^T H^-1 g / s2`` with ``g`` their product with the residual and
+        ``H`` their Gram matrix approximates the likelihood-ratio gain of the
+        candidate without fitting it (exact for terms linear in their
+        parameters).
+        """
+        bias = "bias_load" in fit.effects or effect == "bias_load"
+        p0 = dict(fit.p)
+        cols = []
+        for q in EFFECTS[effect].params:
+            nv = null_value(q, self.eta) if q.name not in p0 else p0[q.name]
+            p0[q.name] = nv
+        r0 = self.nl_residual(p0, fit.ics, bias, 2)
+        for q in EFFECTS[effect].params:
+            h = q.step
+            lo, hi = q.bounds
+            if p0[q.name] + h > hi:
+                h = -h
+            r1 = self.nl_residual({**p0, q.name: p0[q.name] + h}, fit.ics, bias, 2)
+            cols.append((r1 - r0) / h)
+        D = np.column_stack(cols)
+        Q = getattr(fit, "_qbasis", None)
+        if Q is None and fit.jac is not None and fit.jac.shape[1]:
+            J = fit.jac
+            d = np.sqrt(np.maximum(np.sum(J * J, axis=0), 1e-300))
+            Q, Rr = np.linalg.qr(J / d[None, :])
+            keep = np.abs(np.diag(Rr)) > 1e-10 * np.abs(np.diag(Rr)).max()
+            Q = Q[:, keep]
+            fit._qbasis = Q
+        if Q is not None:
+            D = D - Q @ (Q.T @ D)
+        g = D.T @ r0
+        H = D.T @ D
+        dof = max(1, fit.n - fit.n_params)
+        s2 = max(1.0, fit.chi2 / dof)
+        return float(g @ np.linalg.lstsq(H, g, rcond=1e-12)[0] / s2)

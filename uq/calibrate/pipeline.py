@@ -1,0 +1,268 @@
+"""Close the loop: fit the model to a campaign, analyse the residual, select effects.
+
+Steps, over the post-latch window of every run (Sec. 5.2):
+
+1. **Noise model** (:mod:`.noise`): AR model per load-cell channel and a
+   sigma per camera channel, from the pre-latch record.
+2. **Declared model**: chi-estimator stiffness, Eq. 8 damping with the
+   declared loss factor, paper fidelity, the campaign's mass properties;
+   initial conditions by linear least squares (:mod:`.engine`).
+3. **Parameter update**: log-scale factors on k and c (x, z, theta) per
+   design group; k_x / c_x only when the data carry them.
+4. **Forward selection** over the library (:mod:`.selection`).
+5. **Residual analysis** (:mod:`.diagnostics`); a line no library effect
+   removes becomes a nuisance component and the selection is repeated, so
+   library effects are not bent to absorb it; ``unexplained: true`` with
+   the signature.
+6. **Result** (:mod:`.record`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .campaign import Campaign
+from .diagnostics import (
+    PEAK_RATIO,
+    fit_line_nuisance,
+    is_white,
+    noise_record_lines,
+    nrms,
+    residual_diagnostics,
+    signature,
+    spectra,
+)
+from .effects import EFFECTS
+from .engine import Fit, Problem
+from .record import CalibrationResult, _plain, scale_entries
+from .screening import screen
+from .selection import evidence, identified, select
+
+__all__ = ["calibrate"]
+
+_X_SE_LIMIT = 0.05  # se of log k_x below which the lateral scales are fitted without coupling
+
+
+def _series(P: Problem, declared: Fit, final: Fit, max_runs: int = 3, max_points: int = 1500):
+    out = []
+    for i, rd in enumerate(P.runs[:max_runs]):
+        step = max(1, len(rd.t) // max_points)
+        out.append(
+            {
+                "run": rd.id,
+                "t": rd.t[::step].tolist(),
+                "F_z": {
+                    "measured": rd.Fz[::step].tolist(),
+                    "declared": declared.pred[i]["F_z"][::step].tolist(),
+                    "calibrated": final.pred[i]["F_z"][::step].tolist(),
+                },
+                "T_y": {
+                    "measured": rd.Ty(P.b)[::step].tolist(),
+                    "declared": declared.pred[i]["T_y"][::step].tolist(),
+                    "calibrated": final.pred[i]["T_y"][::step].tolist(),
+                },
+            }
+        )
+    return {"runs": out}
+
+
+def calibrate(
+    camp: Campaign,
+    *,
+    margin: float = 10.0,
+    progress=print,
+    time_budget: float | None = None,
+) -> CalibrationResult:
+    """Calibrate the model on ``camp``.
+
+    Parameters
+    ----------
+    camp : Campaign
+    margin : float
+        BIC margin an effect's own term must clear.
+    progress : callable or None
+        Receives progress lines.
+    time_budget : float, optional
+        Seconds; the selection ends early with what it has when exceeded
+        (said in the result's ``time_budget`` and notes).
+
+    Returns
+    -------
+    CalibrationResult
+    """
+    t0 = time.perf_counter()
+    deadline = None if time_budget is None else t0 + float(time_budget)
+    say = progress or (lambda s: None)
+    P = Problem(camp)
+    declared = P.fit((), update=False)
+    # lateral scales: fitted without the coupling only when the camera identifies them
+    P.x_identified = True
+    trial = P.fit(())
+    P.x_identified = bool(trial.se(P.scale_names()[0]) < _X_SE_LIMIT)
+    updated = trial if P.x_identified else P.fit((), start=trial.p)
+    say(
+        f"declared model: chi2/sample {declared.chi2 / declared.n:.3g}; after the parameter "
+        f"update {updated.chi2 / updated.n:.3g} (1 = fits to the noise model)"
+    )
+    sel = select(P, updated, margin, say, deadline)
+    final: Fit = sel["final"]
+    chosen: list[str] = sel["chosen"]
+    steps, confounded, notes = sel["steps"], sel["confounded"], list(sel["notes"])
+    stopped = sel["stopped"]
+    diag_after = residual_diagnostics(P, final)
+    excluded = []
+    if not is_white(diag_after):
+        d = diag_after
+        ch = max(("F_ch0", "F_ch1"), key=lambda c: d[c]["spectral_peak_ratio"])
+        f0 = d[ch]["spectral_peak_Hz"]
+        if (
+            d[ch]["spectral_peak_ratio"] >= PEAK_RATIO
+            and 0 < f0 < 0.45 * camp.load_rate
+            and (deadline is None or time.perf_counter() < deadline)
+        ):
+            line = fit_line_nuisance(P, final, f0)
+            excluded.append(line)
+            say(
+                f"  residual keeps a damped line at {line['frequency_Hz']:.2f} Hz "
+                f"(zeta {line['damping_ratio']:.3f}) that no library effect removes: repeating "
+                "the selection with it as a nuisance component"
+            )
+            upd_n = P.fit((), start=updated.p)
+            sel_n = select(P, upd_n, margin, say, deadline)
+            chosen = sel_n["chosen"]
+            steps = steps + sel_n["steps"]
+            confounded = confounded + [c for c in sel_n["confounded"] if c not in confounded]
+            notes += [n for n in sel_n["notes"] if n not in notes]
+            stopped = stopped or sel_n["stopped"]
+            keep = P.nuisance
+            P.nuisance = None  # the diagnostics are those of the library model alone
+            final = P.fit(tuple(chosen), start={**sel_n["final"].p, "ics": sel_n["final"].ics})
+            diag_after = residual_diagnostics(P, final)
+            P.nuisance = keep
+            P.nuisance = None
+    P.nuisance = None
+    white = is_white(diag_after)
+    lines_pre = noise_record_lines(P)
+    for ln in lines_pre:
+        notes.append(
+            f"the pre-latch noise of {ln['channel']} carries a line at {ln['frequency_Hz']:.1f} Hz "
+            f"({ln['ratio']:.0f}x its neighbourhood): deterministic pick-up, not noise"
+        )
+    unexplained = (not white) or bool(lines_pre)
+    effects = []
+    err_final = nrms(P, final)
+    for e in chosen:
+        _, rows = identified(P, final, e)
+        ev_steps = [t for st in steps for t in st if t["effect"] == e]
+        rest = tuple(x for x in chosen if x != e)
+        fr = P.fit(rest, start={**final.p, "ics": final.ics})
+        a = nrms(P, fr)
+        own = evidence(fr, final)
+        effects.append(
+            {
+                "name": e,
+                "description": EFFECTS[e].description,
+                "parameters": rows,
+                "evidence": {
+                    "delta_bic": min(t["delta_bic"] for t in ev_steps) if ev_steps else None,
+                    "delta_bic_own_term": own["delta_bic"],
+                    "likelihood_ratio_own_term": own["likelihood_ratio"],
+                    "error_removed": {ch: a[ch] - err_final[ch] for ch in a},
+                },
+            }
+        )
+    if not is_white(residual_diagnostics(P, updated)) or chosen:
+        fits_noise = False
+    else:
+        fits_noise = True
+    try:
+        screening = screen(P, updated)
+    except (ValueError, np.linalg.LinAlgError) as exc:  # pragma: no cover
+        screening = {"method": f"lasso failed: {exc}", "screened_in": []}
+    params = scale_entries(P, final)
+    for s in ("k_x", "k_z", "k_theta"):
+        j = ("k_x", "k_z", "k_theta").index(s)
+        params[s]["estimate"] = [float(rd.k_est[j]) for rd in P.runs]
+        params[s]["identified_value"] = [
+            float(rd.k_est[j] * params[s]["per_design"][rd.group]["scale"]) for rd in P.runs
+        ]
+    n_eff = {
+        ch: (P.noise[i].sigma if i < 2 else float(P.pose_sigma[i - 2]))
+        for i, ch in enumerate(("F_ch0", "F_ch1", "x", "z", "theta"))
+    }
+    a0, a1 = P.noise
+    rec = {
+        "campaign": camp.name,
+        "runs": [r.id for r in camp.runs],
+        "design_groups": [[rd.id for rd in P.runs if rd.group == g] for g in range(P.n_groups)],
+        "noise_floor": {
+            "F_ch0_N": a0.std,
+            "F_ch1_N": a1.std,
+            "F_z_N": float(np.hypot(a0.std, a1.std)),
+            "T_y_Nm": float(0.5 * camp.b_lc * np.hypot(a0.std, a1.std)),
+            "x_m": float(P.pose_sigma[0]),
+            "z_m": float(P.pose_sigma[1]),
+            "theta_rad": float(P.pose_sigma[2]),
+        },
+        "noise_model": {
+            "F_ch0": a0.to_dict(),
+            "F_ch1": a1.to_dict(),
+            "camera_sigma": {"x_m": n_eff["x"], "z_m": n_eff["z"], "theta_rad": n_eff["theta"]},
+            "method": "AR(p) per load-cell channel (Yule-Walker, order by AIC, p <= 8) from the "
+            "first half of the pre-latch records; prewhitened Gaussian likelihood",
+        },
+        "error_before": nrms(P, declared),
+        "error_after_parameter_update": nrms(P, updated),
+        "error_after": err_final,
+        "parameters": params,
+        "effects": effects,
+        "confounded": confounded,
+        "notes": notes,
+        "screening": screening,
+        "selection": {
+            "criterion": "likelihood ratio of each effect's own term on the refitted nested "
+            "pair (prewhitened likelihood, discounted by the residual variance ratio), "
+            "delta BIC = -LR + k log n; kept when below -margin and a 95 % interval "
+            "excludes the null",
+            "margin": margin,
+            "n": int(final.n),
+            "steps": steps,
+        },
+        "diagnostics_declared": residual_diagnostics(P, declared),
+        "diagnostics_after": diag_after,
+        "unexplained": unexplained,
+        "fits_to_noise_after_update": fits_noise,
+        "nuisance_lines": excluded,
+        "noise_record_lines": lines_pre,
+        "time_budget": {
+            "seconds": time_budget,
+            "stopped_early": bool(stopped),
+            "reason": stopped,
+        },
+        "spectra": spectra(P, {"declared": declared, "calibrated": final}),
+        "lognormal_inputs": None,
+        "seconds": time.perf_counter() - t0,
+    }
+    if stopped:
+        notes.append(f"selection ended early: {stopped}; the result holds what was found")
+    if fits_noise:
+        rec["note"] = (
+            "after the parameter update the model fits to the noise level; no effect is added"
+        )
+    if unexplained:
+        if not white:
+            rec["signature"] = signature(diag_after)
+        else:
+            ln = lines_pre[0]
+            rec["signature"] = {
+                "channel": ln["channel"],
+                "spectral_peak_Hz": ln["frequency_Hz"],
+                "spectral_peak_ratio": ln["ratio"],
+                "source": "pre-latch noise record",
+            }
+    rec = _plain(rec)
+    res = CalibrationResult(rec, _series(P, declared, final))
+    rec["lognormal_inputs"] = res.lognormals()
+    return res

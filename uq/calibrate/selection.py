@@ -1,0 +1,265 @@
+"""Forward selection over the effect library, with a backward check.
+
+Rule (each step):
+
+1. The current model is refitted to convergence from its own values with
+   the same optimiser and tolerances used for the candidates, so that a
+   candidate's gain is never the shared parameters' unfinished fit.
+2. A score (Rao) test at the current model prescreens the candidates:
+   one whose first-order gain is below ``prescreen`` times what it would
+   need (``k log n + margin``) is not fitted (reported with its score).
+   Each other candidate is fitted nested on the current model, started from the
+   current model's converged values (its own parameters from the library
+   start). Its evidence is the likelihood ratio of its own term,
+   ``LR = (chi2_current - chi2_candidate) / s2`` with ``s2 = max(1,
+   chi2_candidate / dof)`` (a quasi-likelihood correction: when the model
+   does not fit to the noise, gains are discounted by the excess variance),
+   and ``delta_bic = -LR + k log n`` with ``k`` the added parameters.
+3. A candidate is acceptable when ``delta_bic < -margin`` and the 95 %
+   interval of one of its parameters excludes the null value; the best is
+   kept. When the runner-up is within 10 % and adds nothing once the best is
+   kept, the two are reported as confounded.
+4. After the forward pass, every kept effect must still carry its own
+   evidence in the final model (dropping it and refitting must cost more
+   than the margin); effects that do not are removed, with a note.
+
+A candidate that fails numerically is dropped with a note; a time budget
+ends the selection early with what it has.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .effects import EFFECTS, null_value
+from .engine import Fit, Problem
+
+__all__ = ["select", "evidence", "identified"]
+
+_Z = 1.959963984540054
+
+
+def identified(P: Problem, fit: Fit, effect: str) -> tuple[bool, list[dict]]:
+    """Whether a 95 % interval of one of ``effect``'s parameters excludes its null."""
+    rows, any_sig = [], False
+    for q in EFFECTS[effect].params:
+        v, se = fit.value(q.name), fit.se(q.name)
+        nv = null_value(q, P.eta)
+        lo, hi = v - _Z * se, v + _Z * se
+        sig = bool(np.isfinite(se) and se > 0 and (lo > nv or hi < nv))
+        any_sig |= sig
+        rows.append(
+            {
+                "name": q.name,
+                "value": v,
+                "unit": q.unit,
+                "interval": [lo, hi],
+                "null": nv,
+                "excludes_null": sig,
+            }
+        )
+    return any_sig, rows
+
+
+def evidence(small: Fit, big: Fit) -> dict:
+    """Likelihood-ratio evidence of the terms ``big`` adds to ``small``."""
+    dof = max(1, big.n - big.n_params)
+    s2 = max(1.0, big.chi2 / dof)
+    lr = max(0.0, small.chi2 - big.chi2) / s2
+    k = max(1, big.n_params - small.n_params)
+    return {
+        "likelihood_ratio": float(lr),
+        "added_parameters": int(k),
+        "variance_ratio": float(s2),
+        "delta_bic": float(-lr + k * np.log(big.n)),
+    }
+
+
+def _start(fit: Fit) -> dict:
+    return {**fit.p, "ics": fit.ics}
+
+
+def _safe_fit(P, effects, start, notes, say):
+    try:
+        with np.errstate(all="ignore"):
+            f = P.fit(effects, start)
+        if not np.isfinite(f.chi2):
+            raise FloatingPointError("non-finite likelihood")
+        return f
+    except (np.linalg.LinAlgError, FloatingPointError, ValueError, ZeroDivisionError) as e:
+        msg = (
+            f"{' + '.join(effects)}: the fit failed numerically ({type(e).__name__}: {e}); dropped"
+        )
+        notes.append(msg)
+        say(f"  note: {msg}")
+        return None
+
+
+def candidates_for(P: Problem) -> tuple[list[str], list[dict], list[str]]:
+    """Library candidates this campaign can test, confounded pairs and notes."""
+    cands = list(EFFECTS)
+    confounded, notes = [], []
+    # frequency spread within design groups (the damping scales are per design)
+    spans = []
+    for g in range(P.n_groups):
+        fn = np.array([rd.f_n() for rd in P.runs if rd.group == g])
+        spans.append(max(fn[:, j].max() / fn[:, j].min() for j in (1, 2)))
+    if max(spans) < 1.25:
+        cands.remove("frequency_dependent_loss")
+        confounded.append(
+            {
+                "effects": ["frequency_dependent_loss", "damping re-identification"],
+                "reason": "the runs of each design ring at nearly one frequency per DoF "
+                f"(spread x{max(spans):.2f}); a frequency-dependent loss factor cannot be told "
+                "apart from a damping scale. Add runs with other masses to test it.",
+            }
+        )
+    return cands, confounded, notes
+
+
+def select(
+    P: Problem,
+    current: Fit,
+    margin: float,
+    say,
+    deadline: float | None = None,
+    prescreen: float = 0.5,
+) -> dict:
+    """Forward selection from ``current`` (the parameter-updated model)."""
+    cands, confounded, notes = candidates_for(P)
+    chosen: list[str] = []
+    steps: list[list[dict]] = []
+    stopped = None
+    while cands:
+        if deadline is not None and time.perf_counter() > deadline:
+            stopped = f"time budget reached before step {len(steps) + 1}"
+            break
+        # 1. the current model to convergence, from its own values
+        re = _safe_fit(P, tuple(chosen), _start(current), notes, say)
+        if re is not None and re.chi2 <= current.chi2:
+            current = re
+        trials = []
+        for e in list(cands):
+            if deadline is not None and time.perf_counter() > deadline:
+                stopped = f"time budget reached during step {len(steps) + 1}"
+                break
+            tc = time.perf_counter()
+            k = sum(1 for _ in EFFECTS[e].params)
+            need = prescreen * (k * np.log(current.n) + margin)
+            try:
+                sc = P.score(current, e)
+            except (np.linalg.LinAlgError, FloatingPointError, ValueError):
+                sc = np.inf
+            if sc < need:
+                trials.append(
+                    {
+                        "effect": e,
+                        "score_statistic": sc,
+                        "likelihood_ratio": None,
+                        "delta_bic": float(-sc + k * np.log(current.n)),
+                        "identified": False,
+                        "fitted": False,
+                        "parameters": [],
+                        "seconds": time.perf_counter() - tc,
+                    }
+                )
+                continue
+            f = _safe_fit(P, tuple(chosen + [e]), _start(current), notes, say)
+            if f is None:
+                cands.remove(e)
+                continue
+            ok, rows = identified(P, f, e)
+            ev = evidence(current, f)
+            trials.append(
+                {
+                    "effect": e,
+                    **ev,
+                    "score_statistic": sc,
+                    "identified": ok,
+                    "fitted": True,
+                    "parameters": rows,
+                    "seconds": time.perf_counter() - tc,
+                    "_fit": f,
+                }
+            )
+        steps.append([{k: v for k, v in t.items() if k != "_fit"} for t in trials])
+        if trials:
+            say(
+                f"  step {len(steps)}: "
+                + ", ".join(
+                    f"{t['effect']} dBIC {t['delta_bic']:.1f} [{t['seconds']:.1f} s]"
+                    + (
+                        " (score test only)"
+                        if not t["fitted"]
+                        else ("" if t["identified"] else " (not identified)")
+                    )
+                    for t in trials
+                )
+            )
+        good = sorted(
+            [t for t in trials if t["fitted"] and t["delta_bic"] < -margin and t["identified"]],
+            key=lambda t: t["delta_bic"],
+        )
+        if not good or stopped:
+            break
+        best = good[0]
+        if len(good) > 1 and abs(good[1]["delta_bic"] - best["delta_bic"]) < 0.1 * abs(
+            best["delta_bic"]
+        ):
+            second = good[1]["effect"]
+            f2 = _safe_fit(
+                P, tuple(chosen + [best["effect"], second]), _start(best["_fit"]), notes, say
+            )
+            ok2 = f2 is not None and identified(P, f2, second)[0]
+            if f2 is None or not (evidence(best["_fit"], f2)["delta_bic"] < -margin and ok2):
+                confounded.append(
+                    {
+                        "effects": [best["effect"], second],
+                        "reason": "both lower BIC by nearly the same amount and neither adds to "
+                        "the other; this campaign cannot tell them apart",
+                        "delta_bic": [best["delta_bic"], good[1]["delta_bic"]],
+                    }
+                )
+                break
+        chosen.append(best["effect"])
+        current = best["_fit"]
+        cands.remove(best["effect"])
+        say(f"  kept {best['effect']} (dBIC {best['delta_bic']:.1f})")
+    # backward check: each kept effect must carry its own evidence in the final model
+    own: dict[str, dict] = {}
+    changed = True
+    while changed and chosen:
+        changed = False
+        for e in list(chosen):
+            if deadline is not None and time.perf_counter() > deadline:
+                stopped = stopped or "time budget reached during the backward check"
+                break
+            rest = tuple(x for x in chosen if x != e)
+            fr = _safe_fit(P, rest, _start(current), notes, say)
+            if fr is None:
+                continue
+            ev = evidence(fr, current)
+            own[e] = {**ev, "_fit": fr}
+            if not ev["delta_bic"] < -margin:
+                msg = (
+                    f"{e} removed: in the final model its own term carries dBIC "
+                    f"{ev['delta_bic']:.1f} (margin {margin})"
+                )
+                notes.append(msg)
+                say(f"  {msg}")
+                chosen.remove(e)
+                current = fr
+                own.clear()
+                changed = True
+                break
+    return {
+        "final": current,
+        "chosen": chosen,
+        "steps": steps,
+        "confounded": confounded,
+        "notes": notes,
+        "stopped": stopped,
+        "own_evidence": own,
+    }
