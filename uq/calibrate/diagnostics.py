@@ -187,7 +187,7 @@ def fit_line_nuisance(P: Problem, fit: Fit, f0: float, span: float = 1.5) -> dic
             if rss < best[0]:
                 best = (rss, f, zeta)
     _, f, zeta = best
-    P.nuisance = []
+    basis = []
     for i, rd in enumerate(P.runs):
         B0, B1 = cols(rd, f, zeta)
         n = len(P._data[i])
@@ -195,7 +195,8 @@ def fit_line_nuisance(P: Problem, fit: Fit, f0: float, span: float = 1.5) -> dic
         Bf = np.zeros((n, 4))
         Bf[:n0, :2] = B0
         Bf[n0 : n0 + n1, 2:] = B1
-        P.nuisance.append(np.linalg.qr(Bf)[0])
+        basis.append(np.linalg.qr(Bf)[0])
+    P.nuisance = basis
     return {"frequency_Hz": float(f), "damping_ratio": float(zeta)}
 
 

@@ -88,6 +88,9 @@ class Effect:
     how : str
         How a study applies it, or why it cannot.
     description : str
+    starts : tuple of dict
+        Alternative starts of its parameters (the fit keeps the best); e.g. both
+        signs of a CM shift, which the load cells alone cannot tell apart.
     """
 
     name: str
@@ -96,6 +99,7 @@ class Effect:
     applied: bool
     how: str
     description: str
+    starts: tuple[dict, ...] = ()
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -122,6 +126,7 @@ EFFECTS: dict[str, Effect] = {
             "the CM sits delta_cm_z further along z than declared: the x / theta coupling "
             "m d and I_y about the joint centre follow (I_y about the CM kept, so the mass "
             "matrix stays positive definite)",
+            ({"delta_cm_z": 0.04}, {"delta_cm_z": -0.04}),
         ),
         Effect(
             "bias_load",

@@ -10,8 +10,7 @@ two load-cell channels (innovations of the AR noise model, unit variance)
 and the camera residuals of x, z, theta divided by their noise levels (NaN
 frames skipped, a constant pose offset per run and channel profiled out).
 Its squared norm is -2 log L up to a constant; :meth:`Problem.fit`
-minimises it with :func:`scipy.optimize.least_squares` (trust region,
-bounds):
+minimises it with a bounded Levenberg-Marquardt (:mod:`.solver`):
 
 * linear hypotheses: the response is linear in the initial conditions of
   each run (and in a bias load), which are solved exactly by linear least
@@ -34,7 +33,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import least_squares
 
 import model
 
@@ -43,6 +41,7 @@ from .campaign import Campaign
 from .effects import EFFECTS, SCALES, null_value
 from .forward import choose_substeps, integrate_many, propagate_linear, transition_matrix
 from .noise import ARNoise, camera_sigma, fit_ar
+from .solver import levenberg_marquardt
 
 __all__ = ["Problem", "Fit", "RunData", "IC_UNITS", "CHANNELS"]
 
@@ -51,7 +50,7 @@ IC_UNITS = np.array([1e-4, 1e-4, 1e-3, 1e-3, 1e-2, 1e-1])
 #: Measured channels of the likelihood.
 CHANNELS = ("F_ch0", "F_ch1", "x", "z", "theta")
 _POSE_FLOOR = (1e-6, 1e-6, 1e-5)
-_LOG_BOUND = np.log(5.0)
+_LOG_BOUND = np.log(2.0)  # scales within [0.5, 2] of the estimate
 _SCALE_UNIT = 0.01  # internal unit of the log scales
 
 
@@ -423,10 +422,11 @@ class Problem:
             S0[7, 6] = 1.0  # F_z [N]
             S0[8, 7] = 0.01  # T_y [N m]
         st = propagate_linear(Phi, S0, len(rd.t))  # (T, 9, m)
-        q, v = st[:, 0:3], st[:, 3:6]
-        loads = k[None, :, None] * q + c[None, :, None] * v
-        ch0, ch1 = self.channels(loads[:, 1], loads[:, 2], p)
-        return ch0, ch1, q, loads
+        q = st[:, 0:3]
+        Fz = k[1] * st[:, 1] + c[1] * st[:, 4]
+        Ty = k[2] * st[:, 2] + c[2] * st[:, 5]
+        ch0, ch1 = self.channels(Fz, Ty, p)
+        return ch0, ch1, q, None
 
     def linear_solve(self, p: dict, effects: tuple[str, ...], detail: bool = False):
         """Variable projection: residual with the linear parameters solved."""
@@ -495,7 +495,7 @@ class Problem:
         *,
         update: bool = True,
         max_nfev: int | None = None,
-        tol: float = 1e-9,
+        tol: float = 1e-7,
     ) -> Fit:
         """Fit ``effects`` (with the parameter update unless ``update=False``).
 
@@ -506,8 +506,8 @@ class Problem:
         effects = tuple(effects)
         linear = all(EFFECTS[e].linear for e in effects)
         if linear:
-            return self._fit_linear(effects, start or {}, update, max_nfev or 100, tol)
-        return self._fit_nonlinear(effects, start or {}, update, max_nfev or 40, tol)
+            return self._fit_linear(effects, start or {}, update, max_nfev or 30, tol)
+        return self._fit_nonlinear(effects, start or {}, update, max_nfev or 25, tol)
 
     def _x0(self, names, start):
         x0, lo, hi, u = [], [], [], []
@@ -531,17 +531,7 @@ class Problem:
 
         nfev = 0
         if names:
-            res = least_squares(
-                fun,
-                x0,
-                bounds=(lo, hi),
-                x_scale="jac",
-                diff_step=1e-6,
-                xtol=tol,
-                ftol=tol,
-                gtol=tol,
-                max_nfev=max_nfev,
-            )
+            res = levenberg_marquardt(fun, x0, lo, hi, ftol=tol, max_iter=max_nfev)
             x, J, nfev = res.x, res.jac / u[None, :], res.nfev
         else:
             x, J = x0, np.zeros((self.n, 0))
@@ -621,9 +611,8 @@ class Problem:
                 p, ic = unpack(xx)
                 return self.nl_residual(p, ic, bias, sub)
 
-            def jac(xx):
+            def jac(xx, f0):
                 # forward differences; the initial conditions of all runs at once
-                f0 = fun(xx)
                 J = np.zeros((len(f0), len(xx)))
                 for j in range(ng):
                     h = 1e-6 * max(1.0, abs(xx[j]))
@@ -646,18 +635,7 @@ class Problem:
         sub = substeps_at(xf)
         for _attempt in range(2):
             fun, jac = make(sub)
-            res = least_squares(
-                fun,
-                xf,
-                jac=jac,
-                bounds=(lof, hif),
-                x_scale="jac",
-                tr_solver="exact",
-                xtol=tol,
-                ftol=tol,
-                gtol=tol,
-                max_nfev=max_nfev,
-            )
+            res = levenberg_marquardt(fun, xf, lof, hif, jac=jac, ftol=tol, max_iter=max_nfev)
             sub2 = substeps_at(res.x)
             if sub2 <= sub:
                 break

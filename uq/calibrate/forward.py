@@ -225,17 +225,14 @@ def propagate_linear(Phi, S0, T):
     """States (T, 9, m) from the initial states S0 (9, m) by the transition Phi."""
     n, m = S0.shape
     out = np.empty((T, n, m))
-    S = S0.copy()
-    for i in range(T):
+    for a in range(n):
+        for b in range(m):
+            out[0, a, b] = S0[a, b]
+    for i in range(1, T):
         for a in range(n):
             for b in range(m):
-                out[i, a, b] = S[a, b]
-        Sn = np.zeros((n, m))
-        for a in range(n):
-            for j in range(n):
-                p = Phi[a, j]
-                if p != 0.0:
-                    for b in range(m):
-                        Sn[a, b] += p * S[j, b]
-        S = Sn
+                s = 0.0
+                for j in range(n):
+                    s += Phi[a, j] * out[i - 1, j, b]
+                out[i, a, b] = s
     return out

@@ -49,9 +49,17 @@ class ARNoise:
         return len(self.a) - 1
 
     def whiten(self, x: np.ndarray, axis: int = 0) -> np.ndarray:
-        """Innovations of ``x`` divided by sigma, first ``p`` samples dropped."""
-        e = signal.lfilter(self.a, [1.0], x, axis=axis) / self.sigma
-        return np.take(e, np.arange(self.order, e.shape[axis]), axis=axis)
+        """Innovations of ``x`` divided by sigma, first ``p`` samples dropped.
+
+        The FIR filter ``A(z)`` (what :func:`scipy.signal.lfilter` computes with
+        denominator 1), written as ``p + 1`` shifted slices along ``axis``.
+        """
+        x = np.moveaxis(np.asarray(x, float), axis, 0)
+        p, T = self.order, x.shape[0]
+        e = self.a[0] * x[p:T]
+        for j in range(1, p + 1):
+            e = e + self.a[j] * x[p - j : T - j]
+        return np.moveaxis(e / self.sigma, 0, axis)
 
     def psd(self, f: np.ndarray, fs: float) -> np.ndarray:
         """One-sided noise power spectral density implied by the model [unit^2/Hz]."""

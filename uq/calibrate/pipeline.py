@@ -156,8 +156,11 @@ def calibrate(
     for e in chosen:
         _, rows = identified(P, final, e)
         ev_steps = [t for st in steps for t in st if t["effect"] == e]
-        rest = tuple(x for x in chosen if x != e)
-        fr = P.fit(rest, start={**final.p, "ics": final.ics})
+        own_fit = None if excluded else sel["own_evidence"].get(e, {}).get("_fit")
+        if own_fit is None:
+            rest = tuple(x for x in chosen if x != e)
+            own_fit = P.fit(rest, start={**final.p, "ics": final.ics})
+        fr = own_fit
         a = nrms(P, fr)
         own = evidence(fr, final)
         effects.append(

@@ -8,7 +8,8 @@ Rule (each step):
 2. A score (Rao) test at the current model prescreens the candidates:
    one whose first-order gain is below ``prescreen`` times what it would
    need (``k log n + margin``) is not fitted (reported with its score).
-   Each other candidate is fitted nested on the current model, started from the
+   Of the others, the ``max_fits`` (2) with the largest scores are
+   fitted nested on the current model, started from the
    current model's converged values (its own parameters from the library
    start). Its evidence is the likelihood ratio of its own term,
    ``LR = (chi2_current - chi2_candidate) / s2`` with ``s2 = max(1,
@@ -126,6 +127,7 @@ def select(
     say,
     deadline: float | None = None,
     prescreen: float = 0.5,
+    max_fits: int = 2,
 ) -> dict:
     """Forward selection from ``current`` (the parameter-updated model)."""
     cands, confounded, notes = candidates_for(P)
@@ -141,18 +143,40 @@ def select(
         if re is not None and re.chi2 <= current.chi2:
             current = re
         trials = []
+        scores = {}
+        dof = max(1, current.n - current.n_params)
+        s2 = max(1.0, current.chi2 / dof)
         for e in list(cands):
-            if deadline is not None and time.perf_counter() > deadline:
-                stopped = f"time budget reached during step {len(steps) + 1}"
-                break
-            tc = time.perf_counter()
-            k = sum(1 for _ in EFFECTS[e].params)
-            need = prescreen * (k * np.log(current.n) + margin)
             try:
-                sc = P.score(current, e)
+                scores[e] = P.score(current, e)
+                # the score is local: effects far from linear in their parameter (the CM
+                # shift) are also tried at their alternative starts (one evaluation each)
+                if EFFECTS[e].linear:
+                    for alt in EFFECTS[e].starts:
+                        with np.errstate(all="ignore"):
+                            r = P.linear_solve({**current.p, **alt}, tuple(chosen + [e]))
+                        gain = (current.chi2 - float(r @ r)) / s2
+                        if np.isfinite(gain):
+                            scores[e] = max(scores[e], gain)
             except (np.linalg.LinAlgError, FloatingPointError, ValueError):
-                sc = np.inf
-            if sc < need:
+                scores[e] = np.inf
+        ranked = sorted(cands, key=lambda e: -scores[e])
+        n_fit = 0
+        for e in ranked:
+            tc = time.perf_counter()
+            k = len(EFFECTS[e].params)
+            need = prescreen * (k * np.log(current.n) + margin)
+            sc = scores[e]
+            late = deadline is not None and time.perf_counter() > deadline
+            if late:
+                stopped = f"time budget reached during step {len(steps) + 1}"
+            top = next((t for t in trials if t.get("fitted")), None)
+            minor = (
+                top is not None
+                and sc < 0.1 * top["score_statistic"]
+                and (top["delta_bic"] < -margin and top["identified"])
+            )
+            if sc < need or n_fit >= max_fits or late or minor:
                 trials.append(
                     {
                         "effect": e,
@@ -166,7 +190,12 @@ def select(
                     }
                 )
                 continue
-            f = _safe_fit(P, tuple(chosen + [e]), _start(current), notes, say)
+            n_fit += 1
+            f = None
+            for alt in EFFECTS[e].starts or ({},):
+                fa = _safe_fit(P, tuple(chosen + [e]), {**_start(current), **alt}, notes, say)
+                if fa is not None and (f is None or fa.chi2 < f.chi2):
+                    f = fa
             if f is None:
                 cands.remove(e)
                 continue
