@@ -13,10 +13,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from uq.calibrate.fit import Calibrator, Hypothesis
+
 from optimise.bench import generate
 from optimise.campaign import load_campaign
 from uq.calibrate import calibrate
-from uq.calibrate.fit import Calibrator, Hypothesis
 
 CASES = [
     ("no effect", [], {}),

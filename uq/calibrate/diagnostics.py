@@ -21,7 +21,7 @@ report only renders.
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
+from scipy import signal, stats
 
 from .engine import Fit, Problem
 
@@ -84,6 +84,9 @@ def residual_diagnostics(P: Problem, fit: Fit) -> dict:
             )
             d["mean_t_statistic_per_run"] = [float(np.mean(x) * np.sqrt(len(x))) for x in r]
         out[ch] = d
+    for ch, d in trend_test(P, fit).items():
+        if out.get(ch):
+            out[ch].update(d)
     xt = []
     for rd, pr in zip(P.runs, fit.pred, strict=True):
         rF, rT = rd.Fz - pr["F_z"], rd.Ty(P.b) - pr["T_y"]
@@ -103,11 +106,67 @@ def residual_diagnostics(P: Problem, fit: Fit) -> dict:
 
 
 def is_white(d: dict, chi2_tol: float = CHI2_TOL, peak_ratio: float = PEAK_RATIO) -> bool:
-    """Load-cell residuals white at the noise level (variance and no line)."""
+    """Load-cell residuals white at the noise level (variance, no line, no drift)."""
     return all(
-        d[c]["chi2_per_sample"] < 1 + chi2_tol and d[c]["spectral_peak_ratio"] < peak_ratio
+        d[c]["chi2_per_sample"] < 1 + chi2_tol
+        and d[c]["spectral_peak_ratio"] < peak_ratio
+        and d[c].get("trend_p_value", 1.0) > TREND_P
         for c in _LOADS
     )
+
+
+#: p-value below which the residual's per-run linear trends are a drift, not noise.
+TREND_P = 1e-3
+
+
+def _ramp_cols(P: Problem, rd, a):
+    T = len(rd.t)
+    tt = (rd.t - rd.t.mean()) / max(rd.t[-1], 1e-9)
+    return a.whiten(np.column_stack([np.ones(T), tt]), axis=0)
+
+
+def trend_test(P: Problem, fit: Fit) -> dict:
+    """Per load channel: chi^2 of the per-run linear trends of the whitened residual.
+
+    For each run, the whitened residual is regressed on the whitened
+    constant and ramp of the post-latch window; the squared t-statistics of
+    the ramps are summed over runs (chi^2 with one degree of freedom per run
+    under the noise model).
+    """
+    out = {}
+    for ch, a in zip(_LOADS, P.noise, strict=True):
+        tot, k = 0.0, 0
+        for rd, w in zip(P.runs, fit.wres, strict=True):
+            B = _ramp_cols(P, rd, a)
+            r = w[ch]
+            G = B.T @ B
+            c = np.linalg.solve(G, B.T @ r)
+            tot += float(c[1] ** 2 / np.linalg.inv(G)[1, 1])
+            k += 1
+        out[ch] = {"trend_chi2": tot, "trend_p_value": float(stats.chi2.sf(tot, k))}
+    return out
+
+
+def set_drift_nuisance(P: Problem, extra: list | None = None) -> dict:
+    """Per run and load channel, a post-latch offset and ramp as nuisance columns.
+
+    A slow drift of the load-cell zeros (outside the library) then is not
+    absorbed by a bias load: the post-latch level is no longer tied to the
+    pre-latch zero.
+    """
+    basis = []
+    a0, a1 = P.noise
+    for i, rd in enumerate(P.runs):
+        n = len(P._data[i])
+        B0, B1 = _ramp_cols(P, rd, a0), _ramp_cols(P, rd, a1)
+        Bf = np.zeros((n, 4))
+        Bf[: len(B0), :2] = B0
+        Bf[len(B0) : len(B0) + len(B1), 2:] = B1
+        if extra is not None:
+            Bf = np.hstack([Bf, extra[i]])
+        basis.append(np.linalg.qr(Bf)[0])
+    P.nuisance = basis
+    return {"kind": "drift", "columns": "post-latch offset and ramp per run and channel"}
 
 
 def signature(d: dict) -> dict:
@@ -119,6 +178,7 @@ def signature(d: dict) -> dict:
         "spectral_peak_ratio": d[ch]["spectral_peak_ratio"],
         "chi2_per_sample": {c: d[c]["chi2_per_sample"] for c in _LOADS},
         "lag1_autocorrelation": {c: d[c]["lag1_autocorrelation"] for c in _LOADS},
+        "trend_p_value": {c: d[c].get("trend_p_value") for c in _LOADS},
     }
 
 

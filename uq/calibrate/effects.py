@@ -42,7 +42,7 @@ DECLARED_ETA = "declared loss factor"
 #: Reference amplitudes of the cubic stiffness terms (x, z [m], theta [rad]).
 Q_REF = np.array([1e-3, 1e-3, np.deg2rad(1.0)])
 #: Velocity scale of the smoothed Coulomb friction [m/s, m/s, rad/s].
-V_EPS = np.array([2e-4, 2e-4, 4e-3])
+V_EPS = np.array([5e-4, 5e-4, 1e-2])
 
 
 @dataclass(frozen=True)

@@ -507,7 +507,7 @@ class Problem:
         linear = all(EFFECTS[e].linear for e in effects)
         if linear:
             return self._fit_linear(effects, start or {}, update, max_nfev or 30, tol)
-        return self._fit_nonlinear(effects, start or {}, update, max_nfev or 25, tol)
+        return self._fit_nonlinear(effects, start or {}, update, max_nfev or 15, tol)
 
     def _x0(self, names, start):
         x0, lo, hi, u = [], [], [], []

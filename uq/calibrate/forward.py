@@ -158,7 +158,7 @@ def integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, substeps):
     return out, dfl
 
 
-def choose_substeps(M, k, c, beta, fc, f, q0, v0, t, tol=2e-5, max_substeps=256):
+def choose_substeps(M, k, c, beta, fc, f, q0, v0, t, tol=1e-4, max_substeps=256):
     """Smallest power-of-two substep count whose RK4 loads meet ``tol``.
 
     The error of the solution with ``n`` substeps is estimated by step

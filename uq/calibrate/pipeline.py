@@ -26,11 +26,13 @@ import numpy as np
 from .campaign import Campaign
 from .diagnostics import (
     PEAK_RATIO,
+    TREND_P,
     fit_line_nuisance,
     is_white,
     noise_record_lines,
     nrms,
     residual_diagnostics,
+    set_drift_nuisance,
     signature,
     spectra,
 )
@@ -113,22 +115,27 @@ def calibrate(
     stopped = sel["stopped"]
     diag_after = residual_diagnostics(P, final)
     excluded = []
-    if not is_white(diag_after):
+    if not is_white(diag_after) and (deadline is None or time.perf_counter() < deadline):
         d = diag_after
         ch = max(("F_ch0", "F_ch1"), key=lambda c: d[c]["spectral_peak_ratio"])
         f0 = d[ch]["spectral_peak_Hz"]
-        if (
-            d[ch]["spectral_peak_ratio"] >= PEAK_RATIO
-            and 0 < f0 < 0.45 * camp.load_rate
-            and (deadline is None or time.perf_counter() < deadline)
-        ):
-            line = fit_line_nuisance(P, final, f0)
-            excluded.append(line)
+        line = d[ch]["spectral_peak_ratio"] >= PEAK_RATIO and 0 < f0 < 0.45 * camp.load_rate
+        drift = any(d[c]["trend_p_value"] <= TREND_P for c in ("F_ch0", "F_ch1"))
+        if line:
+            ln = fit_line_nuisance(P, final, f0)
+            excluded.append(ln)
             say(
-                f"  residual keeps a damped line at {line['frequency_Hz']:.2f} Hz "
-                f"(zeta {line['damping_ratio']:.3f}) that no library effect removes: repeating "
+                f"  residual keeps a damped line at {ln['frequency_Hz']:.2f} Hz "
+                f"(zeta {ln['damping_ratio']:.3f}) that no library effect removes: repeating "
                 "the selection with it as a nuisance component"
             )
+        if drift:
+            excluded.append(set_drift_nuisance(P, P.nuisance))
+            say(
+                "  residual keeps slow drifts of the load-cell zeros: repeating the selection "
+                "with a post-latch offset and ramp per run and channel as nuisance"
+            )
+        if line or drift:
             upd_n = P.fit((), start=updated.p)
             sel_n = select(P, upd_n, margin, say, deadline)
             chosen = sel_n["chosen"]
@@ -136,12 +143,9 @@ def calibrate(
             confounded = confounded + [c for c in sel_n["confounded"] if c not in confounded]
             notes += [n for n in sel_n["notes"] if n not in notes]
             stopped = stopped or sel_n["stopped"]
-            keep = P.nuisance
             P.nuisance = None  # the diagnostics are those of the library model alone
             final = P.fit(tuple(chosen), start={**sel_n["final"].p, "ics": sel_n["final"].ics})
             diag_after = residual_diagnostics(P, final)
-            P.nuisance = keep
-            P.nuisance = None
     P.nuisance = None
     white = is_white(diag_after)
     lines_pre = noise_record_lines(P)

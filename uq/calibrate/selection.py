@@ -16,10 +16,12 @@ Rule (each step):
    chi2_candidate / dof)`` (a quasi-likelihood correction: when the model
    does not fit to the noise, gains are discounted by the excess variance),
    and ``delta_bic = -LR + k log n`` with ``k`` the added parameters.
-3. A candidate is acceptable when ``delta_bic < -margin`` and the 95 %
-   interval of one of its parameters excludes the null value; the best is
-   kept. When the runner-up is within 10 % and adds nothing once the best is
-   kept, the two are reported as confounded.
+3. A candidate is acceptable when ``delta_bic < -margin``, the 95 %
+   interval of one of its parameters excludes the null value and it drives
+   no parameter to a bound (that would be bending the model to absorb
+   something else); the best is kept. When the runner-up is within 10 %
+   and adds nothing once the best is kept, the two are reported as
+   confounded.
 4. After the forward pass, every kept effect must still carry its own
    evidence in the final model (dropping it and refitting must cost more
    than the margin); effects that do not are removed, with a note.
@@ -76,6 +78,28 @@ def evidence(small: Fit, big: Fit) -> dict:
         "variance_ratio": float(s2),
         "delta_bic": float(-lr + k * np.log(big.n)),
     }
+
+
+def _at_bounds(P: Problem, fit: Fit) -> set[str]:
+    out = set()
+    for n in fit.names:
+        try:
+            lo, hi = P.bounds(n)
+        except KeyError:
+            continue
+        v = fit.value(n)
+        if min(v - lo, hi - v) < 1e-3 * (hi - lo):
+            out.add(n)
+    return out
+
+
+def _newly_at_bounds(P: Problem, current: Fit, cand: Fit) -> list[str]:
+    """Parameters the candidate drives to a bound that were inside them before.
+
+    A candidate that needs the scales (or its own parameters) at their bounds
+    bends the model to absorb something else: it is not acceptable.
+    """
+    return sorted(_at_bounds(P, cand) - _at_bounds(P, current))
 
 
 def _start(fit: Fit) -> dict:
@@ -201,6 +225,10 @@ def select(
                 continue
             ok, rows = identified(P, f, e)
             ev = evidence(current, f)
+            bent = _newly_at_bounds(P, current, f)
+            if bent:
+                ok = False
+                ev["at_bounds"] = bent
             trials.append(
                 {
                     "effect": e,
