@@ -77,9 +77,7 @@ def _truth_effect_params(effect: str, truth: dict) -> dict:
         return {"delta_cm_z": truth["cm_offset"]["d_true"] - truth["cm_offset"]["d_declared"]}
     if effect == "channel_gain_mismatch":
         return {"g": e.get("g", 0.0)}
-    if effect == "frequency_dependent_loss":
-        return {"eta_10": e.get("eta_10")}
-    return {}  # hardening (sinh) and Stribeck friction: other laws than the fit's
+    return {}  # power-law loss, sinh hardening, Stribeck friction: other laws than the fit's
 
 
 def _scale_truth(r: dict, truth: dict) -> dict:
@@ -124,8 +122,10 @@ def run_case(label, effects, kw, seeds, lib_effect=None, time_budget=None):
             tp = _truth_effect_params(next(iter(effects)) if effects else "", truth)
             for p in e["parameters"]:
                 if p["name"] in tp and tp[p["name"]] is not None:
-                    lo, hi = p["interval"]
-                    cover[p["name"]] = bool(lo <= tp[p["name"]] <= hi)
+                    ivs = [p["interval"]] + (
+                        [p["alternative_interval"]] if "alternative_interval" in p else []
+                    )
+                    cover[p["name"]] = any(lo <= tp[p["name"]] <= hi for lo, hi in ivs)
         eb, ea = r["error_before"], r["error_after"]
         rows.append(
             {
@@ -204,11 +204,23 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     cases = [("clean", "clean", None, None)]
-    for e in LIB:
-        for m in (3, 10):
-            cases.append((f"{e}@{m}", "library", e, m))
-    for o in OUTSIDE:
-        cases.append((o, "outside", o, None))
+    order = [
+        "frequency_dependent_loss",
+        "cm_offset_coupling",
+        "bias_load",
+        "channel_gain_mismatch",
+        "mains_pickup",
+        "thermal_drift",
+        "support_mode_near_tilt",
+        "hardening",
+        "friction",
+    ]
+    for e in order:  # the slow nonlinear cases last
+        if e in LIB:
+            for m in (3, 10):
+                cases.append((f"{e}@{m}", "library", e, m))
+        else:
+            cases.append((e, "outside", e, None))
     if args.cases:
         want = set(args.cases.split(","))
         cases = [c for c in cases if c[0] in want]

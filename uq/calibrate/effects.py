@@ -163,7 +163,7 @@ EFFECTS: dict[str, Effect] = {
         ),
         Effect(
             "channel_gain_mismatch",
-            (Param("g", "-", 0.0, (-0.3, 0.3), 0.0, 0.01),),
+            (Param("g", "-", 0.0, (-0.5, 1.0), 0.0, 0.01),),
             True,
             False,
             "a sensor effect: it changes the measurement, not the joint",

@@ -240,6 +240,8 @@ class Problem:
         #: load-cell zeros (shared by the pre- and post-latch records) and the
         #: three camera offsets
         self.n_fixed = 5 * len(camp.runs)
+        #: per effect, a second solution the data cannot reject (see selection)
+        self.alternatives: dict[str, dict] = {}
         #: whether the lateral scales k_x, c_x are fitted without the CM coupling
         self.x_identified = False
         self._nuisance: list[np.ndarray] | None = None  # per run orthonormal residual columns

@@ -44,6 +44,9 @@ from .selection import evidence, identified, select
 
 __all__ = ["calibrate"]
 
+#: Load-cell residual variance (over the noise's) above which, with the library's effects
+#: in, no effect is claimed: the library then lacks what the data carry.
+GROSS_MISFIT = 10.0
 _X_SE_LIMIT = 0.05  # se of log k_x below which the lateral scales are fitted without coupling
 
 
@@ -148,6 +151,33 @@ def calibrate(
             diag_after = residual_diagnostics(P, final)
     P.nuisance = None
     white = is_white(diag_after)
+    gross = float(np.mean([diag_after[c]["chi2_per_sample"] for c in ("F_ch0", "F_ch1")]))
+    withheld = []
+    if chosen and gross > GROSS_MISFIT:
+        withheld = list(chosen)
+        notes.append(
+            f"the residual stays {gross:.0f} times the noise variance with the library's effects "
+            f"({', '.join(chosen)}): they are confounded with what the library lacks; none is "
+            "claimed"
+        )
+        confounded.append(
+            {
+                "effects": withheld + ["unexplained residual"],
+                "reason": "the library leaves most of the residual unexplained; its effects "
+                "would only absorb part of an effect it does not have",
+            }
+        )
+        chosen = []
+        final = P.fit((), start={**updated.p, "ics": updated.ics})
+        eb, ea = nrms(P, declared), nrms(P, final)
+        if any(ea[c] > eb[c] for c in eb):
+            notes.append(
+                "with the residual this far from the noise, the parameter update does not lower "
+                "the error of every channel: the declared parameters are kept"
+            )
+            final = declared
+        diag_after = residual_diagnostics(P, final)
+        white = False
     lines_pre = noise_record_lines(P)
     for ln in lines_pre:
         notes.append(
@@ -167,6 +197,9 @@ def calibrate(
         fr = own_fit
         a = nrms(P, fr)
         own = evidence(fr, final)
+        if own["delta_bic"] < -margin:
+            for row in rows:
+                row["null_rejected_by_likelihood_ratio"] = True
         effects.append(
             {
                 "name": e,
@@ -242,6 +275,7 @@ def calibrate(
         "unexplained": unexplained,
         "fits_to_noise_after_update": fits_noise,
         "nuisance_lines": excluded,
+        "withheld_effects": withheld,
         "noise_record_lines": lines_pre,
         "time_budget": {
             "seconds": time_budget,

@@ -202,10 +202,17 @@ class CalibrationResult:
             lines.append("effects found:")
             for e in r["effects"]:
                 for p in e["parameters"]:
-                    lines.append(
+                    line = (
                         f"  {e['name']}: {p['name']} = {p['value']:.4g} {p['unit']} "
                         f"(95 % [{p['interval'][0]:.4g}, {p['interval'][1]:.4g}])"
                     )
+                    if "alternative_interval" in p:
+                        a = p["alternative_interval"]
+                        line += (
+                            f" or {p['alternative_solution']:.4g} {p['unit']} "
+                            f"(95 % [{a[0]:.4g}, {a[1]:.4g}]): not told apart by this campaign"
+                        )
+                    lines.append(line)
         else:
             lines.append("effects found: none")
         lines.append("parameter updates (scale on the estimate):")

@@ -17,7 +17,9 @@ Rule (each step):
    does not fit to the noise, gains are discounted by the excess variance),
    and ``delta_bic = -LR + k log n`` with ``k`` the added parameters.
 3. A candidate is acceptable when ``delta_bic < -margin``, the 95 %
-   interval of one of its parameters excludes the null value and it drives
+   interval of one of its parameters excludes the null value (or, where the
+   likelihood is far from quadratic, ``delta_bic < -margin - 40``: the
+   likelihood ratio rejects the null by itself) and it drives
    no parameter to a bound (that would be bending the model to absorb
    something else); the best is kept. When the runner-up is within 10 %
    and adds nothing once the best is kept, the two are reported as
@@ -42,27 +44,42 @@ from .engine import Fit, Problem
 __all__ = ["select", "evidence", "identified"]
 
 _Z = 1.959963984540054
+#: delta BIC beyond the margin at which the likelihood ratio alone rejects the null
+_STRONG = 40.0
 
 
 def identified(P: Problem, fit: Fit, effect: str) -> tuple[bool, list[dict]]:
     """Whether a 95 % interval of one of ``effect``'s parameters excludes its null."""
     rows, any_sig = [], False
+    alt = P.alternatives.get(effect, {})
     for q in EFFECTS[effect].params:
         v, se = fit.value(q.name), fit.se(q.name)
         nv = null_value(q, P.eta)
         lo, hi = v - _Z * se, v + _Z * se
+        alt_iv = None
+        if q.name in alt:  # two solutions the data cannot tell apart: both reported
+            va, sa = alt[q.name]
+            alt_iv = [va - _Z * sa, va + _Z * sa]
         sig = bool(np.isfinite(se) and se > 0 and (lo > nv or hi < nv))
+        if alt_iv is not None:
+            sig = sig and (alt_iv[0] > nv or alt_iv[1] < nv)
         any_sig |= sig
-        rows.append(
-            {
-                "name": q.name,
-                "value": v,
-                "unit": q.unit,
-                "interval": [lo, hi],
-                "null": nv,
-                "excludes_null": sig,
-            }
-        )
+        row = {
+            "name": q.name,
+            "value": v,
+            "unit": q.unit,
+            "interval": [lo, hi],
+            "null": nv,
+            "excludes_null": sig,
+        }
+        if alt_iv is not None:
+            row["alternative_solution"] = alt[q.name][0]
+            row["alternative_interval"] = alt_iv
+            row["note"] = (
+                "two solutions fit equally well (for the CM shift: its sign, which only the "
+                "camera's x carries); both are reported"
+            )
+        rows.append(row)
     return any_sig, rows
 
 
@@ -99,7 +116,12 @@ def _newly_at_bounds(P: Problem, current: Fit, cand: Fit) -> list[str]:
     A candidate that needs the scales (or its own parameters) at their bounds
     bends the model to absorb something else: it is not acceptable.
     """
-    return sorted(_at_bounds(P, cand) - _at_bounds(P, current))
+    own = set()
+    for e in cand.effects:
+        if e not in current.effects:
+            own |= set(EFFECTS[e].param_names)
+    watched = set(current.names) | own  # scales the candidate frees (k_x, c_x) are nuisance
+    return sorted((_at_bounds(P, cand) & watched) - _at_bounds(P, current))
 
 
 def _start(fit: Fit) -> dict:
@@ -168,6 +190,7 @@ def select(
             current = re
         trials = []
         scores = {}
+        warm: dict[str, dict] = {}
         dof = max(1, current.n - current.n_params)
         s2 = max(1.0, current.chi2 / dof)
         for e in list(cands):
@@ -175,13 +198,15 @@ def select(
                 scores[e] = P.score(current, e)
                 # the score is local: effects far from linear in their parameter (the CM
                 # shift) are also tried at their alternative starts (one evaluation each)
+                # (a short fit from each, as its benefit may need the scales to move too)
                 if EFFECTS[e].linear:
                     for alt in EFFECTS[e].starts:
                         with np.errstate(all="ignore"):
-                            r = P.linear_solve({**current.p, **alt}, tuple(chosen + [e]))
-                        gain = (current.chi2 - float(r @ r)) / s2
-                        if np.isfinite(gain):
-                            scores[e] = max(scores[e], gain)
+                            fq = P.fit(tuple(chosen + [e]), {**current.p, **alt}, max_nfev=6)
+                        gain = (current.chi2 - fq.chi2) / s2
+                        if np.isfinite(gain) and gain > scores[e]:
+                            scores[e] = gain
+                            warm[e] = fq.p
             except (np.linalg.LinAlgError, FloatingPointError, ValueError):
                 scores[e] = np.inf
         ranked = sorted(cands, key=lambda e: -scores[e])
@@ -216,15 +241,34 @@ def select(
                 continue
             n_fit += 1
             f = None
-            for alt in EFFECTS[e].starts or ({},):
+            sols = []
+            for alt in EFFECTS[e].starts + ((warm[e],) if e in warm else ()) or ({},):
                 fa = _safe_fit(P, tuple(chosen + [e]), {**_start(current), **alt}, notes, say)
+                if fa is not None:
+                    sols.append(fa)
                 if fa is not None and (f is None or fa.chi2 < f.chi2):
                     f = fa
+            # a second solution the data cannot reject (e.g. the other sign of a CM shift)
+            P.alternatives.pop(e, None)
+            if f is not None:
+                for fa in sols:
+                    q = EFFECTS[e].params[0].name
+                    far = abs(fa.value(q) - f.value(q)) > 4 * max(f.se(q), fa.se(q), 1e-12)
+                    if far and (fa.chi2 - f.chi2) / max(1.0, f.chi2 / f.n) < 4.0:
+                        P.alternatives[e] = {
+                            p.name: (fa.value(p.name), fa.se(p.name)) for p in EFFECTS[e].params
+                        }
             if f is None:
                 cands.remove(e)
                 continue
             ok, rows = identified(P, f, e)
             ev = evidence(current, f)
+            if not ok and ev["delta_bic"] < -margin - _STRONG:
+                # the Wald interval is a poor guide when the likelihood is far from
+                # quadratic (e.g. a small CM shift, even in its sign): an overwhelming
+                # likelihood ratio rejects the null by itself (profile likelihood)
+                ok = True
+                ev["null_rejected_by"] = "likelihood ratio"
             bent = _newly_at_bounds(P, current, f)
             if bent:
                 ok = False

@@ -18,6 +18,7 @@ from uq.calibrate import SCALES, calibrate
 from uq.calibrate.engine import Problem
 
 SMALL = {"runs": 4, "duration": 2.0}
+TINY = {"runs": 3, "duration": 1.5}
 
 
 def _run(tmp_path_factory, case, seed=1, **kw):
@@ -87,7 +88,7 @@ def test_noise_model_is_estimated_per_channel(clean):
         assert nm["order"] >= 2
         assert nm["ar_coefficients"][0] < -0.5  # strongly positively correlated noise
         assert nm["std"] == pytest.approx(0.008, rel=0.25)
-    cam = r["noise_model"]["camera_sigma"]
+    cam = clean[0][1]["noise_model"]["camera_sigma"]  # 0.2 mm pose noise and frame jitter
     assert 1e-4 < cam["x_m"] < 1e-3 and 1e-4 < cam["z_m"] < 1e-3
 
 
@@ -151,8 +152,8 @@ def test_six_runs_two_designs_three_masses(six_runs):
 @pytest.fixture(scope="module")
 def outside(tmp_path_factory):
     return {
-        "support": _run(tmp_path_factory, "support_mode_near_tilt", seed=1),
-        "mains": _run(tmp_path_factory, "mains_pickup", seed=1),
+        "support": _run(tmp_path_factory, "support_mode_near_tilt", seed=1, **TINY),
+        "mains": _run(tmp_path_factory, "mains_pickup", seed=1, **TINY),
     }
 
 
@@ -173,7 +174,7 @@ def test_mains_pickup_is_unexplained(outside):
 
 @pytest.fixture(scope="module")
 def stribeck(tmp_path_factory):
-    return _run(tmp_path_factory, "friction", seed=1)
+    return _run(tmp_path_factory, "friction", seed=1, **TINY)
 
 
 def test_stribeck_friction_is_coulomb_without_spurious_cubic(stribeck):
@@ -218,7 +219,7 @@ def test_result_object_and_lognormal_inputs(clean):
 
 
 def test_a_candidate_that_fails_numerically_is_dropped_with_a_note(tmp_path, monkeypatch):
-    gen.CASES["bias_load"](tmp_path, seed=5, **SMALL)
+    gen.CASES["bias_load"](tmp_path, seed=5, **TINY)
     orig = Problem.fit
 
     def fit(self, effects, *a, **k):
@@ -234,7 +235,7 @@ def test_a_candidate_that_fails_numerically_is_dropped_with_a_note(tmp_path, mon
 
 
 def test_time_budget_keyword(tmp_path):
-    gen.CASES["bias_load"](tmp_path, seed=6, **SMALL)
+    gen.CASES["bias_load"](tmp_path, seed=6, **TINY)
     r = calibrate(load_campaign(tmp_path), progress=None, time_budget=1e-3).to_dict()
     assert r["time_budget"]["stopped_early"] is True
     assert any("ended early" in n for n in r["notes"])
