@@ -113,6 +113,12 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("calibrate", help="calibrate the model on a test campaign")
     c.add_argument("campaign", help="campaign folder (campaign.yaml and run files)")
     c.add_argument("--out", help="output folder (default results/<campaign name>/)")
+    c.add_argument(
+        "--time-budget",
+        type=float,
+        metavar="SECONDS",
+        help="end the effect selection early with what it has (said in the output)",
+    )
     b = sub.add_parser("bench", help="write a virtual-bench campaign")
     b.add_argument("folder")
     b.add_argument("--effects", default="", help="comma list of effects to switch on (undeclared)")
@@ -210,7 +216,9 @@ def _fail(message: str) -> int:
 def _dispatch(args) -> int:
     """One subcommand; errors propagate to :func:`main`'s boundary."""
     if args.cmd == "calibrate":
-        run_calibration(args.campaign, args.out, _print)
+        if args.time_budget is not None and not args.time_budget > 0:
+            raise InputFileError("command line", "--time-budget", args.time_budget, "> 0")
+        run_calibration(args.campaign, args.out, _print, time_budget=args.time_budget)
         return 0
     if args.cmd == "bench":
         effects = [e for e in args.effects.split(",") if e]
