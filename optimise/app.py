@@ -22,7 +22,7 @@ from reports import write_reports
 from . import steps
 from .errors import StudyError
 from .output import write_atomic, write_json
-from .problem import CONSTRAINTS, Problem
+from .problem import Problem
 from .search import SearchResult, is_shared, make_storage, optimise
 from .study import Study
 
@@ -175,7 +175,7 @@ def run_study(
     )
     base = problem.describe(study.baseline().to_array())
     best = problem.describe(res.best_x)
-    active = [c for c in CONSTRAINTS if abs(best["constraints"][c]["g"]) < ACTIVE_TOL]
+    active = [c for c in problem.constraint_names if abs(best["constraints"][c]["g"]) < ACTIVE_TOL]
     improvement = 1.0 - best["objective"] / base["objective"]
     summary = {
         "study": {

@@ -10,15 +10,42 @@ Constraints, each written ``g <= 0`` and normalised by its limit:
 =============  ===============================================================
 ``f_min``      lowest natural frequency >= min (attitude-loop separation)
 ``f_max``      highest of the ``max_modes`` lowest frequencies <= max (Sec. 3)
-``lateral``    approach lateral budget + peak lateral deflection <= capture
-``angular``    approach angular budget + peak tilt deflection <= capture
+``lateral``    computed tolerance >= approach lateral budget (``mode: computed``)
+``angular``    computed tolerance >= approach angular budget (``mode: computed``)
 ``axial``      peak axial deflection <= allowed stroke
 ``annulus``    ring width (d_e - d_i) / 2 >= study minimum
 =============  ===============================================================
+
+Computed misalignment constraints (default): the design's misalignment
+tolerance is the largest centred rectangle ``|x| <= s a, |theta| <= s b``
+with the aspect of the GNC approach budget ``(a, b)`` inside its computed
+capture region (:func:`model.misalignment_tolerance`: contact phase with the
+joint's own stiffness and Eq. 8 damping, the study's chaser, interface and
+nominal closing speed), so ``g_lateral = (a - s a) / a = 1 - s`` and
+``g_angular = (b - s b) / b = 1 - s``: both equal, because lateral offset and
+tilt occur together and the whole budget rectangle must be captured.
+
+Cost (about 1 s per design on the shared 2-core machine): the tolerance is
+computed only for designs that are otherwise feasible (all other g <= 0) and
+whose objective beats the running incumbent (the best objective of a fully
+feasible design so far; in batches of <= 64 designs, every design within 5 %
+of it, feasible otherwise or not, so that the polish's finite-difference
+stencils and line searches see finite values) -- no
+other design can become the answer; it is memoised on the design rounded to
+1e-5 of the parameter ranges (the polish's finite differences, 1e-6, reuse it:
+the tolerance is piecewise constant at its bisection resolution anyway).
+Designs skipped get ``NaN`` (not computed), i.e. are not counted as feasible
+(the optimality check's feasible count therefore counts only designs that could beat the incumbent).
+:meth:`Problem.describe` always computes it.
+
+``mode: static`` keeps the old sums (approach budget + peak post-latch
+deflection <= the stated Sec. 5.1 envelope) under the names
+``lateral_static`` / ``angular_static``, for comparison.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,12 +63,23 @@ __all__ = [
     "Evaluation",
     "Overrides",
     "CONSTRAINTS",
+    "STATIC_CONSTRAINTS",
     "OUTPUTS",
     "SOBOL_OUTPUTS",
     "OUTPUT_UNITS",
 ]
 
 CONSTRAINTS = ("f_min", "f_max", "lateral", "angular", "axial", "annulus")
+#: Batches up to this many designs (search batches, the polish's finite-difference
+#: stencils) compute the tolerance of otherwise-feasible designs within
+#: :data:`INCUMBENT_MARGIN` of the incumbent; larger ones (the optimality check's
+#: chunks) only of designs strictly better than it.
+SMALL_BATCH = 64
+INCUMBENT_MARGIN = 0.05
+#: Mini-batch of the bulk evaluation's tolerance computations (best objective first).
+BULK_STEP = 8
+#: The constraint names of ``constraints.misalignment.mode: static``.
+STATIC_CONSTRAINTS = ("f_min", "f_max", "lateral_static", "angular_static", "axial", "annulus")
 #: Outputs of the UQ analyses (the constraint values are normalised margins).
 OUTPUTS = (
     "F_z_hat",
@@ -129,11 +167,19 @@ class Problem:
     UQ layer its model function (:meth:`outputs`).
     """
 
-    constraint_names = CONSTRAINTS
-
     def __init__(self, study: Study):
         self.study = study
         s, c = study.search, study.constraints
+        m = c.misalignment
+        self.computed = m.mode == "computed"
+        self.constraint_names = CONSTRAINTS if self.computed else STATIC_CONSTRAINTS
+        self.interface = study.interface.build()
+        self.thrust = study.interface.thrust
+        self.approach = study.approach_nominal()
+        self.incumbent = np.inf
+        self._tol_cache: dict[bytes, tuple[float, float, float]] = {}
+        self.tolerance_evaluations = 0
+        self.tolerance_seconds = 0.0
         self.settings = SearchSettings(
             name=study.name,
             trials=s.trials,
@@ -152,6 +198,7 @@ class Problem:
         if study.model.calibration is not None:
             self._apply_calibration()
         self.lo, self.hi = study.bounds()
+        self._span = np.where(self.hi > self.lo, self.hi - self.lo, 1.0)
         self.space = Space(self.lo, self.hi, c.annulus_min_width)
         base = self._simulate(study.baseline().to_array()[None, :], extrapolate=True)
         self.ref = np.array([base[0].normalised_peak("F_z"), base[0].normalised_peak("T_y")])
@@ -211,12 +258,64 @@ class Problem:
             damping_coefficients=c,
         )
 
+    def _key(self, x: np.ndarray) -> bytes:
+        return np.round((x - self.lo) / self._span, 5).tobytes()
+
+    def tolerance(self, x, extrapolate: bool = True) -> np.ndarray:
+        """Misalignment tolerance of designs (N, 6): (N, 3) scale, lateral [m], tilt [rad].
+
+        The rectangle has the approach budget's aspect; memoised per design.
+        """
+        x = np.atleast_2d(np.asarray(x, float))
+        out = np.empty((len(x), 3))
+        todo = []
+        for i, xi in enumerate(x):
+            hit = self._tol_cache.get(self._key(xi))
+            if hit is None:
+                todo.append(i)
+            else:
+                out[i] = hit
+        if todo:
+            t0 = time.perf_counter()
+            m = self.study.constraints.misalignment
+            k = model.stiffness(x[todo], extrapolate=extrapolate)
+            tol = model.misalignment_tolerance(
+                k,
+                self.mass,
+                self.interface,
+                axial_velocity=self.approach["axial_velocity"],
+                lateral_velocity=self.approach["lateral_velocity"],
+                tilt_rate=self.approach["tilt_rate"],
+                aspect=(m.approach_lateral, m.approach_angular),
+                points_per_edge=m.points_per_edge,
+                iterations=m.iterations,
+                scale_max=m.scale_max,
+                loss_factor=self.loss.eta,
+                thrust=self.thrust,
+            )
+            for j, i in enumerate(todo):
+                out[i] = (tol.scale[j], tol.lateral[j], tol.tilt[j])
+                self._tol_cache[self._key(x[i])] = tuple(out[i])
+            self.tolerance_evaluations += len(todo)
+            self.tolerance_seconds += time.perf_counter() - t0
+        return out
+
     def evaluate(
-        self, x, extrapolate: bool | None = None, overrides: Overrides | None = None
+        self,
+        x,
+        extrapolate: bool | None = None,
+        overrides: Overrides | None = None,
+        *,
+        all_tolerances: bool = False,
     ) -> Evaluation:
         """Evaluate designs (N, 6) in SI, optionally under per-sample ``overrides``.
 
         With overrides of N samples, ``x`` may be one design (broadcast) or N.
+        Under overrides (the robust problem's samples) the computed misalignment
+        constraints are not evaluated (g = -1): the approach dispersion enters
+        the robust optimum through P(capture), checked by the capture step.
+        ``all_tolerances`` computes the tolerance of every valid design (no
+        incumbent skip).
         """
         x = np.atleast_2d(np.asarray(x, float))
         if overrides is not None:
@@ -246,12 +345,13 @@ class Problem:
                 top = f[:, min(c.frequency.max_modes, f.shape[1]) - 1]
                 g[:, 1] = (top - c.frequency.max) / c.frequency.max
             m = c.misalignment
-            g[:, 2] = (m.approach_lateral + res.lateral_deflection - m.capture_lateral) / (
-                m.capture_lateral
-            )
-            g[:, 3] = (m.approach_angular + res.angular_deflection - m.capture_angular) / (
-                m.capture_angular
-            )
+            if not self.computed:
+                g[:, 2] = (m.approach_lateral + res.lateral_deflection - m.capture_lateral) / (
+                    m.capture_lateral
+                )
+                g[:, 3] = (m.approach_angular + res.angular_deflection - m.capture_angular) / (
+                    m.capture_angular
+                )
             if c.axial_stroke is not None:
                 g[:, 4] = (res.axial_deflection - c.axial_stroke) / c.axial_stroke
             cons[valid, :5] = g
@@ -261,6 +361,39 @@ class Problem:
             obj = np.max(np.where(wv > 0, objs, -np.inf), axis=1)
         else:
             obj = objs @ wv / wv.sum()
+        m = c.misalignment
+        budget = m.approach_lateral > 0 and m.approach_angular > 0
+        if self.computed and overrides is None and budget and valid.any():
+            others = valid & np.all(np.delete(cons, [2, 3], axis=1) <= 0.0, axis=1)
+            cached = np.array([self._key(xi) in self._tol_cache for xi in x])
+            if all_tolerances:
+                need = valid.copy()
+            elif len(x) <= SMALL_BATCH:  # search batches, polish stencils: a margin
+                need = valid & (obj <= self.incumbent * (1.0 + INCUMBENT_MARGIN))
+            else:  # bulk (the optimality check): designs at least as good only
+                need = others & (obj <= self.incumbent)
+            need |= valid & cached
+            cons[valid & ~need, 2:4] = np.nan
+            ext = self.study.model.extrapolate if extrapolate is None else extrapolate
+            if all_tolerances or len(x) <= SMALL_BATCH:
+                idx = np.flatnonzero(need)
+                if idx.size:
+                    tol = self.tolerance(x[idx], extrapolate=ext)
+                    cons[idx, 2] = cons[idx, 3] = 1.0 - tol[:, 0]
+            else:
+                # bulk: best objective first, in mini-batches; the first fully feasible
+                # design is the chunk's best, the rest cannot beat it and stay NaN
+                order = np.flatnonzero(need)
+                order = order[np.argsort(obj[order], kind="stable")]
+                for s0 in range(0, len(order), BULK_STEP):
+                    idx = order[s0 : s0 + BULK_STEP]
+                    tol = self.tolerance(x[idx], extrapolate=ext)
+                    cons[idx, 2] = cons[idx, 3] = 1.0 - tol[:, 0]
+                    if np.any(others[idx] & (tol[:, 0] >= 1.0)):
+                        break
+            feas = others & np.all(cons[:, 2:4] <= 0.0, axis=1)
+            if feas.any():
+                self.incumbent = min(self.incumbent, float(obj[feas].min()))
         return Evaluation(x, obj, objs, cons, res, valid)
 
     def evaluate_samples(self, x, overrides: Overrides) -> Evaluation:
@@ -286,7 +419,7 @@ class Problem:
             "f_2": r.frequencies[:, 1],
         }
         for j, name in enumerate(("f_min", "f_max", "lateral", "angular", "axial")):
-            out[f"g_{name}"] = ev.constraints[:, j]
+            out[f"g_{name}"] = ev.constraints[:, j]  # computed mode: -1 under overrides
         out["feasible"] = ev.feasible
         return out
 
@@ -294,7 +427,7 @@ class Problem:
     def describe(self, x) -> dict:
         """Everything the summary reports about one design (SI and display units)."""
         x = np.asarray(x, float)
-        ev = self.evaluate(x[None, :], extrapolate=True)
+        ev = self.evaluate(x[None, :], extrapolate=True, all_tolerances=True)
         d = {
             "design_si": {p: float(x[j]) for j, p in enumerate(PARAMETERS)},
             "design": design_display(x),
@@ -305,9 +438,21 @@ class Problem:
             "feasible": bool(ev.feasible[0]),
             "constraints": {
                 name: {"g": float(ev.constraints[0, j]), "margin": float(-ev.constraints[0, j])}
-                for j, name in enumerate(CONSTRAINTS)
+                for j, name in enumerate(self.constraint_names)
             },
         }
+        if self.computed and ev.valid[0] and not np.isnan(ev.constraints[0, 2]):
+            tol = self.tolerance(x[None], extrapolate=True)[0]
+            m = self.study.constraints.misalignment
+            d["misalignment_tolerance"] = {
+                "scale": float(tol[0]),
+                "lateral_mm": float(tol[1] * 1e3),
+                "tilt_deg": float(np.rad2deg(tol[2])),
+                "budget_lateral_mm": m.approach_lateral * 1e3,
+                "budget_angular_deg": float(np.rad2deg(m.approach_angular)),
+                "resolution_scale": m.scale_max / 2**m.iterations,
+                "at_limit": bool(tol[0] >= m.scale_max),
+            }
         if ev.result is not None:
             r = ev.result[0]  # the one case, squeezed to scalars
             k = model.stiffness(x, extrapolate=True)

@@ -113,6 +113,88 @@ class Chaser(_Strict):
         return model.MassProperties(self.mass, self.inertia_cm, self.cm_offset)
 
 
+_BENCH = model.Interface.bench()
+Stiff15 = Annotated[float, _q("dimensionless", "dimensionless")]  # N/m^1.5 as a bare number
+InertiaQ = Annotated[float, _q("kg*m^2", "kg*m^2")]
+
+
+class InterfaceCfg(_Strict):
+    """The probe-drogue interface (:class:`model.Interface`); defaults
+    :meth:`model.Interface.bench` (every number an ASSUMPTION, see its docstring).
+
+    Lengths in mm, the half-angle in deg, the contact stiffness k_c as a bare
+    number in N/m^n, masses in kg, the drogue inertia in kg m^2.
+    """
+
+    tip_radius: LengthMM = _BENCH.tip_radius
+    probe_length: LengthMM = _BENCH.shaft_length
+    mouth_radius: LengthMM = _BENCH.mouth_radius
+    half_angle: Angle = _BENCH.half_angle
+    receptacle_radius: LengthMM = _BENCH.receptacle_radius
+    receptacle_depth: LengthMM = _BENCH.receptacle_depth
+    mouth_z: LengthMM = _BENCH.mouth_z
+    contact_stiffness: float = _BENCH.contact_stiffness
+    contact_exponent: float = _BENCH.contact_exponent
+    restitution: float = _BENCH.restitution
+    friction: float = _BENCH.friction
+    drogue_mass: Mass = _BENCH.drogue_mass
+    drogue_inertia: InertiaQ = _BENCH.drogue_inertia
+    latch_penetration: LengthMM = _BENCH.latch_penetration
+    latch_radius: LengthMM | None = None  # None: anywhere inside the receptacle
+    backout_distance: LengthMM = _BENCH.backout_distance
+    thrust: Annotated[float, _q("N", "N")] = 0.076  # axial push during the contact phase
+
+    def build(self) -> model.Interface:
+        """The :class:`model.Interface` (SI)."""
+        return _BENCH.replace(
+            tip_radius=self.tip_radius,
+            shaft_length=self.probe_length,
+            mouth_radius=self.mouth_radius,
+            half_angle=self.half_angle,
+            receptacle_radius=self.receptacle_radius,
+            receptacle_depth=self.receptacle_depth,
+            mouth_z=self.mouth_z,
+            contact_stiffness=self.contact_stiffness,
+            contact_exponent=self.contact_exponent,
+            restitution=self.restitution,
+            friction=self.friction,
+            drogue_mass=self.drogue_mass,
+            drogue_inertia=self.drogue_inertia,
+            latch_penetration=self.latch_penetration,
+            latch_radius=np.inf if self.latch_radius is None else self.latch_radius,
+            backout_distance=self.backout_distance,
+        )
+
+
+#: Checks of the interface section: key -> (test, what is allowed).
+_INTERFACE_CHECKS = {
+    "half_angle": (lambda i: 0 < i.half_angle < np.pi / 2, "an angle in (0, 90) deg"),
+    "receptacle_radius": (
+        lambda i: 0 < i.receptacle_radius < i.mouth_radius,
+        "> 0 and below mouth_radius (a receptacle wider than the mouth captures nothing)",
+    ),
+    "tip_radius": (
+        lambda i: 0 < i.tip_radius < i.receptacle_radius,
+        "> 0 and below receptacle_radius (the tip must fit the receptacle)",
+    ),
+    "mouth_radius": (lambda i: i.mouth_radius > 0, "> 0 mm"),
+    "receptacle_depth": (lambda i: i.receptacle_depth > 0, "> 0 mm"),
+    "probe_length": (lambda i: i.probe_length > 0, "> 0 mm"),
+    "mouth_z": (lambda i: i.mouth_z < 0, "< 0 mm (the mouth lies toward the chaser)"),
+    "contact_stiffness": (lambda i: i.contact_stiffness > 0, "> 0 (N/m^n)"),
+    "contact_exponent": (lambda i: 1.0 <= i.contact_exponent <= 3.0, "in [1, 3]"),
+    "restitution": (lambda i: 0 <= i.restitution <= 1, "in [0, 1]"),
+    "friction": (lambda i: i.friction >= 0, ">= 0"),
+    "drogue_mass": (lambda i: i.drogue_mass > 0, "> 0 kg"),
+    "drogue_inertia": (lambda i: i.drogue_inertia > 0, "> 0 kg m^2"),
+    "latch_penetration": (lambda i: i.latch_penetration >= 0, ">= 0 mm"),
+    "latch_radius": (lambda i: i.latch_radius is None or i.latch_radius > 0, "> 0 mm"),
+    "backout_distance": (lambda i: i.backout_distance > 0, "> 0 mm"),
+    "thrust": (lambda i: i.thrust >= 0, ">= 0 N"),
+}
+_INTERFACE_DISPLAY = {"half_angle": ("rad", "deg")}
+
+
 class Docking(_Strict):
     """State at latch and constant loads after it (default: Eq. 18)."""
 
@@ -215,17 +297,40 @@ class FrequencyCfg(_Strict):
 
 
 class MisalignmentCfg(_Strict):
-    """Capture envelope of the probe-drogue (Sec. 5.1) and the approach budget."""
+    """The GNC approach budget against the capture envelope of the probe-drogue.
 
+    ``mode: computed`` (default): the design's misalignment tolerance (the
+    largest centred lateral x tilt rectangle of the budget's aspect inside its
+    computed capture region, :func:`model.misalignment_tolerance`) must cover
+    the approach budget. ``mode: static``: the old sum, approach budget + peak
+    post-latch deflection <= the stated envelope ``capture_lateral`` /
+    ``capture_angular`` (Sec. 5.1), kept for comparison under the constraint
+    names ``lateral_static`` / ``angular_static``.
+    """
+
+    mode: Literal["computed", "static"] = "computed"
     approach_lateral: LengthMM = 0.0
     approach_angular: Angle = 0.0
     capture_lateral: LengthMM = 0.020
     capture_angular: Angle = float(np.deg2rad(5.0))
+    # resolution of the computed tolerance (see docs/studies.md)
+    points_per_edge: int = Field(3, ge=2, le=9)
+    iterations: int = Field(7, ge=2, le=16)
+    scale_max: float = Field(3.0, gt=1.0, le=10.0)
+
+
+class CaptureCfg(_Strict):
+    """P(capture) under ``uncertainty.approach`` required of the robust optimum."""
+
+    min_probability: float = Field(0.95, gt=0.0, lt=1.0)
+    samples: int = Field(2000, ge=50, le=1_000_000)
+    seed: int = Field(0, ge=0)
 
 
 class ConstraintsCfg(_Strict):
     frequency: FrequencyCfg = FrequencyCfg()
     misalignment: MisalignmentCfg = MisalignmentCfg()
+    capture: CaptureCfg = CaptureCfg()
     axial_stroke: LengthMM | None = None
     annulus_min_width: LengthMM = 0.005
 
@@ -279,10 +384,23 @@ class Distribution(_Strict):
 
     def frozen(self, name: str, nominal: float, file: str = "<study>"):
         """The scipy.stats distribution of input ``name`` in SI."""
-        from scipy import stats
-
         unit, si, kind = UNCERTAIN_INPUTS[name]
-        key = f"uncertainty.inputs.{name}"
+        centre = 1.0 if kind == "factor" else nominal
+        d = self.frozen_as(f"uncertainty.inputs.{name}", unit, si, centre, file)
+        positive = uq.INPUTS[name].positive
+        if positive and d.ppf(1e-7) <= 0:
+            raise StudyError(
+                file,
+                f"uncertainty.inputs.{name}",
+                self.model_dump(exclude_none=True),
+                f"{name} must stay > 0: this distribution puts probability on values <= 0 "
+                "(use truncnorm or lognormal)",
+            )
+        return d
+
+    def frozen_as(self, key: str, unit: str, si: str, centre: float, file: str = "<study>"):
+        """The scipy.stats distribution (SI) of a quantity at ``key`` given in ``unit``."""
+        from scipy import stats
 
         def val(field, default=None):
             v = getattr(self, field)
@@ -297,7 +415,6 @@ class Distribution(_Strict):
             except QuantityError as e:
                 raise StudyError(file, f"{key}.{field}", v, str(e)) from None
 
-        centre = 1.0 if kind == "factor" else nominal
         if self.dist == "normal":
             mu, sd = val("mean", centre), val("std")
             if not sd > 0:
@@ -322,15 +439,6 @@ class Distribution(_Strict):
             if not med > 0:
                 raise StudyError(file, f"{key}.median", self.median, "must be > 0")
             d = stats.lognorm(self.sigma, scale=med)
-        positive = uq.INPUTS[name].positive
-        if positive and d.ppf(1e-7) <= 0:
-            raise StudyError(
-                file,
-                key,
-                self.model_dump(exclude_none=True),
-                f"{name} must stay > 0: this distribution puts probability on values <= 0 "
-                "(use truncnorm or lognormal)",
-            )
         return d
 
 
@@ -371,8 +479,47 @@ class BackendCfg(_Strict):
     scheduler: str | None = None  # dask scheduler address; None starts a LocalCluster
 
 
+#: Approach state at first contact: name -> (default unit in study files, SI unit).
+APPROACH_UNITS = {
+    "lateral": ("mm", "m"),
+    "tilt": ("deg", "rad"),
+    "lateral_velocity": ("mm/s", "m/s"),
+    "axial_velocity": ("mm/s", "m/s"),
+    "tilt_rate": ("deg/s", "rad/s"),
+}
+
+
+class ApproachCfg(_Strict):
+    """Dispersion of the approach state at first contact (the GNC's), for P(capture).
+
+    Each entry is a :class:`Distribution` in mm, deg, mm/s, deg/s; an entry
+    left out is held at its nominal value (``nominal_*``; 0 except the closing
+    speed, which defaults to the docking section's axial velocity).
+    """
+
+    lateral: Distribution | None = None
+    tilt: Distribution | None = None
+    lateral_velocity: Distribution | None = None
+    axial_velocity: Distribution | None = None
+    tilt_rate: Distribution | None = None
+
+    def frozen(self, nominal: dict[str, float], file: str = "<study>") -> dict:
+        """name -> scipy.stats distribution (SI), or the nominal float when not dispersed."""
+        out = {}
+        for name, (unit, si) in APPROACH_UNITS.items():
+            d = getattr(self, name)
+            if d is None:
+                out[name] = float(nominal[name])
+            else:
+                out[name] = d.frozen_as(
+                    f"uncertainty.approach.{name}", unit, si, nominal[name], file
+                )
+        return out
+
+
 class UncertaintyCfg(_Strict):
     inputs: dict[str, Distribution]
+    approach: ApproachCfg | None = None
     sensitivity: SensitivityCfg | None = SensitivityCfg()
     robustness: RobustnessCfg | None = RobustnessCfg()
     robust: RobustCfg = RobustCfg()
@@ -390,6 +537,7 @@ class Study(_Strict):
     design: DesignSpace = DesignSpace()
     objective: ObjectiveCfg = ObjectiveCfg()
     constraints: ConstraintsCfg = ConstraintsCfg()
+    interface: InterfaceCfg = InterfaceCfg()
     search: SearchCfg = SearchCfg()
     uncertainty: UncertaintyCfg | None = None
     # filled in by the loader
@@ -436,6 +584,23 @@ class Study(_Strict):
             ],
             nom,
         )
+
+    def approach_nominal(self) -> dict[str, float]:
+        """Nominal approach at first contact (SI): aligned, closing at the docking speed."""
+        return {
+            "lateral": 0.0,
+            "tilt": 0.0,
+            "lateral_velocity": 0.0,
+            "axial_velocity": float(self.docking.velocity[2]),
+            "tilt_rate": 0.0,
+        }
+
+    def approach_dispersion(self) -> dict:
+        """``uncertainty.approach`` frozen (SI): name -> distribution or nominal float."""
+        nom = self.approach_nominal()
+        if self.uncertainty is None or self.uncertainty.approach is None:
+            return nom
+        return self.uncertainty.approach.frozen(nom, self.source)
 
     def backend(self, override: str | None = None) -> uq.Backend:
         """The joblib backend of the UQ steps (``--backend`` overrides the name)."""
@@ -563,6 +728,21 @@ def _range_checks(study: Study, file: str) -> None:
             f"{np.rad2deg(m.approach_angular):g} deg",
             f"must be below the capture envelope {np.rad2deg(m.capture_angular):g} deg",
         )
+    iface = study.interface
+    for key, (ok, allowed) in _INTERFACE_CHECKS.items():
+        if not ok(iface):
+            v = getattr(iface, key)
+            if key in _INTERFACE_DISPLAY:
+                v = f"{np.rad2deg(v):g} deg"
+            elif key in ("contact_stiffness", "contact_exponent", "restitution", "friction"):
+                pass
+            elif isinstance(v, float) and key not in ("drogue_mass", "drogue_inertia", "thrust"):
+                v = f"{v * 1e3:g} mm"
+            raise StudyError(file, f"interface.{key}", v, allowed)
+    try:
+        iface.build()
+    except model.ContactParameterError as e:
+        raise StudyError(file, "interface", ..., str(e)) from None
     if study.constraints.axial_stroke is not None and not study.constraints.axial_stroke > 0:
         raise StudyError(file, "constraints.axial_stroke", study.constraints.axial_stroke, "> 0")
     try:
@@ -574,6 +754,7 @@ def _range_checks(study: Study, file: str) -> None:
             raise StudyError(file, "uncertainty.inputs", {}, "declare at least one uncertain input")
         for name, dist in study.uncertainty.inputs.items():
             dist.frozen(name, nominal_input(study, name), file)
+        study.approach_dispersion()
         if "inertia_scale" in study.uncertainty.inputs and any(
             f"inertia_{a}" in study.uncertainty.inputs for a in "xyz"
         ):
