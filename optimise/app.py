@@ -224,6 +224,23 @@ def run_study(
     designs = {"baseline": study.baseline().to_array(), "optimum": np.asarray(res.best_x)}
     if uq and study.uncertainty is not None:
         summary["uq"] = _run_uq(problem, study, storage, out, designs, backend, progress)
+    if uq:
+        cap = steps.capture(problem, designs, out, backend, progress)
+        summary["capture"] = _capture_summary(cap)
+        if progress and "binds_at_optimum" in cap:
+            b = cap["binds_at_optimum"]
+            o = cap["designs"]["optimum"]["tolerance"]
+            progress(
+                f"capture constraint at the optimum: "
+                f"{'BINDS' if b['tolerance_constraint'] else 'does not bind'} -- tolerance "
+                f"+-{o['lateral_mm']:.1f} mm x +-{o['tilt_deg']:.2f} deg vs the approach budget "
+                f"+-{cap['budget']['lateral_mm']:g} mm x +-{cap['budget']['angular_deg']:g} deg "
+                f"(g = {b['g']:.3f})"
+            )
+    summary["tolerance_evaluations"] = {
+        "designs": problem.tolerance_evaluations,
+        "seconds": problem.tolerance_seconds,
+    }
     summary["timings_s"]["total"] = time.perf_counter() - t_start
     write_json(out / "check_histogram.json", res.check.get("histogram") or {})
     t10 = [v for d in (base, best) for v in d.get("t10_s", {}).values() if v is not None]
@@ -253,6 +270,31 @@ def run_study(
         if progress:
             progress(f"reports: {index}")
     return result
+
+
+def _capture_summary(cap: dict) -> dict:
+    """The summary's view of ``capture.json``: tolerance and P(capture) per design."""
+    return {
+        "file": "capture.json",
+        "budget": cap["budget"],
+        "min_probability": cap["min_probability"],
+        "dispersed": cap["dispersed"],
+        "designs": {
+            n: {
+                "tolerance_lateral_mm": d["tolerance"]["lateral_mm"],
+                "tolerance_tilt_deg": d["tolerance"]["tilt_deg"],
+                "tolerance_scale": d["tolerance"]["scale"],
+                "p_capture": d["probability"]["probability"],
+                "p_capture_interval": d["probability"]["interval"],
+                "samples": d["probability"]["samples"],
+                "meets_min_probability": d["meets_min_probability"],
+            }
+            for n, d in cap["designs"].items()
+        },
+        "binds_at_optimum": cap.get("binds_at_optimum"),
+        "robust_meets_min_probability": cap.get("robust_meets_min_probability"),
+        "seconds": cap["seconds"],
+    }
 
 
 def _run_uq(problem, study, storage, out, designs, backend, progress) -> dict:

@@ -3,7 +3,9 @@
 Builds the :mod:`uq` objects from the study (uncertain inputs, backend),
 runs Sobol sensitivity, Monte-Carlo robustness and the robust optimum (whose
 search is :func:`optimise.search.optimise`), and writes ``sensitivity.json``
-/ ``sensitivity.csv`` and ``robustness.json`` / ``robustness.csv``.
+/ ``sensitivity.csv`` and ``robustness.json`` / ``robustness.csv``; the
+capture step (tolerance, P(capture), maps, Fig. 10 histories) writes
+``capture.json`` / ``capture.csv``.
 """
 
 from __future__ import annotations
@@ -14,14 +16,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+import model
 import uq
+from uq import capture as ucap
 from uq import evaluate as E
 
 from .output import write_atomic, write_json
 from .problem import OUTPUT_UNITS, SOBOL_OUTPUTS, Problem
 from .search import optimise
 
-__all__ = ["sensitivity", "robustness", "robust_optimum"]
+__all__ = ["sensitivity", "robustness", "robust_optimum", "capture", "FIG10_CASES"]
 
 
 def sensitivity(
@@ -166,3 +170,187 @@ def robust_optimum(
         },
         design=problem.describe(res.best_x),
     )
+
+
+#: Fig. 10's two bench runs at first contact: (lateral offset [m], tilt [rad]).
+FIG10_CASES = {
+    "smooth": (0.0052, float(np.deg2rad(-2.7))),
+    "rough": (0.0102, float(np.deg2rad(4.1))),
+}
+#: Grid of the capture map (study units: mm, deg), half-widths and points per axis.
+MAP_GRID = {"lateral_mm": (30.0, 13), "tilt_deg": (8.0, 9)}
+
+
+def capture(
+    problem: Problem,
+    designs: dict[str, np.ndarray],
+    out: Path | None = None,
+    backend: str | None = None,
+    progress=print,
+) -> dict:
+    """Capture tolerance and P(capture) of ``designs``; capture maps and Fig. 10 histories.
+
+    Tolerance: :meth:`Problem.tolerance` (the budget-aspect rectangle,
+    :func:`model.misalignment_tolerance`). P(capture): Monte Carlo over
+    ``uncertainty.approach`` (:func:`uq.capture.capture_probability`, Wilson
+    interval, common random numbers). Maps over lateral offset x tilt for the
+    baseline and the optimum; histories of the smooth and rough cases of
+    Fig. 10 with the optimum. Writes ``capture.json`` and ``capture.csv``.
+    """
+    study = problem.study
+    cc = study.constraints.capture
+    m = study.constraints.misalignment
+    t0 = time.perf_counter()
+    disp = study.approach_dispersion()
+    nominal = study.approach_nominal()
+    bk = study.backend(backend)
+    res: dict = {
+        "interface": {
+            k: float(v) if isinstance(v, (int, float)) else v
+            for k, v in study.interface.model_dump().items()
+        },
+        "approach_nominal": nominal,
+        "dispersed": [k for k, v in disp.items() if not isinstance(v, (int, float))],
+        "budget": {
+            "lateral_mm": m.approach_lateral * 1e3,
+            "angular_deg": float(np.rad2deg(m.approach_angular)),
+        },
+        "min_probability": cc.min_probability,
+        "resolution": {
+            "points_per_edge": m.points_per_edge,
+            "iterations": m.iterations,
+            "scale_max": m.scale_max,
+            "scale_step": m.scale_max / 2**m.iterations,
+        },
+        "designs": {},
+    }
+    rows = []
+    for name, x in designs.items():
+        t1 = time.perf_counter()
+        tol = problem.tolerance(np.asarray(x)[None], extrapolate=True)[0]
+        t_tol = time.perf_counter() - t1
+        p = ucap.capture_probability(
+            x,
+            problem.mass,
+            problem.interface,
+            disp,
+            cc.samples,
+            seed=cc.seed,
+            thrust=problem.thrust,
+            loss_factor=problem.loss.eta,
+            backend=bk,
+        )
+        d = {
+            "tolerance": {
+                "scale": float(tol[0]),
+                "lateral_mm": float(tol[1] * 1e3),
+                "tilt_deg": float(np.rad2deg(tol[2])),
+                "g": float(1.0 - tol[0]),
+                "seconds": t_tol,
+            },
+            "probability": p.to_dict(),
+            "meets_min_probability": bool(p.probability >= cc.min_probability),
+        }
+        res["designs"][name] = d
+        rows.append(
+            {
+                "design": name,
+                "tolerance_scale": tol[0],
+                "tolerance_lateral_mm": tol[1] * 1e3,
+                "tolerance_tilt_deg": np.rad2deg(tol[2]),
+                "p_capture": p.probability,
+                "p_low": p.interval[0],
+                "p_high": p.interval[1],
+                "samples": p.samples,
+            }
+        )
+        if progress:
+            progress(
+                f"capture {name}: tolerance +-{tol[1] * 1e3:.1f} mm x +-{np.rad2deg(tol[2]):.2f} "
+                f"deg (scale {tol[0]:.3f} of the budget, {t_tol:.1f} s); P(capture) "
+                f"{p.probability:.4f} [{p.interval[0]:.4f}, {p.interval[1]:.4f}] over "
+                f"{p.samples} approaches ({p.seconds:.1f} s)"
+            )
+    # capture maps
+    (hl, nl), (ht, nt) = MAP_GRID["lateral_mm"], MAP_GRID["tilt_deg"]
+    lat = np.linspace(-hl, hl, nl) * 1e-3
+    til = np.deg2rad(np.linspace(-ht, ht, nt))
+    maps = {}
+    for name in [n for n in ("baseline", "optimum") if n in designs]:
+        cm = model.capture_map(
+            model.stiffness(np.asarray(designs[name]), extrapolate=True),
+            problem.mass,
+            lat,
+            til,
+            problem.interface,
+            axial_velocity=nominal["axial_velocity"],
+            thrust=problem.thrust,
+            loss_factor=problem.loss.eta,
+        )
+        maps[name] = {
+            "captured": cm.captured.astype(int).tolist(),
+            "n_contacts": cm.n_contacts.astype(int).tolist(),
+            "peak_contact_force_N": cm.peak_contact_force.tolist(),
+        }
+    res["map"] = {
+        "lateral_mm": (lat * 1e3).tolist(),
+        "tilt_deg": np.rad2deg(til).tolist(),
+        "axial_velocity_mm_s": nominal["axial_velocity"] * 1e3,
+        "designs": maps,
+    }
+    # Fig. 10-style histories with the optimum (or the first design)
+    hname = "optimum" if "optimum" in designs else next(iter(designs))
+    cases = list(FIG10_CASES.values())
+    r = model.capture(
+        model.stiffness(np.asarray(designs[hname]), extrapolate=True),
+        problem.mass,
+        model.Approach(
+            np.array([c[0] for c in cases]),
+            np.array([c[1] for c in cases]),
+            np.zeros(2),
+            np.full(2, nominal["axial_velocity"]),
+            np.zeros(2),
+        ),
+        problem.interface,
+        thrust=problem.thrust,
+        loss_factor=problem.loss.eta,
+        histories=True,
+        history_dt=2e-3,
+        post_latch=False,
+        squeeze=False,
+    )
+    h = r.histories
+    hist = {"design": hname, "t_s": h.t.tolist(), "cases": {}}
+    for i, cname in enumerate(FIG10_CASES):
+        ok = np.isfinite(h.signal("F_z")[i])
+        hist["cases"][cname] = {
+            "lateral_mm": cases[i][0] * 1e3,
+            "tilt_deg": float(np.rad2deg(cases[i][1])),
+            "captured": bool(r.captured[i]),
+            "n_contacts": int(r.n_contacts[i]),
+            "n": int(ok.sum()),
+            "F_ch0_N": np.nan_to_num(h.signal("F_ch0")[i][ok]).tolist(),
+            "F_ch1_N": np.nan_to_num(h.signal("F_ch1")[i][ok]).tolist(),
+            "tip_x_mm": (h.signal("tip_x")[i][ok] * 1e3).tolist(),
+            "tip_z_mm": (h.signal("tip_z")[i][ok] * 1e3).tolist(),
+        }
+    res["histories"] = hist
+    # does the capture constraint bind at the optimum?
+    if "optimum" in res["designs"]:
+        o = res["designs"]["optimum"]
+        res["binds_at_optimum"] = {
+            "tolerance_constraint": bool(
+                abs(o["tolerance"]["g"]) <= res["resolution"]["scale_step"]
+            ),
+            "g": o["tolerance"]["g"],
+            "margin_lateral_mm": o["tolerance"]["lateral_mm"] - res["budget"]["lateral_mm"],
+            "margin_angular_deg": o["tolerance"]["tilt_deg"] - res["budget"]["angular_deg"],
+        }
+    if "robust" in res["designs"]:
+        rb = res["designs"]["robust"]
+        res["robust_meets_min_probability"] = rb["meets_min_probability"]
+    res["seconds"] = time.perf_counter() - t0
+    if out is not None:
+        write_json(Path(out) / "capture.json", res)
+        write_atomic(Path(out) / "capture.csv", pd.DataFrame(rows).to_csv(index=False))
+    return res

@@ -36,10 +36,27 @@ constraints:
   misalignment:
     approach_lateral: 10.2 mm  # Fig. 10b: rough docking, misalignment at first contact
     approach_angular: 4.1 deg  # Fig. 10b (the smooth case, Fig. 10a, had 5.2 mm and 2.7 deg)
-    capture_lateral: 20 mm     # Sec. 5.1
-    capture_angular: 5 deg     # Sec. 5.1
+    capture_lateral: 20 mm     # Sec. 5.1 (mode: static only)
+    capture_angular: 5 deg     # Sec. 5.1 (mode: static only)
+    mode: computed             # tolerance of the contact phase >= the Fig. 10b budget
   axial_stroke: 3 mm           # assumption
   annulus_min_width: 5 mm      # assumption
+
+interface:                     # Interface.bench(): every number an ASSUMPTION (see its docstring)
+  tip_radius: 5 mm
+  probe_length: 30 mm
+  mouth_radius: 30 mm
+  half_angle: 50 deg
+  receptacle_radius: 6.5 mm
+  receptacle_depth: 12 mm
+  mouth_z: -30 mm
+  contact_stiffness: 5.0e7     # N/m^1.5
+  contact_exponent: 1.5
+  restitution: 0.5
+  friction: 0.2
+  drogue_mass: 0.12 kg
+  drogue_inertia: 1.2e-4 kg m^2
+  thrust: 0.076 N              # Sec. 5.1: the fans push 76 mN during the approach
 
 search:
   trials: 240

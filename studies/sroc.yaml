@@ -40,12 +40,39 @@ constraints:
     max: 10 Hz                 # Sec. 3: constant loss factor valid for the first two modes below ~10 Hz
     max_modes: 2
   misalignment:
+    mode: computed             # tolerance from the contact phase (model.misalignment_tolerance) >= budget
     approach_lateral: 10 mm    # assumption: GNC lateral accuracy at contact
     approach_angular: 2 deg    # assumption: GNC attitude accuracy at contact
-    capture_lateral: 20 mm     # Sec. 5.1: probe-drogue tolerates > +-20 mm
-    capture_angular: 5 deg     # Sec. 5.1: and +-5 deg
+    capture_lateral: 20 mm     # Sec. 5.1: probe-drogue tolerates > +-20 mm (mode: static only)
+    capture_angular: 5 deg     # Sec. 5.1: and +-5 deg (mode: static only)
+    # resolution: 3 points per edge (corners + edge mid-points) and 7 bisection steps on
+    # [0, 3] x budget: scale step 3/128 = 0.023, i.e. 0.23 mm and 0.05 deg -- fine against
+    # the margins measured over Table 1 (tolerance 0.6-2.7 x the budget); ~1 s a design
+    points_per_edge: 3
+    iterations: 7
+    scale_max: 3.0
+  capture:
+    min_probability: 0.99      # assumption: a missed capture costs a re-approach; 1 in 100 accepted
+    samples: 1000              # Wilson 95 % half-width ~0.6 % at P = 0.99; ~1-2 s a design here
+    seed: 13
   axial_stroke: 2 mm           # assumption: free axial travel of the drogue before hard stops
   annulus_min_width: 5 mm      # assumption: narrowest ring that can be cut and clamped reliably
+
+interface:                     # probe-drogue: no SROC drogue is public; every number an ASSUMPTION
+  tip_radius: 5 mm             # assumption: the bench probe (Interface.bench) scaled 1:1, a 10 mm tip
+  probe_length: 30 mm          # assumption: as the bench probe; the 12U face leaves room for it
+  mouth_radius: 30 mm          # assumption: as the bench: clears the 10 mm budget + 5 mm tip with margin
+  half_angle: 50 deg           # assumption: steep enough to slide in for mu < 1/tan(50 deg) = 0.84
+  receptacle_radius: 6.5 mm    # assumption: 1.5 mm radial clearance on the tip, as the bench
+  receptacle_depth: 12 mm      # assumption: as the bench
+  mouth_z: -30 mm              # assumption: mouth plane 30 mm ahead of CJ, as the bench
+  contact_stiffness: 5.0e7     # assumption (N/m^1.5): polymer tip on a printed wall (Hertz, E* ~ 0.5 GPa)
+  contact_exponent: 1.5        # Hertz: sphere on a surface
+  restitution: 0.5             # assumption: polymer pair at cm/s
+  friction: 0.2                # assumption: polymer on polymer, dry
+  drogue_mass: 0.12 kg         # assumption: printed cone with an aluminium ring, as the bench
+  drogue_inertia: 1.2e-4 kg m^2  # assumption: as the bench, about CJ
+  thrust: 0.1 N                # assumption: 12U cold-gas thrusters (10-100 mN class) pushing during contact
 
 search:
   trials: 200                  # Optuna trials (TPE), in batches
@@ -69,6 +96,12 @@ uncertainty:
     k_z: {dist: lognormal, sigma: 0.08}                 # assumption: same spread on the other fits
     k_theta: {dist: lognormal, sigma: 0.08}
     velocity_z: {dist: truncnorm, std: 3 mm/s, low: 2 mm/s, high: 20 mm/s}  # closing-speed dispersion
+  approach:                    # GNC dispersion at first contact (P(capture)); all ASSUMPTIONS
+    lateral: {dist: normal, std: 3.33 mm}      # the 10 mm budget as 3 sigma
+    tilt: {dist: normal, std: 0.667 deg}       # the 2 deg budget as 3 sigma
+    lateral_velocity: {dist: normal, std: 0.67 mm/s}  # the 2 mm/s docking lateral speed as 3 sigma
+    axial_velocity: {dist: truncnorm, mean: 10 mm/s, std: 3 mm/s, low: 2 mm/s, high: 20 mm/s}  # as velocity_z
+    tilt_rate: {dist: normal, std: 0.167 deg/s}  # the 0.5 deg/s docking rate as 3 sigma
   sensitivity:
     base_samples: 2048         # power of two; indices are also computed at 2N for the convergence check
     bootstrap: 100
