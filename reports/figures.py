@@ -14,6 +14,8 @@ __all__ = [
     "robustness_histogram",
     "robustness_cdf",
     "transient_figure",
+    "capture_heatmap",
+    "capture_history",
 ]
 
 COLOURS = {"baseline": "#636efa", "optimum": "#ef553b", "robust": "#00cc96"}
@@ -181,3 +183,65 @@ def transient_figure(
     for d, y in series.items():
         f.add_trace(go.Scatter(x=t, y=y, mode="lines", name=d, line=dict(color=COLOURS.get(d))))
     return f
+
+
+_MAP_QTY = {
+    "captured": ("captured (1) / not (0)", "-"),
+    "n_contacts": ("number of contact episodes", "-"),
+    "peak_contact_force_N": ("peak contact force", "N"),
+}
+
+
+def capture_heatmap(cmap: dict, design: str, quantity: str, envelopes: dict) -> go.Figure:
+    """Capture map of one design over lateral offset x tilt at first contact, with the
+    misalignment-tolerance rectangles (``envelopes``: name -> (lateral_mm, tilt_deg))."""
+    name, unit = _MAP_QTY[quantity]
+    f = _fig(
+        f"Capture map of the {design}: {name}",
+        "lateral offset at first contact [mm]",
+        "tilt at first contact [deg]",
+        height=460,
+    )
+    z = np.asarray(cmap["designs"][design][quantity], float).T  # rows: tilt
+    f.add_trace(
+        go.Heatmap(
+            x=cmap["lateral_mm"],
+            y=cmap["tilt_deg"],
+            z=z,
+            colorscale="Viridis",
+            colorbar=dict(title=f"{quantity} [{unit}]"),
+        )
+    )
+    for label, (a, b) in envelopes.items():
+        f.add_trace(
+            go.Scatter(
+                x=[-a, a, a, -a, -a],
+                y=[-b, -b, b, b, -b],
+                mode="lines",
+                name=label,
+                line=dict(
+                    color=COLOURS.get(label.split()[0], "#ffffff"),
+                    width=3,
+                    dash="dash" if "budget" in label else "solid",
+                ),
+            )
+        )
+    return f
+
+
+def capture_history(t: np.ndarray, case: dict, name: str, design: str) -> list[go.Figure]:
+    """Fig. 10 style: both load-cell channels over time, and the tip path in the drogue."""
+    n = case["n"]
+    head = (
+        f"{name} approach ({case['lateral_mm']:g} mm, {case['tilt_deg']:g} deg), {design}: "
+        f"{'captured' if case['captured'] else 'not captured'}, {case['n_contacts']} contacts"
+    )
+    f = _fig(f"Load cells, {head}", "time from first contact [s]", "load-cell force [N]")
+    for ch in ("F_ch0_N", "F_ch1_N"):
+        f.add_trace(go.Scatter(x=t[:n], y=case[ch], mode="lines", name=ch.removesuffix("_N")))
+    g = _fig(
+        f"Tip path, {head}", "tip x in the drogue frame [mm]", "tip z in the drogue frame [mm]"
+    )
+    g.add_trace(go.Scatter(x=case["tip_x_mm"], y=case["tip_z_mm"], mode="lines", name="tip centre"))
+    g.update_yaxes(autorange="reversed")
+    return [f, g]

@@ -17,7 +17,7 @@ from . import figures as F
 
 __all__ = ["write_reports", "main"]
 
-PAGES = ("index", "optimisation", "sensitivity", "robustness", "transient")
+PAGES = ("index", "optimisation", "sensitivity", "robustness", "transient", "capture")
 
 
 def _load(path: Path):
@@ -60,7 +60,7 @@ def _transient(data: dict) -> list:
 
 
 def write_reports(out: str | Path) -> Path:
-    """Render the five pages into ``out`` from its summary.json (and friends)."""
+    """Render the six pages into ``out`` from its summary.json (and friends)."""
     out = Path(out)
     summary = _load(out / "summary.json")
     if summary is None:
@@ -70,6 +70,7 @@ def write_reports(out: str | Path) -> Path:
     hist = _load(out / "check_histogram.json") or {}
     trials = _trials(out / "trials.csv")
     transient = _load(out / "transient.json")
+    capture = _load(out / "capture.json")
     env = Environment(
         loader=PackageLoader("reports", "templates"), autoescape=select_autoescape(["html"])
     )
@@ -140,6 +141,25 @@ def write_reports(out: str | Path) -> Path:
         figs["transient"].extend(_transient(transient))
     else:
         transient_note = "transient.json not found in the run folder"
+    capture_note = None
+    if capture:
+        env_rects = {
+            f"{d} tolerance": (v["tolerance"]["lateral_mm"], v["tolerance"]["tilt_deg"])
+            for d, v in capture["designs"].items()
+            if d in ("baseline", "optimum")
+        }
+        env_rects["approach budget"] = (
+            capture["budget"]["lateral_mm"],
+            capture["budget"]["angular_deg"],
+        )
+        for d in capture["map"]["designs"]:
+            for q in ("captured", "n_contacts", "peak_contact_force_N"):
+                figs["capture"].append(F.capture_heatmap(capture["map"], d, q, env_rects))
+        h = capture["histories"]
+        for name, case in h["cases"].items():
+            figs["capture"].extend(F.capture_history(np.asarray(h["t_s"]), case, name, h["design"]))
+    else:
+        capture_note = "capture.json not found in the run folder (run without --no-uq)"
     # ---- pages
     constraint_rows = []
     for name in summary["optimum"]["constraints"]:
@@ -160,6 +180,8 @@ def write_reports(out: str | Path) -> Path:
         sens_tables=sens_tables,
         rob=rob,
         transient_note=transient_note,
+        capture=capture,
+        capture_note=capture_note,
         model_version=summary["package_version"],
     )
     for page in PAGES:

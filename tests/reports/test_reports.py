@@ -11,7 +11,7 @@ import yaml
 from tests.conftest import run_cli, study_dict
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-PAGES = ("index", "optimisation", "sensitivity", "robustness", "transient")
+PAGES = ("index", "optimisation", "sensitivity", "robustness", "transient", "capture")
 
 
 @pytest.fixture(scope="module")
@@ -23,6 +23,7 @@ def run_dir(tmp_path_factory):
     u["sensitivity"] |= {"base_samples": 512, "bootstrap": 50}
     u["robustness"]["samples"] = 20000
     u["robust"] |= {"samples": 64, "trials": 24, "check_samples": 64}
+    d["constraints"]["capture"]["samples"] = 200
     study = tmp / "sroc.yaml"
     study.write_text(yaml.safe_dump(d))
     out = tmp / "out"
@@ -108,6 +109,13 @@ def test_reports_render_offline_in_chromium(run_dir):
         assert n == drawn, (page, n, drawn)
     assert counts["optimisation"][0] >= 2 and counts["sensitivity"][0] >= 6
     assert counts["robustness"][0] == 6 and counts["transient"][0] == 4
+    # capture: 3 maps (captured, contacts, peak force) x baseline and optimum, and the two
+    # Fig. 10 cases (load cells, tip path)
+    assert counts["capture"][0] == 2 * 3 + 2 * 2
+    html = (run_dir / "capture.html").read_text()
+    assert "lateral offset at first contact [mm]" in html and "tilt at first contact [deg]" in html
+    idx = (run_dir / "index.html").read_text()
+    assert "P(capture)" in idx and "Wilson" in idx
     # axes carry quantity and unit
     html = (run_dir / "transient.html").read_text()
     assert "time after latch [s]" in html and "F_z [N]" in html
