@@ -32,8 +32,9 @@ feasible design so far; in batches of <= 64 designs, every design within 5 %
 of it, feasible otherwise or not, so that the polish's finite-difference
 stencils and line searches see finite values) -- no
 other design can become the answer; it is memoised on the design rounded to
-1e-5 of the parameter ranges (the polish's finite differences, 1e-6, reuse it:
-the tolerance is piecewise constant at its bisection resolution anyway).
+1e-3 of the parameter ranges (the polish's finite differences and short line
+search steps reuse it; k changes by well under 1 % within such a cell, while
+the tolerance's own bisection resolution is 2.3 % of the budget).
 Designs skipped get ``NaN`` (not computed), i.e. are not counted as feasible
 (the optimality check's feasible count therefore counts only designs that could beat the incumbent).
 :meth:`Problem.describe` always computes it.
@@ -76,6 +77,10 @@ CONSTRAINTS = ("f_min", "f_max", "lateral", "angular", "axial", "annulus")
 #: chunks) only of designs strictly better than it.
 SMALL_BATCH = 64
 INCUMBENT_MARGIN = 0.05
+#: The tolerance is memoised on the design rounded to this many decimals of each
+#: parameter's range (cells of 0.1 %: k changes by well under 1 % inside one, against
+#: the tolerance's own bisection resolution of 2.3 % of the budget).
+TOL_DECIMALS = 3
 #: Mini-batch of the bulk evaluation's tolerance computations (best objective first).
 BULK_STEP = 8
 #: The constraint names of ``constraints.misalignment.mode: static``.
@@ -259,7 +264,7 @@ class Problem:
         )
 
     def _key(self, x: np.ndarray) -> bytes:
-        return np.round((x - self.lo) / self._span, 5).tobytes()
+        return np.round((x - self.lo) / self._span, TOL_DECIMALS).tobytes()
 
     def tolerance(self, x, extrapolate: bool = True) -> np.ndarray:
         """Misalignment tolerance of designs (N, 6): (N, 3) scale, lateral [m], tilt [rad].

@@ -36,14 +36,18 @@ def summary(request, tmp_path_factory):
     return run(request.param, out, *FAST), out
 
 
-#: Measured at the CI budget (FAST, the studies' seeds): improvement over the nominal design
-#: sroc 0.420, lab 0.271; the optimality check's best sample alone reaches 0.373 and 0.164,
-#: so the pins below can only be met by the optimiser (Optuna + polish), not by the check.
-PINS = {"sroc.yaml": 0.40, "lab.yaml": 0.25}
-#: The answer must beat the check sample's best by this relative margin (measured 7.6 %, 12.7 %).
+#: Measured at the CI budget (FAST, the studies' seeds), with the computed misalignment
+#: constraints (constraints.misalignment.mode: computed): improvement over the nominal design
+#: sroc 0.420, lab 0.632 (lab was 0.271 under the old static sum, whose angular constraint bound
+#: there; the computed tolerance, +-28 mm x +-11 deg, does not). The optimality check now only
+#: reports samples at least as good as the optimiser (the tolerance is computed only for those):
+#: none at either study, so the pins can only be met by the optimiser (Optuna + polish).
+PINS = {"sroc.yaml": 0.40, "lab.yaml": 0.60}
+#: The answer must beat the check sample's best by this relative margin when the check
+#: reports one (it reports only samples at least as good as the optimiser's answer).
 CHECK_MARGIN = 0.05
 #: Constraints that bind at the optimum, recomputed below from the physical values.
-ACTIVE = {"sroc.yaml": {"f_min", "axial"}, "lab.yaml": {"angular"}}
+ACTIVE = {"sroc.yaml": {"f_min", "axial"}, "lab.yaml": set()}
 
 
 def beats_nominal_via_optimiser(s: dict, pin: float) -> tuple[bool, str]:
@@ -56,7 +60,8 @@ def beats_nominal_via_optimiser(s: dict, pin: float) -> tuple[bool, str]:
     improvement = 1.0 - best["objective"] / s["baseline"]["objective"]
     if improvement < pin:
         return False, f"improvement {improvement:.3f} < {pin}"
-    if best["objective"] > (1.0 - CHECK_MARGIN) * check["best_objective"]:
+    cb = check["best_objective"]
+    if cb is not None and best["objective"] > (1.0 - CHECK_MARGIN) * cb:
         return False, f"objective {best['objective']:.4f} not {CHECK_MARGIN:.0%} below the check"
     return True, ""
 
@@ -104,18 +109,20 @@ def test_the_expected_constraints_bind(summary, request):
     limits = {
         "f_min": (f1, float(str(c["frequency"]["min"]).split()[0])),
         "axial": (defl["axial_mm"], float(str(c["axial_stroke"]).split()[0])),
+        # computed mode: the contact-phase tolerance must cover the GNC approach budget
         "angular": (
-            defl["angular_deg"] + float(str(c["misalignment"]["approach_angular"]).split()[0]),
-            float(str(c["misalignment"]["capture_angular"]).split()[0]),
+            best["misalignment_tolerance"]["tilt_deg"],
+            float(str(c["misalignment"]["approach_angular"]).split()[0]),
         ),
     }
+    assert defl["angular_deg"] >= 0
     binding = {k for k, (v, lim) in limits.items() if abs(v - lim) <= 1e-3 * lim}
     slack = {k for k, (v, lim) in limits.items() if abs(v - lim) >= 1e-2 * lim}
     assert binding | slack == set(limits), limits  # each clearly binds or clearly does not
     assert binding == ACTIVE[name], (binding, {k: v for k, v in limits.items()})
     assert set(s["active_constraints"]) == ACTIVE[name]
     for k, (v, lim) in limits.items():  # and none of them is violated
-        if k == "f_min":
+        if k in ("f_min", "angular"):
             assert v >= lim * (1 - 1e-6)
         else:
             assert v <= lim * (1 + 1e-6)
@@ -124,8 +131,10 @@ def test_the_expected_constraints_bind(summary, request):
 def test_optimality_check(summary):
     s, out = summary
     c = s["optimality_check"]
-    assert c["samples"] >= 32768 and c["feasible"] > 0
-    assert s["optimum"]["objective"] <= c["best_objective"] + 1e-12
+    assert c["samples"] >= 32768
+    # only samples at least as good as the optimiser get their tolerance computed; none may
+    # be feasible and better than it
+    assert c["best_objective"] is None or s["optimum"]["objective"] <= c["best_objective"] + 1e-12
     assert (out / "trials.csv").read_text().count("\n") == 49
     assert s["study"]["sha256"] and s["seed"] is not None and s["package_version"]
 
