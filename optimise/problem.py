@@ -273,13 +273,12 @@ class Problem:
         """
         x = np.atleast_2d(np.asarray(x, float))
         out = np.empty((len(x), 3))
-        todo = []
-        for i, xi in enumerate(x):
-            hit = self._tol_cache.get(self._key(xi))
-            if hit is None:
+        keys = [self._key(xi) for xi in x]
+        todo, seen = [], set()
+        for i, key in enumerate(keys):  # one computation per memo cell
+            if key not in self._tol_cache and key not in seen:
                 todo.append(i)
-            else:
-                out[i] = hit
+                seen.add(key)
         if todo:
             t0 = time.perf_counter()
             m = self.study.constraints.misalignment
@@ -299,10 +298,11 @@ class Problem:
                 thrust=self.thrust,
             )
             for j, i in enumerate(todo):
-                out[i] = (tol.scale[j], tol.lateral[j], tol.tilt[j])
-                self._tol_cache[self._key(x[i])] = tuple(out[i])
+                self._tol_cache[keys[i]] = (tol.scale[j], tol.lateral[j], tol.tilt[j])
             self.tolerance_evaluations += len(todo)
             self.tolerance_seconds += time.perf_counter() - t0
+        for i, key in enumerate(keys):
+            out[i] = self._tol_cache[key]
         return out
 
     def evaluate(

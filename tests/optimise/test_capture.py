@@ -146,8 +146,9 @@ def test_incumbent_skip_and_memo(sroc_problem):
     n1 = p.tolerance_evaluations
     ev = p.evaluate(X)
     assert p.tolerance_evaluations == n1
-    assert np.isnan(ev.constraints[1:, 2]).all() and not ev.feasible[1:].any()
-    assert ev.constraints[0, 2] < 0  # a memoised value is used
+    same = np.array([p._key(xi) == p._key(X[0]) for xi in X])  # the baseline's memo cell
+    assert np.isnan(ev.constraints[~same, 2]).all() and not ev.feasible[~same].any()
+    assert (ev.constraints[same, 2] < 0).all() and same[0]  # memoised values are used
     p.incumbent = np.inf
 
 
