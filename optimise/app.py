@@ -259,7 +259,12 @@ def run_study(
             f"active: {', '.join(active) or 'none'}"
         )
         chk = res.check
-        if chk.get("samples"):
+        if chk.get("samples") and chk.get("best_x") is None and problem.computed:
+            progress(
+                f"optimality check: {chk['samples']} Sobol designs, none feasible and at least "
+                "as good as the optimum (the capture tolerance is computed only for those)"
+            )
+        elif chk.get("samples"):
             progress(
                 f"optimality check: {chk['samples']} Sobol designs, {chk['feasible']} feasible, "
                 f"best {chk['best_objective']:.4f}; {chk.get('verdict', '')}"
