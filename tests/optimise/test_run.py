@@ -212,7 +212,9 @@ def test_resume_after_kill(tmp_path):
     )
     db = out / "optuna.db"
     t0 = time.time()
-    while time.time() - t0 < 120:
+    # 300 s: the first batches compute the capture tolerance of every otherwise-feasible
+    # design (no incumbent yet), ~1-2 s each on the shared machine, after numba's first compile
+    while time.time() - t0 < 300:
         if db.exists() and len(_complete(db)) >= 24:
             break
         time.sleep(0.2)
