@@ -120,6 +120,6 @@ uncertainty:
     trials: 96
     check_samples: 1024
   backend:
-    name: sequential           # fastest on one 2-core machine (numba threads); loky, dask (LocalCluster or scheduler: tcp://...), ray to scale out
+    name: sequential           # fastest on one 2-core machine (numba threads); loky, dask (LocalCluster or scheduler: tcp://...) to scale out
     workers: 2
     chunk: 32768
