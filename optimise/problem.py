@@ -37,7 +37,8 @@ search steps reuse it; k changes by well under 1 % within such a cell, while
 the tolerance's own bisection resolution is 2.3 % of the budget).
 Designs skipped get ``NaN`` (not computed), i.e. are not counted as feasible
 (the optimality check's feasible count therefore counts only designs that could beat the incumbent).
-:meth:`Problem.describe` always computes it.
+:meth:`Problem.describe` always computes it. In ``objective.mode: pareto``
+there is no scalar incumbent: every otherwise-feasible design gets it.
 
 ``mode: static`` keeps the old sums (approach budget + peak post-latch
 deflection <= the stated Sec. 5.1 envelope) under the names
@@ -371,8 +372,11 @@ class Problem:
         if self.computed and overrides is None and budget and valid.any():
             others = valid & np.all(np.delete(cons, [2, 3], axis=1) <= 0.0, axis=1)
             cached = np.array([self._key(xi) in self._tol_cache for xi in x])
+            pareto = self.study.objective.mode == "pareto"
             if all_tolerances:
                 need = valid.copy()
+            elif pareto:  # no scalar incumbent: every
+                need = others.copy()  # otherwise-feasible design may be non-dominated
             elif len(x) <= SMALL_BATCH:  # search batches, polish stencils: a margin
                 need = valid & (obj <= self.incumbent * (1.0 + INCUMBENT_MARGIN))
             else:  # bulk (the optimality check): designs at least as good only
@@ -380,7 +384,7 @@ class Problem:
             need |= valid & cached
             cons[valid & ~need, 2:4] = np.nan
             ext = self.study.model.extrapolate if extrapolate is None else extrapolate
-            if all_tolerances or len(x) <= SMALL_BATCH:
+            if all_tolerances or pareto or len(x) <= SMALL_BATCH:
                 idx = np.flatnonzero(need)
                 if idx.size:
                     tol = self.tolerance(x[idx], extrapolate=ext)
