@@ -128,6 +128,10 @@ class Fit:
     substeps: int = 0
     nfev: int = 0
     jac: np.ndarray | None = field(default=None, repr=False)  # residual Jacobian (all params)
+    #: column of ``jac`` of each reported parameter (``names``)
+    jac_cols: list[int] | None = field(default=None, repr=False)
+    #: the residual at the fit (rows of ``jac``)
+    resid: np.ndarray | None = field(default=None, repr=False)
 
     def se(self, name: str) -> float:
         j = self.names.index(name)
@@ -573,6 +577,8 @@ class Problem:
             ics,
             nfev=nfev,
             jac=Jf,
+            jac_cols=keep,
+            resid=r,
         )
         self._fill(fit, r, raw, coef if False else None)
         return fit
@@ -659,6 +665,8 @@ class Problem:
             substeps=sub,
             nfev=int(res.nfev),
             jac=J,
+            jac_cols=list(range(len(names))),
+            resid=r,
         )
         fit.p = dict(p)
         self._fill(fit, r, raw, None)

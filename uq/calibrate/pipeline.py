@@ -36,6 +36,7 @@ from .diagnostics import (
     signature,
     spectra,
 )
+from .discrepancy import inflate
 from .effects import EFFECTS
 from .engine import Fit, Problem
 from .record import CalibrationResult, _plain, scale_entries
@@ -73,6 +74,18 @@ def _series(P: Problem, declared: Fit, final: Fit, max_runs: int = 3, max_points
     return {"runs": out}
 
 
+def _info_se(fit: Fit, name: str) -> float:
+    """Standard error of ``name`` from the information alone (no residual-variance inflation).
+
+    Whether the data carry a parameter is a property of the design of the
+    test, not of how well the current model fits: a bias load not yet in
+    the model inflates every standard error, yet the camera and the CM
+    coupling identify k_x just as well.
+    """
+    dof = max(1, fit.n - fit.n_params)
+    return fit.se(name) / np.sqrt(max(1.0, fit.chi2 / dof))
+
+
 def calibrate(
     camp: Campaign,
     *,
@@ -105,7 +118,7 @@ def calibrate(
     # lateral scales: fitted without the coupling only when the camera identifies them
     P.x_identified = True
     trial = P.fit(())
-    P.x_identified = bool(trial.se(P.scale_names()[0]) < _X_SE_LIMIT)
+    P.x_identified = bool(_info_se(trial, P.scale_names()[0]) < _X_SE_LIMIT)
     updated = trial if P.x_identified else P.fit((), start=trial.p)
     say(
         f"declared model: chi2/sample {declared.chi2 / declared.n:.3g}; after the parameter "
@@ -185,6 +198,7 @@ def calibrate(
             f"({ln['ratio']:.0f}x its neighbourhood): deterministic pick-up, not noise"
         )
     unexplained = (not white) or bool(lines_pre)
+    final, discrepancy = inflate(P, final, final.resid)
     effects = []
     err_final = nrms(P, final)
     for e in chosen:
@@ -261,6 +275,12 @@ def calibrate(
         "confounded": confounded,
         "notes": notes,
         "screening": screening,
+        "model_discrepancy": {
+            "method": "segment-wise one-step estimates (two periods of the slowest joint mode "
+            "per segment); per parameter the Birge ratio Q / (B - 1) of Cochran's Q; its "
+            "standard error is multiplied by sqrt(max(1, ratio / s2))",
+            "parameters": discrepancy,
+        },
         "selection": {
             "criterion": "likelihood ratio of each effect's own term on the refitted nested "
             "pair (prewhitened likelihood, discounted by the residual variance ratio), "
