@@ -47,6 +47,7 @@ deflection <= the stated Sec. 5.1 envelope) under the names
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -165,6 +166,13 @@ class Evaluation:
         return np.where(self.valid, np.clip(self.constraints, 0, None).sum(axis=1), np.inf)
 
 
+def _shift_cm(mass: model.MassProperties, dz: float) -> model.MassProperties:
+    """``mass`` with its CM moved by ``dz`` along the joint axis (inertia about the CM kept)."""
+    if dz == 0.0:
+        return mass
+    return dataclasses.replace(mass, cm=np.asarray(mass.cm, float) + np.array([0.0, 0.0, dz]))
+
+
 class Problem:
     """Vectorised objective and constraints of a study.
 
@@ -201,6 +209,8 @@ class Problem:
         self.loss = study.model.loss_factor.build()
         self.fidelity = study.model.fidelity
         self.calibration = None
+        #: CM shift along z (m) a calibration identified (``cm_offset_coupling.delta_cm_z``)
+        self.cm_shift = 0.0
         if study.model.calibration is not None:
             self._apply_calibration()
         self.lo, self.hi = study.bounds()
@@ -227,6 +237,8 @@ class Problem:
             )
         if "cm_offset_coupling" in eff and eff["cm_offset_coupling"]["kappa"] >= 0.5:
             self.fidelity = "rigid-body"
+            self.cm_shift = float(eff["cm_offset_coupling"].get("delta_cm_z", 0.0))
+            self.mass = _shift_cm(self.mass, self.cm_shift)
         if "bias_load" in eff:
             c = self.conditions
             self.conditions = model.Conditions(
@@ -242,7 +254,7 @@ class Problem:
         ex = self.study.model.extrapolate if extrapolate is None else extrapolate
         o = overrides or Overrides()
         k = model.stiffness(x, extrapolate=ex)
-        mass = self.mass if o.mass is None else o.mass
+        mass = self.mass if o.mass is None else _shift_cm(o.mass, self.cm_shift)
         c = None
         if o.k_factor is not None:
             k = model.Stiffness.from_array(k.as_array() * o.k_factor, k.extrapolated)

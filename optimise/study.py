@@ -13,6 +13,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import json
+import math
 import types
 import typing
 from pathlib import Path
@@ -374,7 +375,8 @@ class Distribution(_Strict):
     uniform: low, high. lognormal: median (default: nominal), sigma (of log).
     """
 
-    dist: Literal["normal", "truncnorm", "uniform", "lognormal"]
+    dist: Literal["normal", "truncnorm", "uniform", "lognormal"] | None = None
+    from_calibration: str | None = None  # calibration.json: the identified scale's lognormal
     mean: float | str | None = None
     median: float | str | None = None
     std: float | str | None = None
@@ -382,8 +384,32 @@ class Distribution(_Strict):
     high: float | str | None = None
     sigma: float | None = Field(None, gt=0.0)
 
-    def frozen(self, name: str, nominal: float, file: str = "<study>"):
-        """The scipy.stats distribution of input ``name`` in SI."""
+    @model_validator(mode="after")
+    def _one_source(self):
+        if self.from_calibration is not None:
+            given = [
+                f
+                for f in ("dist", "mean", "median", "std", "low", "high", "sigma")
+                if getattr(self, f) is not None
+            ]
+            if given:
+                raise ValueError(
+                    f"from_calibration takes the distribution from the file; remove {given}"
+                )
+        elif self.dist is None:
+            raise ValueError(
+                "give dist (normal, truncnorm, uniform, lognormal) or from_calibration"
+            )
+        return self
+
+    def frozen(self, name: str, nominal: float, file: str = "<study>", applied: str | None = None):
+        """The scipy.stats distribution of input ``name`` in SI.
+
+        ``applied`` is the study's ``model.calibration``: a ``from_calibration``
+        naming the same file is centred on 1 (its median is already in the model).
+        """
+        if self.from_calibration is not None:
+            return calibration_lognormal(self.from_calibration, file, name, applied)
         unit, si, kind = UNCERTAIN_INPUTS[name]
         centre = 1.0 if kind == "factor" else nominal
         d = self.frozen_as(f"uncertainty.inputs.{name}", unit, si, centre, file)
@@ -579,7 +605,7 @@ class Study(_Strict):
         nom = self.nominal()
         return uq.UncertainInputs(
             [
-                uq.UncertainInput(n, d.frozen(n, nom.value(n), self.source))
+                uq.UncertainInput(n, d.frozen(n, nom.value(n), self.source, self.model.calibration))
                 for n, d in self.uncertainty.inputs.items()
             ],
             nom,
@@ -753,7 +779,7 @@ def _range_checks(study: Study, file: str) -> None:
         if not study.uncertainty.inputs:
             raise StudyError(file, "uncertainty.inputs", {}, "declare at least one uncertain input")
         for name, dist in study.uncertainty.inputs.items():
-            dist.frozen(name, nominal_input(study, name), file)
+            dist.frozen(name, nominal_input(study, name), file, study.model.calibration)
         study.approach_dispersion()
         if "inertia_scale" in study.uncertainty.inputs and any(
             f"inertia_{a}" in study.uncertainty.inputs for a in "xyz"
@@ -821,25 +847,75 @@ def load_study(path: str | Path) -> Study:
     return parse_study(data, str(p), hashlib.sha256(raw).hexdigest())
 
 
-def load_calibration(path: str | Path, study_file: str) -> CalibratedModel:
+def _calibration_path(path: str | Path, study_file: str) -> Path:
     p = Path(path)
-    if not p.is_absolute():
-        p = Path(study_file).parent / p
+    return p if p.is_absolute() else Path(study_file).parent / p
+
+
+def _read_calibration(path: str | Path, study_file: str, key: str) -> tuple[dict, Path]:
+    """The record of a calibration.json named at ``key`` of a study, and its path."""
+    p = _calibration_path(path, study_file)
     try:
         rec = json.loads(p.read_text())
         rec["parameters"]["k_z"]["scale"]
     except FileNotFoundError:
         raise StudyError(
             study_file,
-            "model.calibration",
+            key,
             str(path),
             f"calibration file {p} not found (run python -m optimise calibrate)",
         ) from None
-    except (ValueError, KeyError, TypeError):
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
         raise StudyError(
             study_file,
-            "model.calibration",
+            key,
             str(path),
             "not a calibration.json written by python -m optimise calibrate",
         ) from None
+    return rec, p
+
+
+def load_calibration(path: str | Path, study_file: str) -> CalibratedModel:
+    """The calibration a study's ``model.calibration`` names, as model changes."""
+    rec, p = _read_calibration(path, study_file, "model.calibration")
     return CalibratedModel(rec, str(p))
+
+
+#: uncertain inputs a calibration's identified scales can feed (``from_calibration``)
+FROM_CALIBRATION = ("k_x", "k_z", "k_theta")
+
+
+def calibration_lognormal(path: str, study_file: str, name: str, applied: str | None = None):
+    """``uncertainty.inputs.<name>: {from_calibration: path}`` as a scipy.stats lognormal.
+
+    The factor on the estimator's ``name`` is ``median * exp(sigma N(0, 1))`` with
+    ``median`` and ``sigma`` stored under ``lognormal_inputs.<name>`` of the file
+    (``CalibrationResult.lognormal``). When the study's ``model.calibration`` is the
+    same file, the identified scale is already applied to the model and the factor
+    is centred on 1 (only the uncertainty is added).
+    """
+    from scipy import stats
+
+    key = f"uncertainty.inputs.{name}.from_calibration"
+    if name not in FROM_CALIBRATION:
+        raise StudyError(
+            study_file, key, path, f"only {', '.join(FROM_CALIBRATION)} can come from a calibration"
+        )
+    rec, p = _read_calibration(path, study_file, key)
+    ent = (rec.get("lognormal_inputs") or {}).get(name) or {}
+    sigma, median = ent.get("sigma"), ent.get("median")
+    if not ent.get("identified") or sigma is None or median is None:
+        raise StudyError(
+            study_file,
+            key,
+            path,
+            f"the campaign of {p} did not identify {name} (lognormal_inputs.{name}.identified "
+            "is false): give the input a distribution instead",
+        )
+    if not (math.isfinite(sigma) and sigma > 0 and math.isfinite(median) and median > 0):
+        raise StudyError(
+            study_file, key, path, f"lognormal_inputs.{name} needs finite median > 0 and sigma > 0"
+        )
+    if applied is not None and _calibration_path(applied, study_file).resolve() == p.resolve():
+        median = 1.0
+    return stats.lognorm(float(sigma), scale=float(median))
