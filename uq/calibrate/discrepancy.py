@@ -148,8 +148,10 @@ def inflate(P: Problem, fit: Fit, residual: np.ndarray) -> tuple[Fit, dict]:
     if fit.jac is None or fit.jac_cols is None or fit.jac.shape[0] != len(residual):
         return fit, {}
     labels = segment_labels(P)
-    if len(labels) != len(residual):
+    if len(labels) > len(residual):
         return fit, {}
+    # rows after the data's are the priors' (see ``engine.PRIOR_SIGMA``): in no segment
+    labels = np.r_[labels, np.full(len(residual) - len(labels), -1, np.int64)]
     phi, nb = heterogeneity(fit, residual, labels, fit.jac_cols)
     dof = max(1, fit.n - fit.n_params)
     s2 = max(1.0, fit.chi2 / dof)

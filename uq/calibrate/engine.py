@@ -52,6 +52,14 @@ CHANNELS = ("F_ch0", "F_ch1", "x", "z", "theta")
 _POSE_FLOOR = (1e-6, 1e-6, 1e-5)
 _LOG_BOUND = np.log(2.0)  # scales within [0.5, 2] of the estimate
 _SCALE_UNIT = 0.01  # internal unit of the log scales
+#: Gaussian priors (sigma of the log scale, mean 0: the estimate) on the lateral scales,
+#: which the load cells see only through the CM coupling and the camera at 10 fps. The
+#: chi-estimator's k_x is 8 % above the bench's (errata item 2): sigma 0.15 is about twice
+#: that; Eq. 8's damping per DoF rests on one loss factor for all DoFs: sigma 0.3. With the
+#: prior the lateral scales are always fitted, so an ill-determined k_x widens the
+#: intervals of the scales it trades off against (k_theta through the tilt mode's lateral
+#: motion) instead of biasing them while held at the estimate.
+PRIOR_SIGMA = {"k_x": 0.15, "c_x": 0.3}
 
 
 @dataclass
@@ -246,8 +254,6 @@ class Problem:
         self.n_fixed = 5 * len(camp.runs)
         #: per effect, a second solution the data cannot reject (see selection)
         self.alternatives: dict[str, dict] = {}
-        #: whether the lateral scales k_x, c_x are fitted without the CM coupling
-        self.x_identified = False
         self._nuisance: list[np.ndarray] | None = None  # per run orthonormal residual columns
         self._lens = np.array([len(rd.t) for rd in self.runs], np.int64)
         self._tpad = np.zeros((len(self.runs), int(self._lens.max())))
@@ -268,13 +274,24 @@ class Problem:
 
     def outer_names(self, effects: tuple[str, ...], linear: bool, update: bool = True):
         names = self.scale_names() if update else []
-        if not (self.x_identified or "cm_offset_coupling" in effects):
-            names = [n for n in names if not (n.startswith("log_k_x") or n.startswith("log_c_x"))]
         for e in effects:
             if linear and e == "bias_load":
                 continue  # solved by the inner linear least squares
             names += list(EFFECTS[e].param_names)
         return names
+
+    @staticmethod
+    def prior_sigma(name: str) -> float | None:
+        """Prior sigma of the log scale ``name`` (``log_k_x[0]`` ...), None: no prior."""
+        if not name.startswith("log_"):
+            return None
+        return PRIOR_SIGMA.get(name[4:].split("[", 1)[0])
+
+    def _prior(self, names: list[str]):
+        """``(index, 1/sigma)`` of the outer parameters with a prior, as arrays."""
+        idx = [j for j, n in enumerate(names) if self.prior_sigma(n) is not None]
+        w = np.array([1.0 / self.prior_sigma(names[j]) for j in idx])
+        return np.array(idx, np.int64), w
 
     def bounds(self, name: str) -> tuple[float, float]:
         if name.startswith("log_"):
@@ -532,8 +549,11 @@ class Problem:
         names = self.outer_names(effects, True, update)
         x0, lo, hi, u = self._x0(names, start)
 
+        pidx, pw = self._prior(names)
+
         def fun(x):
-            return self.linear_solve(dict(zip(names, x * u, strict=True)), effects)
+            r = self.linear_solve(dict(zip(names, x * u, strict=True)), effects)
+            return np.r_[r, x[pidx] * u[pidx] * pw] if len(pidx) else r
 
         nfev = 0
         if names:
@@ -543,15 +563,20 @@ class Problem:
             x, J = x0, np.zeros((self.n, 0))
         p = dict(zip(names, x * u, strict=True))
         r, coef, blocks, raw = self.linear_solve(p, effects, detail=True)
+        r_data = r
+        if len(pidx):
+            r = np.r_[r, x[pidx] * u[pidx] * pw]
         bias = "bias_load" in effects
         R = len(self.runs)
         # covariance of outer and linear parameters together (dense Jacobian)
         ncols = coef.size
-        A = np.zeros((len(r), ncols))
+        A = np.zeros((len(r_data), ncols))
         row = 0
         for Ab, y, cols in blocks:
             A[row : row + len(y), cols] = Ab
             row += len(y)
+        if len(pidx):  # the prior rows do not depend on the linear parameters
+            A = np.vstack([A, np.zeros((len(pidx), ncols))])
         bunits = np.array([1.0, 0.01]) if bias else np.zeros(0)
         Jf = np.hstack([J, -A])
         cov_all = self._cov(Jf, r)
@@ -580,7 +605,7 @@ class Problem:
             jac_cols=keep,
             resid=r,
         )
-        self._fill(fit, r, raw, coef if False else None)
+        self._fill(fit, r_data, raw, coef if False else None)
         return fit
 
     def _fit_nonlinear(self, effects, start, update, max_nfev, tol) -> Fit:
@@ -614,10 +639,16 @@ class Problem:
         sizes = [len(self._data[i]) for i in range(R)]
         bounds_rows = np.cumsum([0] + sizes)
 
+        pidx, pw = self._prior(names)
+
+        def prior_rows(xx):
+            return xx[pidx] * u[pidx] * pw
+
         def make(sub):
             def fun(xx):
                 p, ic = unpack(xx)
-                return self.nl_residual(p, ic, bias, sub)
+                r = self.nl_residual(p, ic, bias, sub)
+                return np.r_[r, prior_rows(xx)] if len(pidx) else r
 
             def jac(xx, f0):
                 # forward differences; the initial conditions of all runs at once
@@ -650,6 +681,9 @@ class Problem:
             sub, xf = sub2, res.x
         p, ic = unpack(res.x)
         r, raw = self.nl_residual(p, ic, bias, sub, detail=True)
+        r_data = r
+        if len(pidx):
+            r = np.r_[r, prior_rows(res.x)]
         J = np.asarray(res.jac) / uf[None, :]
         cov = self._cov(J, r)[:ng, :ng]
         fit = Fit(
@@ -669,7 +703,7 @@ class Problem:
             resid=r,
         )
         fit.p = dict(p)
-        self._fill(fit, r, raw, None)
+        self._fill(fit, r_data, raw, None)
         return fit
 
     def _cov(self, J, r):
@@ -734,7 +768,7 @@ class Problem:
         D = np.column_stack(cols)
         Q = getattr(fit, "_qbasis", None)
         if Q is None and fit.jac is not None and fit.jac.shape[1]:
-            J = fit.jac
+            J = fit.jac[: self.n]  # the data rows (the priors' rows follow)
             d = np.sqrt(np.maximum(np.sum(J * J, axis=0), 1e-300))
             Q, Rr = np.linalg.qr(J / d[None, :])
             keep = np.abs(np.diag(Rr)) > 1e-10 * np.abs(np.diag(Rr)).max()

@@ -48,7 +48,6 @@ __all__ = ["calibrate"]
 #: Load-cell residual variance (over the noise's) above which, with the library's effects
 #: in, no effect is claimed: the library then lacks what the data carry.
 GROSS_MISFIT = 10.0
-_X_SE_LIMIT = 0.05  # se of log k_x below which the lateral scales are fitted without coupling
 
 
 def _series(P: Problem, declared: Fit, final: Fit, max_runs: int = 3, max_points: int = 1500):
@@ -72,18 +71,6 @@ def _series(P: Problem, declared: Fit, final: Fit, max_runs: int = 3, max_points
             }
         )
     return {"runs": out}
-
-
-def _info_se(fit: Fit, name: str) -> float:
-    """Standard error of ``name`` from the information alone (no residual-variance inflation).
-
-    Whether the data carry a parameter is a property of the design of the
-    test, not of how well the current model fits: a bias load not yet in
-    the model inflates every standard error, yet the camera and the CM
-    coupling identify k_x just as well.
-    """
-    dof = max(1, fit.n - fit.n_params)
-    return fit.se(name) / np.sqrt(max(1.0, fit.chi2 / dof))
 
 
 def calibrate(
@@ -115,11 +102,7 @@ def calibrate(
     say = progress or (lambda s: None)
     P = Problem(camp)
     declared = P.fit((), update=False)
-    # lateral scales: fitted without the coupling only when the camera identifies them
-    P.x_identified = True
-    trial = P.fit(())
-    P.x_identified = bool(_info_se(trial, P.scale_names()[0]) < _X_SE_LIMIT)
-    updated = trial if P.x_identified else P.fit((), start=trial.p)
+    updated = P.fit(())
     say(
         f"declared model: chi2/sample {declared.chi2 / declared.n:.3g}; after the parameter "
         f"update {updated.chi2 / updated.n:.3g} (1 = fits to the noise model)"

@@ -46,7 +46,8 @@ def scale_entries(P, fit, identified_limit: float = 0.25) -> dict:
 
     A scale is identified when the standard error of its logarithm is below
     ``identified_limit`` (the interval spans less than a factor
-    ``exp(2 * 1.96 * limit)``); otherwise the estimate is held (scale 1).
+    ``exp(2 * 1.96 * limit)``), or, for a scale with a prior (k_x, c_x), below
+    half the prior's sigma; otherwise the estimate is held (scale 1).
     The campaign value pools the design groups by inverse variance of the
     log scale, with the spread between designs added to its variance.
     """
@@ -58,7 +59,11 @@ def scale_entries(P, fit, identified_limit: float = 0.25) -> dict:
             runs = [rd.id for rd in P.runs if rd.group == g]
             if name in fit.names:
                 u, se = fit.value(name), fit.se(name)
-                ok = bool(np.isfinite(se) and 0 < se < identified_limit)
+                # a scale with a prior is identified when the data, not the prior, fix it:
+                # its standard error at most half the prior's
+                prior = P.prior_sigma(name)
+                limit = identified_limit if prior is None else min(identified_limit, 0.5 * prior)
+                ok = bool(np.isfinite(se) and 0 < se < limit)
             else:
                 u, se, ok = 0.0, float("nan"), False
             ent = {"runs": runs, "identified": ok}
