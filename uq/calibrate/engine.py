@@ -436,15 +436,20 @@ class Problem:
     def _linear_basis(self, rd: RunData, p: dict, bias: bool):
         """Responses (T, ...) to unit initial conditions (and unit bias loads)."""
         M, k, c, _, _ = self.physics(rd, p)
-        Phi = transition_matrix(M, k, c, self.h)
-        m = 8 if bias else 6
-        S0 = np.zeros((9, m))
-        for j in range(6):
-            S0[j, j] = IC_UNITS[j]
+        # the mechanical block of the exact transition (the constant-load states are not
+        # propagated: a load from rest is its static deflection minus the free response
+        # from that deflection, which the unit initial conditions already span)
+        Phi = np.ascontiguousarray(transition_matrix(M, k, c, self.h)[:6, :6])
+        st = propagate_linear(Phi, np.diag(IC_UNITS), len(rd.t))  # (T, 6, 6)
         if bias:
-            S0[7, 6] = 1.0  # F_z [N]
-            S0[8, 7] = 0.01  # T_y [N m]
-        st = propagate_linear(Phi, S0, len(rd.t))  # (T, 9, m)
+            cols = []
+            for j, mag in ((1, 1.0), (2, 0.01)):  # unit F_z [N], T_y [0.01 N m]
+                y0 = np.zeros(6)
+                y0[j] = mag / k[j]
+                resp = -(st @ (y0 / IC_UNITS))
+                resp[:, j] += y0[j]
+                cols.append(resp)
+            st = np.concatenate([st, np.stack(cols, axis=2)], axis=2)  # (T, 6, 8)
         q = st[:, 0:3]
         Fz = k[1] * st[:, 1] + c[1] * st[:, 4]
         Ty = k[2] * st[:, 2] + c[2] * st[:, 5]
