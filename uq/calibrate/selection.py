@@ -124,6 +124,33 @@ def _newly_at_bounds(P: Problem, current: Fit, cand: Fit) -> list[str]:
     return sorted((_at_bounds(P, cand) & watched) - _at_bounds(P, current))
 
 
+#: multiples of an effect's alternative start profiled before its fits
+PROFILE = (0.125, 0.25, 0.5, 1.0, 2.0)
+
+
+def _profile_starts(P: Problem, current: Fit, e: str) -> tuple[dict, ...]:
+    """Per alternative start of ``e`` (e.g. each sign of a CM shift), the best of a profile.
+
+    The likelihood of a CM shift is far from quadratic and has distant basins
+    (a large shift with the scales at their bounds); its fits start from the
+    value, among ``PROFILE`` times each alternative start, that gives the
+    lowest residual with the other parameters of the current model (one
+    variable-projection solve per value).
+    """
+    out = []
+    for alt in EFFECTS[e].starts:
+        best, best_s = alt, np.inf
+        for m in PROFILE:
+            trial = {k: v * m for k, v in alt.items()}
+            with np.errstate(all="ignore"):
+                r = P.linear_solve({**current.p, **trial}, tuple(current.effects) + (e,))
+            ssq = float(r @ r)
+            if np.isfinite(ssq) and ssq < best_s:
+                best, best_s = trial, ssq
+        out.append(best)
+    return tuple(out)
+
+
 def _start(fit: Fit) -> dict:
     return {**fit.p, "ics": fit.ics}
 
@@ -191,6 +218,7 @@ def select(
         trials = []
         scores = {}
         warm: dict[str, dict] = {}
+        starts: dict[str, tuple[dict, ...]] = {}
         dof = max(1, current.n - current.n_params)
         s2 = max(1.0, current.chi2 / dof)
         for e in list(cands):
@@ -200,7 +228,8 @@ def select(
                 # shift) are also tried at their alternative starts (one evaluation each)
                 # (a short fit from each, as its benefit may need the scales to move too)
                 if EFFECTS[e].linear:
-                    for alt in EFFECTS[e].starts:
+                    starts[e] = _profile_starts(P, current, e)
+                    for alt in starts[e]:
                         with np.errstate(all="ignore"):
                             fq = P.fit(tuple(chosen + [e]), {**current.p, **alt}, max_nfev=6)
                         gain = (current.chi2 - fq.chi2) / s2
@@ -242,7 +271,8 @@ def select(
             n_fit += 1
             f = None
             sols = []
-            for alt in EFFECTS[e].starts + ((warm[e],) if e in warm else ()) or ({},):
+            alts = starts.get(e, EFFECTS[e].starts)
+            for alt in alts + ((warm[e],) if e in warm else ()) or ({},):
                 fa = _safe_fit(P, tuple(chosen + [e]), {**_start(current), **alt}, notes, say)
                 if fa is not None:
                     sols.append(fa)
