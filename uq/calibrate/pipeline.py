@@ -181,6 +181,19 @@ def calibrate(
             f"({ln['ratio']:.0f}x its neighbourhood): deterministic pick-up, not noise"
         )
     unexplained = (not white) or bool(lines_pre)
+    if unexplained and not chosen and final is not declared:
+        eb, ea = nrms(P, declared), nrms(P, final)
+        if any(ea[c] > eb[c] for c in eb):
+            # the likelihood weighs every channel (camera included); with a residual the
+            # library does not explain, an update that worsens a load channel's error is
+            # the model bent to absorb the unexplained part: keep the declared parameters
+            notes.append(
+                "the residual is unexplained and the parameter update does not lower the "
+                f"error of every load channel ({', '.join(c for c in eb if ea[c] > eb[c])}): "
+                "the declared parameters are kept"
+            )
+            final = declared
+            diag_after = residual_diagnostics(P, final)
     final, discrepancy = inflate(P, final, final.resid)
     effects = []
     err_final = nrms(P, final)
