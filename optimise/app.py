@@ -19,14 +19,14 @@ import pandas as pd
 import model
 from reports import write_reports
 
-from . import steps
+from . import steps, terminal
 from .errors import StudyError
 from .output import write_atomic, write_json
 from .problem import Problem
 from .search import SearchResult, is_shared, make_storage, optimise
 from .study import Study
 
-__all__ = ["run_study", "RunResult", "ACTIVE_TOL", "transient_histories"]
+__all__ = ["run_study", "RunResult", "ACTIVE_TOL", "transient_histories", "design_summary"]
 
 #: A constraint whose normalised margin is below this is reported active.
 ACTIVE_TOL = 1e-3
@@ -274,7 +274,29 @@ def run_study(
         index = write_reports(out)
         if progress:
             progress(f"reports: {index}")
+    if progress:
+        for line in design_summary(problem, designs, {"baseline": base, "optimum": best}):
+            progress(line)
     return result
+
+
+def design_summary(problem: Problem, designs: dict, described: dict | None = None) -> list[str]:
+    """The closing tables of ``run``: the designs in study units beside the baseline,
+    with Table 1 bounds, and each design's objective and constraints.
+
+    ``designs`` maps names (baseline, optimum, robust) to SI arrays; ``described``
+    holds :meth:`Problem.describe` results already computed.
+    """
+    described = dict(described or {})
+    for name, x in designs.items():
+        if name not in described:
+            described[name] = problem.describe(x)
+    study = problem.study
+    lines = ["", "designs (study units)"]
+    lines += terminal.design_table(study, designs)
+    lines += ["", "objective and constraints (g <= 0 is feasible)"]
+    lines += terminal.outcome_table(study, {n: described[n] for n in designs})
+    return lines
 
 
 def _capture_summary(cap: dict) -> dict:

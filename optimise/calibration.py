@@ -14,6 +14,7 @@ from uq.calibrate import calibrate
 
 from .campaign import load_campaign
 from .output import write_json
+from .terminal import calibration_tables
 
 __all__ = ["run_calibration"]
 
@@ -33,7 +34,7 @@ def run_calibration(folder, out=None, progress=print, time_budget: float | None 
         r = res.to_dict()
         found = ", ".join(e["name"] for e in r["effects"]) or "none"
         progress(f"effects found: {found}")
-        for line in res.summary_lines():
+        for line in calibration_tables(res):
             progress(line)
         for c in r["confounded"]:
             progress(f"confounded: {' / '.join(c['effects'])}: {c['reason']}")

@@ -1,32 +1,38 @@
 """Command line of the workbench: ``python -m optimise SUBCOMMAND`` (or ``cjw``).
 
-Subcommands: run, sensitivity, robustness, calibrate, bench, validate, evaluate;
-``--help`` on each says what it does, its arguments and their defaults.
+Subcommands: run, sensitivity, robustness, calibrate, bench, validate, evaluate,
+schema; ``--help`` on each says what it does, its arguments and their defaults.
+``-v`` / ``-q`` (before or after the subcommand) set the log level.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import json
 import sys
 import time
 import traceback
 from pathlib import Path
 
-import optuna
+import numpy as np
+import pandas as pd
 import sqlalchemy
 
 import model
 from model import ModelError
+from model.design import BOUNDS
 from uq.errors import UQError
 
-from . import steps
+from . import steps, terminal
 from .app import run_study
 from .bench import LIBRARY, OUTSIDE, generate
 from .calibration import run_calibration
 from .errors import InputFileError
+from .output import write_atomic
 from .problem import Problem
-from .study import _PINT, _SI, DESIGN_UNITS, load_study
+from .study import _PINT, _SI, DESIGN_UNITS, json_schema, load_study
 from .units import QuantityError, to_si
 
 __all__ = ["main"]
@@ -40,6 +46,8 @@ EPILOG = """exit status:
 example:
   python -m optimise run studies/sroc.yaml
   python -m optimise evaluate studies/lab.yaml --design d_e=85mm,t=2mm
+  python -m optimise evaluate studies/lab.yaml --designs designs.csv -o results.csv
+  python -m optimise -q run studies/lab.yaml --trials 16 --no-uq
 """
 
 
@@ -47,17 +55,41 @@ class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaults
     """Keep the epilog's layout and show every default."""
 
 
-class _Parser(argparse.ArgumentParser):
-    """Every (sub)command shows its defaults and the exit codes."""
+def _verbosity_flags(top: bool) -> argparse.ArgumentParser:
+    """-v / -q, accepted before the subcommand and after it."""
+    p = argparse.ArgumentParser(add_help=False)
+    g = p.add_mutually_exclusive_group()
+    kw = {} if top else {"default": argparse.SUPPRESS}
+    g.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        help="more output: debug lines and Optuna's own log",
+        **({"default": 0} if top else kw),
+    )
+    g.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="print nothing but warnings, errors and the command's result",
+        **kw,
+    )
+    return p
 
-    def __init__(self, *args, **kwargs):
+
+class _Parser(argparse.ArgumentParser):
+    """Every (sub)command shows its defaults and the exit codes, and takes -v / -q."""
+
+    def __init__(self, *args, top: bool = False, **kwargs):
         kwargs.setdefault("formatter_class", _Formatter)
         kwargs.setdefault("epilog", EPILOG)
+        kwargs.setdefault("parents", [_verbosity_flags(top)])
         super().__init__(*args, **kwargs)
 
 
 def _parser() -> argparse.ArgumentParser:
     ap = _Parser(
+        top=True,
         prog="python -m optimise",
         description="Design optimisation and uncertainty quantification of the compliant "
         "docking joint (chi-estimator Eq. 13-16, exact transient, Optuna search, Sobol and "
@@ -77,7 +109,6 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--trials", type=int, help="override search.trials")
     r.add_argument("--check-samples", type=int, help="override search.check_samples")
     r.add_argument("--fresh", action="store_true", help="discard a previous run in --out")
-    r.add_argument("--quiet", action="store_true", help="print nothing but errors")
     r.add_argument("--no-uq", action="store_true", help="skip the study's uncertainty steps")
     r.add_argument("--no-reports", action="store_true", help="skip the HTML reports")
     r.add_argument(
@@ -132,17 +163,41 @@ def _parser() -> argparse.ArgumentParser:
         description="Check a study file; print it resolved in SI (JSON) or the error.",
     )
     v.add_argument("study", help="study file (YAML)")
+    v.add_argument("--json", action="store_true", help="print the resolved study as JSON (SI)")
     e = sub.add_parser(
         "evaluate",
         help="objective, constraints and loads of one design",
         description="Evaluate one design of a study: objective, every constraint, "
-        "frequencies, loads, deflections (JSON).",
+        "frequencies, loads, deflections (a table, or JSON with --json). With --designs, "
+        "evaluate every row of a CSV file (a list parameter study) and write one row of "
+        "results per design.",
     )
     e.add_argument("study", help="study file (YAML)")
-    e.add_argument(
+    how = e.add_mutually_exclusive_group()
+    how.add_argument(
         "--design",
         default="nominal",
         help="nominal, prototype, or comma list d_e=80mm,d_i=40mm,...",
+    )
+    how.add_argument(
+        "--designs",
+        metavar="FILE.csv",
+        help="CSV file of designs, one per row, columns d_e, d_i, b, t [mm], H [Shore A], "
+        "eps_r [%%] (a column left out takes the study's baseline value; an optional "
+        "'name' column labels the rows)",
+    )
+    e.add_argument(
+        "-o",
+        "--out",
+        metavar="FILE.csv",
+        help="with --designs: the results CSV (default: print it)",
+    )
+    e.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    sub.add_parser(
+        "schema",
+        help="print the JSON schema of a study file (for editor completion)",
+        description="Print the JSON schema (draft 2020-12) of a study file: point an editor's "
+        "YAML/JSON support at it for completion, hover text and checks as you type.",
     )
     return ap
 
@@ -167,12 +222,152 @@ def _design_arg(study, text: str):
     return x
 
 
+_COLUMN_UNITS = {"mm": ("mm", 1e3), "ShA": ("Shore A", 1.0), "%": ("%", 100.0)}
+
+
+def read_designs(path: str | Path) -> tuple[list[str], np.ndarray, list[str]]:
+    """Designs of a CSV file: (row names, (N, 6) SI designs, the parameter columns given).
+
+    Columns ``d_e, d_i, b, t`` in mm, ``H`` in Shore A, ``eps_r`` in % (a bare
+    number, or a unit string such as ``85 mm``); an optional ``name`` column. A
+    parameter column left out takes the nominal (Table 1) value. Every value must
+    lie in Table 1 and every row have d_i < d_e.
+
+    Raises
+    ------
+    InputFileError
+        Naming the file, the row (and its line), the column, the value and the
+        allowed range.
+    """
+    p = Path(path)
+    f = str(p)
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise InputFileError(f, "", ..., "file not found") from None
+    rows = list(csv.reader(io.StringIO(text)))
+    while rows and not any(c.strip() for c in rows[-1]):
+        rows.pop()
+    if not rows:
+        raise InputFileError(f, "", ..., f"empty: expected a header row with {model.PARAMETERS}")
+    head = [h.strip() for h in rows[0]]
+    for h in head:
+        if h not in model.PARAMETERS and h != "name":
+            raise InputFileError(
+                f, "header", h, f"unknown column; columns are 'name' and {model.PARAMETERS}"
+            )
+    if len(set(head)) != len(head):
+        raise InputFileError(f, "header", head, "each column once")
+    given = [h for h in head if h in model.PARAMETERS]
+    if not given:
+        raise InputFileError(f, "header", head, f"at least one of {model.PARAMETERS}")
+    nominal = model.JointDesign.nominal().to_array()
+    names, X = [], []
+    for i, r in enumerate(rows[1:], start=1):
+        line = i + 1
+        if not any(c.strip() for c in r):
+            continue
+        if len(r) != len(head):
+            raise InputFileError(
+                f, f"row {i} (line {line})", r, f"{len(head)} values, one per column {head}"
+            )
+        x = nominal.copy()
+        cells = dict(zip(head, (c.strip() for c in r), strict=True))
+        for k in given:
+            u = DESIGN_UNITS[k]
+            label, scale = _COLUMN_UNITS[u]
+            lo, hi = BOUNDS[k]
+            allowed = f"a number in [{lo * scale:g}, {hi * scale:g}] {label} (Table 1)"
+            where = f"row {i} (line {line}), column {k}"
+            v = cells[k]
+            try:
+                val = float(v)
+                val = to_si(val, _PINT[u], _SI[u])
+            except ValueError:
+                try:
+                    val = to_si(v, _PINT[u], _SI[u])
+                except QuantityError as exc:
+                    raise InputFileError(f, where, v, f"{allowed}: {exc}") from None
+            if not (np.isfinite(val) and lo * (1 - 1e-9) <= val <= hi * (1 + 1e-9)):
+                raise InputFileError(f, where, v, allowed)
+            x[model.PARAMETERS.index(k)] = val
+        if not x[1] < x[0]:
+            raise InputFileError(
+                f,
+                f"row {i} (line {line}), columns d_e, d_i",
+                [cells.get("d_e"), cells.get("d_i")],
+                "d_i must be below d_e",
+            )
+        names.append(cells.get("name") or f"row {i}")
+        X.append(x)
+    if not X:
+        raise InputFileError(f, "", ..., "no design rows below the header")
+    return names, np.array(X), given
+
+
+def _safe(unit: str) -> str:
+    return {"N m": "Nm", "deg": "deg", "mm": "mm", "Hz": "Hz"}.get(unit, unit.replace(" ", ""))
+
+
+def designs_table(study, names: list[str], X: np.ndarray) -> pd.DataFrame:
+    """One tidy row per design: the design in study units, objective, constraints, loads."""
+    problem = Problem(study)
+    out = []
+    for name, x in zip(names, X, strict=True):
+        d = problem.describe(x)
+        row = {"name": name} | d["design"]
+        row |= {
+            "objective": d["objective"],
+            "F_z_part": d["objectives"]["F_z"],
+            "T_y_part": d["objectives"]["T_y"],
+            "feasible": d["feasible"],
+        }
+        for c in d["constraints"]:
+            v, unit, _ = terminal.constraint_value(study, d, c)
+            row[f"{c}_{_safe(unit)}"] = v
+            row[f"g_{c}"] = d["constraints"][c]["g"]
+        if "frequencies_Hz" in d:
+            for j, fr in enumerate(d["frequencies_Hz"], start=1):
+                row[f"f_{j}_Hz"] = fr
+            row |= {
+                "F_z_peak_N": d["peak_loads"]["F_z_N"],
+                "T_y_peak_Nm": d["peak_loads"]["T_y_Nm"],
+                "F_z_hat_Ns_per_m": d["normalised_loads"]["F_z_Ns_per_m"],
+                "T_y_hat_Nms_per_m": d["normalised_loads"]["T_y_Nms_per_m"],
+                "t_10_F_z_s": d["t10_s"]["F_z"],
+                "t_10_T_y_s": d["t10_s"]["T_y"],
+                "axial_deflection_mm": d["peak_deflections"]["axial_mm"],
+            }
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def _evaluate_list(study, args, progress) -> int:
+    """``evaluate --designs FILE.csv``: one row of results per design (Dakota's list study)."""
+    names, X, _ = read_designs(args.designs)
+    if args.json:
+        raise InputFileError("command line", "--json", True, "not with --designs (CSV out)")
+    if progress:
+        progress(f"evaluating {len(X)} designs of {args.designs}")
+    df = designs_table(study, names, X)
+    text = df.to_csv(index=False, float_format="%.10g")
+    if args.out is None:
+        sys.stdout.write(text)
+    else:
+        path = write_atomic(args.out, text)
+        if progress:
+            progress(f"results: {path} ({len(df)} designs, {int(df['feasible'].sum())} feasible)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one subcommand behind the error boundary: exit 0, 2 (bad input), 1 (a bug), 130."""
     args = _parser().parse_args(argv)
-    optuna.logging.set_verbosity(optuna.logging.WARNING)  # the CLI prints its own progress
+    verbosity = -1 if getattr(args, "quiet", False) else getattr(args, "verbose", 0) or 0
+    # log levels (also Optuna's) are set here, for this command only, never on import
+    reporter = terminal.configure(verbosity)
     try:
-        return _dispatch(args)
+        return _dispatch(args, None if verbosity < 0 else reporter)
     except (InputFileError, ModelError, UQError) as e:  # bad input, found by any layer
         return _fail(f"error: {e}")
     except UnicodeDecodeError as e:
@@ -206,6 +401,9 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
+    finally:
+        if hasattr(reporter, "close"):
+            reporter.close()
 
 
 def _fail(message: str) -> int:
@@ -213,12 +411,18 @@ def _fail(message: str) -> int:
     return 2
 
 
-def _dispatch(args) -> int:
-    """One subcommand; errors propagate to :func:`main`'s boundary."""
+def _dispatch(args, progress) -> int:
+    """One subcommand; errors propagate to :func:`main`'s boundary.
+
+    ``progress`` receives the progress lines (None with ``-q``).
+    """
+    if args.cmd == "schema":
+        print(json.dumps(json_schema(), indent=2))
+        return 0
     if args.cmd == "calibrate":
         if args.time_budget is not None and not args.time_budget > 0:
             raise InputFileError("command line", "--time-budget", args.time_budget, "> 0")
-        run_calibration(args.campaign, args.out, _print, time_budget=args.time_budget)
+        run_calibration(args.campaign, args.out, progress, time_budget=args.time_budget)
         return 0
     if args.cmd == "bench":
         effects = [e for e in args.effects.split(",") if e]
@@ -234,19 +438,31 @@ def _dispatch(args) -> int:
             noise=args.noise,
             seed=args.seed,
         )
-        print(
+        terminal.LOGGER.info(
             f"campaign written to {args.folder} (effects on, undeclared: "
             f"{', '.join(effects) or 'none'})"
         )
         return 0
     if args.cmd == "validate":
         s = load_study(args.study)
-        print(json.dumps(s.model_dump(mode="json", by_alias=True), indent=2))
-        print(f"{args.study}: valid", file=sys.stderr)
+        if args.json:
+            print(json.dumps(s.model_dump(mode="json", by_alias=True), indent=2))
+            print(f"{args.study}: valid", file=sys.stderr)
+        else:
+            print("\n".join(terminal.validate_tables(s)))
         return 0
     if args.cmd == "evaluate":
         s = load_study(args.study)
-        print(json.dumps(Problem(s).describe(_design_arg(s, args.design)), indent=2))
+        if args.designs is not None:
+            return _evaluate_list(s, args, progress)
+        if args.out is not None:
+            raise InputFileError("command line", "--out", args.out, "only with --designs")
+        d = Problem(s).describe(_design_arg(s, args.design))
+        if args.json:
+            print(json.dumps(d, indent=2))
+        else:
+            label = args.design if args.design in ("nominal", "prototype") else "design"
+            print("\n".join(terminal.evaluate_tables(s, label, d)))
         return 0
     if args.cmd == "run":
         s = load_study(args.study)
@@ -265,7 +481,7 @@ def _dispatch(args) -> int:
             trials=args.trials,
             check_samples=args.check_samples,
             fresh=args.fresh,
-            progress=None if args.quiet else _print,
+            progress=progress,
             uq=not args.no_uq,
             backend=args.backend,
             reports=not args.no_reports,
@@ -281,11 +497,7 @@ def _dispatch(args) -> int:
         out = Path(args.out) if args.out else Path("results") / s.name
         label = args.design.split(",")[0].split("=")[0]
         step = steps.sensitivity if args.cmd == "sensitivity" else steps.robustness
-        step(Problem(s), {label: _design_arg(s, args.design)}, out, args.backend, _print)
-        print(f"{args.cmd}: {out / (args.cmd + '.json')}")
+        step(Problem(s), {label: _design_arg(s, args.design)}, out, args.backend, progress)
+        terminal.LOGGER.info(f"{args.cmd}: {out / (args.cmd + '.json')}")
         return 0
     raise AssertionError(f"unhandled subcommand {args.cmd!r}")  # pragma: no cover
-
-
-def _print(line: str) -> None:
-    print(line, flush=True)

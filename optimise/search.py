@@ -36,6 +36,7 @@ from scipy.optimize import minimize
 from scipy.stats import qmc
 
 from model.design import PARAMETERS
+from uq.progress import step
 
 __all__ = [
     "EvaluationLike",
@@ -354,7 +355,8 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
             _tell(ost, t, ev, i, multi, problem.constraint_names)
         if progress:
             n_now = n_done + len(trials)
-            progress(_progress_line(ost, n_now, n_trials, multi, time.perf_counter() - t0))
+            line = _progress_line(ost, n_now, n_trials, multi, time.perf_counter() - t0)
+            step(progress, line, task=f"{name} trials", done=n_now, total=n_trials)
     return ost, resumed
 
 

@@ -15,6 +15,8 @@ from contextlib import contextmanager
 import numpy as np
 from joblib import Parallel, delayed, parallel_backend
 
+from .progress import step
+
 __all__ = ["map_chunks", "backend"]
 
 
@@ -81,10 +83,17 @@ def map_chunks(
         out = []
         for i, s in enumerate(starts):
             out.append(fn(*extra, *(a[s : s + chunk] for a in arrays)))
-            if progress and (i + 1) % max(1, len(starts) // 4) == 0:
+            if progress:
                 done = min(n, s + chunk)
                 rate = done / max(time.perf_counter() - t0, 1e-9)
-                progress(f"  {label}: {done}/{n} evaluations ({rate:.3g}/s)")
+                step(
+                    progress,
+                    f"  {label}: {done}/{n} evaluations ({rate:.3g}/s)",
+                    task=label,
+                    done=done,
+                    total=n,
+                    emit=(i + 1) % max(1, len(starts) // 4) == 0,
+                )
         return out
     with backend(backend_name, workers, scheduler) as nj:
         gen = Parallel(n_jobs=nj, return_as="generator")(
@@ -93,15 +102,25 @@ def map_chunks(
         out = []
         for i, part in enumerate(gen):  # results arrive in submission order
             out.append(part)
-            if progress and (i + 1) % max(1, len(starts) // 4) == 0 and i + 1 < len(starts):
+            if progress and i + 1 < len(starts):
                 done = min(n, starts[i] + chunk)
                 rate = done / max(time.perf_counter() - t0, 1e-9)
-                progress(
-                    f"  {label}: {done}/{n} evaluations on {backend_name} x{nj} ({rate:.3g}/s)"
+                step(
+                    progress,
+                    f"  {label}: {done}/{n} evaluations on {backend_name} x{nj} ({rate:.3g}/s)",
+                    task=label,
+                    done=done,
+                    total=n,
+                    emit=(i + 1) % max(1, len(starts) // 4) == 0,
                 )
     if progress:
         dt = time.perf_counter() - t0
-        progress(
-            f"  {label}: {n}/{n} evaluations on {backend_name} x{nj} in {dt:.1f} s ({n / dt:.3g}/s)"
+        step(
+            progress,
+            f"  {label}: {n}/{n} evaluations on {backend_name} x{nj} in {dt:.1f} s "
+            f"({n / dt:.3g}/s)",
+            task=label,
+            done=n,
+            total=n,
         )
     return out

@@ -38,6 +38,7 @@ import time
 
 import numpy as np
 
+from ..progress import step
 from .effects import EFFECTS, null_value
 from .engine import Fit, Problem
 
@@ -211,7 +212,15 @@ def select(
                 scores[e] = np.inf
         ranked = sorted(cands, key=lambda e: -scores[e])
         n_fit = 0
-        for e in ranked:
+        for i_e, e in enumerate(ranked):
+            step(
+                say,
+                "",
+                task=f"calibration step {len(steps) + 1}",
+                done=i_e,
+                total=len(ranked),
+                emit=False,
+            )
             tc = time.perf_counter()
             k = len(EFFECTS[e].params)
             need = prescreen * (k * np.log(current.n) + margin)
