@@ -16,10 +16,17 @@ from . import PRESETS, JointDesign, MassProperties, __version__, simulate, stiff
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="python -m model",
-        description="Print the chi-estimator's stiffness (Eq. 13-16) at the Table 1 nominal and "
-        "Table 2 prototype designs beside Eq. 12 / Eq. 19, and the exact transient after latch "
-        "for the printed (k, c) sets under the Eq. 18 conditions.",
-        epilog="exit status: 0 success",
+        description="Print the chi-estimator's stiffness (Eq. 13-16) at the Table 1 nominal\n"
+        "and Table 2 prototype designs beside Eq. 12 / Eq. 19, and the exact transient\n"
+        "after latch for the printed (k, c) sets under the Eq. 18 conditions.",
+        epilog="""exit status:
+  0    success (the tables are printed; nothing is written)
+  2    bad command-line arguments
+
+example:
+  python -m model
+""",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     ap.parse_args(argv)

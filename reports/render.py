@@ -198,13 +198,35 @@ def write_reports(out: str | Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1:
-        print("usage: python -m reports RESULTS_DIR", file=sys.stderr)
-        return 2
+    """``python -m reports RESULTS_DIR``: re-render the report pages of a run folder."""
+    import argparse
+
+    from model import __version__
+
+    ap = argparse.ArgumentParser(
+        prog="python -m reports",
+        description="Re-render the static HTML reports (index, optimisation, sensitivity,\n"
+        "robustness, transient, capture) of a run folder from its result files\n"
+        "(summary.json and the others written by python -m optimise run). No simulation;\n"
+        "the pages open offline (plotly's JavaScript is written beside them).",
+        epilog="""exit status:
+  0    success: prints the path of index.html
+  2    bad input: the folder or its summary.json is missing, or a result file is unreadable
+
+example:
+  python -m reports results/sroc
+""",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    ap.add_argument("results_dir", metavar="RESULTS_DIR", help="run folder, e.g. results/sroc")
+    args = ap.parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        print(write_reports(argv[0]))
+        print(write_reports(args.results_dir))
     except FileNotFoundError as e:
         print(f"error: {e}", file=sys.stderr)
+        return 2
+    except (OSError, ValueError) as e:  # unreadable or malformed result files
+        print(f"error: {args.results_dir}: {e}", file=sys.stderr)
         return 2
     return 0

@@ -140,9 +140,9 @@ def test_cli_missing_file_and_bad_yaml(tmp_path):
 
 
 def test_cli_validate_and_evaluate():
-    p = run_cli("validate", str(SROC))
+    p = run_cli("validate", str(SROC), "--json")
     assert p.returncode == 0 and '"name": "sroc"' in p.stdout
-    p = run_cli("evaluate", str(LAB), "--design", "nominal")
+    p = run_cli("evaluate", str(LAB), "--design", "nominal", "--json")
     assert p.returncode == 0
     assert '"objective": 1.0' in p.stdout
     p = run_cli("evaluate", str(LAB), "--design", "d_e=85mm,tt=2")

@@ -11,6 +11,11 @@ import yaml
 from tests.conftest import run_cli, study_dict
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+#: What a fresh machine without a browser is told (the README says the same).
+CHROMIUM_MISSING = (
+    "the report tests need a Chromium browser: none found (no 'chromium' on PATH, "
+    f"no {CHROMIUM}); on Debian: apt-get install chromium"
+)
 PAGES = ("index", "optimisation", "sensitivity", "robustness", "transient", "capture")
 
 
@@ -59,7 +64,7 @@ def test_sensitivity_and_robustness_files(run_dir):
 def _browse(folder: Path, pages) -> tuple[dict, list, list]:
     """Open pages in headless chromium: plot counts, JS errors, non-file requests."""
     if not Path(CHROMIUM).exists():
-        pytest.fail("Debian's chromium is required (.ci/run installs it)")
+        pytest.fail(CHROMIUM_MISSING)
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:

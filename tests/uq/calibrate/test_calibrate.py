@@ -6,6 +6,7 @@ hand-back to a study, time budget) and bad campaign data ending in exit 2.
 """
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -68,9 +69,25 @@ def test_cli_calibrate_and_hand_back_to_optimiser(bench_campaign, tmp_path):
     p = run_cli("calibrate", str(bench_campaign), "--out", str(out))
     assert p.returncode == 0, p.stderr
     assert "effects found: bias_load" in p.stdout
-    # each kept effect with value, unit and interval; the parameter updates with theirs
-    assert "bias_load: F_z = " in p.stdout and " N (95 % [" in p.stdout
-    assert "k_z: x" in p.stdout and "k_theta: x" in p.stdout
+    # each kept effect with value, unit and interval; the parameter updates with theirs,
+    # as tables (cells split on runs of two or more spaces)
+    rows, first = {}, {}
+    for line in p.stdout.splitlines():
+        cells = re.split(r"\s{2,}", line.strip())
+        rows.setdefault(tuple(cells[:2]), cells)
+        first.setdefault(cells[0], cells)
+    assert ("effect", "parameter") in rows and ("parameter", "scale") in rows
+    cal_json = json.loads((out / "calibration.json").read_text())
+    fz = next(q for e in cal_json["effects"] for q in e["parameters"] if q["name"] == "F_z")
+    cells = rows[("bias_load", "F_z")]
+    assert cells[3] == "N" and float(cells[2]) == pytest.approx(fz["value"], rel=5e-4)
+    assert [float(c) for c in cells[4:6]] == pytest.approx(fz["interval"], rel=5e-4)
+    for s in ("k_z", "k_theta"):
+        cells = first[s]
+        ps = cal_json["parameters"][s]
+        assert float(cells[1]) == pytest.approx(ps["scale"], rel=5e-4)
+        if ps["identified"]:
+            assert [float(c) for c in cells[2:4]] == pytest.approx(ps["interval"], rel=5e-4)
     assert "error before:" in p.stdout and "after:" in p.stdout
     cal = json.loads((out / "calibration.json").read_text())
     for key in (
