@@ -147,3 +147,16 @@ def test_reports_command_rerenders(run_dir, tmp_path):
     assert (run_dir / "index.html").exists()
     p = run_cli(tmp_path / "nothing", module="reports")
     assert p.returncode == 2 and "summary.json" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_without_chromium_the_failure_says_how_to_install_it(monkeypatch):
+    import sys
+
+    monkeypatch.setattr(sys.modules[__name__], "CHROMIUM", "/nonexistent/chromium")
+    with pytest.raises(pytest.fail.Exception) as e:
+        _browse(Path("."), [])
+    assert "Chromium" in str(e.value) and "on Debian: apt-get install chromium" in str(e.value)
+    # the README says the same beside the test command
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    i = readme.index('python -m pip install -e ".[test]" && python -m pytest -q')
+    assert "apt-get install chromium" in readme[i - 800 : i]
