@@ -190,7 +190,7 @@ def _parser() -> argparse.ArgumentParser:
         "-o",
         "--out",
         metavar="FILE.csv",
-        help="with --designs: the results CSV (default: print it)",
+        help="with --designs: write the results CSV here (without it, print them)",
     )
     e.add_argument("--json", action="store_true", help="print JSON instead of a table")
     sub.add_parser(
@@ -225,13 +225,15 @@ def _design_arg(study, text: str):
 _COLUMN_UNITS = {"mm": ("mm", 1e3), "ShA": ("Shore A", 1.0), "%": ("%", 100.0)}
 
 
-def read_designs(path: str | Path) -> tuple[list[str], np.ndarray, list[str]]:
+def read_designs(
+    path: str | Path, baseline: np.ndarray | None = None
+) -> tuple[list[str], np.ndarray, list[str]]:
     """Designs of a CSV file: (row names, (N, 6) SI designs, the parameter columns given).
 
     Columns ``d_e, d_i, b, t`` in mm, ``H`` in Shore A, ``eps_r`` in % (a bare
     number, or a unit string such as ``85 mm``); an optional ``name`` column. A
-    parameter column left out takes the nominal (Table 1) value. Every value must
-    lie in Table 1 and every row have d_i < d_e.
+    parameter column left out takes the ``baseline`` value (SI; default the Table 1
+    nominal design). Every value must lie in Table 1 and every row have d_i < d_e.
 
     Raises
     ------
@@ -261,7 +263,7 @@ def read_designs(path: str | Path) -> tuple[list[str], np.ndarray, list[str]]:
     given = [h for h in head if h in model.PARAMETERS]
     if not given:
         raise InputFileError(f, "header", head, f"at least one of {model.PARAMETERS}")
-    nominal = model.JointDesign.nominal().to_array()
+    nominal = model.JointDesign.nominal().to_array() if baseline is None else baseline
     names, X = [], []
     for i, r in enumerate(rows[1:], start=1):
         line = i + 1
@@ -344,7 +346,7 @@ def designs_table(study, names: list[str], X: np.ndarray) -> pd.DataFrame:
 
 def _evaluate_list(study, args, progress) -> int:
     """``evaluate --designs FILE.csv``: one row of results per design (Dakota's list study)."""
-    names, X, _ = read_designs(args.designs)
+    names, X, _ = read_designs(args.designs, study.baseline().to_array())
     if args.json:
         raise InputFileError("command line", "--json", True, "not with --designs (CSV out)")
     if progress:

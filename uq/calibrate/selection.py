@@ -294,6 +294,9 @@ def select(
                     "_fit": f,
                 }
             )
+        n = len(steps) + 1
+        m = len(ranked)
+        step(say, "", task=f"calibration step {n}", done=m, total=m, emit=False)
         steps.append([{k: v for k, v in t.items() if k != "_fit"} for t in trials])
         if trials:
             say(
