@@ -220,7 +220,8 @@ def table(headers: Sequence[str], rows: Sequence[Sequence], indent: str = "  ") 
             out.append(c.rjust(width[j]) if right[j] else c.ljust(width[j]))
         return (indent + "  ".join(out)).rstrip()
 
-    return [line(headers), indent + "  ".join("-" * w for w in width)] + [line(r) for r in cells]
+    rule = (indent + "  ".join("-" * w for w in width)).rstrip()
+    return [line(headers), rule] + [line(r) for r in cells]
 
 
 def _range(lo: float, hi: float, unit: str) -> str:
@@ -474,18 +475,22 @@ def calibration_tables(res: CalibrationResult) -> list[str]:
                     )
                 rows.append([e["name"], p["name"], p["value"], p["unit"], lo, hi, note])
         lines.append("effects kept:")
-        lines += table(["effect", "parameter", "value", "unit", "95 % low", "95 % high", ""], rows)
+        head = ["effect", "parameter", "value", "unit", "95 % low", "95 % high", ""]
+        if not any(r[-1] for r in rows):
+            head, rows = head[:-1], [r[:-1] for r in rows]
+        lines += table(head, rows)
     else:
         lines.append("effects kept: none")
     rows = []
     for s, p in r["parameters"].items():
-        if p["identified"]:
+        if p["identified"]:  # scales near 1: four decimals
             lo, hi = p["interval"]
-            rows.append([s, p["scale"], lo, hi, p["unit_of_base"], ""])
+            rows.append([s, f"{p['scale']:.4f}", f"{lo:.4f}", f"{hi:.4f}", p["unit_of_base"], ""])
         else:
-            rows.append([s, 1.0, None, None, p["unit_of_base"], "not identified: estimate held"])
+            rows.append([s, "1", "-", "-", p["unit_of_base"], "not identified: estimate held"])
+    head = ["parameter", "scale", "95 % low", "95 % high", "unit of the estimate", ""]
+    if not any(r[-1] for r in rows):
+        head, rows = head[:-1], [r[:-1] for r in rows]
     lines.append("parameter updates (scale on the estimate):")
-    lines += table(
-        ["parameter", "scale", "95 % low", "95 % high", "unit of the estimate", ""], rows
-    )
+    lines += table(head, rows)
     return lines
