@@ -55,3 +55,21 @@ def test_outputs_honour_the_umask(tmp_path):
         assert stat.S_IMODE(os.stat(c).st_mode) == 0o600
     finally:
         os.umask(old)
+
+
+@pytest.mark.parametrize("module", ["reports", "model"])
+def test_reports_and_model_help_with_exit_codes_and_an_example(module):
+    p = run_cli("--help", module=module)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith(f"usage: python -m {module}")
+    assert "exit status:" in p.stdout and "example:" in p.stdout
+    assert f"  python -m {module}" in p.stdout.split("example:")[1]
+    assert run_cli("--version", module=module).stdout.split()[-1][0].isdigit()
+
+
+def test_reports_of_a_missing_folder_exits_2(tmp_path):
+    p = run_cli(tmp_path / "nope", module="reports")
+    assert p.returncode == 2 and "summary.json not found" in p.stderr
+    assert "Traceback" not in p.stderr
+    p = run_cli(module="reports")  # no folder: argparse's usage error
+    assert p.returncode == 2 and "RESULTS_DIR" in p.stderr
