@@ -349,7 +349,7 @@ def _evaluate_list(study, args, progress) -> int:
     names, X, _ = read_designs(args.designs, study.baseline().to_array())
     if args.json:
         raise InputFileError("command line", "--json", True, "not with --designs (CSV out)")
-    if progress:
+    if progress and args.out is not None:  # stdout carries the CSV otherwise
         progress(f"evaluating {len(X)} designs of {args.designs}")
     df = designs_table(study, names, X)
     text = df.to_csv(index=False, float_format="%.10g")

@@ -256,6 +256,9 @@ def test_evaluate_a_list_of_designs_from_csv(tmp_path):
     assert df.loc[1, "d_e"] == 85.0 and df.loc[1, "b"] == 16.5  # b: the nominal value
     for col in ("feasible", "g_f_min", "f_min_Hz", "g_lateral", "lateral_mm", "F_z_peak_N"):
         assert col in df.columns
+    printed = run_cli("evaluate", LAB, "--designs", src, timeout=300)  # no -o: CSV on stdout
+    assert printed.returncode == 0, printed.stderr
+    assert printed.stdout == out.read_text()
     one = run_cli(
         "evaluate", LAB, "--design", "d_e=85mm,d_i=35mm,t=2mm,H=60", "--json", timeout=300
     )
