@@ -395,6 +395,9 @@ def _walk(obj, prefix: str, rows: list, skip: tuple = ()) -> None:
 
 def _distribution_row(key: str, dist, unit: str, centre: float) -> list:
     """One uncertain quantity: distribution and its parameters in ``unit`` (centre in it)."""
+    src = getattr(dist, "from_calibration", None)  # a lognormal read from a calibration.json
+    if src is not None:
+        return [key, unit_label(unit), "lognormal", f"from calibration {src}"]
     parts = []
     for p in ("mean", "median", "std", "low", "high"):
         v = getattr(dist, p)

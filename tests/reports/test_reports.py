@@ -35,6 +35,9 @@ def run_dir(tmp_path_factory):
     p = run_cli("run", study, "--out", out, timeout=900)
     assert p.returncode == 0, p.stderr[-3000:]
     assert "reports:" in p.stdout
+    # the run ends with the designs: baseline, optimum and the robust optimum it searched
+    head = p.stdout.split("designs (study units)")[1].splitlines()[1].split()
+    assert head[:5] == ["parameter", "unit", "baseline", "optimum", "robust"], head
     return out
 
 
