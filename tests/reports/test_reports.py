@@ -11,6 +11,11 @@ import yaml
 from tests.conftest import run_cli, study_dict
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+#: What a fresh machine without a browser is told (the README says the same).
+CHROMIUM_MISSING = (
+    "the report tests need a Chromium browser: none found (no 'chromium' on PATH, "
+    f"no {CHROMIUM}); on Debian: apt-get install chromium"
+)
 PAGES = ("index", "optimisation", "sensitivity", "robustness", "transient", "capture")
 
 
@@ -30,6 +35,9 @@ def run_dir(tmp_path_factory):
     p = run_cli("run", study, "--out", out, timeout=900)
     assert p.returncode == 0, p.stderr[-3000:]
     assert "reports:" in p.stdout
+    # the run ends with the designs: baseline, optimum and the robust optimum it searched
+    head = p.stdout.split("designs (study units)")[1].splitlines()[1].split()
+    assert head[:5] == ["parameter", "unit", "baseline", "optimum", "robust"], head
     return out
 
 
@@ -59,7 +67,7 @@ def test_sensitivity_and_robustness_files(run_dir):
 def _browse(folder: Path, pages) -> tuple[dict, list, list]:
     """Open pages in headless chromium: plot counts, JS errors, non-file requests."""
     if not Path(CHROMIUM).exists():
-        pytest.fail("Debian's chromium is required (.ci/run installs it)")
+        pytest.fail(CHROMIUM_MISSING)
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
@@ -142,3 +150,16 @@ def test_reports_command_rerenders(run_dir, tmp_path):
     assert (run_dir / "index.html").exists()
     p = run_cli(tmp_path / "nothing", module="reports")
     assert p.returncode == 2 and "summary.json" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_without_chromium_the_failure_says_how_to_install_it(monkeypatch):
+    import sys
+
+    monkeypatch.setattr(sys.modules[__name__], "CHROMIUM", "/nonexistent/chromium")
+    with pytest.raises(pytest.fail.Exception) as e:
+        _browse(Path("."), [])
+    assert "Chromium" in str(e.value) and "on Debian: apt-get install chromium" in str(e.value)
+    # the README says the same beside the test command
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    i = readme.index('python -m pip install -e ".[test]" && python -m pytest -q')
+    assert "apt-get install chromium" in readme[i - 800 : i]

@@ -38,6 +38,7 @@ import time
 
 import numpy as np
 
+from ..progress import step
 from .effects import EFFECTS, null_value
 from .engine import Fit, Problem
 
@@ -240,7 +241,15 @@ def select(
                 scores[e] = np.inf
         ranked = sorted(cands, key=lambda e: -scores[e])
         n_fit = 0
-        for e in ranked:
+        for i_e, e in enumerate(ranked):
+            step(
+                say,
+                "",
+                task=f"calibration step {len(steps) + 1}",
+                done=i_e,
+                total=len(ranked),
+                emit=False,
+            )
             tc = time.perf_counter()
             k = len(EFFECTS[e].params)
             need = prescreen * (k * np.log(current.n) + margin)
@@ -315,6 +324,9 @@ def select(
                     "_fit": f,
                 }
             )
+        n = len(steps) + 1
+        m = len(ranked)
+        step(say, "", task=f"calibration step {n}", done=m, total=m, emit=False)
         steps.append([{k: v for k, v in t.items() if k != "_fit"} for t in trials])
         if trials:
             say(
