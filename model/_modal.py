@@ -23,10 +23,16 @@ import math
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["modal_stats", "envelope_time"]
+__all__ = ["modal_stats", "envelope_time", "FASTMATH"]
+
+#: LLVM fast-math flags of the kernels: fused multiply-add ("contract"), reciprocal
+#: multiplication ("arcp") and no signed zeros ("nsz"). No reassociation and no
+#: finite-math assumption: inf / nan tests and the order of every sum are kept, so
+#: results move by a rounding or two (1e-16 relative), far inside the tested tolerances.
+FASTMATH = {"contract", "arcp", "nsz"}
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _eval(lam, res, wgt, yss, t, order):
     """d^order/dt^order of y at t (order 0, 1 or 2)."""
     s = yss if order == 0 else 0.0
@@ -42,7 +48,7 @@ def _eval(lam, res, wgt, yss, t, order):
     return s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _eval_d12(lam, res, wgt, t):
     """(y'(t), y''(t)) sharing one exponential per mode."""
     d1 = 0.0
@@ -56,7 +62,7 @@ def _eval_d12(lam, res, wgt, t):
     return d1, d2
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _refine(lam, res, wgt, yss, a, b):
     """Maximum of |y| on [a, b] given that a sampled local maximum lies inside.
 
@@ -96,7 +102,7 @@ def _refine(lam, res, wgt, yss, a, b):
     return best, tb
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _eval_012(lam, res, wgt, yss, t):
     """(y(t), y'(t), y''(t)) sharing one exponential per mode."""
     y = yss
@@ -113,7 +119,7 @@ def _eval_012(lam, res, wgt, yss, t):
     return y, d1, d2
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
     """:func:`_refine` given y and y' at both ends (known from the march).
 
@@ -166,7 +172,7 @@ def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
 NTAYLOR = 18  #: Taylor terms of the refinement: |lam h| <= 2 pi / 8 leaves < 1e-17 relative
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
     """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a.
 
@@ -235,7 +241,7 @@ def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
     return best, tb
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _envelope(lam, res, wgt, t, order):
     s = 0.0
     for k in range(lam.shape[0]):
@@ -318,7 +324,7 @@ LEVELS = 30  #: step ladder: steps of 2^j dt, j < LEVELS
 SCRATCH = 2 + LEVELS  #: rows of the complex and float scratch arrays of _modal_peak
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr, ct):
     """(peak, t_peak, first, t_first) of |y| on [0, horizon].
 
@@ -363,7 +369,7 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr, ct):
     return _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _grid(fastest, horizon, ppp):
     """(dt, imax, nlev): grid step, horizon index and ladder levels of the march."""
     dt = 2.0 * math.pi / (fastest * ppp)
@@ -374,7 +380,7 @@ def _grid(fastest, horizon, ppp):
     return dt, imax, nlev
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _ladder(lam, wgt, dt, nlev, zc, zr):
     """Step factors e^{lam 2^j dt} (rows 2.. of ``zc``) and e^{Re(lam) 2^j dt} (of ``zr``)."""
     for k in range(lam.shape[0]):
@@ -394,7 +400,7 @@ def _ladder(lam, wgt, dt, nlev, zc, zr):
             zr[2 + j, k] = es
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
     """The march of :func:`_modal_peak` given its grid and step ladder (rows 2.. of zc, zr).
 
@@ -495,7 +501,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
     return best, tbest, first, tfirst
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def envelope_time(lam, res, wgt, target):
     """Time after which the modal envelope stays <= target (inf if undamped)."""
     if _envelope(lam, res, wgt, 0.0, 0) <= target:
@@ -530,7 +536,7 @@ def envelope_time(lam, res, wgt, target):
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _amplitudes(res, wgt, amp, lamp):
     """amp_k = w_k |R_k| and its logarithm (-inf for a mode that carries nothing)."""
     for k in range(res.shape[0]):
@@ -541,7 +547,7 @@ def _amplitudes(res, wgt, amp, lamp):
         lamp[k] = math.log(a) if a > 0.0 else -math.inf
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _envelope_time_amp(lam, amp, lamp, target):
     """:func:`envelope_time` given the modal amplitudes and their logs (:func:`_amplitudes`),
     which every envelope fraction of one signal shares."""
@@ -575,7 +581,7 @@ def _envelope_time_amp(lam, amp, lamp, target):
     return t
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def modal_stats(lam, res, wgt, yss, ps, horizon, ppp):
     """Exact peak statistics of N signals given in modal form.
 
