@@ -11,51 +11,76 @@ import math
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["chi_stiffness"]
+from ._vmath import vexp, vlog
+
+__all__ = ["chi_stiffness", "CHI_BLOCK"]
 
 _LN_B0 = math.log(0.0165)  #: ln of the reference width b0 = 16.5 mm of Eq. 13
 
 
+CHI_BLOCK = 256  #: designs per vectorised chi pass (the scratch ``ws`` is (9, CHI_BLOCK))
+
+
+@njit(cache=True, fastmath={"contract"}, error_model="numpy")
+def _chi_block(x, i0, nb, k0x, k0z, k0t, ws):
+    """(k_x, k_z, k_theta) of designs ``x[i0 : i0 + nb]`` into ``ws[6:9, :nb]`` (Eq. 13-16).
+
+    Errata E1, E2. The rows of the designs are first transposed into
+    ``ws[0:6]``, so the second loop reads contiguous arrays and, with the
+    branch-free :func:`~model._vmath.vexp` / :func:`~model._vmath.vlog` and no
+    zero-division checks (``error_model="numpy"``), runs in SIMD lanes. The
+    eight non-integer powers share the logarithms of their five bases:
+    x**a = exp(a ln x).
+    """
+    for j in range(nb):
+        for p in range(6):
+            ws[p, j] = x[i0 + j, p]
+    for j in range(nb):
+        de = ws[0, j]
+        di = ws[1, j]
+        b = ws[2, j]
+        t = ws[3, j]
+        H = ws[4, j]
+        er = ws[5, j]
+        lnH = vlog(H)
+        lde = vlog(de)
+        lb = vlog(b)
+        lt = vlog(t)
+        ler = vlog(er)  # -inf at er = 0 (exp of it is then 0, as er**a), nan below
+        chix = (
+            (5.298e-5 * vexp(-3.598 * lde) + 0.528)
+            * (0.262 * vexp(33.3 * di) + 7.48e-6 * vexp(178.1 * di))
+            * vexp(0.914 * (lb - _LN_B0))
+            * (668.7 * t)
+            * (3.27e-7 * vexp(3.444 * lnH) + 0.1465)
+        )
+        chiz = (
+            (3.844e6 * vexp(-228.9 * de) + 108.1 * vexp(-59.08 * de))
+            * (0.056 * vexp(70.86 * di) + 4.341e-6 * vexp(235.9 * di))
+            * (1.596e7 * vexp(2.523 * lt) - 0.1985)
+            * (3.438e-7 * vexp(3.432 * lnH) + 0.145)
+            * (346.7 * vexp(0.9688 * ler) + 1.0)
+        )
+        chit = (
+            (4.062e-6 * vexp(-4.556 * lde) + 0.5945)
+            * (0.211 * vexp(37.28 * di) + 1.137e-4 * vexp(158.2 * di))
+            * (2197.0 * vexp(1.872 * lb))
+            * (1.688e4 * vexp(1.545 * lt) + 0.269)
+            * (1.167e-6 * vexp(3.157 * lnH) + 0.110)
+            * (19.35 * vexp(0.9073 * ler) + 1.0)
+        )
+        ws[6, j] = k0x * chix * (4.922 * er + 1.0)
+        ws[7, j] = k0z * chiz
+        ws[8, j] = k0t * chit
+
+
 @njit(cache=True, inline="always")
-def _chi_row(de, di, b, t, H, er, k0x, k0z, k0t, kpsi_scale, need_psi):
-    """(k_x, k_z, k_theta, k_psi) of one design: Eq. 13-16 (errata E1, E2), k_psi formula."""
-    # the eight non-integer powers share the logarithms of their four bases:
-    # x**a = exp(a ln x), one log per base instead of one pow per term
-    lnH = math.log(H)
-    lde = math.log(de)
-    lb = math.log(b)
-    lt = math.log(t)
-    ler = math.log(er) if er > 0.0 else (-math.inf if er == 0.0 else math.nan)  # as er**a
-    chix = (
-        (5.298e-5 * math.exp(-3.598 * lde) + 0.528)
-        * (0.262 * math.exp(33.3 * di) + 7.48e-6 * math.exp(178.1 * di))
-        * math.exp(0.914 * (lb - _LN_B0))
-        * (668.7 * t)
-        * (3.27e-7 * math.exp(3.444 * lnH) + 0.1465)
-    )
+def _kpsi(de, di, t, H, er, kpsi_scale):
+    """k_psi: torsion of two annular membranes, G = E(H)/3 (Eq. 5), see chi.k_psi_membrane."""
+    g = _erfinv(H / 100.0) / 3.186e-4
+    G = g * g / 3.0
     epsx = 4.922 * er + 1.0
-    chiz = (
-        (3.844e6 * math.exp(-228.9 * de) + 108.1 * math.exp(-59.08 * de))
-        * (0.056 * math.exp(70.86 * di) + 4.341e-6 * math.exp(235.9 * di))
-        * (1.596e7 * math.exp(2.523 * lt) - 0.1985)
-        * (3.438e-7 * math.exp(3.432 * lnH) + 0.145)
-        * (346.7 * math.exp(0.9688 * ler) + 1.0)
-    )
-    chit = (
-        (4.062e-6 * math.exp(-4.556 * lde) + 0.5945)
-        * (0.211 * math.exp(37.28 * di) + 1.137e-4 * math.exp(158.2 * di))
-        * (2197.0 * math.exp(1.872 * lb))
-        * (1.688e4 * math.exp(1.545 * lt) + 0.269)
-        * (1.167e-6 * math.exp(3.157 * lnH) + 0.110)
-        * (19.35 * math.exp(0.9073 * ler) + 1.0)
-    )
-    kpsi = 0.0
-    if need_psi:
-        # torsion of two annular membranes, G = E(H)/3 (Eq. 5), see chi.k_psi_membrane
-        g = _erfinv(H / 100.0) / 3.186e-4
-        G = g * g / 3.0
-        kpsi = kpsi_scale * 8.0 * math.pi * G * t / (4.0 / (di * di) - 4.0 / (de * de)) * epsx
-    return k0x * chix * epsx, k0z * chiz, k0t * chit, kpsi
+    return kpsi_scale * 8.0 * math.pi * G * t / (4.0 / (di * di) - 4.0 / (de * de)) * epsx
 
 
 @njit(parallel=True, cache=True)
@@ -67,16 +92,20 @@ def chi_stiffness(x, k0x, k0z, k0t, kpsi_scale):
     """
     N = x.shape[0]
     out = np.empty((N, 6))
-    for i in prange(N):
-        kx, kz, kt, kpsi = _chi_row(
-            x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4], x[i, 5], k0x, k0z, k0t, kpsi_scale, True
-        )
-        out[i, 0] = kx
-        out[i, 1] = kx
-        out[i, 2] = kz
-        out[i, 3] = kt
-        out[i, 4] = kt
-        out[i, 5] = kpsi
+    nch = (N + CHI_BLOCK - 1) // CHI_BLOCK
+    for ch in prange(nch):
+        ws = np.empty((9, CHI_BLOCK))
+        i0 = ch * CHI_BLOCK
+        nb = min(CHI_BLOCK, N - i0)
+        _chi_block(x, i0, nb, k0x, k0z, k0t, ws)
+        for j in range(nb):
+            i = i0 + j
+            out[i, 0] = ws[6, j]
+            out[i, 1] = ws[6, j]
+            out[i, 2] = ws[7, j]
+            out[i, 3] = ws[8, j]
+            out[i, 4] = ws[8, j]
+            out[i, 5] = _kpsi(x[i, 0], x[i, 1], x[i, 3], x[i, 4], x[i, 5], kpsi_scale)
     return out
 
 

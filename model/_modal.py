@@ -169,50 +169,66 @@ def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
     return best, tb
 
 
-NTAYLOR = 18  #: Taylor terms of the refinement: |lam h| <= 2 pi / 8 leaves < 1e-17 relative
+NTAYLOR = 18  #: Taylor terms at most: |lam h| / 2 <= 2 pi / 16 needs 15 for < 1e-17 relative
+_TAYLOR_TOL = 1e-17  #: truncation of the refinement's series, relative to each mode's amplitude
 
 
 @njit(cache=True, fastmath=FASTMATH)
 def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
-    """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a.
+    """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a + h / 2.
 
     Requires |lam_k| h <= 2 pi / 8 for every mode (one step of the march at
-    ``ppp >= 8``). y is expanded once (one exponential per mode for the exact
-    value of each mode at a, ``ct`` (NTAYLOR,) receiving the coefficients);
-    each Newton step is then a polynomial evaluation of y, y' and y''.
+    ``ppp >= 8``). y is expanded once about the midpoint (one exponential per
+    mode for the exact value of each mode there, ``ct`` (NTAYLOR,) receiving
+    the coefficients) to as many terms as ``r^n / n! < 1e-17`` needs,
+    ``r = max |lam_k| h / 2`` (13 at 12 points per period); each Newton step
+    is then a polynomial evaluation of y, y' and y''.
     """
     best, tb = abs(ya), a
     if abs(yb) > best:
         best, tb = abs(yb), a + h
     if da * db > 0.0:
         return best, tb
-    for n in range(NTAYLOR):
+    half = 0.5 * h
+    r2 = 0.0
+    for k in range(lam.shape[0]):
+        if wgt[k] != 0.0:
+            r2 = max(r2, lam[k].real * lam[k].real + lam[k].imag * lam[k].imag)
+    r = math.sqrt(r2) * half
+    nt = 1
+    term = r
+    while nt < NTAYLOR and term >= _TAYLOR_TOL:
+        nt += 1
+        term *= r / nt
+    for n in range(nt):
         ct[n] = 0.0
     ct[0] = yss
     for k in range(lam.shape[0]):
         if wgt[k] == 0.0:
             continue
-        zk = res[k] * np.exp(lam[k] * a) * wgt[k]
+        zk = res[k] * np.exp(lam[k] * (a + half)) * wgt[k]
+        lk = lam[k]
         fac = 1.0
-        for n in range(NTAYLOR):
+        for n in range(nt):
             ct[n] += zk.real * fac
-            zk = zk * lam[k]
+            zk = zk * lk
             fac /= n + 1.0
     lo, hi = 0.0, h
     dlo = da
-    x = h * (da / (da - db)) if da != db else 0.5 * h
+    x = h * (da / (da - db)) if da != db else half
     if not (lo < x < hi):
         x = 0.5 * (lo + hi)
     small = 1e-6 * h
     v = -1.0
     for _ in range(100):
-        y = ct[NTAYLOR - 1]
+        u = x - half
+        y = ct[nt - 1]
         d = 0.0
         d2 = 0.0
-        for n in range(NTAYLOR - 2, -1, -1):
-            d2 = d2 * x + d
-            d = d * x + y
-            y = y * x + ct[n]
+        for n in range(nt - 2, -1, -1):
+            d2 = d2 * u + d
+            d = d * u + y
+            y = y * u + ct[n]
         d2 *= 2.0
         v = abs(y)
         if d == 0.0:
@@ -408,29 +424,27 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
     step bounds need. A ladder built for a finer grid (a faster mode) is valid.
     """
     K = lam.shape[0]
-    z = zc[0]
-    zl = zc[1]  # lam_k
-    env = zr[0]
-    l2 = zr[1]  # |lam_k|^2
+    # rows 0, 1 of zc: R_k e^{lam_k t}, lam_k; of zr: w_k |R_k| e^{Re(lam_k) t}, |lam_k|^2
+    # (indexed in place: a view per row would cost reference counting per call)
     y = yss
     d = 0.0
     for k in range(K):
         if wgt[k] == 0.0 or res[k] == 0.0:
-            z[k] = 0.0
-            env[k] = 0.0
-            l2[k] = 0.0
-            zl[k] = 0.0
+            zc[0, k] = 0.0
+            zr[0, k] = 0.0
+            zr[1, k] = 0.0
+            zc[1, k] = 0.0
             continue
-        z[k] = res[k]
-        zl[k] = lam[k]
-        env[k] = wgt[k] * math.sqrt(res[k].real * res[k].real + res[k].imag * res[k].imag)
-        l2[k] = lam[k].real * lam[k].real + lam[k].imag * lam[k].imag
+        zc[0, k] = res[k]
+        zc[1, k] = lam[k]
+        zr[0, k] = wgt[k] * math.sqrt(res[k].real * res[k].real + res[k].imag * res[k].imag)
+        zr[1, k] = lam[k].real * lam[k].real + lam[k].imag * lam[k].imag
         y += wgt[k] * res[k].real
         d += wgt[k] * (res[k] * lam[k]).real
     y0 = y
     quiet = True
     for k in range(K):
-        if env[k] != 0.0:
+        if zr[0, k] != 0.0:
             quiet = False
     if quiet:  # no mode is excited: y is constant
         return abs(y0), 0.0, abs(y0), 0.0
@@ -442,13 +456,14 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
         elif d == 0.0 and y0 * _eval(lam, res, wgt, yss, 0.0, 2) < 0.0:
             first, tfirst = abs(y0), 0.0
     ayss = abs(yss)
+    rdt = 0.9 / dt
     i = 0
     while True:
         M2 = 0.0
         bound = ayss
         for k in range(K):
-            bound += env[k]
-            M2 += env[k] * l2[k]
+            bound += zr[0, k]
+            M2 += zr[0, k] * zr[1, k]
         if first >= 0.0 and bound < best:  # no later value can exceed the best
             break
         if i >= imax:
@@ -461,7 +476,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
                 if g > 0.0:
                     h = 2.0 * g / (ad + math.sqrt(ad * ad + 2.0 * M2 * g))
             h = max(h, ad / M2)
-        n = int(min(0.9 * h / dt, 1e18))
+        n = int(min(h * rdt, 1e18))
         j = 0
         safe = n >= 1
         if safe:
@@ -474,11 +489,11 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
         yn = yss
         dn = 0.0
         for k in range(K):
-            zk = z[k] * zc[2 + j, k]
-            z[k] = zk
-            env[k] *= zr[2 + j, k]
+            zk = zc[0, k] * zc[2 + j, k]
+            zc[0, k] = zk
+            zr[0, k] *= zr[2 + j, k]
             yn += wgt[k] * zk.real
-            dn += wgt[k] * (zk * zl[k]).real
+            dn += wgt[k] * (zk * zc[1, k]).real
         t = i * dt
         if not safe:
             cand = (d > 0.0 and dn <= 0.0 and (y > 0.0 or yn > 0.0)) or (

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._chi_kernel import _chi_row
+from ._chi_kernel import CHI_BLOCK, _chi_block, _kpsi
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
 
 __all__ = ["sdof_stats", "paper_stats", "sort_rows"]
@@ -274,24 +274,26 @@ def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
     sq = 1 if q0.shape[0] > 1 else 0
     sv = 1 if v0.shape[0] > 1 else 0
     sf = 1 if f.shape[0] > 1 else 0
-    for i in prange(N):
-        kx, kz, kt, kpsi = _chi_row(
-            x[i, 0],
-            x[i, 1],
-            x[i, 2],
-            x[i, 3],
-            x[i, 4],
-            x[i, 5],
-            k0x,
-            k0z,
-            k0t,
-            kpsi_scale,
-            need_psi,
-        )
-        for jj in range(n):
-            g = cols[jj]
-            ki = kx if g <= 1 else (kz if g == 2 else (kt if g <= 4 else kpsi))
-            mi = m[i * sm, g]
-            ci = eta * math.sqrt(ki * mi)
-            _oscillator(mi, ci, ki, f[i * sf, g], q0[i * sq, g], v0[i * sv, g], logps, out, i, jj)
-        _sort_row(out, i)  # the row's modes by frequency
+    # chunks of CHI_BLOCK designs: the chi-estimator of a chunk in one vectorised pass
+    # into a scratch buffer allocated once per chunk, then the oscillators design by design
+    nch = (N + CHI_BLOCK - 1) // CHI_BLOCK
+    for ch in prange(nch):
+        ws = np.empty((9, CHI_BLOCK))
+        i0 = ch * CHI_BLOCK
+        nb = min(CHI_BLOCK, N - i0)
+        _chi_block(x, i0, nb, k0x, k0z, k0t, ws)
+        for jb in range(nb):
+            i = i0 + jb
+            kx, kz, kt = ws[6, jb], ws[7, jb], ws[8, jb]
+            kpsi = 0.0
+            if need_psi:
+                kpsi = _kpsi(x[i, 0], x[i, 1], x[i, 3], x[i, 4], x[i, 5], kpsi_scale)
+            for jj in range(n):
+                g = cols[jj]
+                ki = kx if g <= 1 else (kz if g == 2 else (kt if g <= 4 else kpsi))
+                mi = m[i * sm, g]
+                ci = eta * math.sqrt(ki * mi)
+                _oscillator(
+                    mi, ci, ki, f[i * sf, g], q0[i * sq, g], v0[i * sv, g], logps, out, i, jj
+                )
+            _sort_row(out, i)  # the row's modes by frequency
