@@ -11,11 +11,16 @@ In one run, on the same random designs inside Table 1:
 4. the reference ``solve_ivp`` path (RK45, max step 1 ms) on a handful of the
    same designs, per path, giving the speed-up of the exact path;
 5. a machine-limit loop per path: the same number of transcendental calls
-   (exp, pow, log, sin, cos, atan2, acos) per design as the kernel makes
-   (counted by running the kernels as plain Python with counting math
-   functions on 50 of the designs), compiled, parallel, on the same design
-   arrays; the kernel's throughput is printed as a fraction of it;
+   (exp, pow, log, sin, cos, atan2, acos of libm, and the branch-free SIMD
+   vexp / vlog of model._vmath) per design as the kernel makes (counted by
+   running the kernels as plain Python with counting functions on 50 of the
+   designs), compiled, parallel, on the same design arrays (the vexp / vlog
+   calls over blocks of designs, in SIMD lanes as in the kernel); the
+   kernel's throughput is printed as a fraction of it;
 6. 10^7 paper-fidelity designs in chunks, printing the peak resident memory.
+
+The load average (``os.getloadavg``) is printed before and after, and numba's
+SVML state (off with the pip llvmlite, whose LLVM lacks the SVML patch).
 
 Usage: ``python benchmarks/bench_model.py [--quick]``. Figures are printed
 with their targets; the README records them. Timings are wall clock on this
@@ -29,7 +34,6 @@ import argparse
 import json
 import math
 import os
-import re
 import resource
 import subprocess
 import sys
@@ -43,12 +47,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # measure the checkout this file is in
 
 import model  # noqa: E402
+from model._vmath import vexp, vlog  # noqa: E402
 from model.design import BOUNDS, PARAMETERS  # noqa: E402
 from model.reference import reference_peaks  # noqa: E402
 
 LO = np.array([BOUNDS[p][0] for p in PARAMETERS])
 HI = np.array([BOUNDS[p][1] for p in PARAMETERS])
-FUNCS = ("exp", "pow", "log", "sin", "cos", "atan2", "acos")
+FUNCS = ("exp", "pow", "log", "sin", "cos", "atan2", "acos", "vexp", "vlog")
 
 
 def random_designs(n: int, rng: np.random.Generator) -> np.ndarray:
@@ -101,27 +106,21 @@ for name in ("exp", "log", "sin", "cos", "atan2", "acos", "pow", "atanh", "cosh"
 wrap(np, "exp", "exp", per_complex=("exp", "sin", "cos"))  # complex exp = exp + sin + cos
 wrap(np, "log", "log")
 import model
+import model._chi_kernel as ck
+for name in ("vexp", "vlog"):  # the branch-free SIMD exp / log of model._vmath
+    wrap(ck, name, name)
 x = np.asarray(json.loads(sys.argv[1]))
 fid, which = sys.argv[2], sys.argv[3]
 mass = model.MassProperties.bench_mockup() if which == "bench" else model.MassProperties(
     20.0, [0.278, 0.278, 0.170], [0.005, 0.0, -0.21])
 model.simulate(x, mass, fidelity=fid)
-counts["pow"] += len(x) * {npow}
 print(json.dumps({{k: v / len(x) for k, v in counts.items()}}))
 """
 
 
-def _chi_pow_calls() -> int:
-    """Non-integer powers in the chi-estimator (``a**b``, not hookable in Python)."""
-    src = (ROOT / "model" / "_chi_kernel.py").read_text()
-    body = src.split("def _chi_row", 1)[1].split("\n    kpsi = 0.0", 1)[0]
-    return len(re.findall(r"\*\*\s*-?\d*\.\d+", body))
-
-
 def transcendental_counts(x: np.ndarray, fidelity: str, which: str) -> dict[str, float]:
     """Mean transcendental calls per design of the kernels (run with numba's JIT off)."""
-    npow = _chi_pow_calls() if fidelity == "paper" else 0
-    code = _COUNTER.format(root=str(ROOT), funcs=FUNCS, npow=npow)
+    code = _COUNTER.format(root=str(ROOT), funcs=FUNCS)
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
     r = subprocess.run(
         [sys.executable, "-c", code, json.dumps(x.tolist()), fidelity, which],
@@ -158,10 +157,39 @@ def _limit_loop(x, n_exp, n_pow, n_log, n_sin, n_cos, n_atan2, n_acos):
     return out
 
 
+@njit(parallel=True, cache=True, error_model="numpy")
+def _limit_loop_simd(xt, n_vexp, n_vlog, out):
+    """The kernel's vexp / vlog calls per design, over blocks of designs (vectorised as in
+    the chi pass of the kernel), added to ``out``; ``xt`` is the (6, N) transposed designs."""
+    N = xt.shape[1]
+    nch = (N + 255) // 256
+    for ch in prange(nch):
+        i0 = ch * 256
+        i1 = min(N, i0 + 256)
+        for j in range(n_vexp):
+            c = -(j + 1.0)
+            for i in range(i0, i1):
+                out[i] += vexp(c * xt[j % 6, i])
+        for j in range(n_vlog):
+            for i in range(i0, i1):
+                out[i] += vlog(xt[j % 6, i] + j)
+
+
 def limit_rate(x: np.ndarray, counts: dict[str, float]) -> float:
-    n = [int(round(counts[f])) for f in FUNCS]
+    """Designs/s of the loops making the kernel's transcendental calls on the same designs."""
+    n = [int(round(counts[f])) for f in FUNCS[:7]]
+    nv = [int(round(counts[f])) for f in FUNCS[7:]]
+    xt = np.ascontiguousarray(x.T)
+
+    def run():
+        out = _limit_loop(x, *n)
+        if any(nv):
+            _limit_loop_simd(xt, *nv, out)
+        return out
+
     _limit_loop(x[:64], *n)
-    return len(x) / timed(lambda: _limit_loop(x, *n))
+    _limit_loop_simd(xt[:, :64].copy(), *nv, np.zeros(64))
+    return len(x) / timed(run)
 
 
 # ----------------------------------------------------------------- main
@@ -173,6 +201,14 @@ def main() -> None:
     args = ap.parse_args()
     scale = 10 if args.quick else 1
     rng = np.random.default_rng(2026)
+    import llvmlite.binding as llvm
+    import numba
+
+    print(
+        f"load average {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores; numba "
+        f"{numba.__version__}, SVML in use {numba.config.USING_SVML} "
+        f"(llvmlite built with SVML: {llvm.targets.has_svml()})"
+    )
     rows = []
     for label, (fid, make_mass, n, target, sp_target) in PATHS.items():
         n //= scale
@@ -211,6 +247,7 @@ def main() -> None:
             + ", ".join(f"{k} {v:.1f}" for k, v in counts.items() if v)
         )
 
+    print(f"load average {os.getloadavg()[0]:.2f} (1 min)")
     mass = model.MassProperties.bench_mockup()
     n_big = 10**7 // scale
     chunk = 1 << 17
