@@ -24,6 +24,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit, prange
 
 from .errors import DesignRangeError, DesignValueError
 
@@ -165,6 +166,32 @@ def in_bounds(x: np.ndarray) -> np.ndarray:
     return np.all((x >= _LOW - tol) & (x <= _HIGH + tol), axis=-1)
 
 
+@njit(parallel=True, cache=True)
+def _screen(x, lo, hi):
+    """One compiled pass over (N, 6) designs: (rows failing a value check, in-bounds mask).
+
+    The value checks are those of :func:`check_designs` (finite, d_i < d_e,
+    positive, eps_r >= 0); ``lo``, ``hi`` are the bounds with their tolerance,
+    compared as :func:`in_bounds` does.
+    """
+    N = x.shape[0]
+    inside = np.empty(N, np.bool_)
+    bad = 0
+    for i in prange(N):
+        ok = True
+        b = x[i, 1] >= x[i, 0] or x[i, 5] < 0.0
+        for j in range(6):
+            v = x[i, j]
+            if not (v >= lo[j] and v <= hi[j]):
+                ok = False
+            if not np.isfinite(v) or (j < 5 and v <= 0.0):
+                b = True
+        inside[i] = ok
+        if b:
+            bad += 1
+    return bad, inside
+
+
 def check_designs(x: np.ndarray, extrapolate: bool = False) -> np.ndarray:
     """Validate an (N, 6) design array; return the per-row extrapolation flag.
 
@@ -174,6 +201,14 @@ def check_designs(x: np.ndarray, extrapolate: bool = False) -> np.ndarray:
     """
     if x.ndim != 2 or x.shape[1] != 6:
         raise DesignValueError(f"designs must have shape (N, 6) {PARAMETERS}, got {x.shape}")
+    if len(x) > 64 and x.dtype == np.float64:
+        # large batches: one compiled pass; the checks below then only name the culprit
+        tol = _RTOL * np.maximum(np.abs(_HIGH), 1.0)
+        nbad, inside = _screen(x, _LOW - tol, _HIGH + tol)
+        if nbad == 0:
+            if not extrapolate and not inside.all():
+                _raise_range(x, inside)
+            return ~inside
     bad = ~np.isfinite(x)
     if bad.any():
         i, j = np.argwhere(bad)[0]
@@ -202,18 +237,23 @@ def check_designs(x: np.ndarray, extrapolate: bool = False) -> np.ndarray:
         )
     inside = in_bounds(x)
     if not extrapolate and not inside.all():
-        i = int(np.argmin(inside))
-        tol = _RTOL * np.maximum(np.abs(_HIGH), 1.0)
-        out = (x[i] < _LOW - tol) | (x[i] > _HIGH + tol)
-        j = int(np.argmax(out))
-        raise DesignRangeError(
-            PARAMETERS[j],
-            float(x[i, j]),
-            float(_LOW[j]),
-            float(_HIGH[j]),
-            index=i if len(x) > 1 else None,
-        )
+        _raise_range(x, inside)
     return ~inside
+
+
+def _raise_range(x: np.ndarray, inside: np.ndarray) -> None:
+    """Raise :class:`DesignRangeError` for the first design outside Table 1."""
+    i = int(np.argmin(inside))
+    tol = _RTOL * np.maximum(np.abs(_HIGH), 1.0)
+    out = (x[i] < _LOW - tol) | (x[i] > _HIGH + tol)
+    j = int(np.argmax(out))
+    raise DesignRangeError(
+        PARAMETERS[j],
+        float(x[i, j]),
+        float(_LOW[j]),
+        float(_HIGH[j]),
+        index=i if len(x) > 1 else None,
+    )
 
 
 def as_design_array(designs, extrapolate: bool = False) -> tuple[np.ndarray, np.ndarray]:
