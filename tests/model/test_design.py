@@ -84,3 +84,32 @@ def test_from_dict_rejects_unknown_keys():
         JointDesign.from_dict({**JointDesign.nominal().to_dict(), "shore": 70})
     assert JointDesign.from_dict(JointDesign.nominal().to_dict()) == JointDesign.nominal()
     assert tuple(JointDesign.nominal().to_dict()) == PARAMETERS
+
+
+def test_large_batches_screened_in_one_pass_give_the_same_flags_and_errors():
+    """Batches above 64 designs go through the compiled screen (model.design._screen)."""
+    from model.design import in_bounds
+
+    rng = np.random.default_rng(12)
+    lo = np.array([BOUNDS[p][0] for p in PARAMETERS])
+    hi = np.array([BOUNDS[p][1] for p in PARAMETERS])
+    x = lo + (hi - lo) * rng.random((500, 6))
+    x[:, 1] = np.minimum(x[:, 1], x[:, 0] - 1e-3)
+    x[::7, 2] *= 1.5  # outside Table 1 in b
+    x[3] = hi * (1 + 1e-10)  # inside by the round-off tolerance (d_i's top is below d_e's)
+    _, flags = as_design_array(x, extrapolate=True)
+    np.testing.assert_array_equal(flags, ~in_bounds(x))
+    assert flags[7] and not flags[3]
+    with pytest.raises(DesignRangeError) as e:
+        as_design_array(x)
+    assert "row 0" in str(e.value) and "'b'" in str(e.value)
+    for row, col, value, words in [
+        (100, 0, np.nan, "'d_e' (design row 100)"),
+        (120, 5, -0.01, "'eps_r' (design row 120)"),
+        (130, 3, 0.0, "'t' (design row 130)"),
+        (140, 1, None, "design row 140: internal diameter"),
+    ]:
+        y = x.copy()
+        y[row, col] = y[row, 0] if value is None else value
+        with pytest.raises(DesignValueError, match=words.replace("(", r"\(").replace(")", r"\)")):
+            as_design_array(y, extrapolate=True)
