@@ -310,108 +310,123 @@ def block_stats(
         wn = np.empty(3)
         zt = np.empty(3)
         reals = np.empty(deg)
-        for i in range(ch * N // nch, (ch + 1) * N // nch):
-            _block_case(
-                i, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
-                nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct, lc, wc, rc,
-                amp, lamp, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
-            )  # fmt: skip
+        _block_cases(
+            ch * N // nch, (ch + 1) * N // nch, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out,
+            sM, sk, sc, sq, sv, sf, nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu,
+            zc, zr, ct, lc, wc, rc, amp, lamp, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
+        )  # fmt: skip
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _block_case(
-    i, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
+def _block_cases(
+    i0, i1, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
     nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct, lc, wc, rc,
     amp, lamp, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
 ):  # fmt: skip
-    """Case ``i`` of :func:`block_stats` (the arrays after ``npp`` are scratch)."""
-    for a in range(nb):
-        ca = cols[a]
-        for b in range(nb):
-            Mb[a, b] = M[i * sM, ca, cols[b]]
-        kb[a] = k[i * sk, ca]
-        cb[a] = c[i * sc, ca]
-        qs[a] = f[i * sf, ca] / kb[a]
-        qb[a] = q0[i * sq, ca] - qs[a]
-        vb[a] = v0[i * sv, ca]
-    _block_modes(nb, Mb, kb, cb, qb, vb, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb)
-    # the modes that carry the signals (one member of each complex pair), with their
-    # weights folded into the residues; one grid and step ladder for every signal
-    na = 0
-    fastest = 0.0
-    decays = True
-    for kk in range(deg):
-        if wgt[kk] != 0.0:
-            lc[na] = lam[kk]
-            wc[na] = 1.0
-            fastest = max(fastest, math.sqrt(lam[kk].real ** 2 + lam[kk].imag ** 2))
-            if lam[kk].real > 0.0:
-                decays = False
-            na += 1
-    lamc = lc[:na]
-    wgc = wc[:na]
-    resc = rc[:na]
-    dt, imax, nlev = _grid(fastest, horizon, ppp)
-    _ladder(lamc, wgc, dt, nlev, zc, zr)
-    for a in range(nb):
-        j = cols[a]
-        yss = f[i * sf, j]
-        o = out[i, j]
-        m = 0
-        y0 = yss
+    """Cases ``i0 <= i < i1`` of :func:`block_stats` (the arrays after ``npp`` are scratch).
+
+    One call per chunk of cases, not per case: each call takes and drops a
+    reference to every shared input array, atomics on cache lines that both
+    threads write.
+    """
+    for i in range(i0, i1):
+        for a in range(nb):
+            ca = cols[a]
+            for b in range(nb):
+                Mb[a, b] = M[i * sM, ca, cols[b]]
+            kb[a] = k[i * sk, ca]
+            cb[a] = c[i * sc, ca]
+            qs[a] = f[i * sf, ca] / kb[a]
+            qb[a] = q0[i * sq, ca] - qs[a]
+            vb[a] = v0[i * sv, ca]
+        _block_modes(
+            nb, Mb, kb, cb, qb, vb, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb
+        )
+        # the modes that carry the signals (one member of each complex pair), with their
+        # weights folded into the residues; one grid and step ladder for every signal
+        na = 0
+        fastest = 0.0
+        decays = True
         for kk in range(deg):
             if wgt[kk] != 0.0:
-                resc[m] = wgt[kk] * rf[a, kk]
-                y0 += resc[m].real
-                m += 1
-        pk, tp, fs, tf = _march(lamc, resc, wgc, yss, ppp, dt, imax, nlev, decays, zc, zr, ct)
-        o[PEAK], o[T_PEAK], o[FIRST], o[T_FIRST] = pk, tp, fs, tf
-        o[INITIAL] = y0
-        ptr = pk
-        if yss != 0.0:
-            ptr = _march(lamc, resc, wgc, 0.0, ppp, dt, imax, nlev, decays, zc, zr, ct)[0]
-        if npp > 0:
-            _amplitudes(resc, wgc, amp, lamp)
-            for p in range(npp):
-                o[ENVELOPE + p] = _envelope_time_amp(lamc, amp, lamp, ps[p] * ptr)
-        m = 0
+                lc[na] = lam[kk]
+                wc[na] = 1.0
+                fastest = max(fastest, math.sqrt(lam[kk].real ** 2 + lam[kk].imag ** 2))
+                if lam[kk].real > 0.0:
+                    decays = False
+                na += 1
+        lamc = lc[:na]
+        wgc = wc[:na]
+        resc = rc[:na]
+        dt, imax, nlev = _grid(fastest, horizon, ppp)
+        _ladder(lamc, wgc, dt, nlev, zc, zr)
+        for a in range(nb):
+            j = cols[a]
+            yss = f[i * sf, j]
+            # out[i, j, .] indexed in place: a view would touch the shared array's reference
+            # count (an atomic on a cache line every thread writes) once per signal
+            m = 0
+            y0 = yss
+            for kk in range(deg):
+                if wgt[kk] != 0.0:
+                    resc[m] = wgt[kk] * rf[a, kk]
+                    y0 += resc[m].real
+                    m += 1
+            pk, tp, fs, tf = _march(lamc, resc, wgc, yss, ppp, dt, imax, nlev, decays, zc, zr, ct)
+            out[i, j, PEAK], out[i, j, T_PEAK], out[i, j, FIRST], out[i, j, T_FIRST] = (
+                pk,
+                tp,
+                fs,
+                tf,
+            )
+            out[i, j, INITIAL] = y0
+            ptr = pk
+            if yss != 0.0:
+                ptr = _march(lamc, resc, wgc, 0.0, ppp, dt, imax, nlev, decays, zc, zr, ct)[0]
+            if npp > 0:
+                _amplitudes(resc, wgc, amp, lamp)
+                for p in range(npp):
+                    out[i, j, ENVELOPE + p] = _envelope_time_amp(lamc, amp, lamp, ps[p] * ptr)
+            m = 0
+            for kk in range(deg):
+                if wgt[kk] != 0.0:
+                    resc[m] = wgt[kk] * rq[a, kk]
+                    m += 1
+            out[i, j, DEFLECTION] = _march(
+                lamc, resc, wgc, qs[a], ppp, dt, imax, nlev, decays, zc, zr, ct
+            )[0]
+        # modal damping: complex pairs, or real roots paired in sorted order
+        nm = 0
+        nr = 0
         for kk in range(deg):
-            if wgt[kk] != 0.0:
-                resc[m] = wgt[kk] * rq[a, kk]
-                m += 1
-        o[DEFLECTION] = _march(lamc, resc, wgc, qs[a], ppp, dt, imax, nlev, decays, zc, zr, ct)[0]
-    # modal damping: complex pairs, or real roots paired in sorted order
-    nm = 0
-    nr = 0
-    for kk in range(deg):
-        if wgt[kk] == 2.0:
-            wn[nm] = abs(lam[kk])
-            zt[nm] = -lam[kk].real / abs(lam[kk])
+            if wgt[kk] == 2.0:
+                wn[nm] = abs(lam[kk])
+                zt[nm] = -lam[kk].real / abs(lam[kk])
+                nm += 1
+            elif wgt[kk] == 1.0:
+                reals[nr] = lam[kk].real
+                nr += 1
+        for r in range(1, nr):  # insertion sort of the real roots
+            v = reals[r]
+            s = r - 1
+            while s >= 0 and reals[s] > v:
+                reals[s + 1] = reals[s]
+                s -= 1
+            reals[s + 1] = v
+        for r in range(0, nr - 1, 2):
+            w0 = math.sqrt(reals[r] * reals[r + 1])
+            wn[nm] = w0
+            zt[nm] = -(reals[r] + reals[r + 1]) / (2.0 * w0)
             nm += 1
-        elif wgt[kk] == 1.0:
-            reals[nr] = lam[kk].real
-            nr += 1
-    for r in range(1, nr):  # insertion sort of the real roots
-        v = reals[r]
-        s = r - 1
-        while s >= 0 and reals[s] > v:
-            reals[s + 1] = reals[s]
-            s -= 1
-        reals[s + 1] = v
-    for r in range(0, nr - 1, 2):
-        w0 = math.sqrt(reals[r] * reals[r + 1])
-        wn[nm] = w0
-        zt[nm] = -(reals[r] + reals[r + 1]) / (2.0 * w0)
-        nm += 1
-    for r in range(1, nm):  # stable insertion sort of the modes by frequency
-        v, u = wn[r], zt[r]
-        s = r - 1
-        while s >= 0 and wn[s] > v:
-            wn[s + 1] = wn[s]
-            zt[s + 1] = zt[s]
-            s -= 1
-        wn[s + 1] = v
-        zt[s + 1] = u
-    for a in range(nb):
-        out[i, cols[a], FREQUENCY] = math.sqrt(max(mu[a], 0.0)) / (2.0 * math.pi)
-        out[i, cols[a], DAMPING] = zt[a] if a < nm else np.nan
+        for r in range(1, nm):  # stable insertion sort of the modes by frequency
+            v, u = wn[r], zt[r]
+            s = r - 1
+            while s >= 0 and wn[s] > v:
+                wn[s + 1] = wn[s]
+                zt[s + 1] = zt[s]
+                s -= 1
+            wn[s + 1] = v
+            zt[s + 1] = u
+        for a in range(nb):
+            out[i, cols[a], FREQUENCY] = math.sqrt(max(mu[a], 0.0)) / (2.0 * math.pi)
+            out[i, cols[a], DAMPING] = zt[a] if a < nm else np.nan

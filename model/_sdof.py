@@ -172,21 +172,22 @@ def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j):
     yl0 = ki * qi + ci * vi
     P = yl0 - fi
     pk, tp, fs, tf, ptr, beta = _sdof_output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
-    o = out[i, j]
-    o[PEAK], o[T_PEAK], o[FIRST], o[T_FIRST] = pk, tp, fs, tf
+    # out[i, j, .] indexed in place: a view would touch the shared array's reference
+    # count (an atomic on a cache line every thread writes) once per signal
+    out[i, j, PEAK], out[i, j, T_PEAK], out[i, j, FIRST], out[i, j, T_FIRST] = pk, tp, fs, tf
     if Delta > 0.0 and sigma > 0.0 and ptr != 0.0:
         # amplitude envelope A e^{-sigma t}: one logarithm for every fraction p
         lA = math.log(math.sqrt(P * P + beta * beta / Delta) / ptr)
         for p in range(logps.shape[0]):
-            o[ENVELOPE + p] = max(0.0, (lA - logps[p]) / sigma)
+            out[i, j, ENVELOPE + p] = max(0.0, (lA - logps[p]) / sigma)
     else:
         for p in range(logps.shape[0]):
-            o[ENVELOPE + p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
-    o[DEFLECTION] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
-    o[INITIAL] = yl0
+            out[i, j, ENVELOPE + p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
+    out[i, j, DEFLECTION] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
+    out[i, j, INITIAL] = yl0
     wn = math.sqrt(wn2)
-    o[FREQUENCY] = wn / (2.0 * math.pi)
-    o[DAMPING] = sigma / wn
+    out[i, j, FREQUENCY] = wn / (2.0 * math.pi)
+    out[i, j, DAMPING] = sigma / wn
 
 
 @njit(parallel=True, cache=True)
