@@ -18,13 +18,14 @@ from numba import njit, prange
 
 from ._chi_kernel import CHI_BLOCK, _chi_block, _kpsi
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
+from ._modal import FASTMATH
 
 __all__ = ["sdof_stats", "paper_stats", "sort_rows"]
 
 _CRIT_TOL = 1e-10  # |Delta| / omega_n^2 below which damping is treated as critical
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _cs(Delta, t):
     """C(t), S(t) with C' = -Delta S, S' = C, C(0) = 1, S(0) = 0."""
     if Delta > 0.0:
@@ -36,13 +37,13 @@ def _cs(Delta, t):
     return 1.0, t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _u(sigma, Delta, P, beta, t):
     C, S = _cs(Delta, t)
     return math.exp(-sigma * t) * (P * C + beta * S)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _sdof_output(sigma, Delta, w, rho, P, D, yss):
     """Peak statistics of y = yss + u(t), u the free response with u(0)=P, u'(0)=D.
 
@@ -108,7 +109,7 @@ def _sdof_output(sigma, Delta, w, rho, P, D, yss):
     return peak, tpk, first, tfirst, ptr, beta
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _sdof_tp(sigma, Delta, P, beta, ptr, logp):
     """Time after which the envelope of u stays below p * ptr."""
     if ptr == 0.0:
@@ -121,7 +122,7 @@ def _sdof_tp(sigma, Delta, P, beta, ptr, logp):
     return _bisect_envelope(sigma, Delta, P, beta, math.exp(logp) * ptr)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _sdof_envelope(sigma, Delta, P, beta, t):
     if Delta < 0.0:
         kk = math.sqrt(-Delta)
@@ -131,7 +132,7 @@ def _sdof_envelope(sigma, Delta, P, beta, t):
     return (abs(P) + abs(beta) * t) * math.exp(-sigma * t)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _bisect_envelope(sigma, Delta, P, beta, target):
     """Last time the (over/critically damped) envelope is >= target."""
     lo = 0.0
@@ -153,7 +154,7 @@ def _bisect_envelope(sigma, Delta, P, beta, target):
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j):
     """Closed-form statistics of one damped oscillator, written at ``out[i, j]``.
 
@@ -190,7 +191,7 @@ def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j):
     out[i, j, DAMPING] = sigma / wn
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def sdof_stats(m, c, k, q0, v0, f, cols, ps, out):
     """Exact statistics of independent damped oscillators, written in place.
 
@@ -232,7 +233,7 @@ def sdof_stats(m, c, k, q0, v0, f, cols, ps, out):
             )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _sort_row(out, i):
     """Sort the modes of row ``i`` by frequency in place (damping ratios follow)."""
     n = out.shape[1]
@@ -247,14 +248,14 @@ def _sort_row(out, i):
         out[i, b + 1, DAMPING] = ov
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def sort_rows(out):
     """Sort every case's modes by frequency in place (damping ratios follow)."""
     for i in prange(out.shape[0]):
         _sort_row(out, i)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
     """The paper's decoupled model straight from designs, fused and in place.
 
