@@ -17,7 +17,9 @@ In one run, on the same random designs inside Table 1:
    designs), compiled, parallel, on the same design arrays (the vexp / vlog
    calls over blocks of designs, in SIMD lanes as in the kernel); the
    kernel's throughput is printed as a fraction of it;
-6. 10^7 paper-fidelity designs in chunks, printing the peak resident memory.
+6. designs per CPU second of each path on one numba thread (steadier than the wall
+   clock on a shared machine);
+7. 10^7 paper-fidelity designs in chunks, printing the peak resident memory.
 
 The load average (``os.getloadavg``) is printed before and after, and numba's
 SVML state (off with the pip llvmlite, whose LLVM lacks the SVML patch).
@@ -81,6 +83,24 @@ def timed(fn, repeat: int = 3) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
+
+
+def cpu_rate(fn, n: int, repeat: int = 3) -> float:
+    """Designs per CPU second of ``fn`` on one numba thread: on a shared machine the
+    process's CPU time is far steadier than the wall clock."""
+    import numba
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        best = np.inf
+        for _ in range(repeat):
+            t0 = time.process_time()
+            fn()
+            best = min(best, time.process_time() - t0)
+    finally:
+        numba.set_num_threads(threads)
+    return n / best
 
 
 # ----------------------------------------------------------------- machine limit
@@ -222,6 +242,7 @@ def main() -> None:
             return r.peak("F_z"), r.peak("T_y"), r.envelope_times, r.frequencies
 
         t_exact = timed(run)
+        per_cpu = cpu_rate(run, n)
         few = x[:5]
         t0 = time.perf_counter()
         reference_peaks(few, mass, fidelity=fid, t_end=3.0, rtol=1e-8, atol=1e-12)
@@ -230,18 +251,21 @@ def main() -> None:
         counts = transcendental_counts(x[:50], fid, which)
         lim = limit_rate(x, counts)
         rate = n / t_exact
-        rows.append((label, n, t_exact, rate, target, rate * t_ivp, sp_target, lim, counts))
+        ivp_ratio = rate * t_ivp
+        rows.append((label, n, t_exact, rate, target, ivp_ratio, sp_target, lim, counts, per_cpu))
     print(
         f"{'path':15s} {'designs':>8s} {'time s':>7s} {'designs/s':>10s} {'target':>8s} "
         f"{'x target':>8s} {'vs ivp':>8s} {'target':>7s} {'limit/s':>9s} {'of limit':>8s}"
     )
-    for label, n, t, rate, target, ratio, sp_t, lim, _ in rows:
+    for label, n, t, rate, target, ratio, sp_t, lim, _, _ in rows:
         sp = f"{sp_t:7.0e}" if sp_t else f"{'-':>7s}"
         print(
             f"{label:15s} {n:8d} {t:7.3f} {rate:10.3g} {target:8.0e} {rate / target:8.2f} "
             f"{ratio:8.3g} {sp} {lim:9.3g} {rate / lim:8.2f}"
         )
-    for label, *_, counts in rows:
+    for label, *_, per_cpu in rows:
+        print(f"  {label}: {per_cpu:.3g} designs per CPU second on one numba thread")
+    for label, *_, counts, _ in rows:
         print(
             f"  transcendental calls per design, {label}: "
             + ", ".join(f"{k} {v:.1f}" for k, v in counts.items() if v)
