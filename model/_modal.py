@@ -171,6 +171,20 @@ def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
 
 NTAYLOR = 18  #: Taylor terms at most: |lam h| / 2 <= 2 pi / 16 needs 15 for < 1e-17 relative
 _TAYLOR_TOL = 1e-17  #: truncation of the refinement's series, relative to each mode's amplitude
+_INV_FACT = np.array([1.0 / math.factorial(n) for n in range(NTAYLOR)])  #: 1 / n!, rounded once
+#: n terms suffice for a mode with (|lam| h / 2)^2 < _TAYLOR_R2[n - 1] (r^n / n! < _TAYLOR_TOL)
+_TAYLOR_R2 = np.array(
+    [(_TAYLOR_TOL * math.factorial(n)) ** (2.0 / n) for n in range(1, NTAYLOR + 1)]
+)
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _taylor_terms(r2):
+    """Terms needed for r^n / n! < _TAYLOR_TOL given r^2 (comparisons only, no division)."""
+    n = 1
+    while n < NTAYLOR and r2 >= _TAYLOR_R2[n - 1]:
+        n += 1
+    return n
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -180,9 +194,10 @@ def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
     Requires |lam_k| h <= 2 pi / 8 for every mode (one step of the march at
     ``ppp >= 8``). y is expanded once about the midpoint (one exponential per
     mode for the exact value of each mode there, ``ct`` (NTAYLOR,) receiving
-    the coefficients) to as many terms as ``r^n / n! < 1e-17`` needs,
-    ``r = max |lam_k| h / 2`` (13 at 12 points per period); each Newton step
-    is then a polynomial evaluation of y, y' and y''.
+    the coefficients), each mode to as many terms as ``r_k^n / n! < 1e-17``
+    needs, ``r_k = |lam_k| h / 2`` (13 for the fastest mode at 12 points per
+    period); each Newton step is then a polynomial evaluation of y, y' and y''
+    of the fastest mode's degree.
     """
     best, tb = abs(ya), a
     if abs(yb) > best:
@@ -190,29 +205,24 @@ def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
     if da * db > 0.0:
         return best, tb
     half = 0.5 * h
+    h2 = half * half
     r2 = 0.0
     for k in range(lam.shape[0]):
         if wgt[k] != 0.0:
             r2 = max(r2, lam[k].real * lam[k].real + lam[k].imag * lam[k].imag)
-    r = math.sqrt(r2) * half
-    nt = 1
-    term = r
-    while nt < NTAYLOR and term >= _TAYLOR_TOL:
-        nt += 1
-        term *= r / nt
+    nt = _taylor_terms(r2 * h2)
     for n in range(nt):
         ct[n] = 0.0
     ct[0] = yss
     for k in range(lam.shape[0]):
         if wgt[k] == 0.0:
             continue
-        zk = res[k] * np.exp(lam[k] * (a + half)) * wgt[k]
         lk = lam[k]
-        fac = 1.0
-        for n in range(nt):
-            ct[n] += zk.real * fac
+        zk = res[k] * np.exp(lk * (a + half)) * wgt[k]
+        # each mode to the terms its own |lam_k| needs (slow modes need fewer)
+        for n in range(_taylor_terms((lk.real * lk.real + lk.imag * lk.imag) * h2)):
+            ct[n] += zk.real * _INV_FACT[n]
             zk = zk * lk
-            fac /= n + 1.0
     lo, hi = 0.0, h
     dlo = da
     x = h * (da / (da - db)) if da != db else half
