@@ -13,65 +13,79 @@ from numba import njit, prange
 
 from ._vmath import vexp, vlog
 
-__all__ = ["chi_stiffness", "CHI_BLOCK"]
+__all__ = ["chi_stiffness", "CHI_BLOCK", "WS_ROWS", "KX", "KZ", "KT"]
 
 _LN_B0 = math.log(0.0165)  #: ln of the reference width b0 = 16.5 mm of Eq. 13
 
 
-CHI_BLOCK = 256  #: designs per vectorised chi pass (the scratch ``ws`` is (9, CHI_BLOCK))
+CHI_BLOCK = 256  #: designs per vectorised chi pass (the scratch ``ws`` is (WS_ROWS, CHI_BLOCK))
+KX, KZ, KT = 30, 31, 32  #: rows of ``ws`` receiving k_x, k_z, k_theta
+WS_ROWS = 33
+_LOG_SRC = np.array([4, 0, 2, 3, 5])  #: rows of H, d_e, b, t, eps_r -> their logs in rows 6-10
+# the 19 exponentials of Eq. 14-16 as exp(coef * (ws[src] + shift)), into rows 11-29:
+# rows 0-5 hold d_e, d_i, b, t, H, eps_r and rows 6-10 ln H, ln d_e, ln b, ln t, ln eps_r
+_EXP_SRC = np.array([7, 1, 1, 8, 6, 0, 0, 1, 1, 9, 6, 10, 7, 1, 1, 8, 9, 6, 10])
+_EXP_COEF = np.array(
+    [-3.598, 33.3, 178.1, 0.914, 3.444]  # chi_x: d_e, d_i (2), b / b0, H
+    + [-228.9, -59.08, 70.86, 235.9, 2.523, 3.432, 0.9688]  # chi_z: d_e (2), d_i (2), t, H, eps_r
+    + [-4.556, 37.28, 158.2, 1.872, 1.545, 3.157, 0.9073]  # chi_theta: d_e, d_i (2), b, t, H, eps_r
+)
+_EXP_SHIFT = np.zeros(19)
+_EXP_SHIFT[3] = -_LN_B0  # (b / b0)^0.914 = exp(0.914 (ln b - ln b0))
 
 
 @njit(cache=True, fastmath={"contract"}, error_model="numpy")
 def _chi_block(x, i0, nb, k0x, k0z, k0t, ws):
-    """(k_x, k_z, k_theta) of designs ``x[i0 : i0 + nb]`` into ``ws[6:9, :nb]`` (Eq. 13-16).
+    """(k_x, k_z, k_theta) of designs ``x[i0 : i0 + nb]`` into ``ws[KX:KT + 1, :nb]`` (Eq. 13-16).
 
-    Errata E1, E2. The rows of the designs are first transposed into
-    ``ws[0:6]``, so the second loop reads contiguous arrays and, with the
-    branch-free :func:`~model._vmath.vexp` / :func:`~model._vmath.vlog` and no
-    zero-division checks (``error_model="numpy"``), runs in SIMD lanes. The
-    eight non-integer powers share the logarithms of their five bases:
-    x**a = exp(a ln x).
+    Errata E1, E2. The designs are transposed into rows 0-5 of ``ws``, then
+    every logarithm and every exponential of the estimator is one loop over
+    the block's designs through a single inlined branch-free
+    :func:`~model._vmath.vlog` / :func:`~model._vmath.vexp` (so LLVM runs it
+    in SIMD lanes, with no zero-division checks: ``error_model="numpy"``, and
+    compiles one copy of each): the eight non-integer powers x**a are
+    exp(a ln x) on the five shared logarithms.
     """
     for j in range(nb):
         for p in range(6):
             ws[p, j] = x[i0 + j, p]
+    for q in range(5):
+        src = _LOG_SRC[q]
+        for j in range(nb):
+            ws[6 + q, j] = vlog(ws[src, j])  # -inf at eps_r = 0 (exp of it is 0, as er**a)
+    for c in range(19):
+        src = _EXP_SRC[c]
+        a = _EXP_COEF[c]
+        sh = _EXP_SHIFT[c]
+        for j in range(nb):
+            ws[11 + c, j] = vexp(a * (ws[src, j] + sh))
     for j in range(nb):
-        de = ws[0, j]
-        di = ws[1, j]
-        b = ws[2, j]
-        t = ws[3, j]
-        H = ws[4, j]
-        er = ws[5, j]
-        lnH = vlog(H)
-        lde = vlog(de)
-        lb = vlog(b)
-        lt = vlog(t)
-        ler = vlog(er)  # -inf at er = 0 (exp of it is then 0, as er**a), nan below
+        e = 11
         chix = (
-            (5.298e-5 * vexp(-3.598 * lde) + 0.528)
-            * (0.262 * vexp(33.3 * di) + 7.48e-6 * vexp(178.1 * di))
-            * vexp(0.914 * (lb - _LN_B0))
-            * (668.7 * t)
-            * (3.27e-7 * vexp(3.444 * lnH) + 0.1465)
+            (5.298e-5 * ws[e, j] + 0.528)
+            * (0.262 * ws[e + 1, j] + 7.48e-6 * ws[e + 2, j])
+            * ws[e + 3, j]
+            * (668.7 * ws[3, j])
+            * (3.27e-7 * ws[e + 4, j] + 0.1465)
         )
         chiz = (
-            (3.844e6 * vexp(-228.9 * de) + 108.1 * vexp(-59.08 * de))
-            * (0.056 * vexp(70.86 * di) + 4.341e-6 * vexp(235.9 * di))
-            * (1.596e7 * vexp(2.523 * lt) - 0.1985)
-            * (3.438e-7 * vexp(3.432 * lnH) + 0.145)
-            * (346.7 * vexp(0.9688 * ler) + 1.0)
+            (3.844e6 * ws[e + 5, j] + 108.1 * ws[e + 6, j])
+            * (0.056 * ws[e + 7, j] + 4.341e-6 * ws[e + 8, j])
+            * (1.596e7 * ws[e + 9, j] - 0.1985)
+            * (3.438e-7 * ws[e + 10, j] + 0.145)
+            * (346.7 * ws[e + 11, j] + 1.0)
         )
         chit = (
-            (4.062e-6 * vexp(-4.556 * lde) + 0.5945)
-            * (0.211 * vexp(37.28 * di) + 1.137e-4 * vexp(158.2 * di))
-            * (2197.0 * vexp(1.872 * lb))
-            * (1.688e4 * vexp(1.545 * lt) + 0.269)
-            * (1.167e-6 * vexp(3.157 * lnH) + 0.110)
-            * (19.35 * vexp(0.9073 * ler) + 1.0)
+            (4.062e-6 * ws[e + 12, j] + 0.5945)
+            * (0.211 * ws[e + 13, j] + 1.137e-4 * ws[e + 14, j])
+            * (2197.0 * ws[e + 15, j])
+            * (1.688e4 * ws[e + 16, j] + 0.269)
+            * (1.167e-6 * ws[e + 17, j] + 0.110)
+            * (19.35 * ws[e + 18, j] + 1.0)
         )
-        ws[6, j] = k0x * chix * (4.922 * er + 1.0)
-        ws[7, j] = k0z * chiz
-        ws[8, j] = k0t * chit
+        ws[KX, j] = k0x * chix * (4.922 * ws[5, j] + 1.0)
+        ws[KZ, j] = k0z * chiz
+        ws[KT, j] = k0t * chit
 
 
 @njit(cache=True, inline="always")
@@ -94,17 +108,17 @@ def chi_stiffness(x, k0x, k0z, k0t, kpsi_scale):
     out = np.empty((N, 6))
     nch = (N + CHI_BLOCK - 1) // CHI_BLOCK
     for ch in prange(nch):
-        ws = np.empty((9, CHI_BLOCK))
+        ws = np.empty((WS_ROWS, CHI_BLOCK))
         i0 = ch * CHI_BLOCK
         nb = min(CHI_BLOCK, N - i0)
         _chi_block(x, i0, nb, k0x, k0z, k0t, ws)
         for j in range(nb):
             i = i0 + j
-            out[i, 0] = ws[6, j]
-            out[i, 1] = ws[6, j]
-            out[i, 2] = ws[7, j]
-            out[i, 3] = ws[8, j]
-            out[i, 4] = ws[8, j]
+            out[i, 0] = ws[KX, j]
+            out[i, 1] = ws[KX, j]
+            out[i, 2] = ws[KZ, j]
+            out[i, 3] = ws[KT, j]
+            out[i, 4] = ws[KT, j]
             out[i, 5] = _kpsi(x[i, 0], x[i, 1], x[i, 3], x[i, 4], x[i, 5], kpsi_scale)
     return out
 

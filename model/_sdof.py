@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._chi_kernel import CHI_BLOCK, _chi_block, _kpsi
+from ._chi_kernel import CHI_BLOCK, KT, KX, KZ, WS_ROWS, _chi_block, _kpsi
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
 from ._modal import FASTMATH
 
@@ -280,13 +280,13 @@ def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
     # into a scratch buffer allocated once per chunk, then the oscillators design by design
     nch = (N + CHI_BLOCK - 1) // CHI_BLOCK
     for ch in prange(nch):
-        ws = np.empty((9, CHI_BLOCK))
+        ws = np.empty((WS_ROWS, CHI_BLOCK))
         i0 = ch * CHI_BLOCK
         nb = min(CHI_BLOCK, N - i0)
         _chi_block(x, i0, nb, k0x, k0z, k0t, ws)
         for jb in range(nb):
             i = i0 + jb
-            kx, kz, kt = ws[6, jb], ws[7, jb], ws[8, jb]
+            kx, kz, kt = ws[KX, jb], ws[KZ, jb], ws[KT, jb]
             kpsi = 0.0
             if need_psi:
                 kpsi = _kpsi(x[i, 0], x[i, 1], x[i, 3], x[i, 4], x[i, 5], kpsi_scale)

@@ -24,7 +24,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .errors import DesignRangeError, DesignValueError
 
@@ -166,7 +166,7 @@ def in_bounds(x: np.ndarray) -> np.ndarray:
     return np.all((x >= _LOW - tol) & (x <= _HIGH + tol), axis=-1)
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True)
 def _screen(x, lo, hi):
     """One compiled pass over (N, 6) designs: (rows failing a value check, in-bounds mask).
 
@@ -177,7 +177,7 @@ def _screen(x, lo, hi):
     N = x.shape[0]
     inside = np.empty(N, np.bool_)
     bad = 0
-    for i in prange(N):
+    for i in range(N):  # serial: a few ms per 10^6 designs, and a quick compile
         ok = True
         b = x[i, 1] >= x[i, 0] or x[i, 5] < 0.0
         for j in range(6):
