@@ -15,14 +15,23 @@ import numpy as np
 from numba import njit, prange
 
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
-from ._modal import NTAYLOR, SCRATCH, _amplitudes, _envelope_time_amp, _grid, _ladder, _march
+from ._modal import (
+    FASTMATH,
+    NTAYLOR,
+    SCRATCH,
+    _amplitudes,
+    _envelope_time_amp,
+    _grid,
+    _ladder,
+    _march,
+)
 
 __all__ = ["block_stats"]
 
 _CHUNKS = 256  #: parallel tasks of block_stats (each allocates its scratch once)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _pmul(a, na, b, nb, out):
     """out[:na+nb-1] = a[:na] * b[:nb] (polynomials, low order first)."""
     for i in range(na + nb - 1):
@@ -33,7 +42,7 @@ def _pmul(a, na, b, nb, out):
     return na + nb - 1
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _det_poly(n, Dq, out, t1, t2):
     """Coefficients of det D(s), D_ij(s) = Dq[i, j, 0] + Dq[i, j, 1] s + Dq[i, j, 2] s^2.
 
@@ -62,7 +71,7 @@ def _det_poly(n, Dq, out, t1, t2):
             out[i] += p[3] * t2[i]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _undamped_mu(n, M, k, mu, Dq, cf, t1, t2):
     """Eigenvalues mu = omega^2 of K phi = mu M phi (ascending) for n = 2 or 3.
 
@@ -109,7 +118,7 @@ def _undamped_mu(n, M, k, mu, Dq, cf, t1, t2):
         mu[i] = x
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _sort3(v):
     """Sort v[0], v[1], v[2] ascending in place."""
     if v[1] < v[0]:
@@ -120,7 +129,7 @@ def _sort3(v):
             v[0], v[1] = v[1], v[0]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _aberth(cf, deg, z):
     """Refine the deg roots z of sum cf[i] s^i in place (Aberth-Ehrlich).
 
@@ -162,7 +171,7 @@ def _aberth(cf, deg, z):
         prev = worst
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _block_modes(n, M, k, c, q, v, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t2, z, A, b):
     """Eigenvalues and residues of an n-DoF block (n = 2, 3), in place.
 
@@ -221,7 +230,7 @@ def _block_modes(n, M, k, c, q, v, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t
             rf[i, kk] = (k[i] + c[i] * l) * rq[i, kk]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _cofactor(A, n, i, j):
     """Cofactor C_ij of the n x n (n = 2, 3) matrix A."""
     if n == 2:
@@ -235,7 +244,7 @@ def _cofactor(A, n, i, j):
     return minor if (i + j) % 2 == 0 else -minor
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def block_stats(
     M,
     k,
@@ -301,108 +310,123 @@ def block_stats(
         wn = np.empty(3)
         zt = np.empty(3)
         reals = np.empty(deg)
-        for i in range(ch * N // nch, (ch + 1) * N // nch):
-            _block_case(
-                i, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
-                nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct, lc, wc, rc,
-                amp, lamp, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
-            )  # fmt: skip
+        _block_cases(
+            ch * N // nch, (ch + 1) * N // nch, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out,
+            sM, sk, sc, sq, sv, sf, nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu,
+            zc, zr, ct, lc, wc, rc, amp, lamp, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
+        )  # fmt: skip
 
 
-@njit(cache=True)
-def _block_case(
-    i, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
+@njit(cache=True, fastmath=FASTMATH)
+def _block_cases(
+    i0, i1, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
     nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct, lc, wc, rc,
     amp, lamp, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
 ):  # fmt: skip
-    """Case ``i`` of :func:`block_stats` (the arrays after ``npp`` are scratch)."""
-    for a in range(nb):
-        ca = cols[a]
-        for b in range(nb):
-            Mb[a, b] = M[i * sM, ca, cols[b]]
-        kb[a] = k[i * sk, ca]
-        cb[a] = c[i * sc, ca]
-        qs[a] = f[i * sf, ca] / kb[a]
-        qb[a] = q0[i * sq, ca] - qs[a]
-        vb[a] = v0[i * sv, ca]
-    _block_modes(nb, Mb, kb, cb, qb, vb, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb)
-    # the modes that carry the signals (one member of each complex pair), with their
-    # weights folded into the residues; one grid and step ladder for every signal
-    na = 0
-    fastest = 0.0
-    decays = True
-    for kk in range(deg):
-        if wgt[kk] != 0.0:
-            lc[na] = lam[kk]
-            wc[na] = 1.0
-            fastest = max(fastest, math.sqrt(lam[kk].real ** 2 + lam[kk].imag ** 2))
-            if lam[kk].real > 0.0:
-                decays = False
-            na += 1
-    lamc = lc[:na]
-    wgc = wc[:na]
-    resc = rc[:na]
-    dt, imax, nlev = _grid(fastest, horizon, ppp)
-    _ladder(lamc, wgc, dt, nlev, zc, zr)
-    for a in range(nb):
-        j = cols[a]
-        yss = f[i * sf, j]
-        o = out[i, j]
-        m = 0
-        y0 = yss
+    """Cases ``i0 <= i < i1`` of :func:`block_stats` (the arrays after ``npp`` are scratch).
+
+    One call per chunk of cases, not per case: each call takes and drops a
+    reference to every shared input array, atomics on cache lines that both
+    threads write.
+    """
+    for i in range(i0, i1):
+        for a in range(nb):
+            ca = cols[a]
+            for b in range(nb):
+                Mb[a, b] = M[i * sM, ca, cols[b]]
+            kb[a] = k[i * sk, ca]
+            cb[a] = c[i * sc, ca]
+            qs[a] = f[i * sf, ca] / kb[a]
+            qb[a] = q0[i * sq, ca] - qs[a]
+            vb[a] = v0[i * sv, ca]
+        _block_modes(
+            nb, Mb, kb, cb, qb, vb, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb
+        )
+        # the modes that carry the signals (one member of each complex pair), with their
+        # weights folded into the residues; one grid and step ladder for every signal
+        na = 0
+        fastest = 0.0
+        decays = True
         for kk in range(deg):
             if wgt[kk] != 0.0:
-                resc[m] = wgt[kk] * rf[a, kk]
-                y0 += resc[m].real
-                m += 1
-        pk, tp, fs, tf = _march(lamc, resc, wgc, yss, ppp, dt, imax, nlev, decays, zc, zr, ct)
-        o[PEAK], o[T_PEAK], o[FIRST], o[T_FIRST] = pk, tp, fs, tf
-        o[INITIAL] = y0
-        ptr = pk
-        if yss != 0.0:
-            ptr = _march(lamc, resc, wgc, 0.0, ppp, dt, imax, nlev, decays, zc, zr, ct)[0]
-        if npp > 0:
-            _amplitudes(resc, wgc, amp, lamp)
-            for p in range(npp):
-                o[ENVELOPE + p] = _envelope_time_amp(lamc, amp, lamp, ps[p] * ptr)
-        m = 0
+                lc[na] = lam[kk]
+                wc[na] = 1.0
+                fastest = max(fastest, math.sqrt(lam[kk].real ** 2 + lam[kk].imag ** 2))
+                if lam[kk].real > 0.0:
+                    decays = False
+                na += 1
+        lamc = lc[:na]
+        wgc = wc[:na]
+        resc = rc[:na]
+        dt, imax, nlev = _grid(fastest, horizon, ppp)
+        _ladder(lamc, wgc, dt, nlev, zc, zr)
+        for a in range(nb):
+            j = cols[a]
+            yss = f[i * sf, j]
+            # out[i, j, .] indexed in place: a view would touch the shared array's reference
+            # count (an atomic on a cache line every thread writes) once per signal
+            m = 0
+            y0 = yss
+            for kk in range(deg):
+                if wgt[kk] != 0.0:
+                    resc[m] = wgt[kk] * rf[a, kk]
+                    y0 += resc[m].real
+                    m += 1
+            pk, tp, fs, tf = _march(lamc, resc, wgc, yss, ppp, dt, imax, nlev, decays, zc, zr, ct)
+            out[i, j, PEAK], out[i, j, T_PEAK], out[i, j, FIRST], out[i, j, T_FIRST] = (
+                pk,
+                tp,
+                fs,
+                tf,
+            )
+            out[i, j, INITIAL] = y0
+            ptr = pk
+            if yss != 0.0:
+                ptr = _march(lamc, resc, wgc, 0.0, ppp, dt, imax, nlev, decays, zc, zr, ct)[0]
+            if npp > 0:
+                _amplitudes(resc, wgc, amp, lamp)
+                for p in range(npp):
+                    out[i, j, ENVELOPE + p] = _envelope_time_amp(lamc, amp, lamp, ps[p] * ptr)
+            m = 0
+            for kk in range(deg):
+                if wgt[kk] != 0.0:
+                    resc[m] = wgt[kk] * rq[a, kk]
+                    m += 1
+            out[i, j, DEFLECTION] = _march(
+                lamc, resc, wgc, qs[a], ppp, dt, imax, nlev, decays, zc, zr, ct
+            )[0]
+        # modal damping: complex pairs, or real roots paired in sorted order
+        nm = 0
+        nr = 0
         for kk in range(deg):
-            if wgt[kk] != 0.0:
-                resc[m] = wgt[kk] * rq[a, kk]
-                m += 1
-        o[DEFLECTION] = _march(lamc, resc, wgc, qs[a], ppp, dt, imax, nlev, decays, zc, zr, ct)[0]
-    # modal damping: complex pairs, or real roots paired in sorted order
-    nm = 0
-    nr = 0
-    for kk in range(deg):
-        if wgt[kk] == 2.0:
-            wn[nm] = abs(lam[kk])
-            zt[nm] = -lam[kk].real / abs(lam[kk])
+            if wgt[kk] == 2.0:
+                wn[nm] = abs(lam[kk])
+                zt[nm] = -lam[kk].real / abs(lam[kk])
+                nm += 1
+            elif wgt[kk] == 1.0:
+                reals[nr] = lam[kk].real
+                nr += 1
+        for r in range(1, nr):  # insertion sort of the real roots
+            v = reals[r]
+            s = r - 1
+            while s >= 0 and reals[s] > v:
+                reals[s + 1] = reals[s]
+                s -= 1
+            reals[s + 1] = v
+        for r in range(0, nr - 1, 2):
+            w0 = math.sqrt(reals[r] * reals[r + 1])
+            wn[nm] = w0
+            zt[nm] = -(reals[r] + reals[r + 1]) / (2.0 * w0)
             nm += 1
-        elif wgt[kk] == 1.0:
-            reals[nr] = lam[kk].real
-            nr += 1
-    for r in range(1, nr):  # insertion sort of the real roots
-        v = reals[r]
-        s = r - 1
-        while s >= 0 and reals[s] > v:
-            reals[s + 1] = reals[s]
-            s -= 1
-        reals[s + 1] = v
-    for r in range(0, nr - 1, 2):
-        w0 = math.sqrt(reals[r] * reals[r + 1])
-        wn[nm] = w0
-        zt[nm] = -(reals[r] + reals[r + 1]) / (2.0 * w0)
-        nm += 1
-    for r in range(1, nm):  # stable insertion sort of the modes by frequency
-        v, u = wn[r], zt[r]
-        s = r - 1
-        while s >= 0 and wn[s] > v:
-            wn[s + 1] = wn[s]
-            zt[s + 1] = zt[s]
-            s -= 1
-        wn[s + 1] = v
-        zt[s + 1] = u
-    for a in range(nb):
-        out[i, cols[a], FREQUENCY] = math.sqrt(max(mu[a], 0.0)) / (2.0 * math.pi)
-        out[i, cols[a], DAMPING] = zt[a] if a < nm else np.nan
+        for r in range(1, nm):  # stable insertion sort of the modes by frequency
+            v, u = wn[r], zt[r]
+            s = r - 1
+            while s >= 0 and wn[s] > v:
+                wn[s + 1] = wn[s]
+                zt[s + 1] = zt[s]
+                s -= 1
+            wn[s + 1] = v
+            zt[s + 1] = u
+        for a in range(nb):
+            out[i, cols[a], FREQUENCY] = math.sqrt(max(mu[a], 0.0)) / (2.0 * math.pi)
+            out[i, cols[a], DAMPING] = zt[a] if a < nm else np.nan

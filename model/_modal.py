@@ -23,10 +23,16 @@ import math
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["modal_stats", "envelope_time"]
+__all__ = ["modal_stats", "envelope_time", "FASTMATH"]
+
+#: LLVM fast-math flags of the kernels: fused multiply-add ("contract"), reciprocal
+#: multiplication ("arcp") and no signed zeros ("nsz"). No reassociation and no
+#: finite-math assumption: inf / nan tests and the order of every sum are kept, so
+#: results move by a rounding or two (1e-16 relative), far inside the tested tolerances.
+FASTMATH = {"contract", "arcp", "nsz"}
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _eval(lam, res, wgt, yss, t, order):
     """d^order/dt^order of y at t (order 0, 1 or 2)."""
     s = yss if order == 0 else 0.0
@@ -42,7 +48,7 @@ def _eval(lam, res, wgt, yss, t, order):
     return s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _eval_d12(lam, res, wgt, t):
     """(y'(t), y''(t)) sharing one exponential per mode."""
     d1 = 0.0
@@ -56,7 +62,7 @@ def _eval_d12(lam, res, wgt, t):
     return d1, d2
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _refine(lam, res, wgt, yss, a, b):
     """Maximum of |y| on [a, b] given that a sampled local maximum lies inside.
 
@@ -96,7 +102,7 @@ def _refine(lam, res, wgt, yss, a, b):
     return best, tb
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _eval_012(lam, res, wgt, yss, t):
     """(y(t), y'(t), y''(t)) sharing one exponential per mode."""
     y = yss
@@ -113,7 +119,7 @@ def _eval_012(lam, res, wgt, yss, t):
     return y, d1, d2
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
     """:func:`_refine` given y and y' at both ends (known from the march).
 
@@ -163,50 +169,76 @@ def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
     return best, tb
 
 
-NTAYLOR = 18  #: Taylor terms of the refinement: |lam h| <= 2 pi / 8 leaves < 1e-17 relative
+NTAYLOR = 18  #: Taylor terms at most: |lam h| / 2 <= 2 pi / 16 needs 15 for < 1e-17 relative
+_TAYLOR_TOL = 1e-17  #: truncation of the refinement's series, relative to each mode's amplitude
+_INV_FACT = np.array([1.0 / math.factorial(n) for n in range(NTAYLOR)])  #: 1 / n!, rounded once
+#: n terms suffice for a mode with (|lam| h / 2)^2 < _TAYLOR_R2[n - 1] (r^n / n! < _TAYLOR_TOL)
+_TAYLOR_R2 = np.array(
+    [(_TAYLOR_TOL * math.factorial(n)) ** (2.0 / n) for n in range(1, NTAYLOR + 1)]
+)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _taylor_terms(r2):
+    """Terms needed for r^n / n! < _TAYLOR_TOL given r^2 (comparisons only, no division)."""
+    n = 1
+    while n < NTAYLOR and r2 >= _TAYLOR_R2[n - 1]:
+        n += 1
+    return n
+
+
+@njit(cache=True, fastmath=FASTMATH)
 def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
-    """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a.
+    """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a + h / 2.
 
     Requires |lam_k| h <= 2 pi / 8 for every mode (one step of the march at
-    ``ppp >= 8``). y is expanded once (one exponential per mode for the exact
-    value of each mode at a, ``ct`` (NTAYLOR,) receiving the coefficients);
-    each Newton step is then a polynomial evaluation of y, y' and y''.
+    ``ppp >= 8``). y is expanded once about the midpoint (one exponential per
+    mode for the exact value of each mode there, ``ct`` (NTAYLOR,) receiving
+    the coefficients), each mode to as many terms as ``r_k^n / n! < 1e-17``
+    needs, ``r_k = |lam_k| h / 2`` (13 for the fastest mode at 12 points per
+    period); each Newton step is then a polynomial evaluation of y, y' and y''
+    of the fastest mode's degree.
     """
     best, tb = abs(ya), a
     if abs(yb) > best:
         best, tb = abs(yb), a + h
     if da * db > 0.0:
         return best, tb
-    for n in range(NTAYLOR):
+    half = 0.5 * h
+    h2 = half * half
+    r2 = 0.0
+    for k in range(lam.shape[0]):
+        if wgt[k] != 0.0:
+            r2 = max(r2, lam[k].real * lam[k].real + lam[k].imag * lam[k].imag)
+    nt = _taylor_terms(r2 * h2)
+    for n in range(nt):
         ct[n] = 0.0
     ct[0] = yss
     for k in range(lam.shape[0]):
         if wgt[k] == 0.0:
             continue
-        zk = res[k] * np.exp(lam[k] * a) * wgt[k]
-        fac = 1.0
-        for n in range(NTAYLOR):
-            ct[n] += zk.real * fac
-            zk = zk * lam[k]
-            fac /= n + 1.0
+        lk = lam[k]
+        zk = res[k] * np.exp(lk * (a + half)) * wgt[k]
+        # each mode to the terms its own |lam_k| needs (slow modes need fewer)
+        for n in range(_taylor_terms((lk.real * lk.real + lk.imag * lk.imag) * h2)):
+            ct[n] += zk.real * _INV_FACT[n]
+            zk = zk * lk
     lo, hi = 0.0, h
     dlo = da
-    x = h * (da / (da - db)) if da != db else 0.5 * h
+    x = h * (da / (da - db)) if da != db else half
     if not (lo < x < hi):
         x = 0.5 * (lo + hi)
     small = 1e-6 * h
     v = -1.0
     for _ in range(100):
-        y = ct[NTAYLOR - 1]
+        u = x - half
+        y = ct[nt - 1]
         d = 0.0
         d2 = 0.0
-        for n in range(NTAYLOR - 2, -1, -1):
-            d2 = d2 * x + d
-            d = d * x + y
-            y = y * x + ct[n]
+        for n in range(nt - 2, -1, -1):
+            d2 = d2 * u + d
+            d = d * u + y
+            y = y * u + ct[n]
         d2 *= 2.0
         v = abs(y)
         if d == 0.0:
@@ -235,7 +267,7 @@ def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
     return best, tb
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _envelope(lam, res, wgt, t, order):
     s = 0.0
     for k in range(lam.shape[0]):
@@ -318,7 +350,7 @@ LEVELS = 30  #: step ladder: steps of 2^j dt, j < LEVELS
 SCRATCH = 2 + LEVELS  #: rows of the complex and float scratch arrays of _modal_peak
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr, ct):
     """(peak, t_peak, first, t_first) of |y| on [0, horizon].
 
@@ -363,7 +395,7 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr, ct):
     return _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _grid(fastest, horizon, ppp):
     """(dt, imax, nlev): grid step, horizon index and ladder levels of the march."""
     dt = 2.0 * math.pi / (fastest * ppp)
@@ -374,7 +406,7 @@ def _grid(fastest, horizon, ppp):
     return dt, imax, nlev
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _ladder(lam, wgt, dt, nlev, zc, zr):
     """Step factors e^{lam 2^j dt} (rows 2.. of ``zc``) and e^{Re(lam) 2^j dt} (of ``zr``)."""
     for k in range(lam.shape[0]):
@@ -394,7 +426,7 @@ def _ladder(lam, wgt, dt, nlev, zc, zr):
             zr[2 + j, k] = es
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
     """The march of :func:`_modal_peak` given its grid and step ladder (rows 2.. of zc, zr).
 
@@ -402,29 +434,27 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
     step bounds need. A ladder built for a finer grid (a faster mode) is valid.
     """
     K = lam.shape[0]
-    z = zc[0]
-    zl = zc[1]  # lam_k
-    env = zr[0]
-    l2 = zr[1]  # |lam_k|^2
+    # rows 0, 1 of zc: R_k e^{lam_k t}, lam_k; of zr: w_k |R_k| e^{Re(lam_k) t}, |lam_k|^2
+    # (indexed in place: a view per row would cost reference counting per call)
     y = yss
     d = 0.0
     for k in range(K):
         if wgt[k] == 0.0 or res[k] == 0.0:
-            z[k] = 0.0
-            env[k] = 0.0
-            l2[k] = 0.0
-            zl[k] = 0.0
+            zc[0, k] = 0.0
+            zr[0, k] = 0.0
+            zr[1, k] = 0.0
+            zc[1, k] = 0.0
             continue
-        z[k] = res[k]
-        zl[k] = lam[k]
-        env[k] = wgt[k] * math.sqrt(res[k].real * res[k].real + res[k].imag * res[k].imag)
-        l2[k] = lam[k].real * lam[k].real + lam[k].imag * lam[k].imag
+        zc[0, k] = res[k]
+        zc[1, k] = lam[k]
+        zr[0, k] = wgt[k] * math.sqrt(res[k].real * res[k].real + res[k].imag * res[k].imag)
+        zr[1, k] = lam[k].real * lam[k].real + lam[k].imag * lam[k].imag
         y += wgt[k] * res[k].real
         d += wgt[k] * (res[k] * lam[k]).real
     y0 = y
     quiet = True
     for k in range(K):
-        if env[k] != 0.0:
+        if zr[0, k] != 0.0:
             quiet = False
     if quiet:  # no mode is excited: y is constant
         return abs(y0), 0.0, abs(y0), 0.0
@@ -436,13 +466,14 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
         elif d == 0.0 and y0 * _eval(lam, res, wgt, yss, 0.0, 2) < 0.0:
             first, tfirst = abs(y0), 0.0
     ayss = abs(yss)
+    rdt = 0.9 / dt
     i = 0
     while True:
         M2 = 0.0
         bound = ayss
         for k in range(K):
-            bound += env[k]
-            M2 += env[k] * l2[k]
+            bound += zr[0, k]
+            M2 += zr[0, k] * zr[1, k]
         if first >= 0.0 and bound < best:  # no later value can exceed the best
             break
         if i >= imax:
@@ -455,7 +486,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
                 if g > 0.0:
                     h = 2.0 * g / (ad + math.sqrt(ad * ad + 2.0 * M2 * g))
             h = max(h, ad / M2)
-        n = int(min(0.9 * h / dt, 1e18))
+        n = int(min(h * rdt, 1e18))
         j = 0
         safe = n >= 1
         if safe:
@@ -468,11 +499,11 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
         yn = yss
         dn = 0.0
         for k in range(K):
-            zk = z[k] * zc[2 + j, k]
-            z[k] = zk
-            env[k] *= zr[2 + j, k]
+            zk = zc[0, k] * zc[2 + j, k]
+            zc[0, k] = zk
+            zr[0, k] *= zr[2 + j, k]
             yn += wgt[k] * zk.real
-            dn += wgt[k] * (zk * zl[k]).real
+            dn += wgt[k] * (zk * zc[1, k]).real
         t = i * dt
         if not safe:
             cand = (d > 0.0 and dn <= 0.0 and (y > 0.0 or yn > 0.0)) or (
@@ -495,7 +526,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
     return best, tbest, first, tfirst
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def envelope_time(lam, res, wgt, target):
     """Time after which the modal envelope stays <= target (inf if undamped)."""
     if _envelope(lam, res, wgt, 0.0, 0) <= target:
@@ -530,7 +561,7 @@ def envelope_time(lam, res, wgt, target):
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _amplitudes(res, wgt, amp, lamp):
     """amp_k = w_k |R_k| and its logarithm (-inf for a mode that carries nothing)."""
     for k in range(res.shape[0]):
@@ -541,7 +572,7 @@ def _amplitudes(res, wgt, amp, lamp):
         lamp[k] = math.log(a) if a > 0.0 else -math.inf
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _envelope_time_amp(lam, amp, lamp, target):
     """:func:`envelope_time` given the modal amplitudes and their logs (:func:`_amplitudes`),
     which every envelope fraction of one signal shares."""
@@ -575,7 +606,7 @@ def _envelope_time_amp(lam, amp, lamp, target):
     return t
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def modal_stats(lam, res, wgt, yss, ps, horizon, ppp):
     """Exact peak statistics of N signals given in modal form.
 

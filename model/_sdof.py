@@ -16,15 +16,16 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._chi_kernel import _chi_row
+from ._chi_kernel import CHI_BLOCK, KT, KX, KZ, WS_ROWS, _chi_block, _kpsi
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
+from ._modal import FASTMATH
 
 __all__ = ["sdof_stats", "paper_stats", "sort_rows"]
 
 _CRIT_TOL = 1e-10  # |Delta| / omega_n^2 below which damping is treated as critical
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _cs(Delta, t):
     """C(t), S(t) with C' = -Delta S, S' = C, C(0) = 1, S(0) = 0."""
     if Delta > 0.0:
@@ -36,13 +37,13 @@ def _cs(Delta, t):
     return 1.0, t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _u(sigma, Delta, P, beta, t):
     C, S = _cs(Delta, t)
     return math.exp(-sigma * t) * (P * C + beta * S)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _sdof_output(sigma, Delta, w, rho, P, D, yss):
     """Peak statistics of y = yss + u(t), u the free response with u(0)=P, u'(0)=D.
 
@@ -108,7 +109,7 @@ def _sdof_output(sigma, Delta, w, rho, P, D, yss):
     return peak, tpk, first, tfirst, ptr, beta
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _sdof_tp(sigma, Delta, P, beta, ptr, logp):
     """Time after which the envelope of u stays below p * ptr."""
     if ptr == 0.0:
@@ -121,7 +122,7 @@ def _sdof_tp(sigma, Delta, P, beta, ptr, logp):
     return _bisect_envelope(sigma, Delta, P, beta, math.exp(logp) * ptr)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _sdof_envelope(sigma, Delta, P, beta, t):
     if Delta < 0.0:
         kk = math.sqrt(-Delta)
@@ -131,7 +132,7 @@ def _sdof_envelope(sigma, Delta, P, beta, t):
     return (abs(P) + abs(beta) * t) * math.exp(-sigma * t)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _bisect_envelope(sigma, Delta, P, beta, target):
     """Last time the (over/critically damped) envelope is >= target."""
     lo = 0.0
@@ -153,7 +154,7 @@ def _bisect_envelope(sigma, Delta, P, beta, target):
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j):
     """Closed-form statistics of one damped oscillator, written at ``out[i, j]``.
 
@@ -172,24 +173,25 @@ def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j):
     yl0 = ki * qi + ci * vi
     P = yl0 - fi
     pk, tp, fs, tf, ptr, beta = _sdof_output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
-    o = out[i, j]
-    o[PEAK], o[T_PEAK], o[FIRST], o[T_FIRST] = pk, tp, fs, tf
+    # out[i, j, .] indexed in place: a view would touch the shared array's reference
+    # count (an atomic on a cache line every thread writes) once per signal
+    out[i, j, PEAK], out[i, j, T_PEAK], out[i, j, FIRST], out[i, j, T_FIRST] = pk, tp, fs, tf
     if Delta > 0.0 and sigma > 0.0 and ptr != 0.0:
         # amplitude envelope A e^{-sigma t}: one logarithm for every fraction p
         lA = math.log(math.sqrt(P * P + beta * beta / Delta) / ptr)
         for p in range(logps.shape[0]):
-            o[ENVELOPE + p] = max(0.0, (lA - logps[p]) / sigma)
+            out[i, j, ENVELOPE + p] = max(0.0, (lA - logps[p]) / sigma)
     else:
         for p in range(logps.shape[0]):
-            o[ENVELOPE + p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
-    o[DEFLECTION] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
-    o[INITIAL] = yl0
+            out[i, j, ENVELOPE + p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
+    out[i, j, DEFLECTION] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
+    out[i, j, INITIAL] = yl0
     wn = math.sqrt(wn2)
-    o[FREQUENCY] = wn / (2.0 * math.pi)
-    o[DAMPING] = sigma / wn
+    out[i, j, FREQUENCY] = wn / (2.0 * math.pi)
+    out[i, j, DAMPING] = sigma / wn
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def sdof_stats(m, c, k, q0, v0, f, cols, ps, out):
     """Exact statistics of independent damped oscillators, written in place.
 
@@ -231,7 +233,7 @@ def sdof_stats(m, c, k, q0, v0, f, cols, ps, out):
             )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _sort_row(out, i):
     """Sort the modes of row ``i`` by frequency in place (damping ratios follow)."""
     n = out.shape[1]
@@ -246,14 +248,14 @@ def _sort_row(out, i):
         out[i, b + 1, DAMPING] = ov
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def sort_rows(out):
     """Sort every case's modes by frequency in place (damping ratios follow)."""
     for i in prange(out.shape[0]):
         _sort_row(out, i)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
     """The paper's decoupled model straight from designs, fused and in place.
 
@@ -274,24 +276,26 @@ def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
     sq = 1 if q0.shape[0] > 1 else 0
     sv = 1 if v0.shape[0] > 1 else 0
     sf = 1 if f.shape[0] > 1 else 0
-    for i in prange(N):
-        kx, kz, kt, kpsi = _chi_row(
-            x[i, 0],
-            x[i, 1],
-            x[i, 2],
-            x[i, 3],
-            x[i, 4],
-            x[i, 5],
-            k0x,
-            k0z,
-            k0t,
-            kpsi_scale,
-            need_psi,
-        )
-        for jj in range(n):
-            g = cols[jj]
-            ki = kx if g <= 1 else (kz if g == 2 else (kt if g <= 4 else kpsi))
-            mi = m[i * sm, g]
-            ci = eta * math.sqrt(ki * mi)
-            _oscillator(mi, ci, ki, f[i * sf, g], q0[i * sq, g], v0[i * sv, g], logps, out, i, jj)
-        _sort_row(out, i)  # the row's modes by frequency
+    # chunks of CHI_BLOCK designs: the chi-estimator of a chunk in one vectorised pass
+    # into a scratch buffer allocated once per chunk, then the oscillators design by design
+    nch = (N + CHI_BLOCK - 1) // CHI_BLOCK
+    for ch in prange(nch):
+        ws = np.empty((WS_ROWS, CHI_BLOCK))
+        i0 = ch * CHI_BLOCK
+        nb = min(CHI_BLOCK, N - i0)
+        _chi_block(x, i0, nb, k0x, k0z, k0t, ws)
+        for jb in range(nb):
+            i = i0 + jb
+            kx, kz, kt = ws[KX, jb], ws[KZ, jb], ws[KT, jb]
+            kpsi = 0.0
+            if need_psi:
+                kpsi = _kpsi(x[i, 0], x[i, 1], x[i, 3], x[i, 4], x[i, 5], kpsi_scale)
+            for jj in range(n):
+                g = cols[jj]
+                ki = kx if g <= 1 else (kz if g == 2 else (kt if g <= 4 else kpsi))
+                mi = m[i * sm, g]
+                ci = eta * math.sqrt(ki * mi)
+                _oscillator(
+                    mi, ci, ki, f[i * sf, g], q0[i * sq, g], v0[i * sv, g], logps, out, i, jj
+                )
+            _sort_row(out, i)  # the row's modes by frequency
