@@ -11,6 +11,7 @@ import argparse
 import csv
 import io
 import json
+import os
 import sys
 import time
 import traceback
@@ -152,7 +153,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     b = sub.add_parser("bench", help="write a virtual-bench campaign")
     b.add_argument("folder")
-    b.add_argument("--effects", default="", help="comma list of effects to switch on (undeclared)")
+    b.add_argument(
+        "--effects",
+        default="",
+        help="comma list of effects to switch on (undeclared): library effects "
+        f"{', '.join(LIBRARY)}; outside the library {', '.join(OUTSIDE)}",
+    )
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--runs", type=int, default=6)
     b.add_argument("--masses", default="", help="comma list of chaser masses [kg] per run")
@@ -376,6 +382,12 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(f"error: {getattr(e, 'filename', '') or 'input'}: not UTF-8 text ({e.reason})")
     except json.JSONDecodeError as e:
         return _fail(f"error: not valid JSON: {e.msg} (line {e.lineno}, column {e.colno})")
+    except BrokenPipeError:  # the reader of stdout went away (e.g. `| head`): not an error
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except OSError:
+            pass
+        return 141  # 128 + SIGPIPE, what a shell reports for a writer killed by SIGPIPE
     except OSError as e:  # unreadable, unwritable, missing, a folder where a file should be
         where = e.filename or getattr(args, "out", None) or "file"
         return _fail(f"error: {where}: {e.strerror or e}")

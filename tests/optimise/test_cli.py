@@ -8,7 +8,7 @@ import subprocess
 import pytest
 
 from optimise.output import write_atomic, write_json
-from tests.conftest import run_cli
+from tests.conftest import ROOT, run_cli
 
 SUBCOMMANDS = ["run", "sensitivity", "robustness", "calibrate", "bench", "validate", "evaluate"]
 
@@ -73,3 +73,30 @@ def test_reports_of_a_missing_folder_exits_2(tmp_path):
     assert "Traceback" not in p.stderr
     p = run_cli(module="reports")  # no folder: argparse's usage error
     assert p.returncode == 2 and "RESULTS_DIR" in p.stderr
+
+
+def test_bench_help_lists_the_effects():
+    from optimise.bench import LIBRARY, OUTSIDE
+
+    p = run_cli("bench", "--help")
+    assert p.returncode == 0
+    text = " ".join(p.stdout.split())
+    for e in LIBRARY + OUTSIDE:
+        assert e in text, e
+
+
+def test_a_closed_stdout_is_not_an_error():
+    """``python -m optimise schema | head -1``: the reader goes away; no error message."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "optimise", "schema"],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    proc.stdout.close()  # the reader is gone before the first write (as head's may be)
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) in (0, 141)
+    assert "error" not in err.lower() and "Traceback" not in err
