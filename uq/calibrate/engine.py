@@ -254,6 +254,10 @@ class Problem:
         self.n_fixed = 5 * len(camp.runs)
         #: per effect, a second solution the data cannot reject (see selection)
         self.alternatives: dict[str, dict] = {}
+        #: per such effect, the log scales ``{name: (value, se)}`` of the other solution
+        self.alternative_scales: dict[str, dict] = {}
+        #: bounds of a fit narrower than the parameter's (one sign of a CM shift at a time)
+        self.search_bounds: dict[str, tuple[float, float]] = {}
         self._nuisance: list[np.ndarray] | None = None  # per run orthonormal residual columns
         self._lens = np.array([len(rd.t) for rd in self.runs], np.int64)
         self._tpad = np.zeros((len(self.runs), int(self._lens.max())))
@@ -540,7 +544,7 @@ class Problem:
     def _x0(self, names, start):
         x0, lo, hi, u = [], [], [], []
         for n in names:
-            b = self.bounds(n)
+            b = self.search_bounds.get(n) or self.bounds(n)
             un = self.unit(n)
             v = float(start.get(n, self.start(n)))
             w = 1e-6 * (b[1] - b[0])

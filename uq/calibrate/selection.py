@@ -152,6 +152,18 @@ def _profile_starts(P: Problem, current: Fit, e: str) -> tuple[dict, ...]:
     return tuple(out)
 
 
+def _half_space(e: str, alt: dict) -> dict[str, tuple[float, float]]:
+    """Bounds keeping the sign of ``alt``'s values (for an effect with alternative starts)."""
+    out = {}
+    for q in EFFECTS[e].params:
+        v = alt.get(q.name)
+        if v is None or not EFFECTS[e].starts:
+            continue
+        lo, hi = q.bounds
+        out[q.name] = (max(lo, 0.0), hi) if v > 0 else (lo, min(hi, 0.0))
+    return out
+
+
 def _start(fit: Fit) -> dict:
     return {**fit.p, "ics": fit.ics}
 
@@ -282,20 +294,33 @@ def select(
             sols = []
             alts = starts.get(e, EFFECTS[e].starts)
             for alt in alts + ((warm[e],) if e in warm else ()) or ({},):
-                fa = _safe_fit(P, tuple(chosen + [e]), {**_start(current), **alt}, notes, say)
+                # an alternative start of a sign-ambiguous parameter keeps its sign, so each
+                # sign's best solution is found (and the two compared) instead of both
+                # starts falling into one basin
+                P.search_bounds = _half_space(e, alt) if alt in alts else {}
+                try:
+                    fa = _safe_fit(P, tuple(chosen + [e]), {**_start(current), **alt}, notes, say)
+                finally:
+                    P.search_bounds = {}
                 if fa is not None:
                     sols.append(fa)
                 if fa is not None and (f is None or fa.chi2 < f.chi2):
                     f = fa
             # a second solution the data cannot reject (e.g. the other sign of a CM shift)
             P.alternatives.pop(e, None)
+            P.alternative_scales.pop(e, None)
             if f is not None:
                 for fa in sols:
                     q = EFFECTS[e].params[0].name
-                    far = abs(fa.value(q) - f.value(q)) > 4 * max(f.se(q), fa.se(q), 1e-12)
+                    # another solution whose 95 % interval does not overlap the best's
+                    far = abs(fa.value(q) - f.value(q)) > _Z * (f.se(q) + fa.se(q)) + 1e-12
                     if far and (fa.chi2 - f.chi2) / max(1.0, f.chi2 / f.n) < 4.0:
                         P.alternatives[e] = {
                             p.name: (fa.value(p.name), fa.se(p.name)) for p in EFFECTS[e].params
+                        }
+                        # the scales of that solution too: their intervals cover both
+                        P.alternative_scales[e] = {
+                            n: (fa.value(n), fa.se(n)) for n in fa.names if n.startswith("log_")
                         }
             if f is None:
                 cands.remove(e)
