@@ -13,6 +13,7 @@ import time
 import traceback
 from pathlib import Path
 
+import numpy as np
 import optuna
 import sqlalchemy
 
@@ -164,6 +165,21 @@ def _design_arg(study, text: str):
             x[model.PARAMETERS.index(k)] = to_si(val, _PINT[u], _SI[u])
         except QuantityError as exc:
             raise InputFileError("--design", k, val, str(exc)) from None
+        lo, hi = model.BOUNDS[k]
+        scale = {"mm": 1e3, "ShA": 1.0, "%": 100.0}[u]
+        v = x[model.PARAMETERS.index(k)]
+        if not np.isfinite(v) or (not study.model.extrapolate and not lo <= v <= hi):
+            raise InputFileError(
+                "--design",
+                k,
+                val,
+                f"must lie in Table 1 [{lo * scale:g}, {hi * scale:g}] {u} "
+                "(model.extrapolate: true in the study allows designs outside it)",
+            )
+    try:
+        model.stiffness(x, extrapolate=True)
+    except ValueError as exc:
+        raise InputFileError("--design", text, ..., f"not a valid design: {exc}") from None
     return x
 
 
@@ -225,7 +241,22 @@ def _dispatch(args) -> int:
         bad = [e for e in effects if e not in LIBRARY + OUTSIDE]
         if bad:
             raise InputFileError("--effects", bad[0], ..., f"one of {LIBRARY + OUTSIDE}")
-        masses = [float(m) for m in args.masses.split(",") if m] or None
+        try:
+            masses = [float(m) for m in args.masses.split(",") if m] or None
+        except ValueError:
+            raise InputFileError(
+                "command line", "--masses", args.masses, "a comma list of masses in kg"
+            ) from None
+        if masses is not None and not all(np.isfinite(m) and 0 < m <= 1e4 for m in masses):
+            raise InputFileError("command line", "--masses", args.masses, "masses in (0, 1e4] kg")
+        if not (np.isfinite(args.noise) and 0 <= args.noise <= 1e3):
+            raise InputFileError(
+                "command line", "--noise", args.noise, "a noise level in [0, 1e3] N"
+            )
+        if not 1 <= args.runs <= 1000:
+            raise InputFileError("command line", "--runs", args.runs, "1 to 1000 runs")
+        if not 0 <= args.seed <= 2**32 - 1:
+            raise InputFileError("command line", "--seed", args.seed, "0 <= seed < 2**32")
         generate(
             args.folder,
             effects,

@@ -56,6 +56,7 @@ import model
 from model.design import PARAMETERS
 from uq.inputs import Overrides
 
+from .errors import StudyError
 from .search import SearchSettings, Space
 from .study import DESIGN_UNITS, Study, load_calibration
 from .units import from_si
@@ -209,9 +210,12 @@ class Problem:
         base = self._simulate(study.baseline().to_array()[None, :], extrapolate=True)
         self.ref = np.array([base[0].normalised_peak("F_z"), base[0].normalised_peak("T_y")])
         if not np.all(np.isfinite(self.ref) & (self.ref > 0)):
-            raise ValueError(
-                f"{study.source}: docking: the baseline design has zero normalised loads "
-                f"({self.ref}); the docking conditions must give a non-zero contact velocity"
+            raise StudyError(
+                study.source,
+                "docking",
+                ...,
+                f"the baseline design has zero or non-finite normalised loads ({self.ref}); "
+                "the docking conditions must give a non-zero contact velocity",
             )
 
     def _apply_calibration(self) -> None:

@@ -47,6 +47,9 @@ __all__ = [
     "UNCERTAIN_INPUTS",
 ]
 
+#: Seeds go to numpy's RandomState (Optuna's samplers) and SciPy's Sobol: 0 <= seed < 2**32.
+MAX_SEED = 2**32 - 1
+
 #: Default (display) unit of each design parameter in study files and reports.
 DESIGN_UNITS = {"d_e": "mm", "d_i": "mm", "b": "mm", "t": "mm", "H": "ShA", "eps_r": "%"}
 _SI = {"mm": "m", "ShA": "shore_A", "%": "dimensionless"}
@@ -324,7 +327,7 @@ class CaptureCfg(_Strict):
 
     min_probability: float = Field(0.95, gt=0.0, lt=1.0)
     samples: int = Field(2000, ge=50, le=1_000_000)
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=MAX_SEED)
 
 
 class ConstraintsCfg(_Strict):
@@ -338,10 +341,10 @@ class ConstraintsCfg(_Strict):
 class SearchCfg(_Strict):
     trials: int = Field(300, ge=1, le=100000)
     batch: int = Field(8, ge=1, le=1024)
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=MAX_SEED)
     sampler: Literal["tpe", "nsga2"] = "tpe"
     polish: bool = True
-    check_samples: int = Field(1_000_000, ge=0)
+    check_samples: int = Field(1_000_000, ge=0, le=1 << 30)
     storage: str | None = None  # SQLAlchemy URL of a shared Optuna storage; default SQLite in --out
 
 
@@ -411,9 +414,12 @@ class Distribution(_Strict):
                     )
                 return default
             try:
-                return to_si(v, unit, si)
+                out = to_si(v, unit, si)
             except QuantityError as e:
                 raise StudyError(file, f"{key}.{field}", v, str(e)) from None
+            if not np.isfinite(out):
+                raise StudyError(file, f"{key}.{field}", v, "a finite number (not NaN or infinite)")
+            return out
 
         if self.dist == "normal":
             mu, sd = val("mean", centre), val("std")
@@ -443,12 +449,12 @@ class Distribution(_Strict):
 
 
 class SensitivityCfg(_Strict):
-    base_samples: int = Field(4096, ge=64)
-    bootstrap: int = Field(200, ge=10)
+    base_samples: int = Field(4096, ge=64, le=1 << 22)
+    bootstrap: int = Field(200, ge=10, le=100_000)
     confidence: float = Field(0.95, gt=0.5, lt=1.0)
     convergence_tol: float = Field(0.05, gt=0.0)
     design_space: bool = True
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=MAX_SEED)
 
     @field_validator("base_samples")
     @classmethod
@@ -459,23 +465,23 @@ class SensitivityCfg(_Strict):
 
 
 class RobustnessCfg(_Strict):
-    samples: int = Field(100_000, ge=100)
-    seed: int = Field(0, ge=0)
+    samples: int = Field(100_000, ge=100, le=100_000_000)
+    seed: int = Field(0, ge=0, le=MAX_SEED)
 
 
 class RobustCfg(_Strict):
     enabled: bool = False
     quantile: float = Field(0.95, gt=0.5, lt=1.0)
     max_violation_probability: float = Field(0.05, gt=0.0, lt=0.5)
-    samples: int = Field(512, ge=32)
-    trials: int = Field(160, ge=8)
-    check_samples: int = Field(2048, ge=0)
+    samples: int = Field(512, ge=32, le=1_000_000)
+    trials: int = Field(160, ge=8, le=100_000)
+    check_samples: int = Field(2048, ge=0, le=1 << 24)
 
 
 class BackendCfg(_Strict):
     name: Literal["loky", "sequential", "dask"] = "loky"
-    workers: int = Field(2, ge=1)
-    chunk: int = Field(1 << 15, ge=256)
+    workers: int = Field(2, ge=1, le=1024)
+    chunk: int = Field(1 << 15, ge=256, le=1 << 24)
     scheduler: str | None = None  # dask scheduler address; None starts a LocalCluster
 
 
@@ -640,6 +646,8 @@ def _check_keys(data: Any, cls: type[BaseModel], path: str, file: str) -> None:
                 file, f"{path}{key}", ..., f"unknown key{hint} Valid keys here: {sorted(names)}"
             )
         ann = names[key].annotation
+        if isinstance(val, bool) and _bool_as_number(ann):
+            raise StudyError(file, f"{path}{key}", val, "a number, not a boolean (true/false)")
         if typing.get_origin(ann) is dict and isinstance(val, dict):
             vcls = typing.get_args(ann)[1]
             if key == "inputs":
@@ -661,7 +669,130 @@ def _check_keys(data: Any, cls: type[BaseModel], path: str, file: str) -> None:
             _check_keys(val, sub, f"{path}{key}.", file)
 
 
+# ----------------------------------------------------------------------------
+# every number finite, every quantity in its physical and sanity range
+
+_DEG = float(np.rad2deg(1.0))
+
+#: Physical and sanity ranges (SI) checked before any work: key path (``[i]`` for each
+#: element of a vector) -> (low, high, low inclusive, display unit, SI -> display factor).
+#: Physical: masses, inertias, lengths, widths, frequencies > 0. Sanity: magnitudes far
+#: beyond any CubeSat docking case (a 1e300 kg chaser) are refused rather than run to
+#: overflowing, all-infeasible results. The table is docs/studies.md's.
+RANGES: dict[str, tuple[float, float, bool, str, float]] = {
+    "chaser.mass": (0.0, 1e4, False, "kg", 1.0),
+    "chaser.inertia_cm[]": (0.0, 1e4, False, "kg m^2", 1.0),
+    "chaser.cm_offset[]": (-10.0, 10.0, True, "m", 1.0),
+    "docking.velocity[]": (-1.0, 1.0, True, "mm/s", 1e3),
+    "docking.angular_rate[]": (-np.deg2rad(360.0), np.deg2rad(360.0), True, "deg/s", _DEG),
+    "docking.displacement[]": (-0.1, 0.1, True, "mm", 1e3),
+    "docking.angle[]": (-np.deg2rad(45.0), np.deg2rad(45.0), True, "deg", _DEG),
+    "docking.force[]": (-1e3, 1e3, True, "N", 1.0),
+    "docking.torque[]": (-1e3, 1e3, True, "N m", 1.0),
+    "model.loss_factor.f_1": (0.0, 1e4, False, "Hz", 1.0),
+    "model.loss_factor.f_2": (0.0, 1e4, False, "Hz", 1.0),
+    "model.loss_factor.eta_1": (0.0, 2.0, True, "", 1.0),
+    "model.loss_factor.eta_2": (0.0, 2.0, True, "", 1.0),
+    "objective.weights.F_z": (0.0, 1e6, True, "", 1.0),
+    "objective.weights.T_y": (0.0, 1e6, True, "", 1.0),
+    "constraints.frequency.min": (0.0, 1e4, False, "Hz", 1.0),
+    "constraints.frequency.max": (0.0, 1e4, False, "Hz", 1.0),
+    "constraints.misalignment.approach_lateral": (0.0, 1.0, True, "mm", 1e3),
+    "constraints.misalignment.approach_angular": (0.0, np.pi / 2, True, "deg", _DEG),
+    "constraints.misalignment.capture_lateral": (0.0, 1.0, False, "mm", 1e3),
+    "constraints.misalignment.capture_angular": (0.0, np.pi / 2, False, "deg", _DEG),
+    "constraints.axial_stroke": (0.0, 1.0, False, "mm", 1e3),
+    "constraints.annulus_min_width": (0.0, 0.1, False, "mm", 1e3),
+    "interface.tip_radius": (0.0, 1.0, False, "mm", 1e3),
+    "interface.probe_length": (0.0, 1.0, False, "mm", 1e3),
+    "interface.mouth_radius": (0.0, 1.0, False, "mm", 1e3),
+    "interface.receptacle_radius": (0.0, 1.0, False, "mm", 1e3),
+    "interface.receptacle_depth": (0.0, 1.0, False, "mm", 1e3),
+    "interface.mouth_z": (-1.0, 0.0, True, "mm", 1e3),
+    "interface.contact_stiffness": (0.0, 1e13, False, "N/m^n", 1.0),
+    "interface.friction": (0.0, 10.0, True, "", 1.0),
+    "interface.drogue_mass": (0.0, 1e3, False, "kg", 1.0),
+    "interface.drogue_inertia": (0.0, 1e3, False, "kg m^2", 1.0),
+    "interface.latch_penetration": (0.0, 1.0, True, "mm", 1e3),
+    "interface.latch_radius": (0.0, 1.0, False, "mm", 1e3),
+    "interface.backout_distance": (0.0, 1.0, False, "mm", 1e3),
+    "interface.thrust": (0.0, 1e3, True, "N", 1.0),
+}
+
+
+def _numbers(obj, path: str = ""):
+    """(key path, value) of every float in a validated model, lists indexed ``[i]``."""
+    if isinstance(obj, BaseModel):
+        for name in type(obj).model_fields:
+            if name in ("source", "sha256"):
+                continue
+            yield from _numbers(getattr(obj, name), f"{path}{name}.")
+    elif isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _numbers(v, f"{path}{k}.")
+    elif isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            yield from _numbers(v, f"{path.rstrip('.')}[{i}].")
+    elif isinstance(obj, float):
+        yield path.rstrip("."), obj
+
+
+def _fmt_range(lo, hi, closed, unit, k) -> str:
+    a, b = lo * k, hi * k
+    return f"{'[' if closed else '('}{a:.6g}, {b:.6g}] {unit}".rstrip()
+
+
+def _finite_and_ranges(study: Study, file: str) -> None:
+    """Every number finite and every quantity inside :data:`RANGES`; raise StudyError."""
+    for key, v in _numbers(study):
+        if not np.isfinite(v):
+            raise StudyError(file, key, v, "a finite number (not NaN or infinite)")
+        base = key.split("[")[0] + ("[]" if "[" in key else "")
+        if base not in RANGES:
+            continue
+        lo, hi, closed, unit, k = RANGES[base]
+        if not ((lo <= v if closed else lo < v) and v <= hi):
+            shown = f"{v * k:.6g} {unit}".rstrip() if unit else v
+            raise StudyError(
+                file,
+                key,
+                shown,
+                f"must lie in {_fmt_range(lo, hi, closed, unit, k)}, i.e. "
+                f"{'>=' if closed else '>'} {lo * k:.6g} and <= {hi * k:.6g} "
+                "(physical and sanity range, docs/studies.md)",
+            )
+    d = study.docking
+    used = (
+        [d.velocity[0], d.velocity[2], d.angular_rate[1]]
+        if study.model.dofs == "planar"
+        else [*d.velocity, *d.angular_rate]
+    )
+    if not any(u != 0 for u in used):
+        which = "x, z velocity or the y angular rate" if study.model.dofs == "planar" else "any"
+        raise StudyError(
+            file,
+            "docking.velocity",
+            [v * 1e3 for v in d.velocity],
+            f"a non-zero contact velocity: {study.model.dofs} docking needs {which} "
+            "component non-zero (mm/s, deg/s), else every load is zero",
+        )
+
+
+def _bool_as_number(ann) -> bool:
+    """True when a field annotation takes a number but not a bool."""
+    args = typing.get_args(ann) if typing.get_origin(ann) is not None else (ann,)
+    if typing.get_origin(ann) is Annotated:
+        args = (typing.get_args(ann)[0],)
+    flat = []
+    for a in args:
+        flat.extend(
+            typing.get_args(a) if typing.get_origin(a) in (typing.Union, types.UnionType) else [a]
+        )
+    return bool not in flat and any(a in (int, float) for a in flat)
+
+
 def _range_checks(study: Study, file: str) -> None:
+    _finite_and_ranges(study, file)
     for p in PARAMETERS:
         lo_t, hi_t = BOUNDS[p]
         unit = DESIGN_UNITS[p]
@@ -800,6 +931,8 @@ def parse_study(data: Any, file: str = "<study>", sha256: str = "") -> Study:
         if err["type"] == "missing":
             value = ...
         msg = err["msg"].removeprefix("Value error, ")
+        if loc.endswith("seed"):
+            msg += " (a seed is what numpy's RandomState takes: 0 <= seed < 2**32)"
         raise StudyError(file, loc, value, msg) from None
     _range_checks(study, file)
     return study

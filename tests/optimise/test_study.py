@@ -66,7 +66,7 @@ BAD = [
     ("chaser.mass", -1.0, "chaser.mass", "> 0"),
     ("chaser.mass", KeyError, "chaser.mass", "required"),
     ("chaser.inertia_cm", [0.1, 0.1, 0.5], "chaser", "triangle"),
-    ("chaser.inertia_cm", [0.1, -0.1, 0.1], "chaser", "positive definite"),
+    ("chaser.inertia_cm", [0.1, -0.1, 0.1], "chaser.inertia_cm[1]", "(0, 10000] kg m^2"),
     ("chaser.cm_offset", [0, 0], "chaser.cm_offset", "3 values"),
     ("design.bounds.d_e", ["50 mm", "90 mm"], "design.bounds.d_e", "Table 1"),
     ("design.bounds.H", [53, 80], "design.bounds.H", "Table 1"),
