@@ -7,6 +7,11 @@ writes the outputs and renders the reports (:mod:`reports`).
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
+import json
+import os
 import platform
 import time
 from dataclasses import dataclass
@@ -15,12 +20,13 @@ from pathlib import Path
 import numpy as np
 import optuna
 import pandas as pd
+import sqlalchemy
 
 import model
 from reports import write_reports
 
 from . import steps
-from .errors import StudyError
+from .errors import InputFileError, StudyError
 from .output import write_atomic, write_json
 from .problem import Problem
 from .search import SearchResult, is_shared, make_storage, optimise
@@ -32,13 +38,108 @@ __all__ = ["run_study", "RunResult", "ACTIVE_TOL", "transient_histories"]
 ACTIVE_TOL = 1e-3
 
 
+#: The marker naming the study whose results an output folder holds.
+MARKER = ".cjw-study.json"
+#: The advisory lock of an output folder (holds the PID of the run using it).
+LOCK = ".cjw.lock"
+#: The files a run writes (``--fresh`` removes them, and only them).
+RESULT_FILES = (
+    "summary.json",
+    "trials.csv",
+    "check_histogram.json",
+    "transient.json",
+    "sensitivity.json",
+    "sensitivity.csv",
+    "robustness.json",
+    "robustness.csv",
+    "capture.json",
+    "capture.csv",
+    "plotly.min.js",
+    *(f"{p}.html" for p in ("index", "optimisation", "sensitivity", "robustness")),
+    *(f"{p}.html" for p in ("transient", "capture")),
+)
+
+
+def study_fingerprint(study: Study) -> str:
+    """sha256 of the normalised study (validated, SI, sorted keys; not its path or comments)."""
+    d = study.model_dump(mode="json", by_alias=True, exclude={"source", "sha256"})
+    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+
+
+def sqlite_url(db: Path) -> str:
+    """The SQLAlchemy URL of the SQLite file ``db``, quoted: ``?``, ``#``, ``%`` stay in the
+    path (an f-string URL would cut it at ``?`` and open another file)."""
+    url = sqlalchemy.engine.URL.create("sqlite", database=str(Path(db).absolute()))
+    return url.render_as_string(hide_password=False)
+
+
+@contextlib.contextmanager
+def folder_lock(out: Path):
+    """Hold the advisory lock of ``out`` (``fcntl.flock`` on ``.cjw.lock``, holding the PID).
+
+    A second run on the same folder gets :class:`InputFileError` naming the running PID.
+    The lock goes with the process (a killed run leaves no stale lock).
+    """
+    path = out / LOCK
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            pid = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            raise InputFileError(
+                str(out),
+                "--out",
+                ...,
+                f"another run (PID {pid}) is using this output folder; wait for it to end "
+                "or choose another --out",
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        os.close(fd)
+
+
+def _claim_folder(study: Study, out: Path, fresh: bool) -> None:
+    """Refuse a folder holding another study's results (unless ``fresh``); write the marker."""
+    fp = study_fingerprint(study)
+    marker = out / MARKER
+    prev = None
+    if marker.exists():
+        try:
+            prev = json.loads(marker.read_text())
+            prev["sha256"]
+        except (ValueError, KeyError, TypeError):
+            prev = {"name": "?", "file": "?", "sha256": "unreadable marker"}
+    elif (out / "summary.json").exists() or (out / "optuna.db").exists():
+        prev = {"name": "?", "file": "?", "sha256": "results without a study marker"}
+    if prev is not None and prev["sha256"] != fp:
+        if not fresh:
+            raise StudyError(
+                study.source,
+                "",
+                ...,
+                f"the output folder {out} holds results of study {prev.get('name')!r} "
+                f"({prev.get('file')}, sha256 {str(prev['sha256'])[:12]}), not of this study "
+                f"{study.name!r} ({study.source}, sha256 {fp[:12]}); pass --fresh to discard "
+                "them or --out to use another folder",
+            )
+    if fresh:
+        for name in (*RESULT_FILES, "optuna.db"):
+            (out / name).unlink(missing_ok=True)
+    write_atomic(
+        marker, json.dumps({"name": study.name, "file": study.source, "sha256": fp}) + "\n"
+    )
+
+
 def _check_storage(study: Study, out: Path, fresh: bool, url: str | None = None):
     """The Optuna storage of a run: SQLite in the output folder, or a server URL."""
     if url is None:
         db = out / "optuna.db"
         if fresh and db.exists():
             db.unlink()
-        url = f"sqlite:///{db}"
+        url = sqlite_url(db)
         exists = db.exists()
     else:
         exists = True
@@ -151,6 +252,27 @@ def run_study(
     t_start = time.perf_counter()
     out = Path(out) if out is not None else Path("results") / study.name
     out.mkdir(parents=True, exist_ok=True)
+    with folder_lock(out):
+        _claim_folder(study, out, fresh)
+        return _run_locked(
+            study,
+            out,
+            t_start,
+            trials,
+            check_samples,
+            fresh,
+            progress,
+            uq,
+            backend,
+            reports,
+            storage,
+        )
+
+
+def _run_locked(
+    study, out, t_start, trials, check_samples, fresh, progress, uq, backend, reports, storage
+) -> RunResult:
+    """:func:`run_study` inside the folder's lock."""
     storage = _check_storage(study, out, fresh, storage or study.search.storage)
     problem = Problem(study)
     ost = optuna.create_study(

@@ -20,8 +20,66 @@ __all__ = ["write_reports", "main"]
 PAGES = ("index", "optimisation", "sensitivity", "robustness", "transient", "capture")
 
 
+class ReportInputError(ValueError):
+    """A run folder's file cannot be rendered (corrupt, truncated, not the expected shape)."""
+
+
 def _load(path: Path):
-    return json.loads(path.read_text()) if path.exists() else None
+    """The JSON of ``path`` (None when absent); :class:`ReportInputError` naming it when
+    it is empty, truncated, binary or not JSON."""
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ReportInputError(f"{path}: not UTF-8 text (a binary file?)") from None
+    except json.JSONDecodeError as e:
+        raise ReportInputError(
+            f"{path}: not valid JSON ({e.msg}, line {e.lineno}, column {e.colno}); "
+            "rerun the study to rewrite it"
+        ) from None
+
+
+#: What the pages read of summary.json: key path -> type.
+_SUMMARY_KEYS = {
+    "study": dict,
+    "study.name": str,
+    "seed": int,
+    "package_version": str,
+    "timings_s": dict,
+    "timings_s.total": (int, float),
+    "baseline": dict,
+    "baseline.objective": (int, float),
+    "baseline.constraints": dict,
+    "optimum": dict,
+    "optimum.objective": (int, float),
+    "optimum.constraints": dict,
+    "optimum.design_units": dict,
+    "active_constraints": list,
+}
+
+
+def validate_summary(summary, path: Path) -> dict:
+    """Check that ``summary`` (parsed summary.json) has what the pages read."""
+    if not isinstance(summary, dict):
+        raise ReportInputError(f"{path}: not a run summary (a JSON object expected)")
+    for key, typ in _SUMMARY_KEYS.items():
+        v = summary
+        for part in key.split("."):
+            v = v.get(part, ...) if isinstance(v, dict) else ...
+        if v is ... or isinstance(v, bool) or not isinstance(v, typ):
+            what = "missing" if v is ... else f"a {type(v).__name__}"
+            raise ReportInputError(
+                f"{path}: {key} is {what}, not the summary a run writes; "
+                "rerun the study to rewrite it"
+            )
+    for name, c in summary["optimum"]["constraints"].items():
+        for d in ("baseline", "optimum"):
+            if name not in summary[d]["constraints"]:
+                raise ReportInputError(f"{path}: {d}.constraints.{name} is missing")
+        if not isinstance(c, dict):
+            raise ReportInputError(f"{path}: optimum.constraints.{name} is not a mapping")
+    return summary
 
 
 def _fig_json(fig) -> str:
@@ -65,6 +123,7 @@ def write_reports(out: str | Path) -> Path:
     summary = _load(out / "summary.json")
     if summary is None:
         raise FileNotFoundError(f"{out / 'summary.json'} not found: run the study first")
+    validate_summary(summary, out / "summary.json")
     sens = _load(out / "sensitivity.json")
     rob = _load(out / "robustness.json")
     hist = _load(out / "check_histogram.json") or {}
@@ -206,5 +265,18 @@ def main(argv: list[str] | None = None) -> int:
         print(write_reports(argv[0]))
     except FileNotFoundError as e:
         print(f"error: {e}", file=sys.stderr)
+        return 2
+    except ReportInputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"error: {e.filename or argv[0]}: {e.strerror or e}", file=sys.stderr)
+        return 2
+    except (KeyError, TypeError, ValueError, IndexError) as e:  # a file of a valid run, damaged
+        print(
+            f"error: {argv[0]}: a result file is not what a run writes ({type(e).__name__}: "
+            f"{e}); rerun the study to rewrite it",
+            file=sys.stderr,
+        )
         return 2
     return 0
