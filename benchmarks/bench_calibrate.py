@@ -47,7 +47,16 @@ CASES = [
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", default="", help="comma list of generator cases (default all)")
+    ap.add_argument(
+        "--long",
+        default="",
+        metavar="SECONDS",
+        help="instead: time one 2-run bench campaign per comma-listed record length after "
+        "latch (s, 1 kHz), and a 20-minute record's refusal (docs/calibration.md)",
+    )
     args = ap.parse_args(argv)
+    if args.long:
+        return long_records([float(v) for v in args.long.split(",")])
     cases = args.cases.split(",") if args.cases else CASES
     with tempfile.TemporaryDirectory() as tmp:
         warm = Path(tmp) / "warm"
@@ -80,3 +89,56 @@ def main(argv=None) -> None:
 
 if __name__ == "__main__":
     main()
+
+
+def _peak_rss_mb() -> float:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def long_records(durations: list[float]) -> None:
+    """Calibrate time against the record length; the refusal of a 20-minute record."""
+    import numpy as np
+
+    from optimise.campaign import HEADER, MAX_POST_LATCH
+    from optimise.errors import InputFileError
+
+    with tempfile.TemporaryDirectory() as tmp:
+        warm = Path(tmp) / "warm"
+        bench_generate(warm, [], n_runs=2, duration=1.0, seed=0)
+        calibrate(load_campaign(warm), progress=None)
+        print(f"{'record after latch':20s} {'samples':>8s} {'load s':>7s} {'calibrate s':>12s}")
+        for d in durations:
+            folder = Path(tmp) / f"d{d:g}"
+            bench_generate(folder, [], n_runs=2, duration=d, seed=1)
+            t0 = time.perf_counter()
+            camp = load_campaign(folder)
+            t_load = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            calibrate(camp, progress=None)
+            dt = time.perf_counter() - t0
+            n = sum(len(r.t) for r in camp.runs)
+            print(f"{f'2 runs x {d:g} s':20s} {n:8d} {t_load:7.2f} {dt:12.1f}", flush=True)
+        big = Path(tmp) / "big"
+        bench_generate(big, [], n_runs=1, duration=1.0, seed=1)
+        rows = 1_200_000
+        a = np.zeros((rows, 6))
+        a[:, 0] = np.arange(rows) / 1000.0
+        a[:, 3:] = np.nan
+        a[::100, 3:] = 0.0
+        a[:, 1] = 1e-3 * np.sin(a[:, 0])
+        np.savetxt(big / "run01.csv", a, delimiter=",", header=",".join(HEADER), comments="")
+        rss0 = _peak_rss_mb()
+        t0 = time.perf_counter()
+        try:
+            load_campaign(big)
+            msg = "accepted (unexpected)"
+        except InputFileError as e:
+            msg = str(e)[:90] + "..."
+        dt = time.perf_counter() - t0
+        print(
+            f"20-minute 1 kHz record ({rows} rows, limit {MAX_POST_LATCH} after latch): "
+            f"refused in {dt:.2f} s, peak RSS {_peak_rss_mb():.0f} MB (before: {rss0:.0f} MB): "
+            f"{msg}"
+        )

@@ -9,25 +9,62 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from reports.calibration import write_calibration_report
 from uq.calibrate import calibrate
 
 from .campaign import load_campaign
+from .errors import InputFileError
 from .output import write_json
 
 __all__ = ["run_calibration"]
 
 
-def run_calibration(folder, out=None, progress=print, time_budget: float | None = None) -> Path:
+def run_calibration(
+    folder,
+    out=None,
+    progress=print,
+    time_budget: float | None = None,
+    decimate: int = 1,
+) -> Path:
     """Calibrate the campaign in ``folder``; write calibration.json and calibration.html.
 
     ``time_budget`` (seconds) ends the effect selection early with what it
-    has; the output says so.
+    has; the output says so. ``decimate`` averages blocks of that many load
+    samples (:func:`optimise.campaign.load_campaign`). Nothing is written
+    before the fit ends (an interrupted calibration leaves no partial file).
+    The default output folder ``results/<campaign name>/`` stays inside
+    ``results/`` (the loader refuses names with separators or ``..``).
     """
-    camp = load_campaign(folder)
+    camp = load_campaign(folder, decimate=decimate)
     out = Path(out) if out is not None else Path("results") / camp.name
-    res = calibrate(camp, progress=progress, time_budget=time_budget)
-    path = write_json(out / "calibration.json", res.to_dict())
+    where = Path(folder) / "campaign.yaml"
+    if progress:
+        n = sum(len(r.t) for r in camp.runs)
+        progress(f"campaign {camp.name!r}: {len(camp.runs)} runs, {n} samples; calibrating")
+    try:
+        with np.errstate(over="raise", invalid="ignore"):
+            res = calibrate(camp, progress=progress, time_budget=time_budget)
+    except (np.linalg.LinAlgError, FloatingPointError) as e:
+        raise InputFileError(
+            str(where),
+            "runs",
+            ...,
+            f"the fit failed numerically on this data ({type(e).__name__}: {e}); check the "
+            "run files (flat or saturated channels, mass properties) ",
+        ) from None
+    r = res.to_dict()
+    bad = [k for k in ("error_before", "error_after") for v in r[k].values() if v is None]
+    if bad:
+        raise InputFileError(
+            str(where),
+            "runs",
+            ...,
+            f"the fit gives no finite {bad[0].replace('_', ' ')} on this data; check the run "
+            "files (flat or saturated load channels, noise far above the signal)",
+        )
+    path = write_json(out / "calibration.json", r)
     html = write_calibration_report(out, res)
     if progress:
         r = res.to_dict()

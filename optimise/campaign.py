@@ -23,6 +23,7 @@ from __future__ import annotations
 import copy
 import csv
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -36,8 +37,35 @@ from .errors import InputFileError
 from .output import write_atomic
 from .study import _PINT, _SI, DESIGN_UNITS
 from .units import QuantityError, to_si
+from .yamlload import load_yaml
 
-__all__ = ["Campaign", "Run", "load_campaign", "write_campaign", "HEADER"]
+__all__ = [
+    "Campaign",
+    "Run",
+    "load_campaign",
+    "write_campaign",
+    "HEADER",
+    "MAX_POST_LATCH",
+    "MAX_PRE_LATCH",
+]
+
+#: Most post-latch load samples per run (after ``--decimate``): 20 s at 1 kHz. The fit's cost
+#: grows with them (docs/calibration.md, benchmarks/bench_calibrate.py --long); a longer
+#: record is refused while it is read, before it is held in memory, naming the decimation.
+MAX_POST_LATCH = 20_000
+#: Most pre-latch samples per run (after ``--decimate``): the noise estimate needs a few hundred.
+MAX_PRE_LATCH = 20_000
+#: Campaign names become folder names (results/<name>/): no separators, no ``..``.
+NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+#: Sanity ranges of the campaign's quantities (SI): key -> (low, high, low inclusive, unit).
+_RANGES = {
+    "mass": (0.0, 1e4, False, "kg"),
+    "inertia_cm": (0.0, 1e4, False, "kg m^2"),
+    "cm_offset": (-10.0, 10.0, True, "m"),
+    "load_cell_spacing": (0.0, 10.0, False, "m"),
+    "load_rate": (0.0, 1e6, False, "Hz"),
+    "camera_rate": (0.0, 1e6, False, "Hz"),
+}
 
 HEADER = ("t_s", "F_ch0_N", "F_ch1_N", "x_m", "z_m", "theta_rad")
 _TOP = {"name", "joint", "chaser", "loss_factor", "sensors", "runs"}
@@ -61,11 +89,24 @@ def _check_keys(d, allowed, file, path):
             raise _err(file, f"{path}{k}", ..., f"unknown key{hint} Valid: {sorted(allowed)}")
 
 
-def _qty(v, unit, si, file, key):
+def _qty(v, unit, si, file, key, rng: str | None = None):
     try:
-        return to_si(v, unit, si)
+        out = to_si(v, unit, si)
     except QuantityError as e:
         raise _err(file, key, v, str(e)) from None
+    if not math.isfinite(out):
+        raise _err(file, key, v, "a finite number (not NaN or infinite)")
+    if rng is not None:
+        lo, hi, closed, u = _RANGES[rng]
+        if not ((lo <= out if closed else lo < out) and out <= hi):
+            raise _err(
+                file,
+                key,
+                v,
+                f"must lie in {'[' if closed else '('}{lo:g}, {hi:g}] {u} "
+                "(physical and sanity range, docs/calibration.md)",
+            )
+    return out
 
 
 def _design(d, file, key):
@@ -94,13 +135,11 @@ def _chaser(d, file, key):
             raise _err(file, f"{key}.{k}", ..., "required")
         v = d[k]
         if k == "mass":
-            out[k] = _qty(v, u, si, file, f"{key}.{k}")
-            if not out[k] > 0:
-                raise _err(file, f"{key}.{k}", v, "must be > 0 kg")
+            out[k] = _qty(v, u, si, file, f"{key}.{k}", "mass")
         else:
             if not isinstance(v, list) or len(v) != 3:
                 raise _err(file, f"{key}.{k}", v, "a list of 3 values (x, y, z)")
-            out[k] = np.array([_qty(a, u, si, file, f"{key}.{k}") for a in v])
+            out[k] = np.array([_qty(a, u, si, file, f"{key}.{k}[{j}]", k) for j, a in enumerate(v)])
     try:
         model.MassProperties(out["mass"], out["inertia_cm"], out["cm_offset"])
     except model.MassPropertiesError as e:
@@ -108,10 +147,58 @@ def _chaser(d, file, key):
     return out
 
 
-def _read_csv(path: Path, campaign_file: Path, key: str):
+def _run_path(folder: Path, name, campaign_file: Path, key: str) -> Path:
+    """The run file ``name`` inside ``folder``; refused (unread) when it escapes it."""
+    if not isinstance(name, str) or not name.strip():
+        raise _err(campaign_file, key, name, "a file name relative to the campaign folder")
+    rel = Path(name)
+    root = folder.resolve()
+    path = (folder / rel).resolve()
+    if rel.is_absolute() or not path.is_relative_to(root):
+        raise _err(
+            campaign_file,
+            key,
+            name,
+            "a run file inside the campaign folder (no absolute path, no '..' out of it); "
+            "the file was not read",
+        )
     if not path.exists():
-        raise _err(campaign_file, key, path.name, f"run file {path} does not exist")
-    with path.open(newline="") as fh:
+        raise _err(campaign_file, key, name, f"run file {folder / rel} does not exist")
+    if not path.is_file():
+        raise _err(campaign_file, key, name, f"run file {folder / rel} is not a regular file")
+    return path
+
+
+def _decimate_rows(block: list[list[float]]) -> list[float]:
+    """One row from ``block``: mean time and loads, mean of the camera frames in it (or NaN)."""
+    a = np.asarray(block, float)
+    pose = a[:, 3:]
+    seen = np.isfinite(pose)
+    n = seen.sum(axis=0)
+    pm = np.where(n > 0, np.where(seen, pose, 0.0).sum(axis=0) / np.maximum(n, 1), np.nan)
+    return [*a[:, :3].mean(axis=0), *pm]
+
+
+def _too_long(path: Path, where: str, limit: int, decimate: int, rows_seen: int, nbytes: int):
+    size = path.stat().st_size
+    est = max(rows_seen, int(size / max(nbytes / max(rows_seen, 1), 1.0)))
+    need = max(decimate + 1, math.ceil(est / limit))
+    return _err(
+        path,
+        f"rows ({where})",
+        f"more than {limit * decimate} samples {where}",
+        f"at most {limit} samples {where} per run (after --decimate {decimate}); this record "
+        f"has about {est} rows: decimate it, e.g. python -m optimise calibrate FOLDER "
+        f"--decimate {need} (block means of {need} samples), or cut the record; see docs/calibration.md",
+    )
+
+
+def _read_csv(
+    path: Path, campaign_file: Path, key: str, latch_time: float = -np.inf, decimate: int = 1
+):
+    """Stream a run file: validated rows, ``decimate`` samples averaged into one; refused
+    while reading once it exceeds :data:`MAX_PRE_LATCH` / :data:`MAX_POST_LATCH`."""
+    with path.open(newline="", encoding="utf-8") as fh:
         reader = csv.reader(fh)
         try:
             header = next(reader)
@@ -125,16 +212,16 @@ def _read_csv(path: Path, campaign_file: Path, key: str):
             raise _err(
                 path,
                 "header",
-                ",".join(header),
+                ",".join(header)[:200],
                 f"missing column(s) {missing}; expected {','.join(HEADER)}",
             )
         cols = [header.index(h) for h in HEADER]
-        rows = []
+        rows, block, n_pre, n_post, nbytes = [], [], 0, 0, 0
         for i, row in enumerate(reader, start=2):
             if not row:
                 continue
             try:
-                rows.append([float(row[c]) for c in cols])
+                vals = [float(row[c]) for c in cols]
             except (ValueError, IndexError):
                 bad = next(
                     (
@@ -152,6 +239,22 @@ def _read_csv(path: Path, campaign_file: Path, key: str):
                     else ...,
                     "a number (NaN allowed only in the pose columns)",
                 ) from None
+            nbytes += sum(len(c) for c in row) + len(row)
+            if vals[0] >= latch_time:
+                n_post += 1
+                if n_post > MAX_POST_LATCH * decimate:
+                    raise _too_long(path, "after latch", MAX_POST_LATCH, decimate, i, nbytes)
+            else:
+                n_pre += 1
+                if n_pre > MAX_PRE_LATCH * decimate:
+                    raise _too_long(path, "before latch", MAX_PRE_LATCH, decimate, i, nbytes)
+            if decimate == 1:
+                rows.append(vals)
+                continue
+            block.append(vals)
+            if len(block) == decimate:
+                rows.append(_decimate_rows(block))
+                block = []
     a = np.array(rows, float).reshape(-1, 6)
     if len(a) < 10:
         raise _err(path, "rows", len(a), "at least 10 samples")
@@ -165,6 +268,14 @@ def _read_csv(path: Path, campaign_file: Path, key: str):
                 a[i, j],
                 "a finite number (time and load channels may not be NaN or inf)",
             )
+    post = a[:, 0] >= latch_time
+    if post.any() and not np.any(a[post, 1:3]):
+        raise _err(
+            path,
+            "columns F_ch0_N, F_ch1_N",
+            0.0,
+            "load samples after latch that are not all zero (a disconnected load cell?)",
+        )
     dt = np.diff(a[:, 0])
     if np.any(dt <= 0):
         i = int(np.argmax(dt <= 0))
@@ -190,16 +301,20 @@ def _is_float(s):
         return False
 
 
-def load_campaign(folder: str | Path) -> Campaign:
-    """Read and validate a campaign folder."""
+def load_campaign(folder: str | Path, decimate: int = 1) -> Campaign:
+    """Read and validate a campaign folder.
+
+    ``decimate`` averages blocks of that many load samples into one (the load rate
+    becomes ``load_rate / decimate``); runs longer than :data:`MAX_POST_LATCH` samples
+    after latch (after decimation) are refused while they are read.
+    """
     folder = Path(folder)
     f = folder / "campaign.yaml"
-    if not f.exists():
+    if not f.is_file():
         raise _err(f, "", ..., "campaign.yaml not found in the campaign folder")
-    try:
-        d = yaml.safe_load(f.read_text())
-    except yaml.YAMLError as e:
-        raise _err(f, "", ..., f"not valid YAML: {e}") from None
+    if isinstance(decimate, bool) or not isinstance(decimate, int) or not 1 <= decimate <= 1000:
+        raise _err("command line", "--decimate", decimate, "an integer in [1, 1000]")
+    d = load_yaml(f.read_bytes(), str(f))
     _check_keys(d, _TOP, f, "")
     for k in _TOP:
         if k not in d:
@@ -207,16 +322,31 @@ def load_campaign(folder: str | Path) -> Campaign:
     joint = _design(d["joint"], f, "joint")
     chaser = _chaser(d["chaser"], f, "chaser")
     eta = d["loss_factor"]
-    if not isinstance(eta, (int, float)) or not 0 <= eta <= 2:
-        raise _err(f, "loss_factor", eta, "a number in [0, 2]")
+    if isinstance(eta, bool) or not isinstance(eta, (int, float)) or not 0 <= eta <= 2:
+        raise _err(f, "loss_factor", eta, "a number in [0, 2] (not a boolean)")
+    name = d["name"]
+    if not isinstance(name, str) or not NAME_RE.match(name) or name in (".", ".."):
+        raise _err(
+            f,
+            "name",
+            name,
+            "a name of letters, digits, '_', '.', '-' (it names the output folder "
+            "results/<name>/: no path separators, no '..')",
+        )
     _check_keys(d["sensors"], set(_SENSORS), f, "sensors.")
     sens = {}
     for k, (u, si) in _SENSORS.items():
         if k not in d["sensors"]:
             raise _err(f, f"sensors.{k}", ..., "required")
-        sens[k] = _qty(d["sensors"][k], u, si, f, f"sensors.{k}")
-        if not sens[k] > 0:
-            raise _err(f, f"sensors.{k}", d["sensors"][k], "must be > 0")
+        sens[k] = _qty(d["sensors"][k], u, si, f, f"sensors.{k}", k)
+    if decimate > 1 and decimate * sens["camera_rate"] > sens["load_rate"]:
+        raise _err(
+            "command line",
+            "--decimate",
+            decimate,
+            f"at most load_rate / camera_rate = {sens['load_rate'] / sens['camera_rate']:g} "
+            "(one camera frame per averaged block)",
+        )
     if not isinstance(d["runs"], list) or not d["runs"]:
         raise _err(f, "runs", d["runs"], "a non-empty list of runs")
     camp = Campaign(
@@ -224,7 +354,7 @@ def load_campaign(folder: str | Path) -> Campaign:
         folder,
         float(eta),
         sens["load_cell_spacing"],
-        sens["load_rate"],
+        sens["load_rate"] / decimate,
         sens["camera_rate"],
     )
     seen = set()
@@ -252,9 +382,10 @@ def load_campaign(folder: str | Path) -> Campaign:
             if "chaser" not in r
             else _chaser({**_chaser_display(chaser), **r["chaser"]}, f, f"{key}.chaser")
         )
-        a = _read_csv(folder / str(r["file"]), f, f"{key}.file")
         lt = _qty(r["latch_time"], "s", "s", f, f"{key}.latch_time")
-        if not a[0, 0] <= lt < a[-1, 0] - 10.0 / sens["load_rate"]:
+        path = _run_path(folder, r["file"], f, f"{key}.file")
+        a = _read_csv(path, f, f"{key}.file", lt, decimate)
+        if not a[0, 0] <= lt < a[-1, 0] - 10.0 * decimate / sens["load_rate"]:
             raise _err(
                 f,
                 f"{key}.latch_time",

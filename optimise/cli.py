@@ -36,7 +36,8 @@ __all__ = ["main"]
 EPILOG = """exit status:
   0    success
   2    bad input: the message names the file, the key or row, the value and what is allowed
-  130  interrupted: finished trials are kept; rerun the same command to resume
+  130  interrupted: run keeps its finished trials (rerun the same command to resume);
+       calibrate, sensitivity, robustness and bench write nothing (rerun from the start)
 
 example:
   python -m optimise run studies/sroc.yaml
@@ -120,6 +121,14 @@ def _parser() -> argparse.ArgumentParser:
         metavar="SECONDS",
         help="end the effect selection early with what it has (said in the output)",
     )
+    c.add_argument(
+        "--decimate",
+        type=int,
+        default=1,
+        metavar="N",
+        help="average blocks of N load samples into one (records longer than 20000 samples "
+        "after latch need it; N <= load_rate / camera_rate)",
+    )
     b = sub.add_parser("bench", help="write a virtual-bench campaign")
     b.add_argument("folder")
     b.add_argument("--effects", default="", help="comma list of effects to switch on (undeclared)")
@@ -198,6 +207,9 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as e:  # unreadable, unwritable, missing, a folder where a file should be
         where = e.filename or getattr(args, "out", None) or "file"
         return _fail(f"error: {where}: {e.strerror or e}")
+    except (np.linalg.LinAlgError, FloatingPointError) as e:  # valid-looking data, no answer
+        src = getattr(args, "study", None) or getattr(args, "campaign", None) or "input"
+        return _fail(f"error: {src}: numerical failure on this input ({type(e).__name__}: {e})")
     except sqlalchemy.exc.SQLAlchemyError as e:
         first = str(e).splitlines()[0]
         return _fail(f"error: --storage / search.storage: cannot use the storage: {first}")
@@ -205,7 +217,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.cmd in ("run",):
             msg = "interrupted: finished trials are saved; rerun the same command to resume"
         else:
-            msg = f"interrupted: {args.cmd} stopped; nothing of this run was written"
+            msg = (
+                f"interrupted: {args.cmd} stopped; nothing of this run was written "
+                "(no resume: rerun the command from the start)"
+            )
         print(msg, file=sys.stderr)
         return 130
     except Exception:  # a bug: say where the traceback is, never fail silently
@@ -234,7 +249,9 @@ def _dispatch(args) -> int:
     if args.cmd == "calibrate":
         if args.time_budget is not None and not args.time_budget > 0:
             raise InputFileError("command line", "--time-budget", args.time_budget, "> 0")
-        run_calibration(args.campaign, args.out, _print, time_budget=args.time_budget)
+        run_calibration(
+            args.campaign, args.out, _print, time_budget=args.time_budget, decimate=args.decimate
+        )
         return 0
     if args.cmd == "bench":
         effects = [e for e in args.effects.split(",") if e]
