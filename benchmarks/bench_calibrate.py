@@ -87,10 +87,6 @@ def main(argv=None) -> None:
             print(f"{label:34s} {t_base:14.2f} {dt:12.1f}  {found}", flush=True)
 
 
-if __name__ == "__main__":
-    main()
-
-
 def _peak_rss_mb() -> float:
     import resource
 
@@ -142,3 +138,7 @@ def long_records(durations: list[float]) -> None:
             f"refused in {dt:.2f} s, peak RSS {_peak_rss_mb():.0f} MB (before: {rss0:.0f} MB): "
             f"{msg}"
         )
+
+
+if __name__ == "__main__":
+    main()

@@ -19,9 +19,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import json
 import math
+import signal
+import threading
 import time
 import warnings
 from collections.abc import Callable
@@ -292,6 +295,34 @@ def _claim(ost, trials, n_trials):
     return keep
 
 
+def _seed_batch(sampler, seed: int, n_done: int) -> None:
+    """Reseed ``sampler`` (and its random sampler) from (study seed, completed trials).
+
+    A batch's points then depend only on the seed and on the completed trials it sees,
+    not on the sampler's running state: a run interrupted and resumed (its in-flight
+    trials failed and asked again) asks the same points as an uninterrupted run.
+    """
+    a, b = np.random.SeedSequence([int(seed), int(n_done)]).generate_state(2)
+    for holder, v in ((sampler, a), (getattr(sampler, "_random_sampler", None), b)):
+        rng = getattr(holder, "_rng", None)
+        if rng is not None:
+            rng.rng.seed(int(v))
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold SIGINT while a batch is told, so a Ctrl-C never leaves a batch half told
+    (it is delivered when the block ends)."""
+    main = threading.current_thread() is threading.main_thread()
+    if main:
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        if main:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 def _run_optuna(problem, space, storage, n_trials, progress, name):
     s = problem.settings
     shared = is_shared(storage)
@@ -337,6 +368,7 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
             time.sleep(0.25)
             continue
         trials = []
+        _seed_batch(sampler, s.seed, n_done)
         for _ in range(nb):
             with warnings.catch_warnings():  # heartbeats with ask-and-tell are deliberate
                 warnings.filterwarnings("ignore", message="Heartbeat of storage")
@@ -350,8 +382,9 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
                 continue
         u = np.array([[t.suggest_float(f"u_{n}", 0.0, 1.0) for n in space.names] for t in trials])
         ev = problem.evaluate(space.to_design(u))
-        for i, t in enumerate(trials):
-            _tell(ost, t, ev, i, multi, problem.constraint_names)
+        with _sigint_deferred():
+            for i, t in enumerate(trials):
+                _tell(ost, t, ev, i, multi, problem.constraint_names)
         if progress:
             n_now = n_done + len(trials)
             progress(_progress_line(ost, n_now, n_trials, multi, time.perf_counter() - t0))
