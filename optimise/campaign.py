@@ -189,7 +189,8 @@ def _too_long(path: Path, where: str, limit: int, decimate: int, rows_seen: int,
         f"more than {limit * decimate} samples {where}",
         f"at most {limit} samples {where} per run (after --decimate {decimate}); this record "
         f"has about {est} rows: decimate it, e.g. python -m optimise calibrate FOLDER "
-        f"--decimate {need} (block means of {need} samples), or cut the record; see docs/calibration.md",
+        f"--decimate {need} (block means of {need} samples), or cut the record; "
+        "see docs/calibration.md",
     )
 
 

@@ -20,6 +20,7 @@ import model
 import uq
 from uq import capture as ucap
 from uq import evaluate as E
+from uq.parallel import record_backends
 
 from .output import write_atomic, write_json
 from .problem import OUTPUT_UNITS, SOBOL_OUTPUTS, Problem
@@ -57,6 +58,7 @@ def sensitivity(
         "design_space": None,
     }
     tables = []
+    rec = record_backends()
     if cfg.design_space:
         space = problem.space
         pd_ = {"num_vars": space.dim, "names": space.names, "bounds": [[0.0, 1.0]] * space.dim}
@@ -84,7 +86,7 @@ def sensitivity(
         result["inputs"][label] = r.to_dict() | {"design": np.asarray(x).tolist()}
         tables.append(r.to_pandas().assign(analysis=f"inputs at {label}"))
     result["seconds"] = time.perf_counter() - t0
-    result["backend"] = bk.to_dict()
+    result["backend"] = bk.to_dict() | {"used": rec.stop()}
     if out is not None:
         write_json(Path(out) / "sensitivity.json", result)
         if tables:
@@ -225,6 +227,7 @@ def capture(
         "designs": {},
     }
     rows = []
+    rec = record_backends()
     for name, x in designs.items():
         t1 = time.perf_counter()
         tol = problem.tolerance(np.asarray(x)[None], extrapolate=True)[0]
@@ -271,6 +274,7 @@ def capture(
                 f"{p.probability:.4f} [{p.interval[0]:.4f}, {p.interval[1]:.4f}] over "
                 f"{p.samples} approaches ({p.seconds:.1f} s)"
             )
+    res["backend"] = bk.to_dict() | {"used": rec.stop()}
     # capture maps
     (hl, nl), (ht, nt) = MAP_GRID["lateral_mm"], MAP_GRID["tilt_deg"]
     lat = np.linspace(-hl, hl, nl) * 1e-3

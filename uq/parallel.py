@@ -15,7 +15,53 @@ from contextlib import contextmanager
 import numpy as np
 from joblib import Parallel, delayed, parallel_backend
 
-__all__ = ["map_chunks", "backend"]
+from .errors import UQError
+
+__all__ = ["map_chunks", "backend", "record_backends", "BackendRecord", "BackendUnavailableError"]
+
+
+class BackendUnavailableError(UQError):
+    """A requested joblib backend is not installed or cannot start (exit 2, no fallback)."""
+
+
+_RECORDS: list[list[tuple[str, int]]] = []
+
+
+class BackendRecord:
+    """Where :func:`map_chunks` really ran from this record's creation on (a single
+    chunk runs in process: ``sequential``, whatever was requested).
+
+    ``used()`` gives the distinct ``{"name", "workers"}`` seen so far; ``stop()`` ends
+    the record and gives the same. A context manager too.
+    """
+
+    def __init__(self):
+        self._seen: list[tuple[str, int]] = []
+        _RECORDS.append(self._seen)
+
+    def used(self) -> list[dict]:
+        return [{"name": n, "workers": w} for n, w in dict.fromkeys(self._seen)]
+
+    def stop(self) -> list[dict]:
+        if any(r is self._seen for r in _RECORDS):
+            _RECORDS[:] = [r for r in _RECORDS if r is not self._seen]
+        return self.used()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def record_backends() -> BackendRecord:
+    """Start a :class:`BackendRecord`."""
+    return BackendRecord()
+
+
+def _note(name: str, workers: int) -> None:
+    for r in _RECORDS:
+        r.append((name, int(workers)))
 
 
 @contextmanager
@@ -25,14 +71,22 @@ def backend(name: str, workers: int, scheduler: str | None = None):
     Ray is not offered: it is not tested here (no ``ray start --head`` in CI).
     """
     if name not in ("loky", "sequential", "dask"):
-        raise ValueError(f"backend {name!r}; allowed: loky, sequential, dask")
+        raise BackendUnavailableError(f"backend {name!r}; allowed: loky, sequential, dask")
     if name == "dask":
         try:
             from dask.distributed import Client, LocalCluster
-        except ImportError as e:  # pragma: no cover
-            raise RuntimeError("backend 'dask' needs: pip install 'dask[distributed]'") from e
+        except ImportError:
+            raise BackendUnavailableError(
+                "uncertainty.backend.name / --backend = 'dask': not installed "
+                "(pip install 'dask[distributed]'); no silent fallback"
+            ) from None
         if scheduler:
-            client = Client(scheduler)
+            try:
+                client = Client(scheduler, timeout="10s")
+            except OSError as e:
+                raise BackendUnavailableError(
+                    f"uncertainty.backend.scheduler = {scheduler!r}: cannot connect ({e})"
+                ) from None
             cluster = None
         else:
             cluster = LocalCluster(
@@ -78,6 +132,7 @@ def map_chunks(
     starts = list(range(0, n, chunk))
     t0 = time.perf_counter()
     if backend_name == "sequential" or len(starts) == 1:
+        _note("sequential", 1)
         out = []
         for i, s in enumerate(starts):
             out.append(fn(*extra, *(a[s : s + chunk] for a in arrays)))
@@ -87,6 +142,7 @@ def map_chunks(
                 progress(f"  {label}: {done}/{n} evaluations ({rate:.3g}/s)")
         return out
     with backend(backend_name, workers, scheduler) as nj:
+        _note(backend_name, nj)
         gen = Parallel(n_jobs=nj, return_as="generator")(
             delayed(_run)(fn, (*extra, *(a[s : s + chunk] for a in arrays)), True) for s in starts
         )

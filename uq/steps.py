@@ -24,7 +24,7 @@ from . import evaluate as E
 from .analyze import robustness as rob
 from .analyze import sobol as sob
 from .inputs import UncertainInputs
-from .parallel import map_chunks
+from .parallel import map_chunks, record_backends
 from .sample import montecarlo as mc_sample
 from .sample import sobol as sobol_sample
 
@@ -134,6 +134,7 @@ def montecarlo(
     t0 = time.perf_counter()
     U = mc_sample.sample(inputs.dim, samples, seed)
     Y = {}
+    rec = record_backends()
     for label, x in designs.items():
         parts = map_chunks(
             E.outputs_under_inputs,
@@ -146,5 +147,7 @@ def montecarlo(
         Y[label] = E.concat(parts)
     res = rob.analyze(Y, confidence, keep_samples=keep_samples)
     return res.with_extra(
-        seconds=time.perf_counter() - t0, inputs=list(inputs.names), backend=backend.to_dict()
+        seconds=time.perf_counter() - t0,
+        inputs=list(inputs.names),
+        backend=backend.to_dict() | {"used": rec.stop()},
     )
