@@ -251,6 +251,8 @@ def run_study(
     """
     t_start = time.perf_counter()
     out = Path(out) if out is not None else Path("results") / study.name
+    if out.exists() and not out.is_dir():
+        raise InputFileError(str(out), "--out", ..., "an output folder, but this is a file")
     out.mkdir(parents=True, exist_ok=True)
     with folder_lock(out):
         _claim_folder(study, out, fresh)

@@ -780,15 +780,17 @@ def _finite_and_ranges(study: Study, file: str) -> None:
 
 def _bool_as_number(ann) -> bool:
     """True when a field annotation takes a number but not a bool."""
-    args = typing.get_args(ann) if typing.get_origin(ann) is not None else (ann,)
-    if typing.get_origin(ann) is Annotated:
-        args = (typing.get_args(ann)[0],)
-    flat = []
-    for a in args:
-        flat.extend(
-            typing.get_args(a) if typing.get_origin(a) in (typing.Union, types.UnionType) else [a]
-        )
-    return bool not in flat and any(a in (int, float) for a in flat)
+
+    def flat(a):
+        origin = typing.get_origin(a)
+        if origin is Annotated:
+            return flat(typing.get_args(a)[0])
+        if origin in (typing.Union, types.UnionType):
+            return [x for y in typing.get_args(a) for x in flat(y)]
+        return [a]
+
+    kinds = flat(ann)
+    return bool not in kinds and any(k in (int, float) for k in kinds)
 
 
 def _range_checks(study: Study, file: str) -> None:
