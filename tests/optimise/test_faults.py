@@ -1,10 +1,19 @@
 """Bad files and faults end with a clear exit, never a traceback; a bug says where its
 traceback went (exit 1)."""
 
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
 import pytest
+import yaml
 
 from optimise import cli
-from tests.conftest import ROOT, run_cli
+from tests.conftest import ROOT, run_cli, study_dict
 
 LAB = ROOT / "studies" / "lab.yaml"
 
@@ -69,3 +78,190 @@ def test_a_bug_exits_1_and_says_where_the_traceback_is(tmp_path, monkeypatch, ca
     assert rc == 1 and "traceback saved to" in err
     logs = list(tmp_path.glob("cjw-crash-*.txt"))
     assert len(logs) == 1 and "RuntimeError: deliberate" in logs[0].read_text()
+
+
+# ---------------------------------------------------------------- issue 12: run faults
+
+FAST = ["--check-samples", "0", "--no-uq", "--no-reports"]
+
+
+def _fast_study(tmp_path, name="lab", trials=32, **search):
+    """A study that runs in seconds: static misalignment constraints (no contact phase)."""
+    d = study_dict(name)
+    d["constraints"]["misalignment"]["mode"] = "static"
+    d["search"].update({"trials": trials, "batch": 8, **search})
+    d.pop("uncertainty", None)
+    f = tmp_path / f"{name}-fast.yaml"
+    f.write_text(yaml.safe_dump(d))
+    return f
+
+
+def _start(study, out, log, *extra):
+    return subprocess.Popen(
+        [sys.executable, "-m", "optimise", "run", str(study), "--out", str(out), *FAST, *extra],
+        stdout=log.open("w"),
+        stderr=subprocess.STDOUT,
+        cwd=ROOT,
+    )
+
+
+def _wait_for(pred, timeout=300.0):
+    t0 = time.monotonic()
+    while not pred():
+        if time.monotonic() - t0 > timeout:
+            raise TimeoutError
+        time.sleep(0.1)
+
+
+def test_a_second_run_on_a_busy_folder_exits_2_naming_the_pid(tmp_path):
+    study = _fast_study(tmp_path, trials=400)
+    out = tmp_path / "o"
+    first = _start(study, out, tmp_path / "first.log")
+    try:
+        lock = out / ".cjw.lock"
+        _wait_for(lambda: lock.exists() and lock.read_text().strip() == str(first.pid))
+        p = run_cli("run", study, "--out", out, *FAST, "--quiet", timeout=300)
+        assert p.returncode == 2, p.stderr
+        assert f"another run (PID {first.pid}) is using this output folder" in p.stderr
+        assert "Traceback" not in p.stderr
+    finally:
+        first.send_signal(signal.SIGINT)
+        rc = first.wait(timeout=300)
+    assert rc == 130, (tmp_path / "first.log").read_text()
+    assert "UpdateFinishedTrialError" not in (tmp_path / "first.log").read_text()
+
+
+def test_a_folder_of_another_study_is_refused_unless_fresh(tmp_path):
+    out = tmp_path / "o"
+    lab = _fast_study(tmp_path, "lab", trials=8)
+    sroc = _fast_study(tmp_path, "sroc", trials=8)
+    assert run_cli("run", lab, "--out", out, *FAST, "--quiet").returncode == 0
+    p = run_cli("run", sroc, "--out", out, *FAST, "--quiet")
+    assert p.returncode == 2, p.stderr
+    assert "holds results of study 'lab'" in p.stderr and "'sroc'" in p.stderr
+    assert json.loads((out / "summary.json").read_text())["study"]["name"] == "lab"
+    p = run_cli("run", sroc, "--out", out, *FAST, "--quiet", "--fresh")
+    assert p.returncode == 0, p.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["study"]["name"] == "sroc" and s["search"]["trials"] == 8
+    assert json.loads((out / ".cjw-study.json").read_text())["name"] == "sroc"
+
+
+def test_a_folder_name_with_url_characters_keeps_its_own_storage(tmp_path):
+    """'?', '#' and '%' in --out do not cut the SQLite URL: the storage is inside the folder
+    and holds only this run's trials (not those of the folder the cut URL names)."""
+    lab = _fast_study(tmp_path, "lab", trials=8)
+    other = tmp_path / "a"
+    assert run_cli("run", lab, "--out", other, *FAST, "--quiet", "--trials", "16").returncode == 0
+    out = tmp_path / "a?b#c%41d"
+    p = run_cli("run", lab, "--out", out, *FAST, "--quiet")
+    assert p.returncode == 0, p.stderr
+    assert (out / "optuna.db").is_file()
+    assert json.loads((out / "summary.json").read_text())["search"]["trials"] == 8
+    assert sorted(x.name for x in tmp_path.iterdir() if x.name.startswith("a")) == sorted(
+        ["a", "a?b#c%41d"]
+    )
+
+
+@pytest.mark.parametrize("where", ["sys", "chmod"])
+def test_out_unwritable_exits_2(tmp_path, where):
+    if where == "sys":
+        out = "/sys/cjw-test"
+    else:
+        if os.geteuid() == 0:
+            pytest.skip("root writes into a read-only folder")
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o500)
+        out = ro / "o"
+    p = run_cli("run", _fast_study(tmp_path, trials=8), "--out", out, *FAST, "--quiet")
+    assert p.returncode == 2, p.stderr
+    assert str(out) in p.stderr and "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+def _trials(out):
+    return pd.read_csv(out / "trials.csv")
+
+
+@pytest.mark.parametrize("how", ["SIGKILL", "SIGINT"])
+def test_resumed_history_matches_an_uninterrupted_run(tmp_path, how):
+    """Interrupted mid-batch and resumed, the completed trials are the same designs in the
+    same order as an uninterrupted run with the same seed (trial numbers differ: the
+    in-flight ones are failed and asked again)."""
+    study = _fast_study(tmp_path, trials=40, seed=11)
+    ref = tmp_path / "ref"
+    assert run_cli("run", study, "--out", ref, *FAST, "--quiet").returncode == 0
+    out = tmp_path / "o"
+    interrupted = 0
+    for k, mark in enumerate(("trials 8/", "trials 24/")):
+        log = tmp_path / f"run{k}.log"
+        p = _start(study, out, log)
+        _wait_for(lambda log=log, mark=mark, p=p: mark in log.read_text() or p.poll() is not None)
+        time.sleep(0.05 + 0.3 * k)  # inside the next batch's ask / evaluate / tell
+        p.send_signal(signal.SIGKILL if how == "SIGKILL" else signal.SIGINT)
+        rc = p.wait(timeout=120)
+        if rc == 0:
+            break  # finished before the signal: nothing to resume
+        assert rc == (-9 if how == "SIGKILL" else 130), log.read_text()
+        interrupted += 1
+    assert interrupted >= 1
+    assert run_cli("run", study, "--out", out, *FAST, "--quiet").returncode == 0
+    a, b = _trials(ref), _trials(out)
+    assert len(a) == len(b) == 40
+    assert a.objective.tolist() == b.objective.tolist()
+    assert a.F_z.tolist() == b.F_z.tolist() and a.T_y.tolist() == b.T_y.tolist()
+    sa = json.loads((ref / "summary.json").read_text())["optimum"]["design_si"]
+    sb = json.loads((out / "summary.json").read_text())["optimum"]["design_si"]
+    assert sa == sb
+
+
+# ---------------------------------------------------------------- python -m reports
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("rep")
+    out = tmp / "o"
+    study = _fast_study(tmp, trials=8)
+    p = run_cli("run", study, "--out", out, "--check-samples", "0", "--no-uq", "--quiet")
+    assert p.returncode == 0, p.stderr
+    return out
+
+
+def _partial(text):
+    d = json.loads(text)
+    del d["optimum"]["constraints"]
+    return json.dumps(d)
+
+
+@pytest.mark.parametrize(
+    "damage,expect",
+    [
+        (lambda t: t[: len(t) // 2], "not valid JSON"),
+        (lambda t: "", "not valid JSON"),
+        (lambda t: bytes(range(256)) * 4, "not UTF-8"),
+        (_partial, "optimum.constraints is missing"),
+        (lambda t: "[1, 2]", "not a run summary"),
+        (lambda t: json.dumps({**json.loads(t), "seed": "seven"}), "seed is a str"),
+    ],
+    ids=["truncated", "empty", "binary", "partial", "a-list", "wrong-type"],
+)
+def test_reports_refuse_a_corrupt_summary(finished_run, tmp_path, damage, expect):
+    import shutil
+
+    out = tmp_path / "o"
+    shutil.copytree(finished_run, out)
+    f = out / "summary.json"
+    bad = damage(f.read_text())
+    f.write_bytes(bad if isinstance(bad, bytes) else bad.encode())
+    p = run_cli(out, module="reports", timeout=120)
+    assert p.returncode == 2, p.stderr
+    assert str(f) in p.stderr and expect in p.stderr, p.stderr
+    assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_reports_render_an_intact_run(finished_run):
+    p = run_cli(finished_run, module="reports", timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert (finished_run / "index.html").exists()
