@@ -211,3 +211,32 @@ def test_cli_degenerate_data_ends_cleanly(campaign, tmp_path, case):
         assert "error before:" in p.stdout
     else:
         assert len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+def test_sigint_during_calibrate_says_nothing_was_written(campaign, tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from tests.conftest import ROOT
+
+    out = tmp_path / "o"
+    log = tmp_path / "log"
+    p = subprocess.Popen(
+        [sys.executable, "-m", "optimise", "calibrate", str(campaign), "--out", str(out)],
+        stdout=log.open("w"),
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+    t0 = time.monotonic()
+    while "calibrating" not in log.read_text() and time.monotonic() - t0 < 120:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    p.send_signal(signal.SIGINT)
+    err = p.communicate(timeout=120)[1]
+    assert p.returncode == 130, err
+    assert "nothing of this run was written" in err and "no resume" in err
+    assert "finished trials" not in err
+    assert not (out / "calibration.json").exists()
