@@ -133,6 +133,19 @@ def _claim_folder(study: Study, out: Path, fresh: bool) -> None:
     )
 
 
+def _init_sqlite(url: str, attempts: int = 6) -> None:
+    """Create Optuna's tables in a SQLite storage, retrying when another process (a reader
+    watching the folder) creates them at the same moment."""
+    for attempt in range(attempts):
+        try:
+            optuna.storages.RDBStorage(url).remove_session()
+            return
+        except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.OperationalError):
+            if attempt == attempts - 1:
+                raise
+            time.sleep(0.2 * (attempt + 1))
+
+
 def _check_storage(study: Study, out: Path, fresh: bool, url: str | None = None):
     """The Optuna storage of a run: SQLite in the output folder, or a server URL."""
     if url is None:
@@ -140,6 +153,7 @@ def _check_storage(study: Study, out: Path, fresh: bool, url: str | None = None)
         if fresh and db.exists():
             db.unlink()
         url = sqlite_url(db)
+        _init_sqlite(url)
         exists = db.exists()
     else:
         exists = True
