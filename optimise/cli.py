@@ -42,7 +42,8 @@ __all__ = ["main"]
 EPILOG = """exit status:
   0    success
   2    bad input: the message names the file, the key or row, the value and what is allowed
-  130  interrupted: finished trials are kept; rerun the same command to resume
+  130  interrupted: run keeps its finished trials (rerun the same command to resume);
+       calibrate, sensitivity, robustness and bench write nothing (rerun from the start)
 
 example:
   python -m optimise run studies/sroc.yaml
@@ -151,6 +152,14 @@ def _parser() -> argparse.ArgumentParser:
         metavar="SECONDS",
         help="end the effect selection early with what it has (said in the output)",
     )
+    c.add_argument(
+        "--decimate",
+        type=int,
+        default=1,
+        metavar="N",
+        help="average blocks of N load samples into one (records longer than 20000 samples "
+        "after latch need it; N <= load_rate / camera_rate)",
+    )
     b = sub.add_parser("bench", help="write a virtual-bench campaign")
     b.add_argument("folder")
     b.add_argument(
@@ -225,6 +234,21 @@ def _design_arg(study, text: str):
             x[model.PARAMETERS.index(k)] = to_si(val, _PINT[u], _SI[u])
         except QuantityError as exc:
             raise InputFileError("--design", k, val, str(exc)) from None
+        lo, hi = model.BOUNDS[k]
+        scale = {"mm": 1e3, "ShA": 1.0, "%": 100.0}[u]
+        v = x[model.PARAMETERS.index(k)]
+        if not np.isfinite(v) or (not study.model.extrapolate and not lo <= v <= hi):
+            raise InputFileError(
+                "--design",
+                k,
+                val,
+                f"must lie in Table 1 [{lo * scale:g}, {hi * scale:g}] {u} "
+                "(model.extrapolate: true in the study allows designs outside it)",
+            )
+    try:
+        model.stiffness(x, extrapolate=True)
+    except ValueError as exc:
+        raise InputFileError("--design", text, ..., f"not a valid design: {exc}") from None
     return x
 
 
@@ -391,6 +415,9 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as e:  # unreadable, unwritable, missing, a folder where a file should be
         where = e.filename or getattr(args, "out", None) or "file"
         return _fail(f"error: {where}: {e.strerror or e}")
+    except (np.linalg.LinAlgError, FloatingPointError) as e:  # valid-looking data, no answer
+        src = getattr(args, "study", None) or getattr(args, "campaign", None) or "input"
+        return _fail(f"error: {src}: numerical failure on this input ({type(e).__name__}: {e})")
     except sqlalchemy.exc.SQLAlchemyError as e:
         first = str(e).splitlines()[0]
         return _fail(f"error: --storage / search.storage: cannot use the storage: {first}")
@@ -398,7 +425,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.cmd in ("run",):
             msg = "interrupted: finished trials are saved; rerun the same command to resume"
         else:
-            msg = f"interrupted: {args.cmd} stopped; nothing of this run was written"
+            msg = (
+                f"interrupted: {args.cmd} stopped; nothing of this run was written "
+                "(no resume: rerun the command from the start)"
+            )
         print(msg, file=sys.stderr)
         return 130
     except Exception:  # a bug: say where the traceback is, never fail silently
@@ -436,14 +466,31 @@ def _dispatch(args, progress) -> int:
     if args.cmd == "calibrate":
         if args.time_budget is not None and not args.time_budget > 0:
             raise InputFileError("command line", "--time-budget", args.time_budget, "> 0")
-        run_calibration(args.campaign, args.out, progress, time_budget=args.time_budget)
+        run_calibration(
+            args.campaign, args.out, progress, time_budget=args.time_budget, decimate=args.decimate
+        )
         return 0
     if args.cmd == "bench":
         effects = [e for e in args.effects.split(",") if e]
         bad = [e for e in effects if e not in LIBRARY + OUTSIDE]
         if bad:
             raise InputFileError("--effects", bad[0], ..., f"one of {LIBRARY + OUTSIDE}")
-        masses = [float(m) for m in args.masses.split(",") if m] or None
+        try:
+            masses = [float(m) for m in args.masses.split(",") if m] or None
+        except ValueError:
+            raise InputFileError(
+                "command line", "--masses", args.masses, "a comma list of masses in kg"
+            ) from None
+        if masses is not None and not all(np.isfinite(m) and 0 < m <= 1e4 for m in masses):
+            raise InputFileError("command line", "--masses", args.masses, "masses in (0, 1e4] kg")
+        if not (np.isfinite(args.noise) and 0 <= args.noise <= 1e3):
+            raise InputFileError(
+                "command line", "--noise", args.noise, "a noise level in [0, 1e3] N"
+            )
+        if not 1 <= args.runs <= 1000:
+            raise InputFileError("command line", "--runs", args.runs, "1 to 1000 runs")
+        if not 0 <= args.seed <= 2**32 - 1:
+            raise InputFileError("command line", "--seed", args.seed, "0 <= seed < 2**32")
         generate(
             args.folder,
             effects,
