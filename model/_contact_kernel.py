@@ -61,7 +61,8 @@ P_KX, P_KZ, P_KT, P_DX, P_DZ, P_DT = 14, 15, 16, 17, 18, 19
 P_KC, P_NC, P_E, P_MU, P_VEPS, P_THRUST = 20, 21, 22, 23, 24, 25
 P_ZLATCH, P_RLATCH, P_ZBACK, P_VINMIN, P_TMAX = 26, 27, 28, 29, 30
 P_UX, P_UZ, P_L0, P_LR, P_IW2 = 31, 32, 33, 34, 35  # derived: cone-wall unit vector, lengths
-NP = 36
+P_STOP2 = 36  # > 0: end the case at the onset of the second contact episode
+NP = 37
 CUT = 1e-3  # gaps above this are reported as CUT (no contact is near)
 
 NF = 3  # contact features: right wall, left wall (probe capsule), bottom (tip)
@@ -72,7 +73,7 @@ H_FX, H_FZ, H_TY, H_FN, H_ENERGY, H_TIPX, H_TIPZ = 12, 13, 14, 15, 16, 17, 18
 NH = 19
 
 # outcome codes
-TIMEOUT, CAPTURED, BACKED_OUT, MISSED = 0, 1, 2, 3
+TIMEOUT, CAPTURED, BACKED_OUT, MISSED, STOPPED = 0, 1, 2, 3, 4
 
 # per-case scalar outputs
 O_OUTCOME, O_TFIRST, O_TEND, O_NCONT, O_PEAKFN, O_PEN = 0, 1, 2, 3, 4, 5
@@ -726,11 +727,14 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                                     ncont += 1
                                 elif t - t_last_sep >= episode_gap:
                                     ncont += 1
+                                    if p[P_STOP2] > 0.0:  # the initial peak is complete
+                                        outcome = STOPPED
+                                        done = True
                             n_act += 1
                         changed = True
                 if n_act > nsim:
                     nsim = n_act
-                if ev1[NF] > 0.0 and ev0[NF] <= 0.0:
+                if ev1[NF] > 0.0 and ev0[NF] <= 0.0 and outcome != STOPPED:
                     outcome = CAPTURED
                     done = True
                 if changed:

@@ -78,7 +78,7 @@ __all__ = [
 ]
 
 #: Outcome names by kernel code.
-OUTCOMES = ("timeout", "captured", "backed out", "missed")
+OUTCOMES = ("timeout", "captured", "backed out", "missed", "stopped")
 
 #: Table 3 (errata item 6): the rigid polycarbonate set-up and the compliant
 #: joint, k_x from Eq. 19 for both (the only printed k_x of the prototype;
@@ -748,6 +748,7 @@ def _assemble(joint, mass, approach, iface, *, thrust, t_max, loss_factor, dampi
     P[:, K.P_L0] = (iface.mouth_radius - iface.receptacle_radius) / np.sin(a)
     P[:, K.P_LR] = iface.receptacle_depth
     P[:, K.P_IW2] = 1.0 / iface.shaft_length**2
+    P[:, K.P_STOP2] = 0.0
     ap = approach.arrays(N)
     vx = np.ascontiguousarray(ap["lateral_velocity"], float)
     vz = np.ascontiguousarray(ap["axial_velocity"], float)
@@ -871,6 +872,7 @@ def capture(
     histories: bool = False,
     history_dt: float = 1e-3,
     post_latch: bool = True,
+    stop_at_second_contact: bool = False,
     squeeze: bool | None = None,
 ) -> CaptureResult:
     """Soft docking from first contact to latch, then the post-latch ringing.
@@ -909,6 +911,11 @@ def capture(
         Record :class:`ContactHistory` on a grid of ``history_dt``.
     post_latch : bool
         Run :func:`model.simulate` on the captured cases.
+    stop_at_second_contact : bool
+        End each case at the onset of its second contact episode (outcome
+        ``"stopped"``, not captured): the initial peaks (:meth:`CaptureResult.first_peak`,
+        Table 3's F_zi, T_yi) are then complete and equal to those of the full
+        run, at a fraction of its cost; the other outputs cover the shortened phase.
     squeeze : bool, optional
         Return scalars for one case; default: when a single scalar approach
         and a single joint and mass are given.
@@ -932,6 +939,8 @@ def capture(
         damping_coefficients=damping_coefficients,
     )
     N = asm.n
+    if stop_at_second_contact:
+        asm.params[:, K.P_STOP2] = 1.0
     T = int(np.floor(t_max / history_dt)) + 1 if histories else 0
     hist = np.empty((N, K.NH, T))
     out = np.zeros((N, K.NO))

@@ -197,6 +197,17 @@ def run_study(
         "objective": {
             "mode": study.objective.mode,
             "weights": study.objective.weights.model_dump(),
+            "contact": study.objective.contact.model_dump()
+            | {
+                "terms": "each load term = (1 - weight) x post-latch / baseline + weight x "
+                "contact-phase initial peak (F^_zi, T^_yi) / baseline",
+                "reference_contact_values": {
+                    "F_z_Ns_per_m": float(problem.ref_contact[0]),
+                    "T_y_Nms_per_m": float(problem.ref_contact[1]),
+                }
+                if problem.contact_weight > 0
+                else None,
+            },
             "reference": study.design.baseline,
             "reference_values": {
                 "F_z_Ns_per_m": float(problem.ref[0]),
@@ -227,6 +238,12 @@ def run_study(
     if uq:
         cap = steps.capture(problem, designs, out, backend, progress)
         summary["capture"] = _capture_summary(cap)
+        rob = summary.get("uq", {}).get("robust_optimum")
+        summary["capture"]["robust_constraint"] = None if rob is None else rob.get("capture")
+        if "binds_at_optimum" in cap:
+            summary["capture"]["binds_at_optimum"]["why"] = _why_not_binding(
+                cap, best, active, summary["capture"]["robust_constraint"]
+            )
         if progress and "binds_at_optimum" in cap:
             b = cap["binds_at_optimum"]
             o = cap["designs"]["optimum"]["tolerance"]
@@ -240,6 +257,14 @@ def run_study(
     summary["tolerance_evaluations"] = {
         "designs": problem.tolerance_evaluations,
         "seconds": problem.tolerance_seconds,
+    }
+    summary["contact_objective_evaluations"] = {
+        "designs": problem.contact_evaluations,
+        "seconds": problem.contact_seconds,
+        "check_candidates": problem.contact_bulk_candidates,
+        "check_skipped": problem.contact_bulk_skipped,
+        "note": "in the optimality check the contact part is computed for at most "
+        "BULK_CONTACT designs per chunk, lowest lower bound first (docs/studies.md)",
     }
     summary["timings_s"]["total"] = time.perf_counter() - t_start
     write_json(out / "check_histogram.json", res.check.get("histogram") or {})
@@ -275,6 +300,31 @@ def run_study(
         if progress:
             progress(f"reports: {index}")
     return result
+
+
+def _why_not_binding(cap: dict, best: dict, active: list[str], robust: dict | None) -> str:
+    """Why the capture constraints bind or not at the optimum, in numbers."""
+    b = cap["binds_at_optimum"]
+    o = cap["designs"]["optimum"]
+    t = o["tolerance"]
+    p = o["probability"]
+    bud = cap["budget"]
+    parts = [
+        f"tolerance +-{t['lateral_mm']:.1f} mm x +-{t['tilt_deg']:.2f} deg = "
+        f"{t['scale']:.2f} x the budget +-{bud['lateral_mm']:g} mm x +-{bud['angular_deg']:g} "
+        f"deg (g = {b['g']:.3f}, resolution {cap['resolution']['scale_step']:.3f})",
+        f"P(capture) of the optimum {p['captured']}/{p['samples']} = "
+        f"{p['probability']:.4f} [{p['interval'][0]:.4f}, {p['interval'][1]:.4f}] vs the "
+        f"limit {cap['min_probability']}",
+        f"active constraints: {', '.join(active) or 'none'}",
+    ]
+    if robust and not robust.get("skipped"):
+        parts.append(
+            f"robust optimum P(capture) {robust['captured']}/{robust['samples']} "
+            f"(g = {robust['g']:.4f}, {robust['margin_samples']} samples above the limit)"
+        )
+    verdict = "binds" if b["tolerance_constraint"] else "does not bind"
+    return f"the capture constraint {verdict}: " + "; ".join(parts)
 
 
 def _capture_summary(cap: dict) -> dict:

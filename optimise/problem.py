@@ -84,6 +84,16 @@ INCUMBENT_MARGIN = 0.05
 TOL_DECIMALS = 3
 #: Mini-batch of the bulk evaluation's tolerance computations (best objective first).
 BULK_STEP = 8
+#: With ``objective.contact.weight`` > 0: the contact part is computed, per bulk
+#: evaluation (a chunk of the optimality check), for this many otherwise-feasible
+#: designs with the lowest lower bound ``(1 - w)`` x post-latch <= the incumbent.
+BULK_CONTACT = 16
+#: Approach cases of the contact part of the objective (``objective.contact``), as
+#: fractions of the approach budget (lateral, tilt): the budget rectangle's corners
+#: with the tip offset and the tilt on the same and on opposite sides. Mirror
+#: symmetry (zero nominal lateral velocity and tilt rate) gives the other two
+#: corners the same loads.
+CONTACT_CASES = ((1.0, 1.0), (1.0, -1.0))
 #: The constraint names of ``constraints.misalignment.mode: static``.
 STATIC_CONSTRAINTS = ("f_min", "f_max", "lateral_static", "angular_static", "axial", "annulus")
 #: Outputs of the UQ analyses (the constraint values are normalised margins).
@@ -186,6 +196,13 @@ class Problem:
         self._tol_cache: dict[bytes, tuple[float, float, float]] = {}
         self.tolerance_evaluations = 0
         self.tolerance_seconds = 0.0
+        self.contact = study.objective.contact
+        self.contact_weight = float(self.contact.weight)
+        self._contact_cache: dict[bytes, np.ndarray] = {}
+        self.contact_evaluations = 0
+        self.contact_seconds = 0.0
+        self.contact_bulk_candidates = 0
+        self.contact_bulk_skipped = 0
         self.settings = SearchSettings(
             name=study.name,
             trials=s.trials,
@@ -213,6 +230,16 @@ class Problem:
                 f"{study.source}: docking: the baseline design has zero normalised loads "
                 f"({self.ref}); the docking conditions must give a non-zero contact velocity"
             )
+        self.ref_contact = np.ones(2)
+        if self.contact_weight > 0:
+            self.ref_contact = self.contact_loads(
+                study.baseline().to_array()[None, :], extrapolate=True
+            )[0]
+            if not np.all(np.isfinite(self.ref_contact) & (self.ref_contact > 0)):
+                raise ValueError(
+                    f"{study.source}: objective.contact: the baseline design has zero "
+                    f"contact-phase loads ({self.ref_contact}) over the approach cases"
+                )
 
     def _apply_calibration(self) -> None:
         """Use a calibration: k and c factors and the effects the linear model can represent."""
@@ -264,6 +291,58 @@ class Problem:
             damping_coefficients=c,
         )
 
+    def contact_loads(self, x, extrapolate: bool = True) -> np.ndarray:
+        """Contact-phase Eq. 21 loads of designs (N, 6): (N, 2) F^_z [N s/m], T^_y [N m s/m].
+
+        The mean over :data:`CONTACT_CASES` (the approach budget's boundary, at the
+        nominal closing speed) of the normalised initial peak (Table 3's F^_zi,
+        T^_yi: first contact to the second contact episode, where each case
+        stops, ``stop_at_second_contact``); the joint's
+        own k (chi-estimator) and Eq. 8 damping with the study's eta, the study's
+        chaser, interface and thrust. All designs and cases run in one vectorised
+        :func:`model.capture` call; memoised per design (exact).
+        """
+        x = np.atleast_2d(np.asarray(x, float))
+        keys = [xi.tobytes() for xi in x]
+        todo, seen = [], set()
+        for i, key in enumerate(keys):
+            if key not in self._contact_cache and key not in seen:
+                todo.append(i)
+                seen.add(key)
+        if todo:
+            t0 = time.perf_counter()
+            m = self.study.constraints.misalignment
+            C = np.asarray(CONTACT_CASES)
+            nc, nt = len(C), len(todo)
+            k = model.stiffness(x[todo], extrapolate=extrapolate).as_array()
+            a = self.approach
+            res = model.capture(
+                model.Stiffness.from_array(np.repeat(k, nc, axis=0)),
+                self.mass,
+                model.Approach(
+                    np.tile(C[:, 0] * m.approach_lateral, nt),
+                    np.tile(C[:, 1] * m.approach_angular, nt),
+                    np.full(nc * nt, a["lateral_velocity"]),
+                    np.full(nc * nt, a["axial_velocity"]),
+                    np.full(nc * nt, a["tilt_rate"]),
+                ),
+                self.interface,
+                thrust=self.thrust,
+                loss_factor=self.loss.eta,
+                rtol=self.contact.rtol,
+                t_max=self.contact.t_max,
+                post_latch=False,
+                stop_at_second_contact=True,
+                squeeze=False,
+            )
+            v = np.stack([res.normalised_first_peak(L) for L in ("F_z", "T_y")], 1)
+            v = v.reshape(nt, nc, 2).mean(axis=1)
+            for j, i in enumerate(todo):
+                self._contact_cache[keys[i]] = v[j]
+            self.contact_evaluations += nt
+            self.contact_seconds += time.perf_counter() - t0
+        return np.array([self._contact_cache[key] for key in keys]).reshape(len(x), 2)
+
     def _key(self, x: np.ndarray) -> bytes:
         return np.round((x - self.lo) / self._span, TOL_DECIMALS).tobytes()
 
@@ -313,6 +392,7 @@ class Problem:
         overrides: Overrides | None = None,
         *,
         all_tolerances: bool = False,
+        contact: bool = True,
     ) -> Evaluation:
         """Evaluate designs (N, 6) in SI, optionally under per-sample ``overrides``.
 
@@ -322,6 +402,17 @@ class Problem:
         the robust optimum through P(capture), checked by the capture step.
         ``all_tolerances`` computes the tolerance of every valid design (no
         incumbent skip).
+
+        With ``objective.contact.weight`` > 0 each load term is ``(1 - w)``
+        post-latch + ``w`` contact phase (:meth:`contact_loads`, over the
+        baseline's). The contact part is computed for every valid design in
+        batches of <= :data:`SMALL_BATCH`; in bulk (the optimality check) only for
+        otherwise-feasible designs whose lower bound ``(1 - w)`` x post-latch
+        does not exceed the incumbent (the others get a NaN objective and NaN
+        misalignment constraints: not computed, not feasible); under overrides
+        once per distinct design, at the study's nominal chaser (the sampled
+        chaser and latch state enter the post-latch part only). ``contact=False``
+        skips it (NaN objective: the design-space Sobol analysis).
         """
         x = np.atleast_2d(np.asarray(x, float))
         if overrides is not None:
@@ -343,6 +434,7 @@ class Problem:
             res = self._simulate(xv, extrapolate, overrides)
             objs[valid, 0] = res.normalised_peak("F_z") / self.ref[0]
             objs[valid, 1] = res.normalised_peak("T_y") / self.ref[1]
+            post = objs.copy()
             f = res.frequencies
             g = np.full((len(xv), 5), -1.0)
             if c.frequency.min is not None:
@@ -363,10 +455,50 @@ class Problem:
             cons[valid, :5] = g
         w = self.study.objective.weights
         wv = np.array([w.F_z, w.T_y])
-        if self.study.objective.mode == "minimax":
-            obj = np.max(np.where(wv > 0, objs, -np.inf), axis=1)
-        else:
-            obj = objs @ wv / wv.sum()
+
+        def combine(o):
+            if self.study.objective.mode == "minimax":
+                return np.max(np.where(wv > 0, o, -np.inf), axis=1)
+            return o @ wv / wv.sum()
+
+        wc = self.contact_weight
+        if wc > 0 and valid.any() and not contact:
+            objs = np.where(valid[:, None], np.nan, np.inf)
+            cons[valid, 2:4] = np.nan
+        elif wc > 0 and valid.any():
+            # the contact part: (1 - wc) post-latch + wc contact; the contact part is
+            # >= 0, so (1 - wc) x post-latch bounds the objective from below (bulk skip)
+            ext = self.study.model.extrapolate if extrapolate is None else extrapolate
+            if overrides is not None:  # per distinct design (nominal chaser, see docs)
+                ux, inv = np.unique(x[valid], axis=0, return_inverse=True)
+                cl = self.contact_loads(ux, extrapolate=ext)
+                cpart = np.full((N, 2), np.nan)
+                cpart[valid] = cl[np.asarray(inv).reshape(-1)] / self.ref_contact
+                need_c = valid.copy()
+            else:
+                lb = combine((1.0 - wc) * post)
+                others_c = valid & np.all(np.delete(cons, [2, 3], axis=1) <= 0.0, axis=1)
+                cached_c = np.array([xi.tobytes() in self._contact_cache for xi in x])
+                if all_tolerances or len(x) <= SMALL_BATCH:
+                    need_c = valid.copy()
+                else:  # bulk (the optimality check): the BULK_CONTACT designs with the
+                    # lowest bound among those that could beat the incumbent
+                    cand = np.flatnonzero(others_c & (lb <= self.incumbent) & ~cached_c)
+                    cand = cand[np.argsort(lb[cand], kind="stable")]
+                    self.contact_bulk_candidates += len(cand)
+                    need_c = valid & cached_c
+                    need_c[cand[:BULK_CONTACT]] = True
+                    self.contact_bulk_skipped += max(0, len(cand) - BULK_CONTACT)
+                cpart = np.full((N, 2), np.nan)
+                if need_c.any():
+                    cpart[need_c] = self.contact_loads(x[need_c], extrapolate=ext) / (
+                        self.ref_contact
+                    )
+            objs = np.where(need_c[:, None], (1.0 - wc) * post + wc * cpart, np.nan)
+            objs[~valid] = np.inf
+            # designs whose contact part was skipped cannot be the answer: not computed
+            cons[valid & ~need_c, 2:4] = np.nan
+        obj = combine(objs)
         m = c.misalignment
         budget = m.approach_lateral > 0 and m.approach_angular > 0
         if self.computed and overrides is None and budget and valid.any():
@@ -417,12 +549,15 @@ class Problem:
         model flags such results.
         """
         ev = self.evaluate(
-            x, extrapolate=True if overrides is not None else None, overrides=overrides
+            x,
+            extrapolate=True if overrides is not None else None,
+            overrides=overrides,
+            contact=overrides is not None,
         )
         r = ev.result
         out = {
-            "F_z_hat": ev.objectives[:, 0] * self.ref[0],
-            "T_y_hat": ev.objectives[:, 1] * self.ref[1],
+            "F_z_hat": r.normalised_peak("F_z"),  # post-latch, Eq. 21
+            "T_y_hat": r.normalised_peak("T_y"),
             "objective": ev.objective,
             "f_1": r.frequencies[:, 0],
             "f_2": r.frequencies[:, 1],
@@ -461,6 +596,34 @@ class Problem:
                 "budget_angular_deg": float(np.rad2deg(m.approach_angular)),
                 "resolution_scale": m.scale_max / 2**m.iterations,
                 "at_limit": bool(tol[0] >= m.scale_max),
+            }
+        if self.contact_weight > 0 and ev.valid[0]:
+            cl = self.contact_loads(x[None], extrapolate=True)[0]
+            r0 = ev.result[0]
+            post = np.array([r0.normalised_peak("F_z"), r0.normalised_peak("T_y")]) / self.ref
+            d["contact_objective"] = {
+                "weight": self.contact_weight,
+                "peak": "initial (F^_zi, T^_yi: first contact to the second contact episode)",
+                "cases": [
+                    {
+                        "lateral_mm": a * m_.approach_lateral * 1e3,
+                        "tilt_deg": float(np.rad2deg(b * m_.approach_angular)),
+                    }
+                    for a, b in CONTACT_CASES
+                    for m_ in (self.study.constraints.misalignment,)
+                ],
+                "F_z_hat_contact_Ns_per_m": float(cl[0]),
+                "T_y_hat_contact_Nms_per_m": float(cl[1]),
+                "reference_contact": {
+                    "F_z_Ns_per_m": float(self.ref_contact[0]),
+                    "T_y_Nms_per_m": float(self.ref_contact[1]),
+                },
+                "parts": {
+                    "F_z_post_latch": float(post[0]),
+                    "F_z_contact": float(cl[0] / self.ref_contact[0]),
+                    "T_y_post_latch": float(post[1]),
+                    "T_y_contact": float(cl[1] / self.ref_contact[1]),
+                },
             }
         if ev.result is not None:
             r = ev.result[0]  # the one case, squeezed to scalars

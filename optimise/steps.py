@@ -127,6 +127,20 @@ def robust_optimum(
     study = problem.study
     cfg = study.uncertainty.robust
     seed = study.search.seed + 1
+    cc = study.constraints.capture
+    cap = None
+    if study.uncertainty.approach is not None:
+        cap = ucap.CaptureConstraint(
+            problem.mass,
+            problem.interface,
+            study.approach_dispersion(),
+            cc.samples,
+            cc.min_probability,
+            seed=cc.seed,
+            thrust=problem.thrust,
+            loss_factor=problem.loss.eta,
+            backend=study.backend(backend),
+        )
     rp = uq.RobustProblem(
         problem.evaluate_samples,
         study.uncertain_inputs(),
@@ -145,15 +159,38 @@ def robust_optimum(
             check_samples=cfg.check_samples,
         ),
         backend=study.backend(backend),
+        capture=cap,
     )
     if progress:
         progress(
             f"robust optimum: P{round(100 * cfg.quantile)} of the objective over "
             f"{cfg.samples} samples (seed {seed}), violation probability <= "
             f"{cfg.max_violation_probability}"
+            + (
+                f", P(capture) >= {cc.min_probability} over {cc.samples} approaches "
+                f"(seed {cc.seed}, the same for every design)"
+                if cap is not None
+                else "; no uncertainty.approach: the P(capture) constraint is skipped"
+            )
         )
     res = optimise(rp, storage, progress=progress)
     ev = rp.evaluate(res.best_x[None])
+    if cap is not None:
+        capture_info = rp.capture_summary(res.best_x) | {"constraint": "capture_probability"}
+        if progress:
+            c = capture_info
+            progress(
+                f"robust optimum P(capture) {c['probability']:.4f} "
+                f"[{c['interval'][0]:.4f}, {c['interval'][1]:.4f}] over {c['samples']} "
+                f"approaches (limit {c['min_probability']}): "
+                f"{'BINDS' if c['binds'] else 'does not bind'}; "
+                f"{c['evaluations']} designs evaluated in {c['seconds']:.1f} s"
+            )
+    else:
+        capture_info = {
+            "skipped": True,
+            "reason": "the study has no uncertainty.approach dispersion",
+        }
     return uq.RobustOptimumResult(
         x=res.best_x,
         quantile=cfg.quantile,
@@ -169,6 +206,7 @@ def robust_optimum(
             "check": {k: v for k, v in res.check.items() if k != "histogram"},
         },
         design=problem.describe(res.best_x),
+        capture=capture_info,
     )
 
 

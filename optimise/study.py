@@ -270,11 +270,31 @@ class Weights(_Strict):
     T_y: float = Field(1.0, ge=0.0)
 
 
+class ContactObjectiveCfg(_Strict):
+    """The contact phase's share of the objective (Table 3's loads at contact).
+
+    Each load term of the objective becomes ``(1 - weight) * post-latch +
+    weight * contact``, both parts normalised by the baseline design's value:
+    the contact part is Table 3's initial peak, F^_zi (T^_yi): the largest
+    |F_z| (|T_y|) on the stator from first contact to the onset of the second
+    contact episode, over the contact velocity (Eq. 21), averaged over the
+    approach budget's boundary cases (:data:`optimise.problem.CONTACT_CASES`)
+    at the nominal closing speed. ``rtol`` is the contact integrator's
+    tolerance (tight: the polish differences the objective), ``t_max`` the
+    longest simulated contact phase.
+    """
+
+    weight: float = Field(0.0, ge=0.0, lt=1.0)
+    rtol: float = Field(1e-7, ge=1e-10, le=1e-5)
+    t_max: Annotated[float, _q("s", "s")] = 2.0
+
+
 class ObjectiveCfg(_Strict):
     """Peak normalised loads (Eq. 21), each divided by the baseline design's value."""
 
     mode: Literal["weighted", "minimax", "pareto"] = "weighted"
     weights: Weights = Weights()
+    contact: ContactObjectiveCfg = ContactObjectiveCfg()
 
     @model_validator(mode="after")
     def _w(self):
@@ -766,6 +786,17 @@ def _range_checks(study: Study, file: str) -> None:
             )
     if study.model.calibration is not None:
         load_calibration(study.model.calibration, file)
+    oc = study.objective.contact
+    if oc.weight > 0 and not (m.approach_lateral > 0 and m.approach_angular > 0):
+        raise StudyError(
+            file,
+            "objective.contact.weight",
+            oc.weight,
+            "0 unless constraints.misalignment.approach_lateral and approach_angular are > 0 "
+            "(the contact loads are taken over the approach budget's boundary cases)",
+        )
+    if oc.weight > 0 and not oc.t_max > 0:
+        raise StudyError(file, "objective.contact.t_max", f"{oc.t_max:g} s", "> 0 s")
     if study.objective.mode == "pareto" and study.search.sampler != "nsga2":
         raise StudyError(
             file,

@@ -33,6 +33,18 @@ design:
 objective:
   mode: weighted               # peak F_z / v_i and T_y / v_i (Eq. 21), each over the baseline's value
   weights: {F_z: 1.0, T_y: 1.0}
+  contact:                     # Table 3's loads at contact (F^_zi, T^_yi) join the post-latch ones
+    # assumption: weight 0.5, contact and post-latch loads count equally -- the paper
+    # motivates the joint by both (Sec. 1: impulsive first-contact loads cause rebounds;
+    # Sec. 4: post-latch peaks) and gives no ranking. Each term = 0.5 post-latch / baseline
+    # + 0.5 mean initial peak / baseline over the approach budget's corners (+a, +b), (+a, -b)
+    weight: 0.5
+    # assumption: rtol 1e-7 of the contact integrator, so that the polish's forward
+    # differences (step 1e-6 of each range) see the design's effect, not integration noise
+    rtol: 1.0e-7
+    # assumption: 2 s of contact phase at most; the initial peak ends at the second
+    # contact episode, reached well within it at the budget corners
+    t_max: 2 s
 
 constraints:
   frequency:

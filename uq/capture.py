@@ -22,7 +22,14 @@ from .analyze.robustness import wilson_interval
 from .parallel import map_chunks
 from .steps import Backend
 
-__all__ = ["APPROACH_FIELDS", "CaptureProbability", "sample_approach", "capture_probability"]
+__all__ = [
+    "APPROACH_FIELDS",
+    "CaptureProbability",
+    "CaptureConstraint",
+    "sample_approach",
+    "capture_probability",
+    "captured_counts",
+]
 
 #: The fields of :class:`model.Approach`, in its order.
 APPROACH_FIELDS = ("lateral", "tilt", "lateral_velocity", "axial_velocity", "tilt_rate")
@@ -105,6 +112,159 @@ def _chunk(k6, mass, interface, thrust, eta, lat, tilt, vlat, vax, rate):
         squeeze=False,
     )
     return res.captured, res.n_contacts, res.peak_contact_force, res.outcome
+
+
+def _chunk_rows(k6rows, mass, interface, thrust, eta, lat, tilt, vlat, vax, rate):
+    res = model.capture(
+        model.Stiffness.from_array(k6rows),
+        mass,
+        model.Approach(lat, tilt, vlat, vax, rate),
+        interface,
+        thrust=thrust,
+        loss_factor=eta,
+        post_latch=False,
+        squeeze=False,
+    )
+    return res.captured
+
+
+def captured_counts(
+    X,
+    mass: model.MassProperties,
+    interface: model.Interface,
+    approach: dict[str, np.ndarray],
+    *,
+    thrust: float = 0.076,
+    loss_factor: float = 0.15,
+    backend: Backend | None = None,
+    chunk: int = 256,
+) -> np.ndarray:
+    """Captured counts of N designs (N, 6) SI on the same S approach samples (CRN).
+
+    ``approach`` holds (S,) arrays per :data:`APPROACH_FIELDS` (e.g. from
+    :func:`sample_approach`). All N x S contact cases run as one batch of rows
+    (design-major) through :func:`uq.parallel.map_chunks`; per case the same
+    call as :func:`capture_probability`, so the counts equal its ``captured``.
+    """
+    X = np.atleast_2d(np.asarray(X, float))
+    bk = backend or Backend()
+    n = len(X)
+    S = len(approach[APPROACH_FIELDS[0]])
+    k6 = model.stiffness(X, extrapolate=True).as_array().reshape(n, 6)
+    cols = [np.repeat(k6, S, axis=0)] + [np.tile(approach[f], n) for f in APPROACH_FIELDS]
+    parts = map_chunks(
+        _chunk_rows,
+        cols,
+        chunk=chunk,
+        backend_name=bk.name,
+        workers=bk.workers,
+        scheduler=bk.scheduler,
+        extra=(mass, interface, thrust, float(loss_factor)),
+    )
+    cap = np.concatenate(parts).reshape(n, S)
+    return cap.sum(axis=1).astype(int)
+
+
+class CaptureConstraint:
+    """P(capture) >= a limit as a search constraint, on common random numbers.
+
+    The S approach samples are drawn once (``seed``) and reused for every
+    design, so P(capture) is a deterministic function of the design: the
+    search sees no sampling noise (it is piecewise constant, a step of 1/S
+    where one sample's outcome changes). ``g = (min_probability - P) /
+    min_probability``, feasible when <= 0. Memoised on a key the caller gives
+    (a cell of the design space).
+
+    Parameters
+    ----------
+    mass, interface, dispersion, samples, seed, thrust, loss_factor, backend
+        As :func:`capture_probability` (the same samples for the same seed).
+    min_probability : float
+        The limit, in (0, 1).
+    confidence : float
+        Of the Wilson interval reported by :meth:`describe`.
+    """
+
+    def __init__(
+        self,
+        mass: model.MassProperties,
+        interface: model.Interface,
+        dispersion: dict,
+        samples: int,
+        min_probability: float,
+        *,
+        seed: int = 0,
+        thrust: float = 0.076,
+        loss_factor: float = 0.15,
+        confidence: float = 0.95,
+        backend: Backend | None = None,
+    ):
+        if not 0.0 < min_probability < 1.0:
+            raise ValueError(f"min_probability = {min_probability}; allowed: (0, 1)")
+        self.mass, self.interface = mass, interface
+        self.samples, self.seed = int(samples), int(seed)
+        self.min_probability = float(min_probability)
+        self.thrust, self.loss_factor = float(thrust), float(loss_factor)
+        self.confidence = confidence
+        self.backend = backend
+        self.approach = sample_approach(dispersion, self.samples, self.seed)
+        self._cache: dict[bytes, int] = {}
+        self.evaluations = 0
+        self.seconds = 0.0
+
+    def counts(self, X, keys: list[bytes] | None = None) -> np.ndarray:
+        """Captured counts (N,) of designs X (N, 6), memoised on ``keys``."""
+        X = np.atleast_2d(np.asarray(X, float))
+        keys = keys if keys is not None else [xi.tobytes() for xi in X]
+        todo, seen = [], set()
+        for i, key in enumerate(keys):
+            if key not in self._cache and key not in seen:
+                todo.append(i)
+                seen.add(key)
+        if todo:
+            t0 = time.perf_counter()
+            c = captured_counts(
+                X[todo],
+                self.mass,
+                self.interface,
+                self.approach,
+                thrust=self.thrust,
+                loss_factor=self.loss_factor,
+                backend=self.backend,
+            )
+            for j, i in enumerate(todo):
+                self._cache[keys[i]] = int(c[j])
+            self.evaluations += len(todo)
+            self.seconds += time.perf_counter() - t0
+        return np.array([self._cache[k] for k in keys], int)
+
+    def g(self, X, keys: list[bytes] | None = None) -> np.ndarray:
+        """Normalised constraint ``(min_probability - P) / min_probability`` (N,)."""
+        p = self.counts(X, keys) / self.samples
+        return (self.min_probability - p) / self.min_probability
+
+    def describe(self, x, key: bytes | None = None) -> dict:
+        """P(capture) of one design with its Wilson interval, and whether it binds."""
+        k = int(self.counts(np.asarray(x, float)[None], None if key is None else [key])[0])
+        lo, hi = wilson_interval(k, self.samples, self.confidence)
+        p = k / self.samples
+        step = 1.0 / self.samples
+        return {
+            "probability": p,
+            "interval": [float(lo), float(hi)],
+            "confidence": self.confidence,
+            "captured": k,
+            "samples": self.samples,
+            "seed": self.seed,
+            "min_probability": self.min_probability,
+            "g": (self.min_probability - p) / self.min_probability,
+            "meets_min_probability": bool(p >= self.min_probability),
+            # binding: within one sample's outcome of the limit
+            "binds": bool(abs(p - self.min_probability) <= step),
+            "margin_samples": int(k - np.ceil(self.min_probability * self.samples - 1e-9)),
+            "evaluations": self.evaluations,
+            "seconds": self.seconds,
+        }
 
 
 def capture_probability(

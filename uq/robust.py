@@ -12,6 +12,16 @@ probability is still <= p: the limit then holds with confidence, not only
 on the search samples. The constraint is written as the (M - k*)-th smallest
 worst-constraint value <= 0, which is continuous in x.
 
+With a :class:`uq.capture.CaptureConstraint` (the study's approach
+dispersion), a second constraint ``P(capture) >= limit`` joins it, on the
+constraint's own S approach samples, the same for every design (common
+random numbers). It costs S contact cases a design, so, like the
+deterministic problem's computed tolerance, it is computed only for designs
+that could become the answer (robust-feasible otherwise and, in batches of
+<= 64 designs, within 5 % of the incumbent's quantile objective; in bulk at
+least as good as it), memoised on 0.1 % cells of the design space; designs
+skipped get NaN (not feasible).
+
 :class:`RobustProblem` has the shape of the optimiser's search problem
 (``evaluate``, ``space``, ``settings``, ``constraint_names``), so the same
 search engine (:func:`optimise.search.optimise`, called by the application)
@@ -71,9 +81,17 @@ class RobustProblem:
     backend : Backend, optional
         Where the M samples of each design are evaluated (:mod:`uq.parallel`,
         chunks of whole designs); results do not depend on it.
+    capture : CaptureConstraint, optional
+        Adds ``P(capture) >= capture.min_probability`` (constraint
+        ``capture_probability``); None: no capture constraint.
     """
 
-    constraint_names = ("robust_feasibility",)
+    constraint_names: tuple[str, ...] = ("robust_feasibility",)
+    #: Batches up to this many designs compute P(capture) within MARGIN of the incumbent.
+    SMALL_BATCH = 64
+    MARGIN = 0.05
+    #: P(capture) is memoised on the design rounded to this many decimals of its range.
+    DECIMALS = 3
 
     def __init__(
         self,
@@ -86,8 +104,13 @@ class RobustProblem:
         space,
         settings,
         backend=None,
+        capture=None,
     ):
         self.base_evaluate = evaluate
+        self.capture = capture
+        self.incumbent = np.inf
+        if capture is not None:
+            self.constraint_names = ("robust_feasibility", "capture_probability")
         self.backend = backend
         self.q = quantile
         self.p = max_violation
@@ -109,7 +132,7 @@ class RobustProblem:
         valid = x[:, 1] < x[:, 0]
         obj = np.full(N, np.inf)
         objs = np.full((N, 2), np.inf)
-        cons = np.full((N, 1), np.inf)
+        cons = np.full((N, len(self.constraint_names)), np.inf)
         if valid.any():
             xv = x[valid]
             if self.backend is None:
@@ -126,7 +149,40 @@ class RobustProblem:
             # worst-constraint value must be <= 0
             kth = self.M - self.k_max - 1
             cons[valid, 0] = np.partition(g, kth, axis=1)[:, kth]
+            if self.capture is not None:
+                self._capture_constraint(x, valid, obj, cons)
         return RobustEvaluation(x, obj, objs, cons, valid)
+
+    def _key(self, x: np.ndarray) -> bytes:
+        lo, hi = np.asarray(self.space.lo, float), np.asarray(self.space.hi, float)
+        span = np.where(hi > lo, hi - lo, 1.0)
+        return np.round((x - lo) / span, self.DECIMALS).tobytes()
+
+    def _capture_constraint(self, x, valid, obj, cons) -> None:
+        """Fill ``cons[:, 1]`` (P(capture)) where it matters; NaN elsewhere."""
+        N = len(x)
+        keys = [self._key(xi) for xi in x]
+        cached = np.array([k in self.capture._cache for k in keys])
+        ok0 = valid & (cons[:, 0] <= 0.0)
+        if N <= self.SMALL_BATCH:
+            need = valid & (obj <= self.incumbent * (1.0 + self.MARGIN))
+        else:
+            need = ok0 & (obj <= self.incumbent)
+        need |= valid & cached
+        cons[:, 1] = np.where(valid, np.nan, np.inf)
+        idx = np.flatnonzero(need)
+        if idx.size:
+            cons[idx, 1] = self.capture.g(x[idx], [keys[i] for i in idx])
+        feas = ok0 & (cons[:, 1] <= 0.0)
+        if feas.any():
+            self.incumbent = min(self.incumbent, float(obj[feas].min()))
+
+    def capture_summary(self, x) -> dict | None:
+        """P(capture) of design ``x`` with its Wilson interval (None without a constraint)."""
+        if self.capture is None:
+            return None
+        x = np.asarray(x, float)
+        return self.capture.describe(x, self._key(x))
 
     def violation_probability(self, x) -> float:
         """Fraction of the M search samples on which design ``x`` violates a constraint."""
@@ -159,6 +215,7 @@ class RobustOptimumResult:
     seed: int
     search: dict
     design: dict = field(default_factory=dict)
+    capture: dict | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -171,6 +228,7 @@ class RobustOptimumResult:
             "seed": self.seed,
             "search": self.search,
             "design": self.design,
+            "capture": self.capture,
         }
 
     def to_pandas(self):
