@@ -463,7 +463,7 @@ class Problem:
 
         wc = self.contact_weight
         if wc > 0 and valid.any() and not contact:
-            objs = np.where(valid[:, None], np.nan, np.inf)
+            objs = np.where(valid[:, None], np.full((N, 2), np.nan), np.inf)
             cons[valid, 2:4] = np.nan
         elif wc > 0 and valid.any():
             # the contact part: (1 - wc) post-latch + wc contact; the contact part is

@@ -114,7 +114,7 @@ def _chunk(k6, mass, interface, thrust, eta, lat, tilt, vlat, vax, rate):
     return res.captured, res.n_contacts, res.peak_contact_force, res.outcome
 
 
-def _chunk_rows(k6rows, mass, interface, thrust, eta, lat, tilt, vlat, vax, rate):
+def _chunk_rows(mass, interface, thrust, eta, k6rows, lat, tilt, vlat, vax, rate):
     res = model.capture(
         model.Stiffness.from_array(k6rows),
         mass,
