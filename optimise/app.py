@@ -236,14 +236,17 @@ def run_study(
     if uq and study.uncertainty is not None:
         summary["uq"] = _run_uq(problem, study, storage, out, designs, backend, progress)
     if uq:
-        cap = steps.capture(problem, designs, out, backend, progress)
-        summary["capture"] = _capture_summary(cap)
         rob = summary.get("uq", {}).get("robust_optimum")
-        summary["capture"]["robust_constraint"] = None if rob is None else rob.get("capture")
-        if "binds_at_optimum" in cap:
-            summary["capture"]["binds_at_optimum"]["why"] = _why_not_binding(
-                cap, best, active, summary["capture"]["robust_constraint"]
-            )
+        cap = steps.capture(
+            problem,
+            designs,
+            out,
+            backend,
+            progress,
+            robust_constraint=None if rob is None else rob.get("capture"),
+            active=active,
+        )
+        summary["capture"] = _capture_summary(cap)
         if progress and "binds_at_optimum" in cap:
             b = cap["binds_at_optimum"]
             o = cap["designs"]["optimum"]["tolerance"]
@@ -302,31 +305,6 @@ def run_study(
     return result
 
 
-def _why_not_binding(cap: dict, best: dict, active: list[str], robust: dict | None) -> str:
-    """Why the capture constraints bind or not at the optimum, in numbers."""
-    b = cap["binds_at_optimum"]
-    o = cap["designs"]["optimum"]
-    t = o["tolerance"]
-    p = o["probability"]
-    bud = cap["budget"]
-    parts = [
-        f"tolerance +-{t['lateral_mm']:.1f} mm x +-{t['tilt_deg']:.2f} deg = "
-        f"{t['scale']:.2f} x the budget +-{bud['lateral_mm']:g} mm x +-{bud['angular_deg']:g} "
-        f"deg (g = {b['g']:.3f}, resolution {cap['resolution']['scale_step']:.3f})",
-        f"P(capture) of the optimum {p['captured']}/{p['samples']} = "
-        f"{p['probability']:.4f} [{p['interval'][0]:.4f}, {p['interval'][1]:.4f}] vs the "
-        f"limit {cap['min_probability']}",
-        f"active constraints: {', '.join(active) or 'none'}",
-    ]
-    if robust and not robust.get("skipped"):
-        parts.append(
-            f"robust optimum P(capture) {robust['captured']}/{robust['samples']} "
-            f"(g = {robust['g']:.4f}, {robust['margin_samples']} samples above the limit)"
-        )
-    verdict = "binds" if b["tolerance_constraint"] else "does not bind"
-    return f"the capture constraint {verdict}: " + "; ".join(parts)
-
-
 def _capture_summary(cap: dict) -> dict:
     """The summary's view of ``capture.json``: tolerance and P(capture) per design."""
     return {
@@ -347,6 +325,7 @@ def _capture_summary(cap: dict) -> dict:
             for n, d in cap["designs"].items()
         },
         "binds_at_optimum": cap.get("binds_at_optimum"),
+        "robust_constraint": cap.get("robust_constraint"),
         "robust_meets_min_probability": cap.get("robust_meets_min_probability"),
         "seconds": cap["seconds"],
     }

@@ -210,6 +210,35 @@ def robust_optimum(
     )
 
 
+def why_capture_binds(cap: dict, active: list[str] | None, robust: dict | None) -> str:
+    """Whether the capture constraints bind at the optimum, and why, in numbers."""
+    b = cap["binds_at_optimum"]
+    o = cap["designs"]["optimum"]
+    t, p, bud = o["tolerance"], o["probability"], cap["budget"]
+    parts = [
+        f"tolerance +-{t['lateral_mm']:.1f} mm x +-{t['tilt_deg']:.2f} deg = "
+        f"{t['scale']:.2f} x the approach budget +-{bud['lateral_mm']:g} mm x "
+        f"+-{bud['angular_deg']:g} deg (g = {b['g']:.3f}; binding means |g| <= the "
+        f"bisection step {cap['resolution']['scale_step']:.3f})",
+        f"P(capture) of the optimum {p['captured']}/{p['samples']} = {p['probability']:.4f} "
+        f"[{p['interval'][0]:.4f}, {p['interval'][1]:.4f}] against the limit "
+        f"{cap['min_probability']}",
+    ]
+    if active is not None:
+        parts.append(f"the optimum is held by: {', '.join(active) or 'no constraint'}")
+    if robust and not robust.get("skipped"):
+        parts.append(
+            f"robust optimum P(capture) {robust['captured']}/{robust['samples']} "
+            f"[{robust['interval'][0]:.4f}, {robust['interval'][1]:.4f}] "
+            f"({robust['margin_samples']} captures above the limit: "
+            f"{'binds' if robust['binds'] else 'does not bind'})"
+        )
+    elif robust:
+        parts.append(f"robust P(capture) constraint skipped: {robust['reason']}")
+    verdict = "binds" if b["tolerance_constraint"] else "does not bind"
+    return f"the capture tolerance constraint {verdict}: " + "; ".join(parts)
+
+
 #: Fig. 10's two bench runs at first contact: (lateral offset [m], tilt [rad]).
 FIG10_CASES = {
     "smooth": (0.0052, float(np.deg2rad(-2.7))),
@@ -225,6 +254,9 @@ def capture(
     out: Path | None = None,
     backend: str | None = None,
     progress=print,
+    *,
+    robust_constraint: dict | None = None,
+    active: list[str] | None = None,
 ) -> dict:
     """Capture tolerance and P(capture) of ``designs``; capture maps and Fig. 10 histories.
 
@@ -234,6 +266,11 @@ def capture(
     interval, common random numbers). Maps over lateral offset x tilt for the
     baseline and the optimum; histories of the smooth and rough cases of
     Fig. 10 with the optimum. Writes ``capture.json`` and ``capture.csv``.
+
+    ``robust_constraint`` (the robust optimum's P(capture) constraint record,
+    :meth:`uq.RobustProblem.capture_summary`) and ``active`` (the optimum's
+    active constraints) go into the record of whether the capture constraints
+    bind (``binds_at_optimum.why``, in numbers).
     """
     study = problem.study
     cc = study.constraints.capture
@@ -387,6 +424,9 @@ def capture(
     if "robust" in res["designs"]:
         rb = res["designs"]["robust"]
         res["robust_meets_min_probability"] = rb["meets_min_probability"]
+    res["robust_constraint"] = robust_constraint
+    if "binds_at_optimum" in res:
+        res["binds_at_optimum"]["why"] = why_capture_binds(res, active, robust_constraint)
     res["seconds"] = time.perf_counter() - t0
     if out is not None:
         write_json(Path(out) / "capture.json", res)

@@ -47,6 +47,22 @@ def test_optimum_p95_below_nominal_p95(run_dir):
         assert s["uq"]["robustness"][load]["optimum"] < s["uq"]["robustness"][load]["baseline"]
 
 
+def test_capture_constraints_reported_with_why_and_wilson(run_dir):
+    s = json.loads((run_dir / "summary.json").read_text())
+    b = s["capture"]["binds_at_optimum"]
+    assert "x the approach budget" in b["why"] and "P(capture) of the optimum" in b["why"]
+    rc = s["capture"]["robust_constraint"]
+    assert rc == s["uq"]["robust_optimum"]["capture"] and rc["constraint"] == "capture_probability"
+    lo, hi = rc["interval"]
+    assert lo <= rc["probability"] <= hi and rc["samples"] == 200
+    # common random numbers: the search constraint's count is the capture step's count
+    assert s["capture"]["designs"]["robust"]["p_capture"] == rc["probability"]
+    assert rc["meets_min_probability"] == (rc["probability"] >= rc["min_probability"])
+    html = (run_dir / "capture.html").read_text()
+    assert "Why: the capture tolerance constraint" in html
+    assert "Robust optimum, P(capture)" in html
+
+
 def test_sensitivity_and_robustness_files(run_dir):
     sens = json.loads((run_dir / "sensitivity.json").read_text())
     assert sens["design_space"]["convergence"]["2N"] == 1024
