@@ -87,7 +87,7 @@ BULK_STEP = 8
 #: With ``objective.contact.weight`` > 0: the contact part is computed, per bulk
 #: evaluation (a chunk of the optimality check), for this many otherwise-feasible
 #: designs with the lowest lower bound ``(1 - w)`` x post-latch <= the incumbent.
-BULK_CONTACT = 16
+BULK_CONTACT = 8
 #: Approach cases of the contact part of the objective (``objective.contact``), as
 #: fractions of the approach budget (lateral, tilt): the budget rectangle's corners
 #: with the tip offset and the tilt on the same and on opposite sides. Mirror

@@ -140,6 +140,7 @@ def robust_optimum(
             thrust=problem.thrust,
             loss_factor=problem.loss.eta,
             backend=study.backend(backend),
+            search_samples=cc.search_samples,
         )
     rp = uq.RobustProblem(
         problem.evaluate_samples,
@@ -167,8 +168,8 @@ def robust_optimum(
             f"{cfg.samples} samples (seed {seed}), violation probability <= "
             f"{cfg.max_violation_probability}"
             + (
-                f", P(capture) >= {cc.min_probability} over {cc.samples} approaches "
-                f"(seed {cc.seed}, the same for every design)"
+                f", P(capture) >= {cc.min_probability} over {cap.search_samples} approaches "
+                f"(seed {cc.seed}, the same for every design; the answer's over {cc.samples})"
                 if cap is not None
                 else "; no uncertainty.approach: the P(capture) constraint is skipped"
             )

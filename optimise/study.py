@@ -345,6 +345,8 @@ class CaptureCfg(_Strict):
     min_probability: float = Field(0.95, gt=0.0, lt=1.0)
     samples: int = Field(2000, ge=50, le=1_000_000)
     seed: int = Field(0, ge=0)
+    # the robust search's constraint uses the first search_samples of them (None: all)
+    search_samples: int | None = Field(None, ge=50, le=1_000_000)
 
 
 class ConstraintsCfg(_Strict):
@@ -786,6 +788,14 @@ def _range_checks(study: Study, file: str) -> None:
             )
     if study.model.calibration is not None:
         load_calibration(study.model.calibration, file)
+    cc = study.constraints.capture
+    if cc.search_samples is not None and cc.search_samples > cc.samples:
+        raise StudyError(
+            file,
+            "constraints.capture.search_samples",
+            cc.search_samples,
+            f"<= constraints.capture.samples = {cc.samples}",
+        )
     oc = study.objective.contact
     if oc.weight > 0 and not (m.approach_lateral > 0 and m.approach_angular > 0):
         raise StudyError(

@@ -67,6 +67,10 @@ constraints:
     min_probability: 0.99      # assumption: a missed capture costs a re-approach; 1 in 100 accepted
     samples: 1000              # Wilson 95 % half-width ~0.6 % at P = 0.99; ~1-2 s a design here
     seed: 13
+    # assumption: the robust search's P(capture) >= 0.99 constraint counts the first 250 of
+    # the 1000 approaches (at most 2 misses), 4x cheaper a design; the robust optimum's
+    # P(capture) is then counted on all 1000 (the capture step's figure)
+    search_samples: 250
   axial_stroke: 2 mm           # assumption: free axial travel of the drogue before hard stops
   annulus_min_width: 5 mm      # assumption: narrowest ring that can be cut and clamped reliably
 

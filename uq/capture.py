@@ -183,6 +183,10 @@ class CaptureConstraint:
         The limit, in (0, 1).
     confidence : float
         Of the Wilson interval reported by :meth:`describe`.
+    search_samples : int, optional
+        The search's constraint :meth:`g` uses the first ``search_samples`` of the
+        S approaches (cost); :meth:`describe` always counts all S, so the
+        reported P(capture) is the one the capture step reports. Default: all S.
     """
 
     def __init__(
@@ -198,6 +202,7 @@ class CaptureConstraint:
         loss_factor: float = 0.15,
         confidence: float = 0.95,
         backend: Backend | None = None,
+        search_samples: int | None = None,
     ):
         if not 0.0 < min_probability < 1.0:
             raise ValueError(f"min_probability = {min_probability}; allowed: (0, 1)")
@@ -208,17 +213,26 @@ class CaptureConstraint:
         self.confidence = confidence
         self.backend = backend
         self.approach = sample_approach(dispersion, self.samples, self.seed)
+        ns = self.samples if search_samples is None else int(search_samples)
+        if not 1 <= ns <= self.samples:
+            raise ValueError(f"search_samples = {ns}; allowed: [1, samples = {self.samples}]")
+        self.search_samples = ns
+        self._search = {f: v[:ns] for f, v in self.approach.items()}
         self._cache: dict[bytes, int] = {}
+        self._full: dict[bytes, int] = {}
         self.evaluations = 0
         self.seconds = 0.0
 
-    def counts(self, X, keys: list[bytes] | None = None) -> np.ndarray:
-        """Captured counts (N,) of designs X (N, 6), memoised on ``keys``."""
+    def counts(self, X, keys: list[bytes] | None = None, full: bool = False) -> np.ndarray:
+        """Captured counts (N,) of designs X (N, 6) on the search samples (all S when
+        ``full``), memoised on ``keys``."""
         X = np.atleast_2d(np.asarray(X, float))
         keys = keys if keys is not None else [xi.tobytes() for xi in X]
+        cache = self._full if full or self.search_samples == self.samples else self._cache
+        approach = self.approach if cache is self._full else self._search
         todo, seen = [], set()
         for i, key in enumerate(keys):
-            if key not in self._cache and key not in seen:
+            if key not in cache and key not in seen:
                 todo.append(i)
                 seen.add(key)
         if todo:
@@ -227,25 +241,33 @@ class CaptureConstraint:
                 X[todo],
                 self.mass,
                 self.interface,
-                self.approach,
+                approach,
                 thrust=self.thrust,
                 loss_factor=self.loss_factor,
                 backend=self.backend,
             )
             for j, i in enumerate(todo):
-                self._cache[keys[i]] = int(c[j])
+                cache[keys[i]] = int(c[j])
             self.evaluations += len(todo)
             self.seconds += time.perf_counter() - t0
-        return np.array([self._cache[k] for k in keys], int)
+        return np.array([cache[k] for k in keys], int)
+
+    def cached(self, key: bytes) -> bool:
+        """Whether the search constraint of this memo cell is known."""
+        return key in (self._full if self.search_samples == self.samples else self._cache)
 
     def g(self, X, keys: list[bytes] | None = None) -> np.ndarray:
-        """Normalised constraint ``(min_probability - P) / min_probability`` (N,)."""
-        p = self.counts(X, keys) / self.samples
+        """Normalised constraint ``(min_probability - P) / min_probability`` (N,), P on
+        the search samples."""
+        p = self.counts(X, keys) / self.search_samples
         return (self.min_probability - p) / self.min_probability
 
     def describe(self, x, key: bytes | None = None) -> dict:
         """P(capture) of one design with its Wilson interval, and whether it binds."""
-        k = int(self.counts(np.asarray(x, float)[None], None if key is None else [key])[0])
+        k = int(
+            self.counts(np.asarray(x, float)[None], None if key is None else [key], full=True)[0]
+        )
+        ks = int(self.counts(np.asarray(x, float)[None], None if key is None else [key])[0])
         lo, hi = wilson_interval(k, self.samples, self.confidence)
         p = k / self.samples
         step = 1.0 / self.samples
@@ -262,6 +284,8 @@ class CaptureConstraint:
             # binding: within one sample's outcome of the limit
             "binds": bool(abs(p - self.min_probability) <= step),
             "margin_samples": int(k - np.ceil(self.min_probability * self.samples - 1e-9)),
+            "search_samples": self.search_samples,
+            "search_probability": ks / self.search_samples,
             "evaluations": self.evaluations,
             "seconds": self.seconds,
         }

@@ -19,7 +19,8 @@ random numbers). It costs S contact cases a design, so, like the
 deterministic problem's computed tolerance, it is computed only for designs
 that could become the answer (robust-feasible otherwise and, in batches of
 <= 64 designs, within 5 % of the incumbent's quantile objective; in bulk at
-least as good as it), memoised on 0.1 % cells of the design space; designs
+least as good as it), memoised on 0.1 % cells of the design space (the
+polish's finite-difference stencils share their centre's cell); designs
 skipped get NaN (not feasible).
 
 :class:`RobustProblem` has the shape of the optimiser's search problem
@@ -162,10 +163,10 @@ class RobustProblem:
         """Fill ``cons[:, 1]`` (P(capture)) where it matters; NaN elsewhere."""
         N = len(x)
         keys = [self._key(xi) for xi in x]
-        cached = np.array([k in self.capture._cache for k in keys])
+        cached = np.array([self.capture.cached(k) for k in keys])
         ok0 = valid & (cons[:, 0] <= 0.0)
-        if N <= self.SMALL_BATCH:
-            need = valid & (obj <= self.incumbent * (1.0 + self.MARGIN))
+        if N <= self.SMALL_BATCH:  # the polish's stencils share their centre's memo cell
+            need = ok0 & (obj <= self.incumbent * (1.0 + self.MARGIN))
         else:
             need = ok0 & (obj <= self.incumbent)
         need |= valid & cached

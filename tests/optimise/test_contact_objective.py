@@ -199,6 +199,15 @@ def test_capture_constraint_g_wilson_and_a_mutation():
     n = ok.evaluations
     ok.g(x[None])
     assert ok.evaluations == n  # memoised
+    # the search may use the first samples only; the report counts all of them
+    half = CaptureConstraint(
+        MASS, IFACE, _disp(stats.uniform(-0.045, 0.09)), 64, 0.9, seed=1, search_samples=32
+    )
+    full = CaptureConstraint(MASS, IFACE, _disp(stats.uniform(-0.045, 0.09)), 64, 0.9, seed=1)
+    dh, df = half.describe(x), full.describe(x)
+    assert dh["captured"] == df["captured"] and dh["search_samples"] == 32
+    first = captured_counts(x[None], MASS, IFACE, {k: v[:32] for k, v in half.approach.items()})
+    assert half.g(x[None])[0] == pytest.approx((0.9 - first[0] / 32) / 0.9)
 
 
 def _robust(study_name, capture, monkeypatch=None):
@@ -226,8 +235,12 @@ def test_robust_problem_gains_the_capture_constraint():
     X = p.space.to_design(np.random.default_rng(2).uniform(size=(4, p.space.dim)))
     ev = rp.evaluate(X)
     assert ev.constraints.shape == (4, 2)
-    # every design in the small batch is within the (infinite) incumbent's margin
-    assert np.all(ev.constraints[:, 1] > 0) and not ev.feasible.any()
+    # in a small batch every robust-feasible design is within the (infinite) incumbent's
+    # margin: P(capture) computed (and violated); the others are not computed
+    ok = ev.constraints[:, 0] <= 0
+    assert ok.any() and np.all(ev.constraints[ok, 1] > 0) and not ev.feasible.any()
+    assert np.isnan(ev.constraints[~ok, 1]).all()
+    assert cap.evaluations == ok.sum()
     _, rp0 = _robust("sroc", None)
     assert rp0.constraint_names == ("robust_feasibility",)
     assert rp0.evaluate(X).constraints.shape == (4, 1)
