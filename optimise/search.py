@@ -375,6 +375,10 @@ def _progress_line(ost, n_done, n_trials, multi, elapsed):
     return f"  trials {n_done}/{n_trials}  {b}  [{elapsed:.1f} s]"
 
 
+#: Polish restarts from the next-best feasible trials when the first polish ends infeasible.
+POLISH_RESTARTS = 2
+
+
 def _polish(problem, space, u0, h=1e-6, maxiter=100):
     """SLSQP in the unit cube with batched forward-difference gradients."""
     cache: dict[bytes, tuple] = {}
@@ -564,6 +568,17 @@ def optimise(
         polish_info = {"run": False}
         if s.polish and space.dim > 0 and not s.multi_objective:
             polish_info = {"run": True} | try_polish(best_x)
+            # a polish that ends infeasible (SLSQP's line search can stall on a constraint
+            # corner) is restarted from the next-best feasible trials, at most POLISH_RESTARTS
+            restarts = []
+            if not polish_info["accepted"]:
+                others = [int(i) for i in order[1:] if ev.feasible[i]][:POLISH_RESTARTS]
+                for i in others:
+                    info = try_polish(X[i])
+                    restarts.append({"trial": int(complete[i].number)} | info)
+                    if info["accepted"]:
+                        break
+            polish_info["restarts"] = restarts
         t_polish = time.perf_counter() - t1
         t2 = time.perf_counter()
         check = _check(problem, space, n_check, s.seed)

@@ -179,7 +179,7 @@ def test_capture_step_writes_files(sroc_problem, tmp_path):
     p = sroc_problem
     x = p.study.baseline().to_array()
     d = study_dict("sroc")
-    d["constraints"]["capture"]["samples"] = 64
+    d["constraints"]["capture"] |= {"samples": 64, "search_samples": 64}
     p2 = Problem(parse_study(d))
     p2._tol_cache.update(p._tol_cache)
     r = steps.capture(p2, {"baseline": x, "optimum": x}, tmp_path, progress=None)

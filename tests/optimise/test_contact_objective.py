@@ -43,6 +43,14 @@ def test_contact_weight_outside_range_is_refused(value):
     assert "objective.contact.weight" in str(e.value)
 
 
+def test_search_samples_above_samples_is_refused():
+    d = study_dict("sroc")
+    d["constraints"]["capture"]["samples"] = 100
+    with pytest.raises(StudyError) as e:
+        parse_study(d, "sroc.yaml")
+    assert "constraints.capture.search_samples" in str(e.value) and "<= " in str(e.value)
+
+
 def test_contact_weight_without_a_budget_exits_2_naming_the_key(tmp_path):
     d = study_dict("sroc")
     d["constraints"]["misalignment"]["approach_lateral"] = 0
@@ -253,7 +261,7 @@ def test_robust_step_reports_p_capture_or_skips_explicitly(tmp_path):
             d["uncertainty"].pop("approach")
         d["uncertainty"]["robust"] |= {"samples": 32, "trials": 8, "check_samples": 0}
         d["search"]["polish"] = False
-        d["constraints"]["capture"]["samples"] = 50
+        d["constraints"]["capture"] |= {"samples": 50, "search_samples": 50}
         p = Problem(parse_study(d))
         r = steps.robust_optimum(p, f"sqlite:///{tmp_path / name}.db", progress=None)
         c = r.to_dict()["capture"]

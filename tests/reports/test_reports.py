@@ -23,7 +23,7 @@ def run_dir(tmp_path_factory):
     u["sensitivity"] |= {"base_samples": 512, "bootstrap": 50}
     u["robustness"]["samples"] = 20000
     u["robust"] |= {"samples": 64, "trials": 24, "check_samples": 64}
-    d["constraints"]["capture"]["samples"] = 200
+    d["constraints"]["capture"] |= {"samples": 200, "search_samples": 100}
     study = tmp / "sroc.yaml"
     study.write_text(yaml.safe_dump(d))
     out = tmp / "out"
