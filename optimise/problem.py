@@ -3,7 +3,9 @@
 Objective (Eq. 21): the peak normalised axial force F^_z = max|F_z| / v_i and
 torque T^_y = max|T_y| / v_i after latch, each divided by the baseline
 design's value, combined as the study says (weighted mean or minimax), or
-both kept (Pareto).
+both kept (Pareto). With ``objective.contact.weight`` w > 0 each term is
+``(1 - w)`` x that + ``w`` x the contact phase's initial peak (Table 3's
+F^_zi, T^_yi, :meth:`Problem.contact_loads`) over the baseline's.
 
 Constraints, each written ``g <= 0`` and normalised by its limit:
 

@@ -37,12 +37,16 @@ def summary(request, tmp_path_factory):
 
 
 #: Measured at the CI budget (FAST, the studies' seeds), with the computed misalignment
-#: constraints (constraints.misalignment.mode: computed): improvement over the nominal design
-#: sroc 0.420, lab 0.632 (lab was 0.271 under the old static sum, whose angular constraint bound
-#: there; the computed tolerance, +-28 mm x +-11 deg, does not). The optimality check now only
-#: reports samples at least as good as the optimiser (the tolerance is computed only for those):
-#: none at either study, so the pins can only be met by the optimiser (Optuna + polish).
-PINS = {"sroc.yaml": 0.40, "lab.yaml": 0.60}
+#: constraints (constraints.misalignment.mode: computed) and the contact-phase loads in the
+#: objective (objective.contact.weight 0.5): improvement over the nominal design sroc 0.361
+#: (0.420 with the post-latch objective alone: the contact part of the sroc optimum, F_z 0.530
+#: and T_y 0.867 of the baseline's, is reduced less than the post-latch part), lab 0.646
+#: (0.632 post-latch alone; 0.271 under the old static sum, whose angular constraint bound
+#: there). The optimality check only reports samples at least as good as the optimiser: none
+#: at either study, so the pins can only be met by the optimiser (Optuna + polish; at sroc the
+#: polish from the best trial stalls infeasible and its restart from the third-best trial
+#: reaches the optimum).
+PINS = {"sroc.yaml": 0.34, "lab.yaml": 0.60}
 #: The answer must beat the check sample's best by this relative margin when the check
 #: reports one (it reports only samples at least as good as the optimiser's answer).
 CHECK_MARGIN = 0.05
