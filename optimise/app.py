@@ -335,6 +335,17 @@ def _run_locked(
         "objective": {
             "mode": study.objective.mode,
             "weights": study.objective.weights.model_dump(),
+            "contact": study.objective.contact.model_dump()
+            | {
+                "terms": "each load term = (1 - weight) x post-latch / baseline + weight x "
+                "contact-phase initial peak (F^_zi, T^_yi) / baseline",
+                "reference_contact_values": {
+                    "F_z_Ns_per_m": float(problem.ref_contact[0]),
+                    "T_y_Nms_per_m": float(problem.ref_contact[1]),
+                }
+                if problem.contact_weight > 0
+                else None,
+            },
             "reference": study.design.baseline,
             "reference_values": {
                 "F_z_Ns_per_m": float(problem.ref[0]),
@@ -363,7 +374,16 @@ def _run_locked(
     if uq and study.uncertainty is not None:
         summary["uq"] = _run_uq(problem, study, storage, out, designs, backend, progress)
     if uq:
-        cap = steps.capture(problem, designs, out, backend, progress)
+        rob = summary.get("uq", {}).get("robust_optimum")
+        cap = steps.capture(
+            problem,
+            designs,
+            out,
+            backend,
+            progress,
+            robust_constraint=None if rob is None else rob.get("capture"),
+            active=active,
+        )
         summary["capture"] = _capture_summary(cap)
         if progress and "binds_at_optimum" in cap:
             b = cap["binds_at_optimum"]
@@ -378,6 +398,14 @@ def _run_locked(
     summary["tolerance_evaluations"] = {
         "designs": problem.tolerance_evaluations,
         "seconds": problem.tolerance_seconds,
+    }
+    summary["contact_objective_evaluations"] = {
+        "designs": problem.contact_evaluations,
+        "seconds": problem.contact_seconds,
+        "check_candidates": problem.contact_bulk_candidates,
+        "check_skipped": problem.contact_bulk_skipped,
+        "note": "in the optimality check the contact part is computed for at most "
+        "BULK_CONTACT designs per chunk, lowest lower bound first (docs/studies.md)",
     }
     summary["timings_s"]["total"] = time.perf_counter() - t_start
     write_json(out / "check_histogram.json", res.check.get("histogram") or {})
@@ -457,6 +485,7 @@ def _capture_summary(cap: dict) -> dict:
             for n, d in cap["designs"].items()
         },
         "binds_at_optimum": cap.get("binds_at_optimum"),
+        "robust_constraint": cap.get("robust_constraint"),
         "robust_meets_min_probability": cap.get("robust_meets_min_probability"),
         "seconds": cap["seconds"],
     }
