@@ -7,6 +7,7 @@ writes the outputs and renders the reports (:mod:`reports`).
 
 from __future__ import annotations
 
+import importlib.metadata
 import platform
 import time
 from dataclasses import dataclass
@@ -23,13 +24,53 @@ from . import steps
 from .errors import StudyError
 from .output import write_atomic, write_json
 from .problem import Problem
-from .search import SearchResult, is_shared, make_storage, optimise
+from .search import SearchResult, StorageMismatchError, is_shared, make_storage, optimise
 from .study import Study
 
-__all__ = ["run_study", "RunResult", "ACTIVE_TOL", "transient_histories"]
+__all__ = ["run_study", "RunResult", "ACTIVE_TOL", "transient_histories", "versions", "seeds"]
 
 #: A constraint whose normalised margin is below this is reported active.
 ACTIVE_TOL = 1e-3
+#: The distributions whose versions ``summary.json`` records (``versions``).
+DEPENDENCIES = (
+    "compliant-joint-workbench",
+    "numpy",
+    "scipy",
+    "numba",
+    "optuna",
+    "SALib",
+    "pandas",
+    "pydantic",
+    "cvxpy",
+    "joblib",
+)
+
+
+def versions() -> dict[str, str | None]:
+    """Python and the installed version of each of :data:`DEPENDENCIES` (None: not installed)."""
+    out: dict[str, str | None] = {"python": platform.python_version()}
+    for name in DEPENDENCIES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def seeds(study: Study) -> dict[str, int]:
+    """Every seed a run of ``study`` uses, as used (defaults resolved)."""
+    s = study.search
+    out = {"search": s.seed, "optimality_check": s.seed}
+    u = study.uncertainty
+    if u is not None:
+        if u.robust.enabled:
+            out |= {"robust_search": s.seed, "robust_samples": u.robust.sample_seed(s.seed)}
+        if u.sensitivity is not None:
+            out["sensitivity"] = u.sensitivity.seed
+        if u.robustness is not None:
+            out["robustness"] = u.robustness.seed
+    out["capture"] = study.constraints.capture.seed
+    return out
 
 
 def _check_storage(study: Study, out: Path, fresh: bool, url: str | None = None):
@@ -170,9 +211,18 @@ def run_study(
             f"study {study.name!r} ({study.source}): {n_trials} trials, "
             f"{study.model.fidelity} fidelity, {study.model.dofs}, seed {study.search.seed}"
         )
-    res = optimise(
-        problem, storage, trials=n_trials, check_samples=check_samples, progress=progress
-    )
+    try:
+        res = optimise(
+            problem, storage, trials=n_trials, check_samples=check_samples, progress=progress
+        )
+    except StorageMismatchError as e:
+        where = out / "optuna.db" if not is_shared(storage) else "the --storage"
+        raise StudyError(
+            study.source,
+            "",
+            ...,
+            f"{where}: {e}; pass --fresh to discard it or --out to use another folder",
+        ) from None
     base = problem.describe(study.baseline().to_array())
     best = problem.describe(res.best_x)
     active = [c for c in problem.constraint_names if abs(best["constraints"][c]["g"]) < ACTIVE_TOL]
@@ -186,7 +236,9 @@ def run_study(
         },
         "package_version": model.__version__,
         "python": platform.python_version(),
+        "versions": versions(),
         "seed": study.search.seed,
+        "seeds": seeds(study),
         "model": {
             "fidelity": problem.fidelity,
             "dofs": study.model.dofs,
@@ -215,6 +267,7 @@ def run_study(
             "answer_from": res.source,
             "optuna_best": res.optuna_best,
             "discarded_in_flight": res.discarded_in_flight,
+            "initial_point": study.design.baseline if study.search.initial_point else None,
             "polish": res.polish,
         },
         "optimality_check": {k: v for k, v in res.check.items() if k != "histogram"},

@@ -14,7 +14,14 @@ Constraints, each written ``g <= 0`` and normalised by its limit:
 ``angular``    computed tolerance >= approach angular budget (``mode: computed``)
 ``axial``      peak axial deflection <= allowed stroke
 ``annulus``    ring width (d_e - d_i) / 2 >= study minimum
+``peak_F_z``   peak |F_z| after latch <= allowable [N] (optional, ``peak_load``)
+``peak_T_y``   peak |T_y| after latch <= allowable [N m] (optional)
+``t_10_F_z``   settling time t_10 of F_z <= limit [s] (optional, ``settling_time``)
+``t_10_T_y``   settling time t_10 of T_y <= limit [s] (optional)
 =============  ===============================================================
+
+The optional ones are constraints of the problem only when the study sets
+them (appended to :data:`CONSTRAINTS` in this order).
 
 Computed misalignment constraints (default): the design's misalignment
 tolerance is the largest centred rectangle ``|x| <= s a, |theta| <= s b``
@@ -66,12 +73,20 @@ __all__ = [
     "Overrides",
     "CONSTRAINTS",
     "STATIC_CONSTRAINTS",
+    "OPTIONAL_CONSTRAINTS",
     "OUTPUTS",
     "SOBOL_OUTPUTS",
     "OUTPUT_UNITS",
 ]
 
 CONSTRAINTS = ("f_min", "f_max", "lateral", "angular", "axial", "annulus")
+#: Optional constraints, appended when the study sets them: name -> (section, load).
+OPTIONAL_CONSTRAINTS = {
+    "peak_F_z": ("peak_load", "F_z"),
+    "peak_T_y": ("peak_load", "T_y"),
+    "t_10_F_z": ("settling_time", "F_z"),
+    "t_10_T_y": ("settling_time", "T_y"),
+}
 #: Batches up to this many designs (search batches, the polish's finite-difference
 #: stencils) compute the tolerance of otherwise-feasible designs within
 #: :data:`INCUMBENT_MARGIN` of the incumbent; larger ones (the optimality check's
@@ -86,6 +101,22 @@ TOL_DECIMALS = 3
 BULK_STEP = 8
 #: The constraint names of ``constraints.misalignment.mode: static``.
 STATIC_CONSTRAINTS = ("f_min", "f_max", "lateral_static", "angular_static", "axial", "annulus")
+#: The physical value behind each constraint's g, as a ``trials.csv`` column
+#: (``f_max``: the highest of the ``max_modes`` lowest frequencies, ``f_<max_modes>_Hz``).
+CONSTRAINT_VALUES = {
+    "f_min": "f_1_Hz",
+    "f_max": "f_2_Hz",
+    "lateral": "tolerance_lateral_mm",
+    "angular": "tolerance_tilt_deg",
+    "lateral_static": "lateral_demand_mm",
+    "angular_static": "angular_demand_deg",
+    "axial": "axial_deflection_mm",
+    "annulus": "annulus_width_mm",
+    "peak_F_z": "peak_F_z_N",
+    "peak_T_y": "peak_T_y_Nm",
+    "t_10_F_z": "t_10_F_z_s",
+    "t_10_T_y": "t_10_T_y_s",
+}
 #: Outputs of the UQ analyses (the constraint values are normalised margins).
 OUTPUTS = (
     "F_z_hat",
@@ -124,6 +155,15 @@ OUTPUT_UNITS = {
     "g_axial": "-",
 }
 _DISPLAY = {"mm": ("m", "mm"), "ShA": ("shore_A", "shore_A"), "%": ("dimensionless", "percent")}
+#: Column of each design parameter in ``trials.csv`` (study units) and the factor from SI.
+DESIGN_COLUMNS = {
+    "d_e": ("d_e_mm", 1e3),
+    "d_i": ("d_i_mm", 1e3),
+    "b": ("b_mm", 1e3),
+    "t": ("t_mm", 1e3),
+    "H": ("H_shoreA", 1.0),
+    "eps_r": ("eps_r_pct", 100.0),
+}
 
 
 def design_display(x: np.ndarray) -> dict[str, float]:
@@ -146,6 +186,8 @@ class Evaluation:
     constraints : (N, 6) g values in :data:`CONSTRAINTS` order, feasible when <= 0.
     result : TransientResult or None (rows of the evaluable designs only).
     valid : (N,) bool, designs the model could evaluate (d_i < d_e).
+    tolerance : (N, 3) computed misalignment tolerance (scale, lateral [m], tilt [rad]),
+        NaN where it was not computed; None in ``mode: static`` or under overrides.
     """
 
     x: np.ndarray
@@ -154,6 +196,7 @@ class Evaluation:
     constraints: np.ndarray
     result: model.TransientResult | None
     valid: np.ndarray
+    tolerance: np.ndarray | None = None
 
     @property
     def feasible(self) -> np.ndarray:
@@ -178,7 +221,13 @@ class Problem:
         s, c = study.search, study.constraints
         m = c.misalignment
         self.computed = m.mode == "computed"
-        self.constraint_names = CONSTRAINTS if self.computed else STATIC_CONSTRAINTS
+        base = CONSTRAINTS if self.computed else STATIC_CONSTRAINTS
+        self.limits = {
+            name: getattr(getattr(c, sec), load)
+            for name, (sec, load) in OPTIONAL_CONSTRAINTS.items()
+            if getattr(getattr(c, sec), load) is not None
+        }
+        self.constraint_names = base + tuple(self.limits)
         self.interface = study.interface.build()
         self.thrust = study.interface.thrust
         self.approach = study.approach_nominal()
@@ -195,6 +244,7 @@ class Problem:
             polish=s.polish,
             check_samples=s.check_samples,
             multi_objective=study.objective.mode == "pareto",
+            initial_points=(tuple(study.baseline().to_array()),) if s.initial_point else (),
         )
         self.mass = study.chaser.mass_properties()
         self.conditions = study.docking.conditions()
@@ -330,7 +380,8 @@ class Problem:
                 x = np.repeat(x, n, axis=0)
         N = len(x)
         valid = x[:, 1] < x[:, 0]
-        cons = np.full((N, len(CONSTRAINTS)), np.inf)
+        cons = np.full((N, len(self.constraint_names)), np.inf)
+        tolerance = None
         objs = np.full((N, 2), np.inf)
         c = self.study.constraints
         width = 0.5 * (x[:, 0] - x[:, 1])
@@ -361,6 +412,10 @@ class Problem:
             if c.axial_stroke is not None:
                 g[:, 4] = (res.axial_deflection - c.axial_stroke) / c.axial_stroke
             cons[valid, :5] = g
+            for j, (name, lim) in enumerate(self.limits.items(), start=len(CONSTRAINTS)):
+                load = OPTIONAL_CONSTRAINTS[name][1]
+                v = res.peak(load) if name.startswith("peak") else res.envelope_time(load, 0.1)
+                cons[valid, j] = (np.asarray(v) - lim) / lim
         w = self.study.objective.weights
         wv = np.array([w.F_z, w.T_y])
         if self.study.objective.mode == "minimax":
@@ -370,6 +425,7 @@ class Problem:
         m = c.misalignment
         budget = m.approach_lateral > 0 and m.approach_angular > 0
         if self.computed and overrides is None and budget and valid.any():
+            tolerance = np.full((N, 3), np.nan)
             others = valid & np.all(np.delete(cons, [2, 3], axis=1) <= 0.0, axis=1)
             cached = np.array([self._key(xi) in self._tol_cache for xi in x])
             pareto = self.study.objective.mode == "pareto"
@@ -389,6 +445,7 @@ class Problem:
                 if idx.size:
                     tol = self.tolerance(x[idx], extrapolate=ext)
                     cons[idx, 2] = cons[idx, 3] = 1.0 - tol[:, 0]
+                    tolerance[idx] = tol
             else:
                 # bulk: best objective first, in mini-batches; the first fully feasible
                 # design is the chunk's best, the rest cannot beat it and stay NaN
@@ -398,12 +455,80 @@ class Problem:
                     idx = order[s0 : s0 + BULK_STEP]
                     tol = self.tolerance(x[idx], extrapolate=ext)
                     cons[idx, 2] = cons[idx, 3] = 1.0 - tol[:, 0]
+                    tolerance[idx] = tol
                     if np.any(others[idx] & (tol[:, 0] >= 1.0)):
                         break
             feas = others & np.all(cons[:, 2:4] <= 0.0, axis=1)
             if feas.any():
                 self.incumbent = min(self.incumbent, float(obj[feas].min()))
-        return Evaluation(x, obj, objs, cons, res, valid)
+        return Evaluation(x, obj, objs, cons, res, valid, tolerance)
+
+    def table(self, ev: Evaluation) -> dict[str, np.ndarray]:
+        """The trial-table columns of N evaluated designs (``trials.csv``), each (N,).
+
+        In order: the design in study units (``d_e_mm`` ... ``H_shoreA``, ``eps_r_pct``);
+        the objective's parts (Eq. 21 peaks ``F_z_hat_Ns_per_m``, ``T_y_hat_Nms_per_m``
+        and each over the baseline's, ``F_z_over_baseline``, ``T_y_over_baseline``) and
+        ``objective``; each constraint's ``g_<name>`` followed by the physical value it
+        constrains (:data:`CONSTRAINT_VALUES`); the other physical values (every natural
+        frequency, tolerance scale, peaks, t_10, deflections); ``feasible``. Values come
+        from the evaluation itself (nothing recomputed); NaN where not computed.
+        """
+        x = np.asarray(ev.x, float)
+        N = len(x)
+        cols: dict[str, np.ndarray] = {}
+        for j, p in enumerate(PARAMETERS):
+            name, f = DESIGN_COLUMNS[p]
+            cols[name] = x[:, j] * f
+
+        def full(v_valid) -> np.ndarray:
+            out = np.full(N, np.nan)
+            out[ev.valid] = v_valid
+            return out
+
+        fin = np.isfinite(ev.objectives)
+        cols["F_z_hat_Ns_per_m"] = np.where(fin[:, 0], ev.objectives[:, 0] * self.ref[0], np.nan)
+        cols["T_y_hat_Nms_per_m"] = np.where(fin[:, 1], ev.objectives[:, 1] * self.ref[1], np.nan)
+        cols["F_z_over_baseline"] = np.where(fin[:, 0], ev.objectives[:, 0], np.nan)
+        cols["T_y_over_baseline"] = np.where(fin[:, 1], ev.objectives[:, 1], np.nan)
+        cols["objective"] = np.where(np.isfinite(ev.objective), ev.objective, np.nan)
+        phys: dict[str, np.ndarray] = {}
+        r = ev.result
+        c = self.study.constraints
+        if r is not None:
+            f = np.atleast_2d(r.frequencies)
+            for k in range(f.shape[1]):
+                phys[f"f_{k + 1}_Hz"] = full(f[:, k])
+            phys["annulus_width_mm"] = 0.5 * (x[:, 0] - x[:, 1]) * 1e3
+            phys["axial_deflection_mm"] = full(np.asarray(r.axial_deflection) * 1e3)
+            phys["lateral_deflection_mm"] = full(np.asarray(r.lateral_deflection) * 1e3)
+            phys["angular_deflection_deg"] = full(np.rad2deg(r.angular_deflection))
+            if not self.computed:  # the static sums: budget + post-latch deflection
+                m = c.misalignment
+                phys["lateral_demand_mm"] = m.approach_lateral * 1e3 + phys["lateral_deflection_mm"]
+                phys["angular_demand_deg"] = (
+                    np.rad2deg(m.approach_angular) + phys["angular_deflection_deg"]
+                )
+            for load, unit in (("F_z", "N"), ("T_y", "Nm")):
+                phys[f"peak_{load}_{unit}"] = full(np.asarray(r.peak(load)))
+            for load in ("F_z", "T_y"):
+                phys[f"t_10_{load}_s"] = full(np.asarray(r.envelope_time(load, 0.1)))
+        else:
+            phys["annulus_width_mm"] = 0.5 * (x[:, 0] - x[:, 1]) * 1e3
+        if ev.tolerance is not None:
+            t = ev.tolerance
+            phys["tolerance_lateral_mm"] = t[:, 1] * 1e3
+            phys["tolerance_tilt_deg"] = np.rad2deg(t[:, 2])
+            phys["tolerance_scale"] = t[:, 0]
+        values = CONSTRAINT_VALUES | {"f_max": f"f_{c.frequency.max_modes}_Hz"}
+        for j, name in enumerate(self.constraint_names):
+            cols[f"g_{name}"] = ev.constraints[:, j]
+            v = values[name]
+            if v in phys:
+                cols[v] = phys.pop(v)
+        cols |= phys
+        cols["feasible"] = ev.feasible
+        return cols
 
     def evaluate_samples(self, x, overrides: Overrides) -> Evaluation:
         """:meth:`evaluate` under per-sample ``overrides`` (the robust problem's hook)."""

@@ -38,6 +38,8 @@ from scipy.stats import qmc
 from model.design import PARAMETERS
 
 __all__ = [
+    "PARAM_NAMES",
+    "StorageMismatchError",
     "EvaluationLike",
     "SearchProblem",
     "SearchResult",
@@ -68,6 +70,8 @@ class SearchSettings:
 
     ``rows_per_design`` is the number of model evaluations behind one design
     (the robust problem's samples), used to size the check's chunks.
+    ``initial_points`` are designs (6,) in SI enqueued as the first trials
+    (projected onto the space; enqueued once: a resumed run does not repeat them).
     """
 
     name: str
@@ -80,6 +84,7 @@ class SearchSettings:
     multi_objective: bool = False
     polish_maxiter: int = 100
     rows_per_design: int = 1
+    initial_points: tuple[tuple[float, ...], ...] = ()
 
 
 class SearchProblem(Protocol):
@@ -90,6 +95,22 @@ class SearchProblem(Protocol):
     constraint_names: tuple[str, ...]
 
     def evaluate(self, x: np.ndarray) -> EvaluationLike: ...
+
+    # optional: ``table(ev) -> {column: (N,) array}``, the trial table's columns
+    # (``trials.csv``); without it the engine writes objective, g and feasibility.
+
+
+#: The Optuna parameter of each free design parameter: its name and the factor from SI
+#: to the study unit (mm, Shore A, %). ``d_i`` is searched as its fraction of the
+#: admissible range given ``d_e`` (see :class:`Space`): a range in mm would depend on d_e.
+PARAM_NAMES: dict[str, tuple[str, float | None]] = {
+    "d_e": ("d_e_mm", 1e3),
+    "d_i": ("d_i_frac", None),
+    "b": ("b_mm", 1e3),
+    "t": ("t_mm", 1e3),
+    "H": ("H_shoreA", 1.0),
+    "eps_r": ("eps_r_pct", 100.0),
+}
 
 
 class Space:
@@ -116,6 +137,34 @@ class Space:
     @property
     def dim(self) -> int:
         return len(self.free)
+
+    @property
+    def param_names(self) -> list[str]:
+        """Names of the Optuna parameters (study units), in the order of the cube's axes."""
+        return [PARAM_NAMES[n][0] for n in self.names]
+
+    def param_bounds(self) -> list[tuple[float, float]]:
+        """(low, high) of each Optuna parameter in its study unit (d_i: [0, 1])."""
+        out = []
+        for c, j in enumerate(self.free):
+            f = PARAM_NAMES[self.names[c]][1]
+            out.append((0.0, 1.0) if f is None else (self.lo[j] * f, self.hi[j] * f))
+        return out
+
+    def params_to_unit(self, p) -> np.ndarray:
+        """Optuna parameter values (N, dim) in study units -> the unit cube (N, dim).
+
+        An affine map per axis, so a sampler sees the same problem as in the cube.
+        """
+        p = np.atleast_2d(np.asarray(p, float))
+        b = np.array(self.param_bounds()).reshape(-1, 2)
+        return (p - b[:, 0]) / (b[:, 1] - b[:, 0])
+
+    def unit_to_params(self, u) -> np.ndarray:
+        """Inverse of :meth:`params_to_unit`."""
+        u = np.atleast_2d(np.asarray(u, float))
+        b = np.array(self.param_bounds()).reshape(-1, 2)
+        return b[:, 0] + u * (b[:, 1] - b[:, 0])
 
     def to_design(self, u) -> np.ndarray:
         """(N, dim) in [0, 1] -> (N, 6) designs, SI."""
@@ -155,7 +204,9 @@ class SearchResult:
     trials : finished Optuna trials.
     optuna_best : best objective among the trials.
     polish, check : the polish and optimality-check records.
-    history : one record per finished trial (number, objective, feasible, F_z, T_y).
+    history : one record per finished trial: number, source (the sampler, ``initial
+        point`` or ``retry``) and the problem's table columns (``table``), as computed
+        when the trial was told (stored in the trial, so a resumed run has them all).
     pareto : the non-dominated feasible trials (Pareto mode).
     discarded_in_flight : trials of an interrupted run marked failed on resume.
     timings : seconds per stage.
@@ -187,7 +238,7 @@ class SearchResult:
         }
 
     def to_pandas(self):
-        """One row per finished trial."""
+        """One tidy row per finished trial (``trials.csv``), see ``history``."""
         import pandas as pd
 
         return pd.DataFrame(self.history)
@@ -200,12 +251,44 @@ def _rank(ev, i=None):
     return (0, ev.objective[i]) if ev.feasible[i] else (1, ev.violation[i])
 
 
-def _tell(ost, trial, ev, i, multi: bool, names):
+def _num(v):
+    """A table cell as JSON: bool, finite float, or None (NaN, inf)."""
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _table(problem, ev) -> dict[str, np.ndarray]:
+    """The trial-table columns of an evaluation: the problem's ``table``, or a generic one."""
+    fn = getattr(problem, "table", None)
+    if fn is not None:
+        return fn(ev)
+    cols = {"objective": np.asarray(ev.objective)}
+    F = np.asarray(ev.objectives)
+    for k in range(F.shape[1]):
+        cols[f"objective_{k}"] = F[:, k]
+    for j, name in enumerate(problem.constraint_names):
+        cols[f"g_{name}"] = np.asarray(ev.constraints)[:, j]
+    cols["feasible"] = np.asarray(ev.feasible)
+    return cols
+
+
+def _source(t, sampler: str) -> str:
+    """Where a trial's parameters came from."""
+    if "source" in t.user_attrs:
+        return str(t.user_attrs["source"])
+    return "retry" if "failed_trial" in t.system_attrs else sampler
+
+
+def _tell(ost, trial, ev, i, multi: bool, names, row: dict | None = None):
     for j, name in enumerate(names):
         g = float(ev.constraints[i, j])
         trial.set_constraint(name, g if math.isfinite(g) else 1e6)
     trial.set_user_attr("x", [float(v) for v in ev.x[i]])
     trial.set_user_attr("feasible", bool(ev.feasible[i]))
+    if row is not None:
+        trial.set_user_attr("row", row)
     if multi:
         vals = [float(v) if math.isfinite(v) else 1e6 for v in ev.objectives[i]]
     else:
@@ -292,6 +375,33 @@ def _claim(ost, trials, n_trials):
     return keep
 
 
+class StorageMismatchError(ValueError):
+    """The storage holds trials of another parametrisation (e.g. an older version's)."""
+
+
+def _check_params(ost, pnames, name: str) -> None:
+    """Refuse a storage whose trials were searched under other parameter names."""
+    for t in ost.get_trials(deepcopy=False):
+        if t.params and set(t.params) != set(pnames):
+            raise StorageMismatchError(
+                f"Optuna study {name!r} in the storage holds trials with the parameters "
+                f"{sorted(t.params)}, this search uses {sorted(pnames)} (study units; a run of "
+                "an older version stored the unit cube u_*): it cannot be resumed"
+            )
+
+
+def _enqueue_once(ost, space, designs) -> None:
+    """Enqueue ``designs`` (SI) as trials unless a live trial (waiting, running or complete)
+    already has their parameters: a resumed run does not repeat them, and one lost in flight
+    by a killed run is enqueued again."""
+    live = ost.get_trials(deepcopy=False, states=_LIVE)
+    for x0 in designs:
+        p0 = space.unit_to_params(space.to_unit(np.asarray(x0, float)[None]))[0]
+        params = {n: float(v) for n, v in zip(space.param_names, p0, strict=True)}
+        if params and not any(t.system_attrs.get("fixed_params") == params for t in live):
+            ost.enqueue_trial(params, user_attrs={"source": "initial point"})
+
+
 def _run_optuna(problem, space, storage, n_trials, progress, name):
     s = problem.settings
     shared = is_shared(storage)
@@ -313,6 +423,8 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
         load_if_exists=True,
         **kw,
     )
+    pnames, pb = space.param_names, space.param_bounds()
+    _check_params(ost, pnames, name)
     resumed = 0
     if not shared:
         # one worker per folder: trials in flight when a previous run was killed are
@@ -321,6 +433,7 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
         for t in stale:
             ost.tell(t.number, state=optuna.trial.TrialState.FAIL)
         resumed = len(stale)
+    _enqueue_once(ost, space, s.initial_points)
     t0 = time.perf_counter()
     while True:
         if shared:  # a dead worker's trials: failed after the grace period, then retried
@@ -348,10 +461,19 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
             trials = _claim(ost, trials, n_trials)
             if not trials:
                 continue
-        u = np.array([[t.suggest_float(f"u_{n}", 0.0, 1.0) for n in space.names] for t in trials])
-        ev = problem.evaluate(space.to_design(u))
+        # parameters in study units (mm, Shore A, %): what optuna-dashboard shows
+        p = np.array(
+            [
+                [t.suggest_float(n, lo, hi) for n, (lo, hi) in zip(pnames, pb, strict=True)]
+                for t in trials
+            ],
+            float,
+        ).reshape(len(trials), space.dim)
+        ev = problem.evaluate(space.to_design(space.params_to_unit(p)))
+        tab = _table(problem, ev)
         for i, t in enumerate(trials):
-            _tell(ost, t, ev, i, multi, problem.constraint_names)
+            row = {k: _num(v[i]) for k, v in tab.items()}
+            _tell(ost, t, ev, i, multi, problem.constraint_names, row)
         if progress:
             n_now = n_done + len(trials)
             progress(_progress_line(ost, n_now, n_trials, multi, time.perf_counter() - t0))
@@ -506,16 +628,15 @@ def optimise(
     complete = [t for t in ost.trials if t.state == optuna.trial.TrialState.COMPLETE]
     X = np.array([t.user_attrs["x"] for t in complete])
     ev = problem.evaluate(X)
-    history = [
-        {
-            "number": t.number,
-            "objective": float(ev.objective[i]),
-            "feasible": bool(ev.feasible[i]),
-            "F_z": float(ev.objectives[i, 0]),
-            "T_y": float(ev.objectives[i, 1]),
-        }
-        for i, t in enumerate(complete)
-    ]
+    # the table as told (stored in each trial); the re-evaluation fills a trial without one
+    tab = None
+    history = []
+    for i, t in enumerate(complete):
+        row = t.user_attrs.get("row")
+        if row is None:
+            tab = _table(problem, ev) if tab is None else tab
+            row = {k: _num(v[i]) for k, v in tab.items()}
+        history.append({"number": t.number, "source": _source(t, s.sampler)} | row)
     key_f, key_v = _rank(ev)
     order = np.lexsort((key_v, key_f))
     i_best = int(order[0])

@@ -126,7 +126,7 @@ def robust_optimum(
     """Search the quantile objective under the violation-probability limit."""
     study = problem.study
     cfg = study.uncertainty.robust
-    seed = study.search.seed + 1
+    seed = cfg.sample_seed(study.search.seed)  # uncertainty.robust.seed, default search.seed + 1
     rp = uq.RobustProblem(
         problem.evaluate_samples,
         study.uncertain_inputs(),

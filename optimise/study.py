@@ -327,12 +327,35 @@ class CaptureCfg(_Strict):
     seed: int = Field(0, ge=0)
 
 
+Force = Annotated[float, _q("N", "N")]
+Torque = Annotated[float, _q("N*m", "N*m")]
+Seconds = Annotated[float, _q("s", "s")]
+
+
+class PeakLoadCfg(_Strict):
+    """Allowable peak loads after latch: max over t >= 0 of |F_z| [N] and |T_y| [N m]
+    (Eq. 4 reactions on the target, not divided by the contact speed); optional each."""
+
+    F_z: Force | None = None
+    T_y: Torque | None = None
+
+
+class SettlingTimeCfg(_Strict):
+    """Allowable settling time t_10 [s] of F_z and T_y: the time after which the load's
+    modal envelope stays below 10 % of its transient peak; optional each."""
+
+    F_z: Seconds | None = None
+    T_y: Seconds | None = None
+
+
 class ConstraintsCfg(_Strict):
     frequency: FrequencyCfg = FrequencyCfg()
     misalignment: MisalignmentCfg = MisalignmentCfg()
     capture: CaptureCfg = CaptureCfg()
     axial_stroke: LengthMM | None = None
     annulus_min_width: LengthMM = 0.005
+    peak_load: PeakLoadCfg = PeakLoadCfg()
+    settling_time: SettlingTimeCfg = SettlingTimeCfg()
 
 
 class SearchCfg(_Strict):
@@ -343,6 +366,7 @@ class SearchCfg(_Strict):
     polish: bool = True
     check_samples: int = Field(1_000_000, ge=0)
     storage: str | None = None  # SQLAlchemy URL of a shared Optuna storage; default SQLite in --out
+    initial_point: bool = True  # enqueue the baseline design as the first trial
 
 
 #: Uncertain inputs a study may declare (the vocabulary is :data:`uq.INPUTS`):
@@ -470,6 +494,11 @@ class RobustCfg(_Strict):
     samples: int = Field(512, ge=32)
     trials: int = Field(160, ge=8)
     check_samples: int = Field(2048, ge=0)
+    seed: int | None = Field(None, ge=0)  # of the search samples; None: search.seed + 1
+
+    def sample_seed(self, search_seed: int) -> int:
+        """The seed of the robust search's input samples (default ``search.seed + 1``)."""
+        return search_seed + 1 if self.seed is None else self.seed
 
 
 class BackendCfg(_Strict):
@@ -745,6 +774,15 @@ def _range_checks(study: Study, file: str) -> None:
         raise StudyError(file, "interface", ..., str(e)) from None
     if study.constraints.axial_stroke is not None and not study.constraints.axial_stroke > 0:
         raise StudyError(file, "constraints.axial_stroke", study.constraints.axial_stroke, "> 0")
+    for section, units in (("peak_load", {"F_z": "N", "T_y": "N m"}), ("settling_time", None)):
+        cfg = getattr(study.constraints, section)
+        for load in ("F_z", "T_y"):
+            v = getattr(cfg, load)
+            unit = "s" if units is None else units[load]
+            if v is not None and not (np.isfinite(v) and v > 0):
+                raise StudyError(
+                    file, f"constraints.{section}.{load}", f"{v:g} {unit}", f"finite and > 0 {unit}"
+                )
     try:
         study.chaser.mass_properties()
     except model.MassPropertiesError as e:

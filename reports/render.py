@@ -35,13 +35,18 @@ def _trials(path: Path) -> list[dict]:
         return [
             {
                 "number": int(r["number"]),
-                "objective": float(r["objective"]),
+                "objective": _float(r["objective"]),
                 "feasible": r["feasible"] in ("1", "True", "true"),
-                "F_z": float(r["F_z"]),
-                "T_y": float(r["T_y"]),
+                "F_z": _float(r["F_z_over_baseline"]),
+                "T_y": _float(r["T_y_over_baseline"]),
             }
             for r in csv.DictReader(fh)
         ]
+
+
+def _float(cell: str) -> float:
+    """A ``trials.csv`` cell: empty (not computed, or not finite) is inf."""
+    return float(cell) if cell else float("inf")
 
 
 def _transient(data: dict) -> list:
