@@ -540,8 +540,15 @@ def _polish(problem, space, u0, h=1e-6, maxiter=100):
 
 
 def _project(space, x):
-    """Project a design onto box bounds and the ring-width constraint (convex QP, cvxpy)."""
+    """Project a design onto box bounds and the ring-width constraint (convex QP, cvxpy).
+
+    A design already inside is returned unchanged: the QP's interior-point solution would
+    move it by the solver's tolerance (~1e-5 of a range) and could push a binding nonlinear
+    constraint (a peak-load or settling-time limit) just past its limit.
+    """
     lo, hi = space.lo, space.hi
+    if np.all((x >= lo) & (x <= hi)) and x[0] - x[1] >= space.w2 * (1 - 1e-12):
+        return np.asarray(x, float)
     scale = np.where(hi > lo, hi - lo, 1.0)
     z = cp.Variable(6)
     target = (x - lo) / scale

@@ -345,12 +345,56 @@ def test_a_tight_settling_time_binds(lab_dict, tmp_path):
 
 def test_a_tight_peak_load_binds(lab_dict, tmp_path):
     """lab with f_min 2.5 Hz, minimising T_y alone: the optimum's peak F_z is 0.57 N (and
-    0.39 N is reachable when minimising F_z); limited to 0.45 N, the limit binds."""
+    0.39 N is reachable when minimising F_z, both measured at this budget); limited to
+    0.5 N, the limit binds."""
     lab_dict["constraints"]["frequency"]["min"] = "2.5 Hz"
     lab_dict["objective"]["weights"] = {"F_z": 0.0, "T_y": 1.0}
-    lab_dict["constraints"]["peak_load"] = {"F_z": "0.45 N"}
+    lab_dict["constraints"]["peak_load"] = {"F_z": "0.5 N"}
     s, df = _run_bound(lab_dict, tmp_path)
     o = s["optimum"]
     assert o["feasible"] and "peak_F_z" in s["active_constraints"]
-    assert o["peak_loads"]["F_z_N"] == pytest.approx(0.45, rel=1e-3)
+    assert o["peak_loads"]["F_z_N"] == pytest.approx(0.5, rel=1e-3)
     assert {"g_peak_F_z", "peak_F_z_N"} <= set(df.columns)
+
+
+# ---- docs/studies.md ----------------------------------------------------------------
+
+
+def _doc_block(heading: str) -> str:
+    text = (ROOT / "docs" / "studies.md").read_text()
+    section = text.split(f"## {heading}\n", 1)[1].split("\n## ", 1)[0]
+    return section.split("```yaml\n", 1)[1].split("```", 1)[0]
+
+
+def test_the_minimal_study_of_the_docs_is_valid(tmp_path):
+    d = yaml.safe_load(_doc_block("A minimal study"))
+    assert set(d) == {"name", "chaser"}  # minimal: nothing else is required
+    st = parse_study(d, "minimal.yaml")
+    lo, hi = st.bounds()
+    np.testing.assert_allclose(lo, [BOUNDS[p][0] for p in PARAMETERS])
+    np.testing.assert_allclose(hi, [BOUNDS[p][1] for p in PARAMETERS])
+    assert st.search.initial_point and st.chaser.cm_offset == pytest.approx([0, 0, -0.085])
+    f = tmp_path / "minimal.yaml"
+    f.write_text(_doc_block("A minimal study"))
+    p = run_cli("validate", f)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["chaser"]["mass"] == 2.3
+
+
+def test_the_documented_mass_inertia_coupling():
+    """docs/studies.md: I_j = I_j,0 f_j (m / m_0), CM unchanged by the mass."""
+    from scipy import stats
+
+    import model
+    import uq
+
+    m0, I0 = 20.0, np.array([0.278, 0.278, 0.170])
+    nom = uq.Nominal(model.MassProperties(m0, I0, (0.0, 0.0, -0.21)), model.Conditions(), 0.15)
+    u = uq.UncertainInputs.from_mapping(
+        {"mass": stats.norm(m0, 1.0), "inertia_x": stats.uniform(0.85, 0.3)}, nom
+    )
+    ov = u.overrides({"mass": np.array([22.0, 18.0]), "inertia_x": np.array([1.1, 1.0])})
+    got = np.diagonal(ov.mass.inertia_cm, axis1=-2, axis2=-1)
+    want = I0 * np.array([[1.1, 1.0, 1.0], [1.0, 1.0, 1.0]]) * (np.array([[22.0], [18.0]]) / m0)
+    np.testing.assert_allclose(got, want, rtol=1e-12)
+    np.testing.assert_allclose(ov.mass.cm, [[0, 0, -0.21]] * 2)
