@@ -497,6 +497,12 @@ def _progress_line(ost, n_done, n_trials, multi, elapsed):
     return f"  trials {n_done}/{n_trials}  {b}  [{elapsed:.1f} s]"
 
 
+#: The polish keeps every constraint this far inside its limit (g <= -POLISH_MARGIN; g is
+#: normalised by the limit, so 1e-7 of it), far below the 1e-3 at which a constraint is
+#: reported active.
+POLISH_MARGIN = 1e-7
+
+
 def _polish(problem, space, u0, h=1e-6, maxiter=100):
     """SLSQP in the unit cube with batched forward-difference gradients."""
     cache: dict[bytes, tuple] = {}
@@ -528,7 +534,13 @@ def _polish(problem, space, u0, h=1e-6, maxiter=100):
         method="SLSQP",
         bounds=[(0.0, 1.0)] * len(u0),
         constraints=[
-            {"type": "ineq", "fun": lambda u: -batch(u)[2], "jac": lambda u: -batch(u)[3].T}
+            # a margin of POLISH_MARGIN (normalised g): SLSQP ends within ~1e-10 of an active
+            # constraint on either side, and the answer must be feasible (g <= 0)
+            {
+                "type": "ineq",
+                "fun": lambda u: -batch(u)[2] - POLISH_MARGIN,
+                "jac": lambda u: -batch(u)[3].T,
+            }
         ],
         options={"maxiter": maxiter, "ftol": 1e-10},
     )
