@@ -382,7 +382,8 @@ class StorageMismatchError(ValueError):
 def _check_params(ost, pnames, name: str) -> None:
     """Refuse a storage whose trials were searched under other parameter names."""
     for t in ost.get_trials(deepcopy=False):
-        if t.params and set(t.params) != set(pnames):
+        # a subset is fine: a trial killed while its parameters were being suggested
+        if set(t.params) - set(pnames):
             raise StorageMismatchError(
                 f"Optuna study {name!r} in the storage holds trials with the parameters "
                 f"{sorted(t.params)}, this search uses {sorted(pnames)} (study units; a run of "

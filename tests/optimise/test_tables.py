@@ -398,3 +398,15 @@ def test_the_documented_mass_inertia_coupling():
     want = I0 * np.array([[1.1, 1.0, 1.0], [1.0, 1.0, 1.0]]) * (np.array([[22.0], [18.0]]) / m0)
     np.testing.assert_allclose(got, want, rtol=1e-12)
     np.testing.assert_allclose(ov.mass.cm, [[0, 0, -0.21]] * 2)
+
+
+def test_a_trial_killed_while_suggesting_does_not_block_the_resume(tmp_path):
+    """A run killed between two ``suggest_float`` calls leaves a running trial with some of
+    the parameters: the resume fails it and goes on (only foreign names are refused)."""
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    url = f"sqlite:///{tmp_path / 'q.db'}"
+    s = SearchSettings(name="q", trials=8, seed=3, polish=False, check_samples=0)
+    st = optuna.create_study(study_name="q", storage=url)
+    st.ask().suggest_float("d_e_mm", 60.0, 90.0)  # left RUNNING with one parameter
+    res = optimise(_Quadratic(s), url, progress=None)
+    assert res.trials == 8 and res.discarded_in_flight == 1
