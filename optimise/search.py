@@ -391,6 +391,23 @@ def _check_params(ost, pnames, name: str) -> None:
             )
 
 
+def _drop_duplicates(ost, trials):
+    """Prune (as surplus, unevaluated) an enqueued trial whose parameters an earlier live
+    trial already has: workers starting together may each enqueue the initial point."""
+    live = {o.number: o for o in ost.get_trials(deepcopy=False, states=_LIVE)}
+    keep = []
+    for t in trials:
+        fixed = live[t.number].system_attrs.get("fixed_params") if t.number in live else None
+        if fixed and any(
+            n < t.number and o.system_attrs.get("fixed_params") == fixed for n, o in live.items()
+        ):
+            t.set_user_attr("surplus", True)
+            ost.tell(t, state=optuna.trial.TrialState.PRUNED)
+        else:
+            keep.append(t)
+    return keep
+
+
 def _enqueue_once(ost, space, designs) -> None:
     """Enqueue ``designs`` (SI) as trials unless a live trial (waiting, running or complete)
     already has their parameters: a resumed run does not repeat them, and one lost in flight
@@ -459,7 +476,7 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
                 storage.record_heartbeat(trials[-1]._trial_id)
                 trials[-1].set_user_attr("claimed", True)
         if shared:
-            trials = _claim(ost, trials, n_trials)
+            trials = _claim(ost, _drop_duplicates(ost, trials), n_trials)
             if not trials:
                 continue
         # parameters in study units (mm, Shore A, %): what optuna-dashboard shows
