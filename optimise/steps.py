@@ -128,7 +128,7 @@ def robust_optimum(
     """Search the quantile objective under the violation-probability limit."""
     study = problem.study
     cfg = study.uncertainty.robust
-    seed = study.search.seed + 1
+    seed = cfg.sample_seed(study.search.seed)  # uncertainty.robust.seed, default search.seed + 1
     cc = study.constraints.capture
     cap = None
     if study.uncertainty.approach is not None:
