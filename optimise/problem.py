@@ -302,9 +302,14 @@ class Problem:
                 study.baseline().to_array()[None, :], extrapolate=True
             )[0]
             if not np.all(np.isfinite(self.ref_contact) & (self.ref_contact > 0)):
-                raise ValueError(
-                    f"{study.source}: objective.contact: the baseline design has zero "
-                    f"contact-phase loads ({self.ref_contact}) over the approach cases"
+                raise StudyError(
+                    study.source,
+                    "objective.contact.weight",
+                    self.contact_weight,
+                    f"the baseline design has zero or non-finite contact-phase loads "
+                    f"({self.ref_contact}) over the approach cases: the probe must reach the "
+                    "drogue (docking.velocity[2] > 0 toward the target and the interface "
+                    "geometry); set the weight to 0 to leave contact loads out",
                 )
 
     def _apply_calibration(self) -> None:

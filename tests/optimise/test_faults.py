@@ -69,7 +69,7 @@ def test_faults_exit_2_with_a_one_line_message(tmp_path, args, expect):
 
 
 def test_a_bug_exits_1_and_says_where_the_traceback_is(tmp_path, monkeypatch, capsys):
-    def broken(args):
+    def broken(*args):
         raise RuntimeError("deliberate")
 
     monkeypatch.setattr(cli, "_dispatch", broken)

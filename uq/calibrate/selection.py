@@ -121,7 +121,10 @@ def _newly_at_bounds(P: Problem, current: Fit, cand: Fit) -> list[str]:
     for e in cand.effects:
         if e not in current.effects:
             own |= set(EFFECTS[e].param_names)
-    watched = set(current.names) | own  # scales the candidate frees (k_x, c_x) are nuisance
+    # the lateral scales (k_x, c_x) sit under their prior and are nuisance here: the load
+    # cells see them only through the coupling, and their bound says nothing about the
+    # candidate
+    watched = {n for n in current.names if P.prior_sigma(n) is None} | own
     return sorted((_at_bounds(P, cand) & watched) - _at_bounds(P, current))
 
 
