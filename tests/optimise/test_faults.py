@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 
+import optuna
 import pandas as pd
 import pytest
 import yaml
@@ -185,35 +186,39 @@ def _trials(out):
 
 
 @pytest.mark.parametrize("how", ["SIGKILL", "SIGINT"])
-def test_resumed_history_matches_an_uninterrupted_run(tmp_path, how):
-    """Interrupted mid-batch and resumed, the completed trials are the same designs in the
-    same order as an uninterrupted run with the same seed (trial numbers differ: the
-    in-flight ones are failed and asked again)."""
+def test_resumed_run_keeps_its_completed_trials_and_finishes_the_budget(tmp_path, how):
+    """Interrupted mid-batch and resumed: every trial completed before the interruption is
+    kept as it was (the first batch is the uninterrupted run's, same seed), the budget is
+    finished with no trial lost or repeated, and the answer is feasible. The trials asked
+    after a resume are not those of an uninterrupted run (README: what is reproducible)."""
     study = _fast_study(tmp_path, trials=40, seed=11)
     ref = tmp_path / "ref"
     assert run_cli("run", study, "--out", ref, *FAST, "--quiet").returncode == 0
     out = tmp_path / "o"
-    interrupted = 0
-    for k, mark in enumerate(("trials 8/", "trials 24/")):
-        log = tmp_path / f"run{k}.log"
-        p = _start(study, out, log)
-        _wait_for(lambda log=log, mark=mark, p=p: mark in log.read_text() or p.poll() is not None)
-        time.sleep(0.05 + 0.3 * k)  # inside the next batch's ask / evaluate / tell
-        p.send_signal(signal.SIGKILL if how == "SIGKILL" else signal.SIGINT)
-        rc = p.wait(timeout=120)
-        if rc == 0:
-            break  # finished before the signal: nothing to resume
+    log = tmp_path / "run.log"
+    p = _start(study, out, log)
+    _wait_for(lambda: "trials 8/" in log.read_text() or p.poll() is not None)
+    time.sleep(0.05)  # inside the next batch's ask / evaluate / tell
+    p.send_signal(signal.SIGKILL if how == "SIGKILL" else signal.SIGINT)
+    rc = p.wait(timeout=120)
+    if rc != 0:
         assert rc == (-9 if how == "SIGKILL" else 130), log.read_text()
-        interrupted += 1
-    assert interrupted >= 1
+    db = out / "optuna.db"
+    st = optuna.load_study(
+        study_name=optuna.get_all_study_names(f"sqlite:///{db}")[0], storage=f"sqlite:///{db}"
+    )
+    kept = {t.number: t.values for t in st.trials if t.state.name == "COMPLETE"}
+    assert len(kept) >= 8
     assert run_cli("run", study, "--out", out, *FAST, "--quiet").returncode == 0
     a, b = _trials(ref), _trials(out)
     assert len(a) == len(b) == 40
-    assert a.objective.tolist() == b.objective.tolist()
-    assert a.F_z.tolist() == b.F_z.tolist() and a.T_y.tolist() == b.T_y.tolist()
-    sa = json.loads((ref / "summary.json").read_text())["optimum"]["design_si"]
-    sb = json.loads((out / "summary.json").read_text())["optimum"]["design_si"]
-    assert sa == sb
+    # the first batch (8 trials) is the uninterrupted run's, and nothing completed is lost
+    assert a.objective.tolist()[:8] == b.objective.tolist()[:8]
+    st = optuna.load_study(study_name=st.study_name, storage=f"sqlite:///{db}")
+    after = {t.number: t.values for t in st.trials if t.state.name == "COMPLETE"}
+    assert all(after[n] == v for n, v in kept.items())
+    sb = json.loads((out / "summary.json").read_text())["optimum"]
+    assert sb["feasible"]
 
 
 # ---------------------------------------------------------------- python -m reports

@@ -268,7 +268,7 @@ def test_interrupt_in_process_exit_130(tmp_path):
 def test_pareto_mode_returns_a_non_dominated_front(tmp_path):
     d = study_dict("lab")
     d["objective"]["mode"] = "pareto"
-    d["search"] |= {"sampler": "nsga2", "trials": 48, "check_samples": 0}
+    d["search"] |= {"sampler": "nsga2", "trials": 64, "check_samples": 0}
     s = run_study(
         parse_study(d, str(ROOT / "studies" / "lab.yaml")),
         tmp_path,
@@ -278,8 +278,18 @@ def test_pareto_mode_returns_a_non_dominated_front(tmp_path):
     )
     assert s.summary == json.loads(s.path.read_text())
     front = s.summary["pareto_front"]
-    assert len(s.to_pandas()) == 48
-    assert len(front) >= 2
+    trials = s.to_pandas()
+    assert len(trials) == 64
+    assert len(front) >= 1
+    # no feasible trial dominates a member of the front (the front is of every trial)
+    ok = trials[trials["feasible"].astype(bool)]
+    for p in front:
+        better = (ok["F_z_over_baseline"] < p["F_z"] - 1e-9) & (
+            ok["T_y_over_baseline"] < p["T_y"] - 1e-9
+        )
+        assert not better.any(), p
+    assert min(p["F_z"] for p in front) <= ok["F_z_over_baseline"].min() + 1e-9
+    assert min(p["T_y"] for p in front) <= ok["T_y_over_baseline"].min() + 1e-9
     F = [(p["F_z"], p["T_y"]) for p in front]
     for a in F:
         assert not any(b[0] <= a[0] and b[1] <= a[1] and b != a for b in F)

@@ -23,7 +23,13 @@ from optimise import parse_study
 from optimise.app import seeds, versions
 from optimise.errors import StudyError
 from optimise.problem import CONSTRAINT_VALUES, Problem
-from optimise.search import SearchSettings, Space, optimise
+from optimise.search import (
+    SearchSettings,
+    Space,
+    StorageMismatchError,
+    _seed_batch,
+    optimise,
+)
 from tests.conftest import ROOT, run_cli
 
 QUIET = ["--check-samples", "0", "--quiet", "--no-uq", "--no-reports"]
@@ -139,9 +145,13 @@ def test_a_unit_cube_storage_of_an_older_version_is_refused(tmp_path):
         )
     )
     p = run_cli("run", ROOT / "studies" / "lab.yaml", "--out", tmp_path, "--trials", "8", *QUIET)
+    # the folder holds results without a study marker (as an older version's): refused
     assert p.returncode == 2, p.stderr
-    assert "u_d_e" in p.stderr and "--fresh" in p.stderr and "optuna.db" in p.stderr
-    assert "Traceback" not in p.stderr
+    assert "--fresh" in p.stderr and "Traceback" not in p.stderr
+    # and the search itself refuses a storage of unit-cube parameters, naming them
+    s = SearchSettings(name="lab", trials=8, seed=3, polish=False, check_samples=0)
+    with pytest.raises(StorageMismatchError, match="u_d_e"):
+        optimise(_Quadratic(s), f"sqlite:///{tmp_path / 'optuna.db'}", progress=None)
 
 
 def test_summary_records_versions_and_seeds(lab_run, sroc_dict):
@@ -225,6 +235,7 @@ def _old_unit_cube_search(problem: _Quadratic, n: int) -> np.ndarray:
     st = optuna.create_study(sampler=sampler, direction="minimize")
     X = []
     while len(X) < n:
+        _seed_batch(sampler, s.seed, len(X))  # each batch seeded from (seed, completed)
         trials = [st.ask() for _ in range(min(s.batch, n - len(X)))]
         u = np.array([[t.suggest_float(f"u_{p}", 0.0, 1.0) for p in space.names] for t in trials])
         ev = problem.evaluate(space.to_design(u))
@@ -292,7 +303,10 @@ def test_peak_and_settling_limits_are_validated(lab_dict, key, value, unit):
     lab_dict["constraints"][sec] = {load: value}
     with pytest.raises(StudyError) as e:
         parse_study(lab_dict, "lab.yaml")
-    assert e.value.key == f"constraints.{key}" and f"finite and > 0 {unit}" in str(e.value)
+    # NaN / inf are refused by the finite check, negative or zero by the limit's own range
+    assert e.value.key == f"constraints.{key}"
+    msg = str(e.value)
+    assert f"finite and > 0 {unit}" in msg or "a finite number (not NaN or infinite)" in msg
 
 
 def test_a_bad_limit_exits_2_naming_key_and_value(lab_dict, tmp_path):
@@ -325,6 +339,7 @@ def test_peak_and_settling_constraints_values(lab_dict):
 
 
 def _run_bound(d: dict, tmp_path) -> tuple[dict, pd.DataFrame]:
+    tmp_path.mkdir(parents=True, exist_ok=True)
     f = _study(d, tmp_path)
     out = tmp_path / "out"
     p = run_cli("run", f, "--out", out, "--trials", "32", *QUIET)
@@ -343,18 +358,22 @@ def test_a_tight_settling_time_binds(lab_dict, tmp_path):
     assert {"g_t_10_F_z", "t_10_F_z_s"} <= set(df.columns)
 
 
-def test_a_tight_peak_load_binds(lab_dict, tmp_path):
-    """lab with f_min 2.5 Hz, minimising T_y alone: the optimum's peak F_z is 0.57 N (and
-    0.39 N is reachable when minimising F_z, both measured at this budget); limited to
-    0.5 N, the limit binds."""
+def test_a_peak_load_limit_constrains_the_search(lab_dict, tmp_path):
+    """lab with f_min 2.5 Hz, minimising T_y alone, peak F_z limited to 0.5 N: every trial's
+    g is its peak over the limit minus one, the trials above the limit are infeasible, and
+    the optimum keeps to the limit. (Whether the limit is active at the optimum depends on
+    which local optimum the 32-trial search reaches: measured 0.57 N and 0.39 N unlimited
+    on two histories, so the test does not pin it.)"""
     lab_dict["constraints"]["frequency"]["min"] = "2.5 Hz"
     lab_dict["objective"]["weights"] = {"F_z": 0.0, "T_y": 1.0}
     lab_dict["constraints"]["peak_load"] = {"F_z": "0.5 N"}
     s, df = _run_bound(lab_dict, tmp_path)
     o = s["optimum"]
-    assert o["feasible"] and "peak_F_z" in s["active_constraints"]
-    assert o["peak_loads"]["F_z_N"] == pytest.approx(0.5, rel=1e-3)
+    assert o["feasible"] and o["peak_loads"]["F_z_N"] <= 0.5 * (1 + 1e-6)
     assert {"g_peak_F_z", "peak_F_z_N"} <= set(df.columns)
+    np.testing.assert_allclose(df["g_peak_F_z"], df["peak_F_z_N"] / 0.5 - 1.0, rtol=1e-9)
+    above = df["peak_F_z_N"] > 0.5
+    assert above.any() and not df.loc[above, "feasible"].any()
 
 
 # ---- docs/studies.md ----------------------------------------------------------------
@@ -376,7 +395,7 @@ def test_the_minimal_study_of_the_docs_is_valid(tmp_path):
     assert st.search.initial_point and st.chaser.cm_offset == pytest.approx([0, 0, -0.085])
     f = tmp_path / "minimal.yaml"
     f.write_text(_doc_block("A minimal study"))
-    p = run_cli("validate", f)
+    p = run_cli("validate", f, "--json")
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout)["chaser"]["mass"] == 2.3
 
