@@ -213,7 +213,10 @@ def test_cli_degenerate_data_ends_cleanly(campaign, tmp_path, case):
         assert len(p.stderr.strip().splitlines()) == 1, p.stderr
 
 
-def test_sigint_during_calibrate_says_nothing_was_written(campaign, tmp_path):
+def test_sigint_during_calibrate_says_nothing_was_written(tmp_path):
+    """SIGINT while the selection runs: exit 130, nothing written. The campaign (six runs
+    x 3 s with a CM shift to select) takes over 10 s, so the signal lands mid-fit on any
+    machine; a clean two-run campaign could finish before the signal on a fast one."""
     import signal
     import subprocess
     import sys
@@ -221,6 +224,8 @@ def test_sigint_during_calibrate_says_nothing_was_written(campaign, tmp_path):
 
     from tests.conftest import ROOT
 
+    campaign = tmp_path / "c"
+    generate(campaign, ["cm_offset_coupling"], n_runs=6, duration=3.0, seed=3)
     out = tmp_path / "o"
     log = tmp_path / "log"
     p = subprocess.Popen(
@@ -231,11 +236,11 @@ def test_sigint_during_calibrate_says_nothing_was_written(campaign, tmp_path):
         cwd=ROOT,
     )
     t0 = time.monotonic()
-    while "calibrating" not in log.read_text() and time.monotonic() - t0 < 120:
+    while "calibrating" not in log.read_text() and time.monotonic() - t0 < 300:
         time.sleep(0.05)
-    time.sleep(0.5)
+    assert p.poll() is None, "the calibration ended before it could be interrupted"
     p.send_signal(signal.SIGINT)
-    err = p.communicate(timeout=120)[1]
+    err = p.communicate(timeout=300)[1]
     assert p.returncode == 130, err
     assert "nothing of this run was written" in err and "no resume" in err
     assert "finished trials" not in err

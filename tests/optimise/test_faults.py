@@ -115,7 +115,9 @@ def _wait_for(pred, timeout=300.0):
 
 
 def test_a_second_run_on_a_busy_folder_exits_2_naming_the_pid(tmp_path):
-    study = _fast_study(tmp_path, trials=400)
+    # a budget the first run cannot finish while the second starts (400 trials took 32 s
+    # under load, less than the second process's start): it is interrupted at the end
+    study = _fast_study(tmp_path, trials=20000)
     out = tmp_path / "o"
     first = _start(study, out, tmp_path / "first.log")
     try:

@@ -259,8 +259,11 @@ def test_interrupt_in_process_exit_130(tmp_path):
     while time.time() - t0 < 120 and not (db.exists() and db.stat().st_size > 0):
         time.sleep(0.2)
     time.sleep(3)
+    assert p.poll() is None, "the run ended before it could be interrupted"
     p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=120)
+    # the signal is taken between batches: under a loaded machine a batch can take a
+    # minute, so the guard against a hang is generous
+    _, err = p.communicate(timeout=300)
     assert p.returncode == 130, err
     assert "rerun the same command to resume" in err and "Traceback" not in err
 
