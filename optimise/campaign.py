@@ -34,8 +34,8 @@ from model.design import PARAMETERS
 from uq.calibrate.campaign import Campaign, Run
 
 from .errors import InputFileError
+from .fields import DESIGN_UNITS, PINT_UNITS, SI_UNITS
 from .output import write_atomic
-from .study import _PINT, _SI, DESIGN_UNITS
 from .units import QuantityError, to_si
 from .yamlload import load_yaml
 
@@ -116,7 +116,7 @@ def _design(d, file, key):
         raise _err(file, f"{key}.{missing[0]}", ..., "required")
     x = np.array(
         [
-            _qty(d[p], _PINT[DESIGN_UNITS[p]], _SI[DESIGN_UNITS[p]], file, f"{key}.{p}")
+            _qty(d[p], PINT_UNITS[DESIGN_UNITS[p]], SI_UNITS[DESIGN_UNITS[p]], file, f"{key}.{p}")
             for p in PARAMETERS
         ]
     )

@@ -31,9 +31,11 @@ from .app import run_study
 from .bench import LIBRARY, OUTSIDE, generate
 from .calibration import run_calibration
 from .errors import InputFileError
+from .fields import DESIGN_UNITS, PINT_UNITS, SI_UNITS
 from .output import write_atomic
 from .problem import Problem
-from .study import _PINT, _SI, DESIGN_UNITS, json_schema, load_study
+from .schema import json_schema
+from .study import load_study
 from .units import QuantityError, to_si
 
 __all__ = ["main"]
@@ -231,7 +233,7 @@ def _design_arg(study, text: str):
             )
         u = DESIGN_UNITS[k]
         try:
-            x[model.PARAMETERS.index(k)] = to_si(val, _PINT[u], _SI[u])
+            x[model.PARAMETERS.index(k)] = to_si(val, PINT_UNITS[u], SI_UNITS[u])
         except QuantityError as exc:
             raise InputFileError("--design", k, val, str(exc)) from None
         lo, hi = model.BOUNDS[k]
@@ -314,10 +316,10 @@ def read_designs(
             v = cells[k]
             try:
                 val = float(v)
-                val = to_si(val, _PINT[u], _SI[u])
+                val = to_si(val, PINT_UNITS[u], SI_UNITS[u])
             except ValueError:
                 try:
-                    val = to_si(v, _PINT[u], _SI[u])
+                    val = to_si(v, PINT_UNITS[u], SI_UNITS[u])
                 except QuantityError as exc:
                     raise InputFileError(f, where, v, f"{allowed}: {exc}") from None
             if not (np.isfinite(val) and lo * (1 - 1e-9) <= val <= hi * (1 + 1e-9)):

@@ -21,16 +21,10 @@ import numpy as np
 from model.design import BOUNDS, PARAMETERS
 from uq.calibrate.record import CalibrationResult
 
+from .fields import DESIGN_UNITS, field_unit, unit_label
 from .problem import design_display
-from .study import (
-    APPROACH_UNITS,
-    DESIGN_UNITS,
-    UNCERTAIN_INPUTS,
-    Study,
-    field_unit,
-    nominal_input,
-    unit_label,
-)
+from .study import Study, nominal_input
+from .uncertainty import APPROACH_UNITS, UNCERTAIN_INPUTS
 from .units import from_si, to_si
 
 __all__ = [

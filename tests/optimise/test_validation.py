@@ -7,8 +7,10 @@ import copy
 
 import pytest
 
+from optimise.checks import RANGES
 from optimise.errors import StudyError
-from optimise.study import MAX_SEED, RANGES, parse_study
+from optimise.fields import MAX_SEED
+from optimise.study import parse_study
 from tests.conftest import ROOT, run_cli, study_dict
 
 NAN, INF = float("nan"), float("inf")
@@ -92,6 +94,18 @@ def test_seeds_up_to_what_the_samplers_take_are_accepted():
     d = study_dict("lab")
     d["search"]["seed"] = MAX_SEED
     assert parse_study(d, file="x.yaml").search.seed == 2**32 - 1
+
+
+def test_the_range_table_of_the_docs_is_ranges():
+    """docs/studies.md's table under "Validation ranges" lists RANGES, row for row."""
+    text = (ROOT / "docs" / "studies.md").read_text()
+    section = text.split("## Validation ranges\n", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| `")]
+    want = []
+    for key, (lo, hi, closed, unit, k) in RANGES.items():
+        shown = f"{'[' if closed else '('}{lo * k:.6g}, {hi * k:.6g}]"
+        want.append(f"| `{key.replace('[]', '[i]')}` | {shown} | {unit or '-'} |")
+    assert rows == want
 
 
 @pytest.mark.parametrize("key", sorted(RANGES))
