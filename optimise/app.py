@@ -30,7 +30,8 @@ from . import steps, terminal
 from .errors import InputFileError, StudyError
 from .output import write_atomic, write_json
 from .problem import Problem
-from .search import SearchResult, StorageMismatchError, is_shared, make_storage, optimise
+from .search import SearchResult, StorageMismatchError, optimise
+from .storage import is_shared, make_storage
 from .study import Study
 
 __all__ = [

@@ -1,27 +1,27 @@
 """The constrained search: Optuna, then a local polish, then an optimality check.
 
-1. **Optuna** (TPE, or NSGA-II for the Pareto mode), seeded, constraints set
-   on each trial with ``trial.set_constraint``; designs are asked in batches
-   and evaluated together by the vectorised model. The storage is an SQLite
-   file in the output folder: an interrupted run resumes where it stopped,
-   re-evaluating the trials that were in flight, and loses no finished trial.
-2. **Polish**: SLSQP from the best feasible trial on the smooth objective,
-   in the unit cube of the free parameters, with forward-difference
-   gradients computed in one vectorised batch. The final point is projected
-   onto the linear constraints (box and ring width) by a small convex QP
-   solved with cvxpy.
-3. **Optimality check**: at least ``check_samples`` scrambled-Sobol designs
-   through the vectorised model; the best feasible one is reported beside
-   the optimiser's answer with the gap. If the sample found a better design,
-   the polish is restarted from it, so the answer is never worse than the
-   sample's best, and the summary says that this happened.
+1. **Optuna** (TPE, or NSGA-II for the Pareto mode; this module), seeded,
+   constraints set on each trial with ``trial.set_constraint``; designs are
+   asked in batches and evaluated together by the vectorised model. The
+   storage (:mod:`optimise.storage`) is an SQLite file in the output folder:
+   an interrupted run resumes where it stopped, re-evaluating the trials that
+   were in flight, and loses no finished trial.
+2. **Polish** (:mod:`optimise.polish`): SLSQP from the best feasible trial on
+   the smooth objective, in the unit cube of the free parameters, with
+   forward-difference gradients computed in one vectorised batch. The final
+   point is projected onto the linear constraints (box and ring width) by a
+   small convex QP solved with cvxpy.
+3. **Optimality check** (:mod:`optimise.optimality`): at least
+   ``check_samples`` scrambled-Sobol designs through the vectorised model; the
+   best feasible one is reported beside the optimiser's answer with the gap.
+   If the sample found a better design, the polish is restarted from it, so
+   the answer is never worse than the sample's best, and the summary says that
+   this happened.
 """
 
 from __future__ import annotations
 
 import contextlib
-import datetime
-import json
 import math
 import signal
 import threading
@@ -31,15 +31,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
-import cvxpy as cp
 import numpy as np
 import optuna
-import sqlalchemy
-from scipy.optimize import minimize
-from scipy.stats import qmc
 
 from model.design import PARAMETERS
 from uq.progress import step
+
+from .optimality import optimality_check
+from .polish import POLISH_RESTARTS, polish, project
+from .storage import LIVE, claim, drop_duplicates, fail_unclaimed, is_shared, shared_final
 
 __all__ = [
     "PARAM_NAMES",
@@ -301,84 +301,6 @@ def _tell(ost, trial, ev, i, multi: bool, names, row: dict | None = None):
     ost.tell(trial, vals)
 
 
-def is_shared(storage) -> bool:
-    """True for a server storage that several workers may share (not a SQLite file)."""
-    url = storage if isinstance(storage, str) else getattr(storage, "url", "")
-    return not str(url).startswith("sqlite")
-
-
-def make_storage(url: str):
-    """The Optuna storage of ``url``: the URL itself for SQLite (one worker per folder), an
-    RDB storage with heartbeats and a retry of failed trials for a shared server storage
-    (a worker that dies leaves its trials to the others: Optuna marks them failed after the
-    grace period and enqueues them again)."""
-    if not is_shared(url):
-        return url
-    for attempt in range(6):
-        try:
-            with warnings.catch_warnings():  # heartbeats are "experimental" in Optuna 5
-                warnings.simplefilter("ignore")
-                return optuna.storages.RDBStorage(
-                    url,
-                    heartbeat_interval=1,
-                    grace_period=8,
-                    heartbeat_stale_trial_callback=optuna.storages.RetryFailedTrialCallback(
-                        max_retry=3
-                    ),
-                )
-        except sqlalchemy.exc.DBAPIError:
-            # workers started together race to create Optuna's tables: the losers retry
-            if attempt == 5:
-                raise
-            time.sleep(0.2 * (attempt + 1))
-    raise AssertionError("unreachable")  # pragma: no cover
-
-
-_LIVE = (
-    optuna.trial.TrialState.COMPLETE,
-    optuna.trial.TrialState.RUNNING,
-    optuna.trial.TrialState.WAITING,
-)
-
-
-#: A RUNNING trial that no worker claimed (heartbeat and ``claimed`` mark) this long after its
-#: creation belongs to a worker that died inside ``ask`` (TPE samples after creating it).
-UNCLAIMED_AGE = 30.0
-
-
-def _fail_unclaimed(ost, retry) -> None:
-    """Fail (and retry) trials left RUNNING without a claim by a worker that died in ``ask``.
-
-    Optuna's heartbeat covers a trial only from its first heartbeat on; a worker killed
-    between the trial's creation and that heartbeat leaves a trial no heartbeat check sees.
-    """
-    now = datetime.datetime.now()
-    for t in ost.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
-        if "claimed" in t.user_attrs or t.datetime_start is None:
-            continue
-        if (now - t.datetime_start).total_seconds() > UNCLAIMED_AGE:
-            try:
-                if ost._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL):
-                    retry(ost, ost._storage.get_trial(t._trial_id))
-            except optuna.exceptions.UpdateFinishedTrialError:
-                pass  # another worker got there first
-
-
-def _claim(ost, trials, n_trials):
-    """Keep the asked trials that fit in the budget (by trial number among the live ones);
-    the others, asked concurrently by another worker, are pruned as surplus unevaluated."""
-    live = sorted(t.number for t in ost.get_trials(deepcopy=False, states=_LIVE))
-    allowed = set(live[:n_trials])
-    keep = []
-    for t in trials:
-        if t.number in allowed:
-            keep.append(t)
-        else:
-            t.set_user_attr("surplus", True)
-            ost.tell(t, state=optuna.trial.TrialState.PRUNED)
-    return keep
-
-
 def _seed_batch(sampler, seed: int, n_done: int) -> None:
     """Reseed ``sampler`` (and its random sampler) from (study seed, completed trials).
 
@@ -423,28 +345,11 @@ def _check_params(ost, pnames, name: str) -> None:
             )
 
 
-def _drop_duplicates(ost, trials):
-    """Prune (as surplus, unevaluated) an enqueued trial whose parameters an earlier live
-    trial already has: workers starting together may each enqueue the initial point."""
-    live = {o.number: o for o in ost.get_trials(deepcopy=False, states=_LIVE)}
-    keep = []
-    for t in trials:
-        fixed = live[t.number].system_attrs.get("fixed_params") if t.number in live else None
-        if fixed and any(
-            n < t.number and o.system_attrs.get("fixed_params") == fixed for n, o in live.items()
-        ):
-            t.set_user_attr("surplus", True)
-            ost.tell(t, state=optuna.trial.TrialState.PRUNED)
-        else:
-            keep.append(t)
-    return keep
-
-
 def _enqueue_once(ost, space, designs) -> None:
     """Enqueue ``designs`` (SI) as trials unless a live trial (waiting, running or complete)
     already has their parameters: a resumed run does not repeat them, and one lost in flight
     by a killed run is enqueued again."""
-    live = ost.get_trials(deepcopy=False, states=_LIVE)
+    live = ost.get_trials(deepcopy=False, states=LIVE)
     for x0 in designs:
         p0 = space.unit_to_params(space.to_unit(np.asarray(x0, float)[None]))[0]
         params = {n: float(v) for n, v in zip(space.param_names, p0, strict=True)}
@@ -490,8 +395,8 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
                 optuna.storages.fail_stale_trials(ost)
-                _fail_unclaimed(ost, storage.get_heartbeat_stale_trial_callback())
-        live = ost.get_trials(deepcopy=False, states=_LIVE)
+                fail_unclaimed(ost, storage.get_heartbeat_stale_trial_callback())
+        live = ost.get_trials(deepcopy=False, states=LIVE)
         n_done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in live)
         if n_done >= n_trials:
             break
@@ -509,7 +414,7 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
                 storage.record_heartbeat(trials[-1]._trial_id)
                 trials[-1].set_user_attr("claimed", True)
         if shared:
-            trials = _claim(ost, _drop_duplicates(ost, trials), n_trials)
+            trials = claim(ost, drop_duplicates(ost, trials), n_trials)
             if not trials:
                 continue
         # parameters in study units (mm, Shore A, %): what optuna-dashboard shows
@@ -548,133 +453,6 @@ def _progress_line(ost, n_done, n_trials, multi, elapsed):
     best = min((t.value for t in feas), default=None)
     b = f"best {best:.4f} (feasible)" if best is not None else "no feasible trial yet"
     return f"  trials {n_done}/{n_trials}  {b}  [{elapsed:.1f} s]"
-
-
-#: Polish restarts from the next-best feasible trials when the first polish ends infeasible.
-POLISH_RESTARTS = 2
-#: The polish keeps every constraint this far inside its limit (g <= -POLISH_MARGIN; g is
-#: normalised by the limit, so 1e-7 of it), far below the 1e-3 at which a constraint is
-#: reported active.
-POLISH_MARGIN = 1e-7
-
-
-def _polish(problem, space, u0, h=1e-6, maxiter=100):
-    """SLSQP in the unit cube with batched forward-difference gradients."""
-    cache: dict[bytes, tuple] = {}
-
-    def batch(u):
-        key = np.asarray(u, float).tobytes()
-        if key not in cache:
-            U = np.vstack([u, u + h * np.eye(len(u))])
-            U = np.clip(U, 0, 1)
-            ev = problem.evaluate(space.to_design(U))
-            f = ev.objective
-            g = np.where(np.isfinite(ev.constraints), ev.constraints, 1e6)
-            steps = (U[1:] - U[0]).diagonal()
-            steps = np.where(steps == 0, -h, steps)
-            if np.any(steps < 0):  # at the upper bound: difference backwards
-                back = np.where(steps < 0)[0]
-                U2 = U.copy()
-                U2[1 + back, back] = u[back] - h
-                ev = problem.evaluate(space.to_design(U2))
-                f, g = ev.objective, np.where(np.isfinite(ev.constraints), ev.constraints, 1e6)
-                steps = (U2[1:] - U2[0]).diagonal()
-            cache[key] = (f[0], (f[1:] - f[0]) / steps, g[0], (g[1:] - g[0]) / steps[:, None])
-        return cache[key]
-
-    res = minimize(
-        lambda u: batch(u)[0],
-        u0,
-        jac=lambda u: batch(u)[1],
-        method="SLSQP",
-        bounds=[(0.0, 1.0)] * len(u0),
-        constraints=[
-            # a margin of POLISH_MARGIN (normalised g): SLSQP ends within ~1e-10 of an active
-            # constraint on either side, and the answer must be feasible (g <= 0)
-            {
-                "type": "ineq",
-                "fun": lambda u: -batch(u)[2] - POLISH_MARGIN,
-                "jac": lambda u: -batch(u)[3].T,
-            }
-        ],
-        options={"maxiter": maxiter, "ftol": 1e-10},
-    )
-    return np.clip(res.x, 0, 1), {
-        "iterations": int(res.nit),
-        "message": str(res.message),
-        "evaluations": len(cache) * (len(u0) + 1),
-    }
-
-
-def _project(space, x):
-    """Project a design onto box bounds and the ring-width constraint (convex QP, cvxpy).
-
-    A design already inside is returned unchanged: the QP's interior-point solution would
-    move it by the solver's tolerance (~1e-5 of a range) and could push a binding nonlinear
-    constraint (a peak-load or settling-time limit) just past its limit.
-    """
-    lo, hi = space.lo, space.hi
-    if np.all((x >= lo) & (x <= hi)) and x[0] - x[1] >= space.w2 * (1 - 1e-12):
-        return np.asarray(x, float)
-    scale = np.where(hi > lo, hi - lo, 1.0)
-    z = cp.Variable(6)
-    target = (x - lo) / scale
-    w2 = space.w2
-    cons = [
-        z >= 0,
-        z <= (hi - lo) / scale,
-        (lo[0] + scale[0] * z[0]) - (lo[1] + scale[1] * z[1]) >= w2,
-    ]
-    prob = cp.Problem(cp.Minimize(cp.sum_squares(z - target)), cons)
-    prob.solve(solver=cp.CLARABEL)
-    if z.value is None:  # pragma: no cover - infeasible set is refused by the loader
-        return x
-    out = lo + scale * np.asarray(z.value)
-    return np.clip(out, lo, hi)
-
-
-def _check(problem, space, n, seed, chunk=1 << 16):
-    """Best feasible design among >= n scrambled-Sobol designs."""
-    if n <= 0:
-        return {"samples": 0}
-    chunk = max(1, chunk // problem.settings.rows_per_design)
-    m = max(0, math.ceil(math.log2(n)))
-    sob = qmc.Sobol(d=max(space.dim, 1), scramble=True, seed=seed)
-    best_f, best_x, n_feas, total = np.inf, None, 0, 0
-    objs = []
-    t0 = time.perf_counter()
-    remaining = 1 << m
-    while remaining > 0:
-        k = min(chunk, remaining)
-        u = sob.random(k)
-        ev = problem.evaluate(space.to_design(u[:, : space.dim]))
-        feas = ev.feasible
-        n_feas += int(feas.sum())
-        total += k
-        if feas.any():
-            f = np.where(feas, ev.objective, np.inf)
-            i = int(np.argmin(f))
-            if f[i] < best_f:
-                best_f, best_x = float(f[i]), ev.x[i].copy()
-            objs.append(ev.objective[feas].astype(np.float32))
-        remaining -= k
-    dt = time.perf_counter() - t0
-    allf = np.concatenate(objs) if objs else np.array([])
-    q = np.quantile(allf, [0.0, 0.01, 0.1, 0.5, 0.9]).tolist() if allf.size else []
-    hist = np.histogram(allf, bins=40) if allf.size else ([], [])
-    return {
-        "samples": total,
-        "feasible": n_feas,
-        "best_objective": best_f,
-        "best_x": None if best_x is None else best_x.tolist(),
-        "quantiles": dict(zip(["min", "p01", "p10", "p50", "p90"], q, strict=False)),
-        "histogram": {
-            "counts": np.asarray(hist[0]).tolist(),
-            "edges": np.asarray(hist[1]).tolist(),
-        },
-        "seconds": dt,
-        "designs_per_second": total / dt if dt > 0 else None,
-    }
 
 
 def optimise(
@@ -736,13 +514,13 @@ def optimise(
 
     def try_polish(x_start):
         nonlocal best_x, best_f, best_feasible, source
-        u, info = _polish(
+        u, info = polish(
             problem,
             space,
             space.to_unit(x_start[None])[0],
             maxiter=s.polish_maxiter,
         )
-        xp = _project(space, space.to_design(u[None])[0])
+        xp = project(space, space.to_design(u[None])[0])
         evp = problem.evaluate(xp[None])
         info |= {"objective": float(evp.objective[0]), "feasible": bool(evp.feasible[0])}
         if evp.feasible[0] and (not best_feasible or evp.objective[0] < best_f):
@@ -772,7 +550,7 @@ def optimise(
             polish_info["restarts"] = restarts
         t_polish = time.perf_counter() - t1
         t2 = time.perf_counter()
-        check = _check(problem, space, n_check, s.seed)
+        check = optimality_check(problem, space, n_check, s.seed)
         if check.get("best_x") is not None:
             cb = check["best_objective"]
             check["optimiser_objective"] = best_f
@@ -808,9 +586,7 @@ def optimise(
             "check_s": time.perf_counter() - t2,
         }
 
-    rec = (
-        _shared_final(storage, s.name, n_trials, n_check, final) if is_shared(storage) else final()
-    )
+    rec = shared_final(storage, s.name, n_trials, n_check, final) if is_shared(storage) else final()
     times["polish_s"], times["check_s"] = rec["polish_s"], rec["check_s"]
     return SearchResult(
         best_x=np.asarray(rec["best_x"], float),
@@ -824,30 +600,3 @@ def optimise(
         discarded_in_flight=resumed,
         timings=times,
     )
-
-
-def _shared_final(storage, name: str, n_trials: int, n_check: int, final, wait: float = 3600.0):
-    """Run ``final`` once for every worker sharing a server storage.
-
-    The worker that creates the Optuna study ``<name>:final:<trials>:<check>`` (a unique
-    name in the storage, so exactly one succeeds) runs the polish and the check and stores
-    the record there; the others wait for it, so every worker reports the same answer.
-    """
-    lock_name = f"{name}:final:{n_trials}:{n_check}"
-    try:
-        lock = optuna.create_study(storage=storage, study_name=lock_name)
-    except optuna.exceptions.DuplicatedStudyError:
-        lock = optuna.load_study(study_name=lock_name, storage=storage)
-        t0 = time.perf_counter()
-        while "record" not in lock.user_attrs:
-            if time.perf_counter() - t0 > wait:
-                raise TimeoutError(
-                    f"storage study {lock_name!r}: the worker running the polish and check "
-                    f"did not finish within {wait:.0f} s; delete that study to retry"
-                ) from None
-            time.sleep(0.5)
-            lock = optuna.load_study(study_name=lock_name, storage=storage)
-        return json.loads(lock.user_attrs["record"])
-    rec = final()
-    lock.set_user_attr("record", json.dumps(rec, default=float))
-    return json.loads(lock.user_attrs["record"])

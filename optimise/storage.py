@@ -1,0 +1,150 @@
+"""Optuna storages of the search: a SQLite file for one worker, or a server for several.
+
+A server storage (PostgreSQL, say) is shared by workers on one study: heartbeats
+and a retry of failed trials cover a worker that dies, asked trials are claimed
+within the budget, an initial point enqueued twice runs once, and the polish and
+check run once for all (:func:`shared_final`).
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import time
+import warnings
+
+import optuna
+import sqlalchemy
+
+__all__ = [
+    "LIVE",
+    "UNCLAIMED_AGE",
+    "claim",
+    "drop_duplicates",
+    "fail_unclaimed",
+    "is_shared",
+    "make_storage",
+    "shared_final",
+]
+
+
+def is_shared(storage) -> bool:
+    """True for a server storage that several workers may share (not a SQLite file)."""
+    url = storage if isinstance(storage, str) else getattr(storage, "url", "")
+    return not str(url).startswith("sqlite")
+
+
+def make_storage(url: str):
+    """The Optuna storage of ``url``: the URL itself for SQLite (one worker per folder), an
+    RDB storage with heartbeats and a retry of failed trials for a shared server storage
+    (a worker that dies leaves its trials to the others: Optuna marks them failed after the
+    grace period and enqueues them again)."""
+    if not is_shared(url):
+        return url
+    for attempt in range(6):
+        try:
+            with warnings.catch_warnings():  # heartbeats are "experimental" in Optuna 5
+                warnings.simplefilter("ignore")
+                return optuna.storages.RDBStorage(
+                    url,
+                    heartbeat_interval=1,
+                    grace_period=8,
+                    heartbeat_stale_trial_callback=optuna.storages.RetryFailedTrialCallback(
+                        max_retry=3
+                    ),
+                )
+        except sqlalchemy.exc.DBAPIError:
+            # workers started together race to create Optuna's tables: the losers retry
+            if attempt == 5:
+                raise
+            time.sleep(0.2 * (attempt + 1))
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+LIVE = (
+    optuna.trial.TrialState.COMPLETE,
+    optuna.trial.TrialState.RUNNING,
+    optuna.trial.TrialState.WAITING,
+)
+
+
+#: A RUNNING trial that no worker claimed (heartbeat and ``claimed`` mark) this long after its
+#: creation belongs to a worker that died inside ``ask`` (TPE samples after creating it).
+UNCLAIMED_AGE = 30.0
+
+
+def fail_unclaimed(ost, retry) -> None:
+    """Fail (and retry) trials left RUNNING without a claim by a worker that died in ``ask``.
+
+    Optuna's heartbeat covers a trial only from its first heartbeat on; a worker killed
+    between the trial's creation and that heartbeat leaves a trial no heartbeat check sees.
+    """
+    now = datetime.datetime.now()
+    for t in ost.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        if "claimed" in t.user_attrs or t.datetime_start is None:
+            continue
+        if (now - t.datetime_start).total_seconds() > UNCLAIMED_AGE:
+            try:
+                if ost._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL):
+                    retry(ost, ost._storage.get_trial(t._trial_id))
+            except optuna.exceptions.UpdateFinishedTrialError:
+                pass  # another worker got there first
+
+
+def claim(ost, trials, n_trials):
+    """Keep the asked trials that fit in the budget (by trial number among the live ones);
+    the others, asked concurrently by another worker, are pruned as surplus unevaluated."""
+    live = sorted(t.number for t in ost.get_trials(deepcopy=False, states=LIVE))
+    allowed = set(live[:n_trials])
+    keep = []
+    for t in trials:
+        if t.number in allowed:
+            keep.append(t)
+        else:
+            t.set_user_attr("surplus", True)
+            ost.tell(t, state=optuna.trial.TrialState.PRUNED)
+    return keep
+
+
+def drop_duplicates(ost, trials):
+    """Prune (as surplus, unevaluated) an enqueued trial whose parameters an earlier live
+    trial already has: workers starting together may each enqueue the initial point."""
+    live = {o.number: o for o in ost.get_trials(deepcopy=False, states=LIVE)}
+    keep = []
+    for t in trials:
+        fixed = live[t.number].system_attrs.get("fixed_params") if t.number in live else None
+        if fixed and any(
+            n < t.number and o.system_attrs.get("fixed_params") == fixed for n, o in live.items()
+        ):
+            t.set_user_attr("surplus", True)
+            ost.tell(t, state=optuna.trial.TrialState.PRUNED)
+        else:
+            keep.append(t)
+    return keep
+
+
+def shared_final(storage, name: str, n_trials: int, n_check: int, final, wait: float = 3600.0):
+    """Run ``final`` once for every worker sharing a server storage.
+
+    The worker that creates the Optuna study ``<name>:final:<trials>:<check>`` (a unique
+    name in the storage, so exactly one succeeds) runs the polish and the check and stores
+    the record there; the others wait for it, so every worker reports the same answer.
+    """
+    lock_name = f"{name}:final:{n_trials}:{n_check}"
+    try:
+        lock = optuna.create_study(storage=storage, study_name=lock_name)
+    except optuna.exceptions.DuplicatedStudyError:
+        lock = optuna.load_study(study_name=lock_name, storage=storage)
+        t0 = time.perf_counter()
+        while "record" not in lock.user_attrs:
+            if time.perf_counter() - t0 > wait:
+                raise TimeoutError(
+                    f"storage study {lock_name!r}: the worker running the polish and check "
+                    f"did not finish within {wait:.0f} s; delete that study to retry"
+                ) from None
+            time.sleep(0.5)
+            lock = optuna.load_study(study_name=lock_name, storage=storage)
+        return json.loads(lock.user_attrs["record"])
+    rec = final()
+    lock.set_user_attr("record", json.dumps(rec, default=float))
+    return json.loads(lock.user_attrs["record"])
