@@ -99,10 +99,13 @@ def sample_approach(dispersion: dict, samples: int, seed: int) -> dict[str, np.n
     return out
 
 
-def _chunk(k6, mass, interface, thrust, eta, lat, tilt, vlat, vax, rate):
-    n = len(lat)
+def _chunk(mass, interface, thrust, eta, k6, lat, tilt, vlat, vax, rate):
+    """The contact phase of a chunk of cases: captured, contacts, peak force, outcome.
+
+    ``k6`` is the joint's stiffness, (6,) for every case or (n, 6) one per case.
+    """
     res = model.capture(
-        model.Stiffness.from_array(np.repeat(k6[None, :], n, axis=0)),
+        model.Stiffness.from_array(np.broadcast_to(k6, (len(lat), 6))),
         mass,
         model.Approach(lat, tilt, vlat, vax, rate),
         interface,
@@ -114,18 +117,30 @@ def _chunk(k6, mass, interface, thrust, eta, lat, tilt, vlat, vax, rate):
     return res.captured, res.n_contacts, res.peak_contact_force, res.outcome
 
 
-def _chunk_rows(mass, interface, thrust, eta, k6rows, lat, tilt, vlat, vax, rate):
-    res = model.capture(
-        model.Stiffness.from_array(k6rows),
-        mass,
-        model.Approach(lat, tilt, vlat, vax, rate),
-        interface,
-        thrust=thrust,
-        loss_factor=eta,
-        post_latch=False,
-        squeeze=False,
+def _cases(k6, approach, mass, interface, thrust, loss_factor, backend, chunk):
+    """Run the cases (the (S,) arrays of ``approach``, :data:`APPROACH_FIELDS` order) in
+    chunks on ``backend``; the per-case arrays of :func:`_chunk`, concatenated.
+
+    ``k6`` (6,) is one joint for every case (sent once per chunk); (S, 6) one joint per
+    case (chunked with the approaches).
+    """
+    bk = backend or Backend()
+    extra = (mass, interface, thrust, float(loss_factor))
+    cols = [approach[f] for f in APPROACH_FIELDS]
+    if k6.ndim == 1:
+        extra += (k6,)
+    else:
+        cols.insert(0, k6)
+    parts = map_chunks(
+        _chunk,
+        cols,
+        chunk=chunk,
+        backend_name=bk.name,
+        workers=bk.workers,
+        scheduler=bk.scheduler,
+        extra=extra,
     )
-    return res.captured
+    return [np.concatenate([p[j] for p in parts]) for j in range(4)]
 
 
 def captured_counts(
@@ -147,22 +162,13 @@ def captured_counts(
     call as :func:`capture_probability`, so the counts equal its ``captured``.
     """
     X = np.atleast_2d(np.asarray(X, float))
-    bk = backend or Backend()
     n = len(X)
     S = len(approach[APPROACH_FIELDS[0]])
     k6 = model.stiffness(X, extrapolate=True).as_array().reshape(n, 6)
-    cols = [np.repeat(k6, S, axis=0)] + [np.tile(approach[f], n) for f in APPROACH_FIELDS]
-    parts = map_chunks(
-        _chunk_rows,
-        cols,
-        chunk=chunk,
-        backend_name=bk.name,
-        workers=bk.workers,
-        scheduler=bk.scheduler,
-        extra=(mass, interface, thrust, float(loss_factor)),
-    )
-    cap = np.concatenate(parts).reshape(n, S)
-    return cap.sum(axis=1).astype(int)
+    k6rows = np.repeat(k6, S, axis=0)  # design-major: n x S cases
+    rows = {f: np.tile(approach[f], n) for f in APPROACH_FIELDS}
+    cap = _cases(k6rows, rows, mass, interface, thrust, loss_factor, backend, chunk)[0]
+    return cap.reshape(n, S).sum(axis=1).astype(int)
 
 
 class CaptureConstraint:
@@ -319,22 +325,9 @@ def capture_probability(
     chunk : rows per chunk (contact cases are ~1e3/s: small chunks keep workers busy).
     """
     t0 = time.perf_counter()
-    bk = backend or Backend()
     a = sample_approach(dispersion, samples, seed)
     k6 = model.stiffness(np.asarray(x, float), extrapolate=True).as_array().reshape(-1)
-    parts = map_chunks(
-        _chunk,
-        [a[f] for f in APPROACH_FIELDS],
-        chunk=chunk,
-        backend_name=bk.name,
-        workers=bk.workers,
-        scheduler=bk.scheduler,
-        extra=(k6, mass, interface, thrust, float(loss_factor)),
-    )
-    cap = np.concatenate([p[0] for p in parts])
-    nc = np.concatenate([p[1] for p in parts])
-    pf = np.concatenate([p[2] for p in parts])
-    oc = np.concatenate([p[3] for p in parts])
+    cap, nc, pf, oc = _cases(k6, a, mass, interface, thrust, loss_factor, backend, chunk)
     k = int(cap.sum())
     lo, hi = wilson_interval(k, samples, confidence)
     vals, cnt = np.unique(oc.astype(str), return_counts=True)
