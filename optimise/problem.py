@@ -66,9 +66,11 @@ import model
 from model.design import PARAMETERS
 from uq.inputs import Overrides
 
+from .calfile import load_calibration
 from .errors import StudyError
+from .fields import DESIGN_UNITS
 from .search import SearchSettings, Space
-from .study import DESIGN_UNITS, Study, load_calibration
+from .study import Study
 from .units import from_si
 
 __all__ = [

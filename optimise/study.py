@@ -24,11 +24,8 @@ import model
 import uq
 from model.design import BOUNDS, PARAMETERS
 
-# the two "X as X": re-exported for optimise/problem.py alone, until it imports their homes
-from .calfile import load_calibration as load_calibration
 from .checks import check_keys, check_study
 from .errors import InputFileError, StudyError
-from .fields import DESIGN_UNITS as DESIGN_UNITS
 from .fields import (
     MAX_SEED,
     Angle,
