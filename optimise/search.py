@@ -22,6 +22,7 @@
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import signal
 import threading
@@ -40,6 +41,8 @@ from uq.progress import step
 from .optimality import optimality_check
 from .polish import POLISH_RESTARTS, polish, project
 from .storage import LIVE, claim, drop_duplicates, fail_unclaimed, is_shared, shared_final
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "PARAM_NAMES",
@@ -286,6 +289,18 @@ def _source(t, sampler: str) -> str:
 
 
 def _tell(ost, trial, ev, i, multi: bool, names, row: dict | None = None):
+    """Tell one trial its result; a trial another worker already failed as stale (and
+    enqueued again for retry) is left to that retry."""
+    try:
+        _tell_one(ost, trial, ev, i, multi, names, row)
+    except optuna.exceptions.UpdateFinishedTrialError:
+        log.warning(
+            "trial %d was failed as stale by another worker; its retry will evaluate it",
+            trial.number,
+        )
+
+
+def _tell_one(ost, trial, ev, i, multi: bool, names, row: dict | None = None):
     for j, name in enumerate(names):
         g = float(ev.constraints[i, j])
         trial.set_constraint(name, g if math.isfinite(g) else 1e6)

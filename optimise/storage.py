@@ -34,6 +34,13 @@ def is_shared(storage) -> bool:
     return not str(url).startswith("sqlite")
 
 
+#: Seconds without a heartbeat before another worker fails a trial and enqueues it again.
+#: The heartbeat is a Python thread, and a compiled batch holds the GIL while it runs: on
+#: a loaded machine one batch took more than 8 s (the first value), so live trials were
+#: failed as stale. A dead worker's trials are retried this long after it died.
+GRACE_PERIOD = 60
+
+
 def make_storage(url: str):
     """The Optuna storage of ``url``: the URL itself for SQLite (one worker per folder), an
     RDB storage with heartbeats and a retry of failed trials for a shared server storage
@@ -48,7 +55,7 @@ def make_storage(url: str):
                 return optuna.storages.RDBStorage(
                     url,
                     heartbeat_interval=1,
-                    grace_period=8,
+                    grace_period=GRACE_PERIOD,
                     heartbeat_stale_trial_callback=optuna.storages.RetryFailedTrialCallback(
                         max_retry=3
                     ),
