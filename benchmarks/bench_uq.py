@@ -43,8 +43,24 @@ def main() -> None:
     inputs = study.uncertain_inputs()
     x_nom = study.baseline().to_array()
     x_opt = np.array([0.09, 0.03004, 0.014634, 0.0015, 73.0, 2.3e-7])  # the sroc optimum
+    # warm-up, untimed: every compiled kernel of the timed steps runs once here, so a first
+    # run (empty numba cache) does not count its compilation in a timed step: the model
+    # kernels, then the bootstrap of the indices (uq.analyze.sobol) and the MC statistics
+    t_warm = time.perf_counter()
+    cpu_warm = time.process_time()
     U0 = montecarlo.sample(inputs.dim, 1000, 0)
-    E.outputs_under_inputs(problem.outputs, inputs, x_nom, U0)  # warm up (numba cache)
+    Y0 = E.outputs_under_inputs(problem.outputs, inputs, x_nom, U0)
+    Uw = sobol_sample.sample(inputs.salib_problem(), 1 << 6, seed=1)
+    Yw = E.outputs_under_inputs(problem.outputs, inputs, x_nom, Uw)
+    sob.analyze(inputs.salib_problem(), {k: Yw[k] for k in SOBOL_OUTPUTS}, 1 << 6, bootstrap=10)
+    rob.analyze(
+        {"nominal": Y0, "optimum": E.outputs_under_inputs(problem.outputs, inputs, x_opt, U0)}
+    )
+    print(
+        f"warm-up (compiles the kernels if the numba cache is empty): "
+        f"{time.perf_counter() - t_warm:.1f} s wall, {time.process_time() - cpu_warm:.1f} s CPU; "
+        f"load average {os.getloadavg()[0]:.2f}"
+    )
     print(f"{inputs.dim} uncertain inputs: {', '.join(inputs.names)}")
     results = {}
     for backend in ("sequential", "loky", "dask"):

@@ -17,6 +17,7 @@ from numba import njit, prange
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
 from ._modal import (
     FASTMATH,
+    HELPER,
     NTAYLOR,
     SCRATCH,
     _amplitudes,
@@ -42,7 +43,7 @@ def _pmul(a, na, b, nb, out):
     return na + nb - 1
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _det_poly(n, Dq, out, t1, t2):
     """Coefficients of det D(s), D_ij(s) = Dq[i, j, 0] + Dq[i, j, 1] s + Dq[i, j, 2] s^2.
 
@@ -71,7 +72,7 @@ def _det_poly(n, Dq, out, t1, t2):
             out[i] += p[3] * t2[i]
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _undamped_mu(n, M, k, mu, Dq, cf, t1, t2):
     """Eigenvalues mu = omega^2 of K phi = mu M phi (ascending) for n = 2 or 3.
 
@@ -129,7 +130,7 @@ def _sort3(v):
             v[0], v[1] = v[1], v[0]
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _aberth(cf, deg, z):
     """Refine the deg roots z of sum cf[i] s^i in place (Aberth-Ehrlich).
 
@@ -171,7 +172,7 @@ def _aberth(cf, deg, z):
         prev = worst
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _block_modes(n, M, k, c, q, v, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t2, z, A, b):
     """Eigenvalues and residues of an n-DoF block (n = 2, 3), in place.
 
@@ -276,59 +277,57 @@ def block_stats(
     sv = 1 if v0.shape[0] > 1 else 0
     sf = 1 if f.shape[0] > 1 else 0
     npp = ps.shape[0]
-    # scratch allocated once per chunk of cases (one chunk per task), not per case
+    # one call per chunk of cases (one chunk per task): it allocates its scratch once
     nch = min(N, _CHUNKS)
     for ch in prange(nch):
-        Mb = np.empty((3, 3))
-        kb = np.empty(3)
-        cb = np.empty(3)
-        qb = np.empty(3)
-        vb = np.empty(3)
-        qs = np.empty(3)
-        lam = np.empty(deg, np.complex128)
-        rq = np.empty((3, deg), np.complex128)
-        rf = np.empty((3, deg), np.complex128)
-        wgt = np.empty(deg)
-        mu = np.empty(3)
-        zc = np.empty((SCRATCH, deg), np.complex128)
-        zr = np.empty((SCRATCH, deg))
-        ct = np.empty(NTAYLOR)
-        lc = np.empty(deg, np.complex128)
-        wc = np.empty(deg)
-        rc = np.empty(deg, np.complex128)
-        amp = np.empty(deg)
-        lamp = np.empty(deg)
-        Dq = np.empty((3, 3, 3))
-        Dq2 = np.empty((3, 3, 3))
-        cf = np.empty(7)
-        cf2 = np.empty(7)
-        t1 = np.empty(7)
-        t2 = np.empty(7)
-        zz = np.empty(deg, np.complex128)
-        A = np.empty((3, 3), np.complex128)
-        bb = np.empty(3, np.complex128)
-        wn = np.empty(3)
-        zt = np.empty(3)
-        reals = np.empty(deg)
         _block_cases(
             ch * N // nch, (ch + 1) * N // nch, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out,
-            sM, sk, sc, sq, sv, sf, nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu,
-            zc, zr, ct, lc, wc, rc, amp, lamp, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
+            sM, sk, sc, sq, sv, sf, nb, deg, npp,
         )  # fmt: skip
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _block_cases(
-    i0, i1, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf,
-    nb, deg, npp, Mb, kb, cb, qb, vb, qs, lam, rq, rf, wgt, mu, zc, zr, ct, lc, wc, rc,
-    amp, lamp, Dq, Dq2, cf, cf2, t1, t2, zz, A, bb, wn, zt, reals,
+    i0, i1, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf, nb, deg, npp
 ):  # fmt: skip
-    """Cases ``i0 <= i < i1`` of :func:`block_stats` (the arrays after ``npp`` are scratch).
+    """Cases ``i0 <= i < i1`` of :func:`block_stats`, scratch allocated once per call.
 
     One call per chunk of cases, not per case: each call takes and drops a
     reference to every shared input array, atomics on cache lines that both
-    threads write.
+    threads write. The scratch is allocated here rather than in the parallel
+    loop's body, which keeps that body (compiled as a separate gufunc) small.
     """
+    Mb = np.empty((3, 3))
+    kb = np.empty(3)
+    cb = np.empty(3)
+    qb = np.empty(3)
+    vb = np.empty(3)
+    qs = np.empty(3)
+    lam = np.empty(deg, np.complex128)
+    rq = np.empty((3, deg), np.complex128)
+    rf = np.empty((3, deg), np.complex128)
+    wgt = np.empty(deg)
+    mu = np.empty(3)
+    zc = np.empty((SCRATCH, deg), np.complex128)
+    zr = np.empty((SCRATCH, deg))
+    ct = np.empty(NTAYLOR)
+    lc = np.empty(deg, np.complex128)
+    wc = np.empty(deg)
+    rc = np.empty(deg, np.complex128)
+    amp = np.empty(deg)
+    lamp = np.empty(deg)
+    Dq = np.empty((3, 3, 3))
+    Dq2 = np.empty((3, 3, 3))
+    cf = np.empty(7)
+    cf2 = np.empty(7)
+    t1 = np.empty(7)
+    t2 = np.empty(7)
+    zz = np.empty(deg, np.complex128)
+    A = np.empty((3, 3), np.complex128)
+    bb = np.empty(3, np.complex128)
+    wn = np.empty(3)
+    zt = np.empty(3)
+    reals = np.empty(deg)
     for i in range(i0, i1):
         for a in range(nb):
             ca = cols[a]
@@ -346,15 +345,17 @@ def _block_cases(
         # weights folded into the residues; one grid and step ladder for every signal
         na = 0
         fastest = 0.0
-        decays = True
+        growth = 0.0  # 1 if a mode grows: a bool flag set in this loop would be typed as a
+        # literal True at the first call of _march and compile a second copy of it
         for kk in range(deg):
             if wgt[kk] != 0.0:
                 lc[na] = lam[kk]
                 wc[na] = 1.0
                 fastest = max(fastest, math.sqrt(lam[kk].real ** 2 + lam[kk].imag ** 2))
                 if lam[kk].real > 0.0:
-                    decays = False
+                    growth = 1.0
                 na += 1
+        decays = growth == 0.0
         lamc = lc[:na]
         wgc = wc[:na]
         resc = rc[:na]

@@ -34,7 +34,13 @@ _EXP_SHIFT = np.zeros(19)
 _EXP_SHIFT[3] = -_LN_B0  # (b / b0)^0.914 = exp(0.914 (ln b - ln b0))
 
 
-@njit(cache=True, fastmath={"contract"}, error_model="numpy")
+@njit(
+    cache=True,
+    fastmath={"contract"},
+    error_model="numpy",
+    no_cpython_wrapper=True,
+    no_cfunc_wrapper=True,
+)
 def _chi_block(x, i0, nb, k0x, k0z, k0t, ws):
     """(k_x, k_z, k_theta) of designs ``x[i0 : i0 + nb]`` into ``ws[KX:KT + 1, :nb]`` (Eq. 13-16).
 
@@ -123,7 +129,7 @@ def chi_stiffness(x, k0x, k0z, k0t, kpsi_scale):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _erfinv(y):
     """Inverse error function on (-1, 1): Giles' approximation + two Newton steps."""
     w = -math.log((1.0 - y) * (1.0 + y))

@@ -23,13 +23,19 @@ import math
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["modal_stats", "envelope_time", "FASTMATH"]
+__all__ = ["modal_stats", "envelope_time", "FASTMATH", "HELPER"]
 
 #: LLVM fast-math flags of the kernels: fused multiply-add ("contract"), reciprocal
 #: multiplication ("arcp") and no signed zeros ("nsz"). No reassociation and no
 #: finite-math assumption: inf / nan tests and the order of every sum are kept, so
 #: results move by a rounding or two (1e-16 relative), far inside the tested tolerances.
 FASTMATH = {"contract", "arcp", "nsz"}
+
+#: options of the compiled helpers that only other kernels call: no CPython and no C
+#: entry point (numba would otherwise generate, optimise and emit a wrapper unboxing every
+#: argument for each helper, compile time that no caller uses). The helpers are linked
+#: into their callers' machine code, which is what numba caches.
+HELPER = {"cache": True, "fastmath": FASTMATH, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -62,7 +68,7 @@ def _eval_d12(lam, res, wgt, t):
     return d1, d2
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _refine(lam, res, wgt, yss, a, b):
     """Maximum of |y| on [a, b] given that a sampled local maximum lies inside.
 
@@ -119,7 +125,7 @@ def _eval_012(lam, res, wgt, yss, t):
     return y, d1, d2
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
     """:func:`_refine` given y and y' at both ends (known from the march).
 
@@ -187,7 +193,7 @@ def _taylor_terms(r2):
     return n
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
     """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a + h / 2.
 
@@ -267,7 +273,7 @@ def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
     return best, tb
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _envelope(lam, res, wgt, t, order):
     s = 0.0
     for k in range(lam.shape[0]):
@@ -406,7 +412,7 @@ def _grid(fastest, horizon, ppp):
     return dt, imax, nlev
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _ladder(lam, wgt, dt, nlev, zc, zr):
     """Step factors e^{lam 2^j dt} (rows 2.. of ``zc``) and e^{Re(lam) 2^j dt} (of ``zr``)."""
     for k in range(lam.shape[0]):
@@ -426,7 +432,7 @@ def _ladder(lam, wgt, dt, nlev, zc, zr):
             zr[2 + j, k] = es
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
     """The march of :func:`_modal_peak` given its grid and step ladder (rows 2.. of zc, zr).
 
@@ -561,7 +567,7 @@ def envelope_time(lam, res, wgt, target):
     return t
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _amplitudes(res, wgt, amp, lamp):
     """amp_k = w_k |R_k| and its logarithm (-inf for a mode that carries nothing)."""
     for k in range(res.shape[0]):
@@ -572,7 +578,7 @@ def _amplitudes(res, wgt, amp, lamp):
         lamp[k] = math.log(a) if a > 0.0 else -math.inf
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _envelope_time_amp(lam, amp, lamp, target):
     """:func:`envelope_time` given the modal amplitudes and their logs (:func:`_amplitudes`),
     which every envelope fraction of one signal shares."""

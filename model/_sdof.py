@@ -18,14 +18,14 @@ from numba import njit, prange
 
 from ._chi_kernel import CHI_BLOCK, KT, KX, KZ, WS_ROWS, _chi_block, _kpsi
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
-from ._modal import FASTMATH
+from ._modal import FASTMATH, HELPER
 
 __all__ = ["sdof_stats", "paper_stats", "sort_rows"]
 
 _CRIT_TOL = 1e-10  # |Delta| / omega_n^2 below which damping is treated as critical
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(**HELPER)
 def _cs(Delta, t):
     """C(t), S(t) with C' = -Delta S, S' = C, C(0) = 1, S(0) = 0."""
     if Delta > 0.0:
@@ -37,13 +37,13 @@ def _cs(Delta, t):
     return 1.0, t
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(**HELPER)
 def _u(sigma, Delta, P, beta, t):
     C, S = _cs(Delta, t)
     return math.exp(-sigma * t) * (P * C + beta * S)
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(**HELPER)
 def _sdof_output(sigma, Delta, w, rho, P, D, yss):
     """Peak statistics of y = yss + u(t), u the free response with u(0)=P, u'(0)=D.
 
@@ -109,7 +109,7 @@ def _sdof_output(sigma, Delta, w, rho, P, D, yss):
     return peak, tpk, first, tfirst, ptr, beta
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(**HELPER)
 def _sdof_tp(sigma, Delta, P, beta, ptr, logp):
     """Time after which the envelope of u stays below p * ptr."""
     if ptr == 0.0:
@@ -122,7 +122,7 @@ def _sdof_tp(sigma, Delta, P, beta, ptr, logp):
     return _bisect_envelope(sigma, Delta, P, beta, math.exp(logp) * ptr)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _sdof_envelope(sigma, Delta, P, beta, t):
     if Delta < 0.0:
         kk = math.sqrt(-Delta)
@@ -132,7 +132,7 @@ def _sdof_envelope(sigma, Delta, P, beta, t):
     return (abs(P) + abs(beta) * t) * math.exp(-sigma * t)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER)
 def _bisect_envelope(sigma, Delta, P, beta, target):
     """Last time the (over/critically damped) envelope is >= target."""
     lo = 0.0
