@@ -194,16 +194,18 @@ def _taylor_terms(r2):
 
 
 @njit(**HELPER)
-def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
+def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, ct):
     """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a + h / 2.
 
-    Requires |lam_k| h <= 2 pi / 8 for every mode (one step of the march at
-    ``ppp >= 8``). y is expanded once about the midpoint (one exponential per
-    mode for the exact value of each mode there, ``ct`` (NTAYLOR,) receiving
-    the coefficients), each mode to as many terms as ``r_k^n / n! < 1e-17``
-    needs, ``r_k = |lam_k| h / 2`` (13 for the fastest mode at 12 points per
-    period); each Newton step is then a polynomial evaluation of y, y' and y''
-    of the fastest mode's degree.
+    Called by :func:`_march` right after its grid step from a to a + h, so
+    ``zc[0, k]`` holds R_k e^{lam_k (a + h)} and ``zc[HALF_BACK, k]`` the
+    factor e^{-lam_k h / 2}: their product is each mode's value at the
+    midpoint (no exponential here). Requires |lam_k| h <= 2 pi / 8 for every
+    mode (one step of the march at ``ppp >= 8``). y is expanded once about the
+    midpoint (``ct`` (NTAYLOR,) receiving the coefficients), each mode to as
+    many terms as ``r_k^n / n! < 1e-17`` needs, ``r_k = |lam_k| h / 2`` (13
+    for the fastest mode at 12 points per period); each Newton step is then a
+    polynomial evaluation of y, y' and y'' of the fastest mode's degree.
     """
     best, tb = abs(ya), a
     if abs(yb) > best:
@@ -224,7 +226,7 @@ def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
         if wgt[k] == 0.0:
             continue
         lk = lam[k]
-        zk = res[k] * np.exp(lk * (a + half)) * wgt[k]
+        zk = zc[0, k] * zc[HALF_BACK, k] * wgt[k]
         # each mode to the terms its own |lam_k| needs (slow modes need fewer)
         for n in range(_taylor_terms((lk.real * lk.real + lk.imag * lk.imag) * h2)):
             ct[n] += zk.real * _INV_FACT[n]
@@ -353,7 +355,8 @@ def _modal_peak_grid(lam, res, wgt, yss, horizon, ppp, zc, zr):
 
 
 LEVELS = 30  #: step ladder: steps of 2^j dt, j < LEVELS
-SCRATCH = 2 + LEVELS  #: rows of the complex and float scratch arrays of _modal_peak
+HALF_BACK = 2 + LEVELS  #: row of zc holding e^{-lam dt / 2} (end of a grid step -> its middle)
+SCRATCH = 3 + LEVELS  #: rows of the complex and float scratch arrays of _modal_peak
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -414,13 +417,16 @@ def _grid(fastest, horizon, ppp):
 
 @njit(**HELPER)
 def _ladder(lam, wgt, dt, nlev, zc, zr):
-    """Step factors e^{lam 2^j dt} (rows 2.. of ``zc``) and e^{Re(lam) 2^j dt} (of ``zr``)."""
+    """Step factors e^{lam 2^j dt} (rows 2.. of ``zc``) and e^{Re(lam) 2^j dt} (of ``zr``),
+    and e^{-lam dt / 2} (row ``HALF_BACK`` of ``zc``)."""
     for k in range(lam.shape[0]):
         if wgt[k] == 0.0:
             for j in range(nlev):
                 zc[2 + j, k] = 1.0
                 zr[2 + j, k] = 1.0
+            zc[HALF_BACK, k] = 1.0
             continue
+        zc[HALF_BACK, k] = np.exp(lam[k] * (-0.5 * dt))
         st = np.exp(lam[k] * dt)
         es = math.exp(lam[k].real * dt)
         zc[2, k] = st
@@ -517,7 +523,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
             )
             if cand and (first < 0.0 or max(abs(y), abs(yn)) + 0.125 * M2 * dt * dt >= best):
                 if ppp >= 8:
-                    v, tv = _refine_taylor(lam, res, wgt, yss, a, dt, y, yn, d, dn, ct)
+                    v, tv = _refine_taylor(lam, wgt, yss, a, dt, y, yn, d, dn, zc, ct)
                 else:
                     v, tv = _refine_bracket(lam, res, wgt, yss, a, t, y, yn, d, dn)
                 if first < 0.0:
