@@ -21,10 +21,16 @@ In one run, on the same random designs inside Table 1:
    clock on a shared machine);
 7. 10^7 paper-fidelity designs in chunks, printing the peak resident memory.
 
+``--compile`` instead measures the kernels' cold compilation: a fresh process
+with an empty numba cache (a temporary ``NUMBA_CACHE_DIR``) evaluates the
+paper path and both rigid-body paths on 64 designs, and prints the CPU seconds
+of numba's ``numba:compile`` events per kernel (nested compilations indented
+under their caller, and included in its figure).
+
 The load average (``os.getloadavg``) is printed before and after, and numba's
 SVML state (off with the pip llvmlite, whose LLVM lacks the SVML patch).
 
-Usage: ``python benchmarks/bench_model.py [--quick]``. Figures are printed
+Usage: ``python benchmarks/bench_model.py [--quick | --compile]``. Figures are printed
 with their targets; the README records them. Timings are wall clock on this
 machine (2 cores shared: compare figures of one run only); numba
 compilation happens in a warm-up call and is excluded.
@@ -212,13 +218,61 @@ def limit_rate(x: np.ndarray, counts: dict[str, float]) -> float:
     return len(x) / timed(run)
 
 
+# ----------------------------------------------------------------- cold compilation
+
+_COMPILE = r"""
+import sys, time
+sys.path.insert(0, {root!r})
+import numpy as np
+from numba.core import event
+stack, rows = [], []
+class Timer(event.Listener):
+    def on_start(self, ev):
+        stack.append((ev.data["dispatcher"].py_func.__qualname__, time.process_time()))
+    def on_end(self, ev):
+        name, t0 = stack.pop()
+        rows.append((len(stack), name, time.process_time() - t0))
+event.register("numba:compile", Timer())
+import model
+sys.path.insert(0, {bench!r})
+from bench_model import random_designs, sroc_offset_mass
+x = random_designs(64, np.random.default_rng(1))
+t0 = time.process_time()
+model.simulate(x, model.MassProperties.bench_mockup(), fidelity="paper")
+t1 = time.process_time()
+model.simulate(x, model.MassProperties.bench_mockup(), fidelity="rigid-body")
+model.simulate(x, sroc_offset_mass(), fidelity="rigid-body")
+t2 = time.process_time()
+for depth, name, t in reversed(rows):
+    if t >= 0.2 or depth == 0:
+        print(f"  {{'  ' * depth}}{{name:28s}} {{t:6.2f}} s")
+print(f"  paper path {{t1 - t0:.1f}} s CPU, rigid-body paths {{t2 - t1:.1f}} s CPU")
+"""
+
+
+def compile_times() -> None:
+    """Cold compilation of the model kernels, CPU s, in a fresh process with an empty cache."""
+    import tempfile
+
+    code = _COMPILE.format(root=str(ROOT), bench=str(Path(__file__).resolve().parent))
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        print(f"load average {os.getloadavg()[0]:.2f} (1 min); numba:compile CPU seconds:")
+        subprocess.run([sys.executable, "-c", code], env=env, check=True)
+    print(f"load average {os.getloadavg()[0]:.2f} (1 min)")
+
+
 # ----------------------------------------------------------------- main
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="10x smaller sizes")
+    ap.add_argument("--compile", action="store_true", help="cold compile times only")
     args = ap.parse_args()
+    if args.compile:
+        compile_times()
+        return
     scale = 10 if args.quick else 1
     rng = np.random.default_rng(2026)
     import llvmlite.binding as llvm

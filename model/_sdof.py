@@ -43,8 +43,7 @@ def _u(sigma, Delta, P, beta, t):
     return math.exp(-sigma * t) * (P * C + beta * S)
 
 
-@njit(**HELPER)
-def _sdof_output(sigma, Delta, w, rho, P, D, yss):
+def _sdof_output_py(sigma, Delta, w, rho, P, D, yss):
     """Peak statistics of y = yss + u(t), u the free response with u(0)=P, u'(0)=D.
 
     ``w = sqrt(|Delta|)`` and ``rho = exp(-sigma pi / w)`` (underdamped) are
@@ -109,6 +108,15 @@ def _sdof_output(sigma, Delta, w, rho, P, D, yss):
     return peak, tpk, first, tfirst, ptr, beta
 
 
+#: the same statistics twice: a compiled helper that sdof_stats calls (the rigid-body path
+#: of the studies: compiled in a third of the time of an inlined copy per call site) and a
+#: copy inlined into the fused paper kernel (4 % more designs per CPU second there). The
+#: inlined copy is not cached on its own (it would share the helper's cache file, which is
+#: named after the Python function); its code is cached within paper_stats.
+_sdof_output = njit(**HELPER)(_sdof_output_py)
+_sdof_output_inline = njit(fastmath=FASTMATH, inline="always")(_sdof_output_py)
+
+
 @njit(**HELPER)
 def _sdof_tp(sigma, Delta, P, beta, ptr, logp):
     """Time after which the envelope of u stays below p * ptr."""
@@ -155,7 +163,7 @@ def _bisect_envelope(sigma, Delta, P, beta, target):
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j):
+def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, output):
     """Closed-form statistics of one damped oscillator, written at ``out[i, j]``.
 
     ``m q'' + c q' + k q = f`` from ``q(0) = qi``, ``q'(0) = vi``: the load
@@ -172,7 +180,7 @@ def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j):
     a0 = (fi - ci * vi - ki * qi) / mi
     yl0 = ki * qi + ci * vi
     P = yl0 - fi
-    pk, tp, fs, tf, ptr, beta = _sdof_output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
+    pk, tp, fs, tf, ptr, beta = output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
     # out[i, j, .] indexed in place: a view would touch the shared array's reference
     # count (an atomic on a cache line every thread writes) once per signal
     out[i, j, PEAK], out[i, j, T_PEAK], out[i, j, FIRST], out[i, j, T_FIRST] = pk, tp, fs, tf
@@ -184,7 +192,7 @@ def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j):
     else:
         for p in range(logps.shape[0]):
             out[i, j, ENVELOPE + p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
-    out[i, j, DEFLECTION] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
+    out[i, j, DEFLECTION] = output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
     out[i, j, INITIAL] = yl0
     wn = math.sqrt(wn2)
     out[i, j, FREQUENCY] = wn / (2.0 * math.pi)
@@ -230,6 +238,7 @@ def sdof_stats(m, c, k, q0, v0, f, cols, ps, out):
                 out,
                 i,
                 j,
+                _sdof_output,
             )
 
 
@@ -296,6 +305,16 @@ def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
                 mi = m[i * sm, g]
                 ci = eta * math.sqrt(ki * mi)
                 _oscillator(
-                    mi, ci, ki, f[i * sf, g], q0[i * sq, g], v0[i * sv, g], logps, out, i, jj
+                    mi,
+                    ci,
+                    ki,
+                    f[i * sf, g],
+                    q0[i * sq, g],
+                    v0[i * sv, g],
+                    logps,
+                    out,
+                    i,
+                    jj,
+                    _sdof_output_inline,
                 )
             _sort_row(out, i)  # the row's modes by frequency
