@@ -16,8 +16,8 @@ from numba import njit, prange
 
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
 from ._modal import (
-    FASTMATH,
-    HELPER,
+    FASTMATH_MODAL,
+    HELPER_MODAL,
     NTAYLOR,
     SCRATCH,
     _amplitudes,
@@ -32,7 +32,7 @@ __all__ = ["block_stats"]
 _CHUNKS = 256  #: parallel tasks of block_stats (each allocates its scratch once)
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _pmul(a, na, b, nb, out):
     """out[:na+nb-1] = a[:na] * b[:nb] (polynomials, low order first)."""
     for i in range(na + nb - 1):
@@ -43,7 +43,7 @@ def _pmul(a, na, b, nb, out):
     return na + nb - 1
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _det_poly(n, Dq, out, t1, t2):
     """Coefficients of det D(s), D_ij(s) = Dq[i, j, 0] + Dq[i, j, 1] s + Dq[i, j, 2] s^2.
 
@@ -72,7 +72,7 @@ def _det_poly(n, Dq, out, t1, t2):
             out[i] += p[3] * t2[i]
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _undamped_mu(n, M, k, mu, Dq, cf, t1, t2):
     """Eigenvalues mu = omega^2 of K phi = mu M phi (ascending) for n = 2 or 3.
 
@@ -119,7 +119,7 @@ def _undamped_mu(n, M, k, mu, Dq, cf, t1, t2):
         mu[i] = x
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _sort3(v):
     """Sort v[0], v[1], v[2] ascending in place."""
     if v[1] < v[0]:
@@ -130,7 +130,7 @@ def _sort3(v):
             v[0], v[1] = v[1], v[0]
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _aberth(cf, deg, z):
     """Refine the deg roots z of sum cf[i] s^i in place (Aberth-Ehrlich).
 
@@ -172,7 +172,7 @@ def _aberth(cf, deg, z):
         prev = worst
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _block_modes(n, M, k, c, q, v, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t2, z, A, b):
     """Eigenvalues and residues of an n-DoF block (n = 2, 3), in place.
 
@@ -231,7 +231,7 @@ def _block_modes(n, M, k, c, q, v, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t
             rf[i, kk] = (k[i] + c[i] * l) * rq[i, kk]
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _cofactor(A, n, i, j):
     """Cofactor C_ij of the n x n (n = 2, 3) matrix A."""
     if n == 2:
@@ -245,7 +245,7 @@ def _cofactor(A, n, i, j):
     return minor if (i + j) % 2 == 0 else -minor
 
 
-@njit(parallel=True, cache=True, fastmath=FASTMATH)
+@njit(parallel=True, cache=True, fastmath=FASTMATH_MODAL)
 def block_stats(
     M,
     k,
@@ -286,7 +286,7 @@ def block_stats(
         )  # fmt: skip
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _block_cases(
     i0, i1, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf, nb, deg, npp
 ):  # fmt: skip

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["modal_stats", "envelope_time", "FASTMATH", "HELPER"]
+__all__ = ["modal_stats", "envelope_time", "FASTMATH", "FASTMATH_MODAL", "HELPER", "HELPER_MODAL"]
 
 #: LLVM fast-math flags of the kernels: fused multiply-add ("contract"), reciprocal
 #: multiplication ("arcp") and no signed zeros ("nsz"). No reassociation and no
@@ -31,14 +31,23 @@ __all__ = ["modal_stats", "envelope_time", "FASTMATH", "HELPER"]
 #: results move by a rounding or two (1e-16 relative), far inside the tested tolerances.
 FASTMATH = {"contract", "arcp", "nsz"}
 
+#: the flags of the block and modal kernels (here and :mod:`model._block`): FASTMATH without
+#: "contract". Where LLVM fuses a multiply-add depends on how the code is emitted: with
+#: "contract" a kernel compiled in the process and the same kernel loaded from numba's
+#: cache gave results differing by up to 2e-13 relative on the block path (so a first run,
+#: or loky / Dask workers loading the cache the parent just wrote, were not bit-identical
+#: to later runs). Without it they are identical; it cost 2-3 % per CPU second there.
+FASTMATH_MODAL = {"arcp", "nsz"}
+
 #: options of the compiled helpers that only other kernels call: no CPython and no C
 #: entry point (numba would otherwise generate, optimise and emit a wrapper unboxing every
 #: argument for each helper, compile time that no caller uses). The helpers are linked
 #: into their callers' machine code, which is what numba caches.
 HELPER = {"cache": True, "fastmath": FASTMATH, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+HELPER_MODAL = dict(HELPER, fastmath=FASTMATH_MODAL)  #: HELPER for the block / modal kernels
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _eval(lam, res, wgt, yss, t, order):
     """d^order/dt^order of y at t (order 0, 1 or 2)."""
     s = yss if order == 0 else 0.0
@@ -54,7 +63,7 @@ def _eval(lam, res, wgt, yss, t, order):
     return s
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _eval_d12(lam, res, wgt, t):
     """(y'(t), y''(t)) sharing one exponential per mode."""
     d1 = 0.0
@@ -68,7 +77,7 @@ def _eval_d12(lam, res, wgt, t):
     return d1, d2
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _refine(lam, res, wgt, yss, a, b):
     """Maximum of |y| on [a, b] given that a sampled local maximum lies inside.
 
@@ -108,7 +117,7 @@ def _refine(lam, res, wgt, yss, a, b):
     return best, tb
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _eval_012(lam, res, wgt, yss, t):
     """(y(t), y'(t), y''(t)) sharing one exponential per mode."""
     y = yss
@@ -125,7 +134,7 @@ def _eval_012(lam, res, wgt, yss, t):
     return y, d1, d2
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
     """:func:`_refine` given y and y' at both ends (known from the march).
 
@@ -184,7 +193,7 @@ _TAYLOR_R2 = np.array(
 )
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _taylor_terms(r2):
     """Terms needed for r^n / n! < _TAYLOR_TOL given r^2 (comparisons only, no division)."""
     n = 1
@@ -193,7 +202,7 @@ def _taylor_terms(r2):
     return n
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, ct):
     """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a + h / 2.
 
@@ -275,7 +284,7 @@ def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, ct):
     return best, tb
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _envelope(lam, res, wgt, t, order):
     s = 0.0
     for k in range(lam.shape[0]):
@@ -359,7 +368,7 @@ HALF_BACK = 2 + LEVELS  #: row of zc holding e^{-lam dt / 2} (end of a grid step
 SCRATCH = 3 + LEVELS  #: rows of the complex and float scratch arrays of _modal_peak
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH_MODAL)
 def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr, ct):
     """(peak, t_peak, first, t_first) of |y| on [0, horizon].
 
@@ -404,7 +413,7 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr, ct):
     return _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct)
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _grid(fastest, horizon, ppp):
     """(dt, imax, nlev): grid step, horizon index and ladder levels of the march."""
     dt = 2.0 * math.pi / (fastest * ppp)
@@ -415,7 +424,7 @@ def _grid(fastest, horizon, ppp):
     return dt, imax, nlev
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _ladder(lam, wgt, dt, nlev, zc, zr):
     """Step factors e^{lam 2^j dt} (rows 2.. of ``zc``) and e^{Re(lam) 2^j dt} (of ``zr``),
     and e^{-lam dt / 2} (row ``HALF_BACK`` of ``zc``)."""
@@ -438,7 +447,7 @@ def _ladder(lam, wgt, dt, nlev, zc, zr):
             zr[2 + j, k] = es
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
     """The march of :func:`_modal_peak` given its grid and step ladder (rows 2.. of zc, zr).
 
@@ -538,7 +547,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
     return best, tbest, first, tfirst
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH_MODAL)
 def envelope_time(lam, res, wgt, target):
     """Time after which the modal envelope stays <= target (inf if undamped)."""
     if _envelope(lam, res, wgt, 0.0, 0) <= target:
@@ -573,7 +582,7 @@ def envelope_time(lam, res, wgt, target):
     return t
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _amplitudes(res, wgt, amp, lamp):
     """amp_k = w_k |R_k| and its logarithm (-inf for a mode that carries nothing)."""
     for k in range(res.shape[0]):
@@ -584,7 +593,7 @@ def _amplitudes(res, wgt, amp, lamp):
         lamp[k] = math.log(a) if a > 0.0 else -math.inf
 
 
-@njit(**HELPER)
+@njit(**HELPER_MODAL)
 def _envelope_time_amp(lam, amp, lamp, target):
     """:func:`envelope_time` given the modal amplitudes and their logs (:func:`_amplitudes`),
     which every envelope fraction of one signal shares."""
@@ -618,7 +627,7 @@ def _envelope_time_amp(lam, amp, lamp, target):
     return t
 
 
-@njit(parallel=True, cache=True, fastmath=FASTMATH)
+@njit(parallel=True, cache=True, fastmath=FASTMATH_MODAL)
 def modal_stats(lam, res, wgt, yss, ps, horizon, ppp):
     """Exact peak statistics of N signals given in modal form.
 
