@@ -38,16 +38,17 @@ from uq.sample import sobol as sobol_sample  # noqa: E402
 
 
 def main() -> None:
+    # warm-up, untimed: the problem's set-up (which already runs the model: capture
+    # tolerance, contact phase) and one run of every compiled kernel of the timed steps, so
+    # a first run (empty numba cache) does not count its compilation in a timed step: the
+    # model kernels, the bootstrap of the indices (uq.analyze.sobol), the MC statistics
+    t_warm = time.perf_counter()
+    cpu_warm = time.process_time()
     study = load_study(ROOT / "studies" / "sroc.yaml")
     problem = Problem(study)
     inputs = study.uncertain_inputs()
     x_nom = study.baseline().to_array()
     x_opt = np.array([0.09, 0.03004, 0.014634, 0.0015, 73.0, 2.3e-7])  # the sroc optimum
-    # warm-up, untimed: every compiled kernel of the timed steps runs once here, so a first
-    # run (empty numba cache) does not count its compilation in a timed step: the model
-    # kernels, then the bootstrap of the indices (uq.analyze.sobol) and the MC statistics
-    t_warm = time.perf_counter()
-    cpu_warm = time.process_time()
     U0 = montecarlo.sample(inputs.dim, 1000, 0)
     Y0 = E.outputs_under_inputs(problem.outputs, inputs, x_nom, U0)
     Uw = sobol_sample.sample(inputs.salib_problem(), 1 << 6, seed=1)
@@ -57,7 +58,8 @@ def main() -> None:
         {"nominal": Y0, "optimum": E.outputs_under_inputs(problem.outputs, inputs, x_opt, U0)}
     )
     print(
-        f"warm-up (compiles the kernels if the numba cache is empty): "
+        f"warm-up (set-up and first evaluations; compiles the kernels if the numba cache is "
+        f"empty): "
         f"{time.perf_counter() - t_warm:.1f} s wall, {time.process_time() - cpu_warm:.1f} s CPU; "
         f"load average {os.getloadavg()[0]:.2f}"
     )
