@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["modal_stats", "envelope_time", "FASTMATH"]
+__all__ = ["modal_stats", "envelope_time", "FASTMATH", "FASTMATH_MODAL", "HELPER", "HELPER_MODAL"]
 
 #: LLVM fast-math flags of the kernels: fused multiply-add ("contract"), reciprocal
 #: multiplication ("arcp") and no signed zeros ("nsz"). No reassociation and no
@@ -31,8 +31,23 @@ __all__ = ["modal_stats", "envelope_time", "FASTMATH"]
 #: results move by a rounding or two (1e-16 relative), far inside the tested tolerances.
 FASTMATH = {"contract", "arcp", "nsz"}
 
+#: the flags of the block and modal kernels (here and :mod:`model._block`): FASTMATH without
+#: "contract". Where LLVM fuses a multiply-add depends on how the code is emitted: with
+#: "contract" a kernel compiled in the process and the same kernel loaded from numba's
+#: cache gave results differing by up to 2e-13 relative on the block path (so a first run,
+#: or loky / Dask workers loading the cache the parent just wrote, were not bit-identical
+#: to later runs). Without it they are identical; it cost 2-3 % per CPU second there.
+FASTMATH_MODAL = {"arcp", "nsz"}
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+#: options of the compiled helpers that only other kernels call: no CPython and no C
+#: entry point (numba would otherwise generate, optimise and emit a wrapper unboxing every
+#: argument for each helper, compile time that no caller uses). The helpers are linked
+#: into their callers' machine code, which is what numba caches.
+HELPER = {"cache": True, "fastmath": FASTMATH, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+HELPER_MODAL = dict(HELPER, fastmath=FASTMATH_MODAL)  #: HELPER for the block / modal kernels
+
+
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _eval(lam, res, wgt, yss, t, order):
     """d^order/dt^order of y at t (order 0, 1 or 2)."""
     s = yss if order == 0 else 0.0
@@ -48,7 +63,7 @@ def _eval(lam, res, wgt, yss, t, order):
     return s
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _eval_d12(lam, res, wgt, t):
     """(y'(t), y''(t)) sharing one exponential per mode."""
     d1 = 0.0
@@ -62,7 +77,7 @@ def _eval_d12(lam, res, wgt, t):
     return d1, d2
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER_MODAL)
 def _refine(lam, res, wgt, yss, a, b):
     """Maximum of |y| on [a, b] given that a sampled local maximum lies inside.
 
@@ -102,7 +117,7 @@ def _refine(lam, res, wgt, yss, a, b):
     return best, tb
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _eval_012(lam, res, wgt, yss, t):
     """(y(t), y'(t), y''(t)) sharing one exponential per mode."""
     y = yss
@@ -119,7 +134,7 @@ def _eval_012(lam, res, wgt, yss, t):
     return y, d1, d2
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER_MODAL)
 def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
     """:func:`_refine` given y and y' at both ends (known from the march).
 
@@ -178,7 +193,7 @@ _TAYLOR_R2 = np.array(
 )
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _taylor_terms(r2):
     """Terms needed for r^n / n! < _TAYLOR_TOL given r^2 (comparisons only, no division)."""
     n = 1
@@ -187,17 +202,19 @@ def _taylor_terms(r2):
     return n
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
+@njit(**HELPER_MODAL)
+def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, ct):
     """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a + h / 2.
 
-    Requires |lam_k| h <= 2 pi / 8 for every mode (one step of the march at
-    ``ppp >= 8``). y is expanded once about the midpoint (one exponential per
-    mode for the exact value of each mode there, ``ct`` (NTAYLOR,) receiving
-    the coefficients), each mode to as many terms as ``r_k^n / n! < 1e-17``
-    needs, ``r_k = |lam_k| h / 2`` (13 for the fastest mode at 12 points per
-    period); each Newton step is then a polynomial evaluation of y, y' and y''
-    of the fastest mode's degree.
+    Called by :func:`_march` right after its grid step from a to a + h, so
+    ``zc[0, k]`` holds R_k e^{lam_k (a + h)} and ``zc[HALF_BACK, k]`` the
+    factor e^{-lam_k h / 2}: their product is each mode's value at the
+    midpoint (no exponential here). Requires |lam_k| h <= 2 pi / 8 for every
+    mode (one step of the march at ``ppp >= 8``). y is expanded once about the
+    midpoint (``ct`` (NTAYLOR,) receiving the coefficients), each mode to as
+    many terms as ``r_k^n / n! < 1e-17`` needs, ``r_k = |lam_k| h / 2`` (13
+    for the fastest mode at 12 points per period); each Newton step is then a
+    polynomial evaluation of y, y' and y'' of the fastest mode's degree.
     """
     best, tb = abs(ya), a
     if abs(yb) > best:
@@ -218,7 +235,7 @@ def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
         if wgt[k] == 0.0:
             continue
         lk = lam[k]
-        zk = res[k] * np.exp(lk * (a + half)) * wgt[k]
+        zk = zc[0, k] * zc[HALF_BACK, k] * wgt[k]
         # each mode to the terms its own |lam_k| needs (slow modes need fewer)
         for n in range(_taylor_terms((lk.real * lk.real + lk.imag * lk.imag) * h2)):
             ct[n] += zk.real * _INV_FACT[n]
@@ -267,7 +284,7 @@ def _refine_taylor(lam, res, wgt, yss, a, h, ya, yb, da, db, ct):
     return best, tb
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER_MODAL)
 def _envelope(lam, res, wgt, t, order):
     s = 0.0
     for k in range(lam.shape[0]):
@@ -347,10 +364,11 @@ def _modal_peak_grid(lam, res, wgt, yss, horizon, ppp, zc, zr):
 
 
 LEVELS = 30  #: step ladder: steps of 2^j dt, j < LEVELS
-SCRATCH = 2 + LEVELS  #: rows of the complex and float scratch arrays of _modal_peak
+HALF_BACK = 2 + LEVELS  #: row of zc holding e^{-lam dt / 2} (end of a grid step -> its middle)
+SCRATCH = 3 + LEVELS  #: rows of the complex and float scratch arrays of _modal_peak
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH_MODAL)
 def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr, ct):
     """(peak, t_peak, first, t_first) of |y| on [0, horizon].
 
@@ -395,7 +413,7 @@ def _modal_peak(lam, res, wgt, yss, horizon, ppp, zc, zr, ct):
     return _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct)
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
 def _grid(fastest, horizon, ppp):
     """(dt, imax, nlev): grid step, horizon index and ladder levels of the march."""
     dt = 2.0 * math.pi / (fastest * ppp)
@@ -406,15 +424,18 @@ def _grid(fastest, horizon, ppp):
     return dt, imax, nlev
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER_MODAL)
 def _ladder(lam, wgt, dt, nlev, zc, zr):
-    """Step factors e^{lam 2^j dt} (rows 2.. of ``zc``) and e^{Re(lam) 2^j dt} (of ``zr``)."""
+    """Step factors e^{lam 2^j dt} (rows 2.. of ``zc``) and e^{Re(lam) 2^j dt} (of ``zr``),
+    and e^{-lam dt / 2} (row ``HALF_BACK`` of ``zc``)."""
     for k in range(lam.shape[0]):
         if wgt[k] == 0.0:
             for j in range(nlev):
                 zc[2 + j, k] = 1.0
                 zr[2 + j, k] = 1.0
+            zc[HALF_BACK, k] = 1.0
             continue
+        zc[HALF_BACK, k] = np.exp(lam[k] * (-0.5 * dt))
         st = np.exp(lam[k] * dt)
         es = math.exp(lam[k].real * dt)
         zc[2, k] = st
@@ -426,7 +447,7 @@ def _ladder(lam, wgt, dt, nlev, zc, zr):
             zr[2 + j, k] = es
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER_MODAL)
 def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
     """The march of :func:`_modal_peak` given its grid and step ladder (rows 2.. of zc, zr).
 
@@ -511,7 +532,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
             )
             if cand and (first < 0.0 or max(abs(y), abs(yn)) + 0.125 * M2 * dt * dt >= best):
                 if ppp >= 8:
-                    v, tv = _refine_taylor(lam, res, wgt, yss, a, dt, y, yn, d, dn, ct)
+                    v, tv = _refine_taylor(lam, wgt, yss, a, dt, y, yn, d, dn, zc, ct)
                 else:
                     v, tv = _refine_bracket(lam, res, wgt, yss, a, t, y, yn, d, dn)
                 if first < 0.0:
@@ -526,7 +547,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
     return best, tbest, first, tfirst
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH_MODAL)
 def envelope_time(lam, res, wgt, target):
     """Time after which the modal envelope stays <= target (inf if undamped)."""
     if _envelope(lam, res, wgt, 0.0, 0) <= target:
@@ -561,7 +582,7 @@ def envelope_time(lam, res, wgt, target):
     return t
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER_MODAL)
 def _amplitudes(res, wgt, amp, lamp):
     """amp_k = w_k |R_k| and its logarithm (-inf for a mode that carries nothing)."""
     for k in range(res.shape[0]):
@@ -572,7 +593,7 @@ def _amplitudes(res, wgt, amp, lamp):
         lamp[k] = math.log(a) if a > 0.0 else -math.inf
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**HELPER_MODAL)
 def _envelope_time_amp(lam, amp, lamp, target):
     """:func:`envelope_time` given the modal amplitudes and their logs (:func:`_amplitudes`),
     which every envelope fraction of one signal shares."""
@@ -606,7 +627,7 @@ def _envelope_time_amp(lam, amp, lamp, target):
     return t
 
 
-@njit(parallel=True, cache=True, fastmath=FASTMATH)
+@njit(parallel=True, cache=True, fastmath=FASTMATH_MODAL)
 def modal_stats(lam, res, wgt, yss, ps, horizon, ppp):
     """Exact peak statistics of N signals given in modal form.
 
