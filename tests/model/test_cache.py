@@ -1,0 +1,67 @@
+"""A kernel compiled in the process and the same kernel loaded from numba's cache give
+bit-identical results.
+
+Why it matters: a fresh checkout compiles the kernels in the main process while the
+worker processes of the UQ backends (loky, Dask) load them from the cache the main
+process has just written. With the fast-math flag ``contract`` on the coupled-block and
+modal kernels, the two differed by up to 2e-13 relative, so on a cold cache the
+sequential and parallel UQ steps disagreed in the last bits (CI's clean clone caught it
+in tests/uq/test_backends.py and tests/uq/test_dask_scheduler.py; warm caches hid it).
+
+Each path is evaluated in two fresh processes sharing one empty ``NUMBA_CACHE_DIR``: the
+first compiles, the second loads. Their result bytes must be equal.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+from tests.conftest import ROOT
+
+_SCRIPT = r"""
+import hashlib, sys
+import numpy as np
+import model
+from model.design import BOUNDS, PARAMETERS
+
+lo = np.array([BOUNDS[k][0] for k in PARAMETERS])
+hi = np.array([BOUNDS[k][1] for k in PARAMETERS])
+x = lo + (hi - lo) * np.random.default_rng(7).random((300, 6))
+x[:, 1] = np.minimum(x[:, 1], x[:, 0] - 1e-3)
+on_axis = model.MassProperties.bench_mockup()
+off_axis = model.MassProperties(20.0, [0.278, 0.278, 0.170], [0.005, 0.0, -0.21], "off")
+h = hashlib.sha256()
+for fidelity, mass in (("paper", on_axis), ("rigid-body", on_axis), ("rigid-body", off_axis)):
+    r = model.simulate(x, mass, fidelity=fidelity)
+    for load in ("F_z", "T_y"):
+        h.update(np.ascontiguousarray(r.peak(load), float).tobytes())
+        h.update(np.ascontiguousarray(r.envelope_time(load, 0.1), float).tobytes())
+    h.update(np.ascontiguousarray(r.frequencies, float).tobytes())
+cap = model.capture(
+    "rigid", None, model.Approach(np.linspace(-0.01, 0.01, 6), np.zeros(6)),
+    thrust=0.076, t_max=1.0, squeeze=False,
+)
+h.update(np.ascontiguousarray(cap.peak_contact_force, float).tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_cold_compiled_and_cached_kernels_agree_bit_for_bit(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
+    digests = []
+    for _ in range(2):  # first: compiles and writes the cache; second: loads it
+        p = subprocess.run(
+            [sys.executable, "-c", _SCRIPT],
+            cwd=ROOT,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=900,
+        )
+        assert p.returncode == 0, p.stderr[-3000:]
+        digests.append(p.stdout.strip())
+    assert any((tmp_path / "numba-cache").rglob("*.nbi")), "nothing was cached"
+    assert digests[0] == digests[1]
