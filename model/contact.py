@@ -618,7 +618,8 @@ def _take(res: CaptureResult, i: int) -> CaptureResult:
             res.latch_mass.cm[j],
             res.latch_mass.name,
         )
-        pl = _slice_dc(res.post_latch, slice(j, j + 1), m)
+        if res.post_latch is not None:
+            pl = _slice_dc(res.post_latch, slice(j, j + 1), m)
     d = {}
     for f in fields(res):
         v = getattr(res, f.name)
