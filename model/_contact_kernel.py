@@ -93,6 +93,20 @@ O_VZMIN = 16
 O_NLOC = 17
 NO = 18
 
+# Per-case work arrays. Every state-sized vector of a case is a row of one
+# (NR, NS) array and every feature-sized one a slice of one vector S, so
+# that the inner functions take three arrays instead of eight to eighteen
+# (each array argument costs a reference-count increment and decrement).
+R_Y, R_F0, R_YNEW, R_FNEW, R_K2, R_K3, R_K4, R_K5, R_K6 = 0, 1, 2, 3, 4, 5, 6, 7, 8
+R_YT, R_YLO, R_YI, R_DYI = 9, 10, 11, 12
+NR = 13
+S_ACT = 0  # NF flags: 1.0 while the contact law of the feature is on
+S_VIN = NF  # NF penetration rates at onset
+S_FN, S_GAP, S_PD = 0, NF, 2 * NF + 1  # an rhs output block: fn, gap (+ latch), pdot
+S_MAIN = 2 * NF  # output block of the integration
+S_HIST = S_MAIN + 3 * NF + 1  # output block of the history samples
+NSW = S_HIST + 3 * NF + 1
+
 # Dormand-Prince 5(4) tableau
 _C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
 _A21 = 1 / 5
@@ -208,18 +222,19 @@ def _sincos_small(a):
 
 
 @njit(cache=True)
-def _probe(y, p):
-    """Tip centre P and shaft end S in the drogue frame, and the trig values."""
-    cph, sph = math.cos(y[2]), math.sin(y[2])
-    cth, sth = _sincos_small(y[5])
+def _probe(W, r, p):
+    """Tip centre P and shaft end S in the drogue frame, and the trig values,
+    for the state in row r of W."""
+    cph, sph = math.cos(W[r, 2]), math.sin(W[r, 2])
+    cth, sth = _sincos_small(W[r, 5])
     bx = -p[P_CX]
     bzt = p[P_TIPZ] - p[P_CZ]
     bzs = bzt - p[P_LS]
     # world positions relative to CJ
-    Px = y[0] + bx * cph + bzt * sph - y[3]
-    Pz = y[1] - bx * sph + bzt * cph - y[4]
-    Sx = y[0] + bx * cph + bzs * sph - y[3]
-    Sz = y[1] - bx * sph + bzs * cph - y[4]
+    Px = W[r, 0] + bx * cph + bzt * sph - W[r, 3]
+    Pz = W[r, 1] - bx * sph + bzt * cph - W[r, 4]
+    Sx = W[r, 0] + bx * cph + bzs * sph - W[r, 3]
+    Sz = W[r, 1] - bx * sph + bzs * cph - W[r, 4]
     # into the drogue frame (R^T)
     px = Px * cth - Pz * sth
     pz = Px * sth + Pz * cth
@@ -229,9 +244,10 @@ def _probe(y, p):
 
 
 @njit(cache=True)
-def gaps(y, p, out):
-    """Gap of every feature (NF,) for state y; returns tip (x, z) in the drogue frame."""
-    px, pz, sx, sz, cth, sth, cph, sph = _probe(y, p)
+def gaps(W, r, p, out):
+    """Gap of every feature (NF,) for the state in row r of W; returns tip (x, z)
+    in the drogue frame."""
+    px, pz, sx, sz, cth, sth, cph, sph = _probe(W, r, p)
     for j in range(NF):
         g, nx, nz, cx, cz = _feature(p, j, px, pz, sx, sz)
         out[j] = g
@@ -239,50 +255,72 @@ def gaps(y, p, out):
 
 
 @njit(cache=True)
-def rhs(y, p, active, vin, dy, fn, gap, pdot):
-    """Equations of motion. Fills dy (12,); the normal force fn, gap and
-    penetration rate pdot of every feature (NF,), and gap[NF] = the latch
-    function; returns the contact potential energy sum k_c delta^(n+1) / (n+1)
-    over the active features."""
-    px, pz, sx, sz, cth, sth, cph, sph = _probe(y, p)
-    a = pz - p[P_ZLATCH]
-    b = p[P_RLATCH] - abs(px)
-    gap[NF] = a if a < b else b
+def rhs(W, r, d, p, S, o, full):
+    """Equations of motion for the state in row r of W; fills row d with its
+    derivative and the output block of S at offset o: the normal force
+    (S_FN), gap (S_GAP; its last entry the latch function) and penetration
+    rate (S_PD) of every feature. The contact law is on for the features
+    flagged in S[S_ACT:], with the onset rates S[S_VIN:]. Returns the contact
+    potential energy sum k_c delta^(n+1) / (n+1) over the active features.
+
+    With ``full`` False only the active features are evaluated (the other
+    entries of the output block but their zero force, and the latch
+    function, are left as they are): an inactive feature exerts no force, so
+    the derivative is the same; used for the inner stages of a step and the
+    history samples, whose gaps are never read."""
     mc, ic, md, idr = p[P_MC], p[P_IC], p[P_MD], p[P_ID]
-    kc, nc, e, mu, veps = p[P_KC], p[P_NC], p[P_E], p[P_MU], p[P_VEPS]
     Fcx, Fcz, Tc = 0.0, 0.0, 0.0
     Fdx, Fdz, Td = 0.0, 0.0, 0.0
     epot = 0.0
+    n_on = 0
     for j in range(NF):
+        if S[S_ACT + j] > 0.0:
+            n_on += 1
+    if full or n_on > 0:
+        px, pz, sx, sz, cth, sth, cph, sph = _probe(W, r, p)
+    else:
+        cph, sph = math.cos(W[r, 2]), math.sin(W[r, 2])
+        px = pz = sx = sz = cth = sth = 0.0
+    if full:
+        a = pz - p[P_ZLATCH]
+        b = p[P_RLATCH] - abs(px)
+        S[o + S_GAP + NF] = a if a < b else b
+    kc, nc, e, mu, veps = p[P_KC], p[P_NC], p[P_E], p[P_MU], p[P_VEPS]
+    y0, y1, y3, y4 = W[r, 0], W[r, 1], W[r, 3], W[r, 4]
+    y6, y7, y8, y9, y10, y11 = W[r, 6], W[r, 7], W[r, 8], W[r, 9], W[r, 10], W[r, 11]
+    for j in range(NF):
+        act = S[S_ACT + j] > 0.0
+        S[o + S_FN + j] = 0.0
+        if not (full or act):
+            continue
         g, nx, nz, cx, cz = _feature(p, j, px, pz, sx, sz)
-        gap[j] = g
-        fn[j] = 0.0
-        pdot[j] = 0.0
+        S[o + S_GAP + j] = g
+        S[o + S_PD + j] = 0.0
         if g >= CUT:  # far from contact: no rate needed (onsets are located at g = 0)
             continue
         # to the world frame
         nwx = nx * cth + nz * sth
         nwz = -nx * sth + nz * cth
-        cwx = y[3] + cx * cth + cz * sth
-        cwz = y[4] - cx * sth + cz * cth
-        rcx, rcz = cwx - y[0], cwz - y[1]  # from chaser CM
-        rdx, rdz = cwx - y[3], cwz - y[4]  # from CJ
-        vpx = y[6] + y[8] * rcz
-        vpz = y[7] - y[8] * rcx
-        vdx = y[9] + y[11] * rdz
-        vdz = y[10] - y[11] * rdx
+        cwx = y3 + cx * cth + cz * sth
+        cwz = y4 - cx * sth + cz * cth
+        rcx, rcz = cwx - y0, cwz - y1  # from chaser CM
+        rdx, rdz = cwx - y3, cwz - y4  # from CJ
+        vpx = y6 + y8 * rcz
+        vpz = y7 - y8 * rcx
+        vdx = y9 + y11 * rdz
+        vdz = y10 - y11 * rdx
         vrx, vrz = vpx - vdx, vpz - vdz
         ddot = -(vrx * nwx + vrz * nwz)
-        pdot[j] = ddot
-        if g >= 0.0 or not active[j]:
+        S[o + S_PD + j] = ddot
+        if g >= 0.0 or not act:
             continue
         delta = -g
         dn = delta**nc
         epot += kc * dn * delta / (nc + 1.0)
-        F = kc * dn * (1.0 + 1.5 * (1.0 - e) * ddot / vin[j])
+        F = kc * dn * (1.0 + 1.5 * (1.0 - e) * ddot / S[S_VIN + j])
         if F < 0.0:
             F = 0.0
-        fn[j] = F
+        S[o + S_FN + j] = F
         twx, twz = nwz, -nwx
         vt = vrx * twx + vrz * twz
         Ft = -mu * F * math.tanh(vt / veps) if mu > 0.0 else 0.0
@@ -295,72 +333,82 @@ def rhs(y, p, active, vin, dy, fn, gap, pdot):
         Fdz -= fz
         Td -= rdz * fx - rdx * fz
     T = p[P_THRUST]
-    dy[0] = y[6]
-    dy[1] = y[7]
-    dy[2] = y[8]
-    dy[3] = y[9]
-    dy[4] = y[10]
-    dy[5] = y[11]
-    dy[6] = (Fcx + T * sph) / mc
-    dy[7] = (Fcz + T * cph) / mc
-    dy[8] = Tc / ic
-    dy[9] = (Fdx - p[P_KX] * y[3] - p[P_DX] * y[9]) / md
-    dy[10] = (Fdz - p[P_KZ] * y[4] - p[P_DZ] * y[10]) / md
-    dy[11] = (Td - p[P_KT] * y[5] - p[P_DT] * y[11]) / idr
+    W[d, 0] = y6
+    W[d, 1] = y7
+    W[d, 2] = y8
+    W[d, 3] = y9
+    W[d, 4] = y10
+    W[d, 5] = y11
+    W[d, 6] = (Fcx + T * sph) / mc
+    W[d, 7] = (Fcz + T * cph) / mc
+    W[d, 8] = Tc / ic
+    W[d, 9] = (Fdx - p[P_KX] * y3 - p[P_DX] * y9) / md
+    W[d, 10] = (Fdz - p[P_KZ] * y4 - p[P_DZ] * y10) / md
+    W[d, 11] = (Td - p[P_KT] * W[r, 5] - p[P_DT] * y11) / idr
     return epot
 
 
 @njit(cache=True)
-def energy(y, p, epot):
-    """Mechanical energy: kinetic of both bodies + joint springs + contact potential."""
-    ke = 0.5 * p[P_MC] * (y[6] ** 2 + y[7] ** 2) + 0.5 * p[P_IC] * y[8] ** 2
-    ke += 0.5 * p[P_MD] * (y[9] ** 2 + y[10] ** 2) + 0.5 * p[P_ID] * y[11] ** 2
-    pe = 0.5 * (p[P_KX] * y[3] ** 2 + p[P_KZ] * y[4] ** 2 + p[P_KT] * y[5] ** 2)
+def energy(W, r, p, epot):
+    """Mechanical energy of the state in row r of W: kinetic of both bodies +
+    joint springs + contact potential."""
+    ke = 0.5 * p[P_MC] * (W[r, 6] ** 2 + W[r, 7] ** 2) + 0.5 * p[P_IC] * W[r, 8] ** 2
+    ke += 0.5 * p[P_MD] * (W[r, 9] ** 2 + W[r, 10] ** 2) + 0.5 * p[P_ID] * W[r, 11] ** 2
+    pe = 0.5 * (p[P_KX] * W[r, 3] ** 2 + p[P_KZ] * W[r, 4] ** 2 + p[P_KT] * W[r, 5] ** 2)
     return ke + pe + epot
 
 
 @njit(cache=True)
-def latch_function(y, p):
-    """>= 0 when the latch condition holds: the tip pressed into the receptacle
-    bottom by the latch penetration, within the latch radius (drogue frame)."""
-    px, pz, sx, sz, cth, sth, cph, sph = _probe(y, p)
-    a = pz - p[P_ZLATCH]
-    b = p[P_RLATCH] - abs(px)
-    return a if a < b else b
-
-
-@njit(cache=True)
-def _dp_step(y, f0, h, p, active, vin, ynew, fnew, k2, k3, k4, k5, k6, yt, fn, gp, pd, sc):
-    """One Dormand-Prince step from (y, f0); returns the scaled RMS error norm
-    (Hairer, Norsett & Wanner's DOPRI5 norm).
-
-    ``sc`` holds per-component (absolute scale, relative factor)."""
+def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
+    """One Dormand-Prince step of h from the state in row ry of W and its
+    derivative in row rf; the new state goes to row ro, its derivative to
+    row rfo (rhs outputs to the S_MAIN block of S), the stages to rows
+    R_K2..R_K6 with row rs as scratch. Returns the scaled RMS error norm
+    (Hairer, Norsett & Wanner's DOPRI5 norm); ``sc`` holds per-component
+    (absolute scale, relative factor)."""
     for i in range(NS):
-        yt[i] = y[i] + h * _A21 * f0[i]
-    rhs(yt, p, active, vin, k2, fn, gp, pd)
+        W[rs, i] = W[ry, i] + h * _A21 * W[rf, i]
+    rhs(W, rs, R_K2, p, S, S_MAIN, False)
     for i in range(NS):
-        yt[i] = y[i] + h * (_A31 * f0[i] + _A32 * k2[i])
-    rhs(yt, p, active, vin, k3, fn, gp, pd)
+        W[rs, i] = W[ry, i] + h * (_A31 * W[rf, i] + _A32 * W[R_K2, i])
+    rhs(W, rs, R_K3, p, S, S_MAIN, False)
     for i in range(NS):
-        yt[i] = y[i] + h * (_A41 * f0[i] + _A42 * k2[i] + _A43 * k3[i])
-    rhs(yt, p, active, vin, k4, fn, gp, pd)
+        W[rs, i] = W[ry, i] + h * (_A41 * W[rf, i] + _A42 * W[R_K2, i] + _A43 * W[R_K3, i])
+    rhs(W, rs, R_K4, p, S, S_MAIN, False)
     for i in range(NS):
-        yt[i] = y[i] + h * (_A51 * f0[i] + _A52 * k2[i] + _A53 * k3[i] + _A54 * k4[i])
-    rhs(yt, p, active, vin, k5, fn, gp, pd)
-    for i in range(NS):
-        yt[i] = y[i] + h * (
-            _A61 * f0[i] + _A62 * k2[i] + _A63 * k3[i] + _A64 * k4[i] + _A65 * k5[i]
+        W[rs, i] = W[ry, i] + h * (
+            _A51 * W[rf, i] + _A52 * W[R_K2, i] + _A53 * W[R_K3, i] + _A54 * W[R_K4, i]
         )
-    rhs(yt, p, active, vin, k6, fn, gp, pd)
+    rhs(W, rs, R_K5, p, S, S_MAIN, False)
     for i in range(NS):
-        ynew[i] = y[i] + h * (_B1 * f0[i] + _B3 * k3[i] + _B4 * k4[i] + _B5 * k5[i] + _B6 * k6[i])
-    rhs(ynew, p, active, vin, fnew, fn, gp, pd)
+        W[rs, i] = W[ry, i] + h * (
+            _A61 * W[rf, i]
+            + _A62 * W[R_K2, i]
+            + _A63 * W[R_K3, i]
+            + _A64 * W[R_K4, i]
+            + _A65 * W[R_K5, i]
+        )
+    rhs(W, rs, R_K6, p, S, S_MAIN, False)
+    for i in range(NS):
+        W[ro, i] = W[ry, i] + h * (
+            _B1 * W[rf, i]
+            + _B3 * W[R_K3, i]
+            + _B4 * W[R_K4, i]
+            + _B5 * W[R_K5, i]
+            + _B6 * W[R_K6, i]
+        )
+    rhs(W, ro, rfo, p, S, S_MAIN, True)
     err = 0.0
     for i in range(NS):
         ei = h * (
-            _E1 * f0[i] + _E3 * k3[i] + _E4 * k4[i] + _E5 * k5[i] + _E6 * k6[i] + _E7 * fnew[i]
+            _E1 * W[rf, i]
+            + _E3 * W[R_K3, i]
+            + _E4 * W[R_K4, i]
+            + _E5 * W[R_K5, i]
+            + _E6 * W[R_K6, i]
+            + _E7 * W[rfo, i]
         )
-        s = sc[i, 0] + sc[i, 1] * max(abs(y[i]), abs(ynew[i]))
+        s = sc[i, 0] + sc[i, 1] * max(abs(W[ry, i]), abs(W[ro, i]))
         r = ei / s
         err += r * r
     return math.sqrt(err / NS)
@@ -386,13 +434,14 @@ def _parabola_max(t0, v0, t1, v1, t2, v2):
 
 
 @njit(cache=True)
-def _events(gap, active, out):
-    """Event functions, positive once triggered, from rhs's gap array: onset
-    (penetration of an inactive feature), separation (gap of an active one),
-    latch. Fills out (NF + 1,)."""
+def _events(S, ev):
+    """Event functions, positive once triggered, from the gaps rhs left in the
+    S_MAIN block of S: onset (penetration of an inactive feature), separation
+    (gap of an active one), latch. Fills ev (NF + 1,)."""
     for j in range(NF):
-        out[j] = gap[j] if active[j] else -gap[j]
-    out[NF] = gap[NF]
+        g = S[S_MAIN + S_GAP + j]
+        ev[j] = g if S[S_ACT + j] > 0.0 else -g
+    ev[NF] = S[S_MAIN + S_GAP + NF]
 
 
 @njit(parallel=True, cache=True)
@@ -416,37 +465,22 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
     T = hist.shape[2]
     for c in prange(N):
         p = params[c]
-        y = y0[c].copy()
-        ynew = np.empty(NS)
-        f0 = np.empty(NS)
-        fnew = np.empty(NS)
-        k2 = np.empty(NS)
-        k3 = np.empty(NS)
-        k4 = np.empty(NS)
-        k5 = np.empty(NS)
-        k6 = np.empty(NS)
-        yt = np.empty(NS)
-        ylo = np.empty(NS)
-        fn = np.empty(NF)
-        pen = np.empty(NF + 1)
-        pd = np.empty(NF)
-        fnh = np.empty(NF)
-        penh = np.empty(NF + 1)
-        pdh = np.empty(NF)
+        W = np.empty((NR, NS))
+        for i in range(NS):
+            W[R_Y, i] = y0[c, i]
+        S = np.zeros(NSW)
+        for j in range(NF):
+            S[S_VIN + j] = 1.0
         ev0 = np.empty(NF + 1)
         pd0 = np.empty(NF)
         ev1 = np.empty(NF + 1)
-        yi = np.empty(NS)
-        dyi = np.empty(NS)
-        active = np.zeros(NF, np.bool_)
-        vin = np.ones(NF)
         t = 0.0
         tmax = p[P_TMAX]
         h = min(1e-4, h_max)
-        rhs(y, p, active, vin, f0, fn, pen, pd)
-        _events(pen, active, ev0)
+        rhs(W, R_Y, R_F0, p, S, S_MAIN, True)
+        _events(S, ev0)
         for j in range(NF):
-            pd0[j] = pd[j]
+            pd0[j] = S[S_MAIN + S_PD + j]
         outcome = TIMEOUT
         t_first = -1.0
         t_last_sep = -1e300
@@ -477,14 +511,14 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
             if fresh and t_first >= 0.0:
                 fmax = 0.0
                 for j in range(NF):
-                    if fn[j] > fmax:
-                        fmax = fn[j]
-                    if -pen[j] > pmax and active[j]:
-                        pmax = -pen[j]
+                    if S[S_MAIN + S_FN + j] > fmax:
+                        fmax = S[S_MAIN + S_FN + j]
+                    if -S[S_MAIN + S_GAP + j] > pmax and S[S_ACT + j] > 0.0:
+                        pmax = -S[S_MAIN + S_GAP + j]
                 vals = (
-                    abs(kx * y[3] + dx * y[9]),
-                    abs(kz * y[4] + dz * y[10]),
-                    abs(kt * y[5] + dt_ * y[11]),
+                    abs(kx * W[R_Y, 3] + dx * W[R_Y, 9]),
+                    abs(kz * W[R_Y, 4] + dz * W[R_Y, 10]),
+                    abs(kt * W[R_Y, 5] + dt_ * W[R_Y, 11]),
                     fmax,
                 )
                 for q in range(4):
@@ -502,8 +536,8 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                     lt0[q], lv0[q] = lt1[q], lv1[q]
                     lt1[q], lv1[q] = t, v
                 nsamp += 1
-                if y[7] < vzmin:
-                    vzmin = y[7]
+                if W[R_Y, 7] < vzmin:
+                    vzmin = W[R_Y, 7]
             fresh = False
             if t >= tmax:
                 break
@@ -511,9 +545,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
             hh = min(h, tmax - t)
             if hh < 1e-14:
                 break
-            err = _dp_step(
-                y, f0, hh, p, active, vin, ynew, fnew, k2, k3, k4, k5, k6, yt, fn, pen, pd, sc
-            )
+            err = _dp_step(W, R_Y, R_F0, R_YNEW, R_FNEW, R_YT, hh, p, S, sc)
             if not (err <= 1.0):
                 nrej += 1
                 fac = 0.9 * err ** (-0.2) if err == err and err < 1e300 else 0.2
@@ -525,7 +557,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
             fac = 0.9 * err ** (-0.2) if err > 0.0 else 5.0
             hnext = min(h_max, hh * min(5.0, max(0.2, fac)))
             # ---- events
-            _events(pen, active, ev1)  # pen holds rhs(ynew)'s gaps
+            _events(S, ev1)  # S holds rhs(ynew)'s gaps
             trig = False
             for k in range(NF + 1):
                 if ev1[k] > 0.0 and ev0[k] <= 0.0:
@@ -537,12 +569,12 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                 # end); look for it on the cubic Hermite of the gap and re-step
                 s_best, g_best = 0.0, 0.0
                 for j in range(NF):
-                    if active[j] or not (ev0[j] < 0.0 and ev1[j] < 0.0):
+                    if S[S_ACT + j] > 0.0 or not (ev0[j] < 0.0 and ev1[j] < 0.0):
                         continue
                     g0, g1 = -ev0[j], -ev1[j]
-                    if g0 >= CUT or g1 >= CUT or not (pd0[j] > 0.0 and pd[j] < 0.0):
+                    if g0 >= CUT or g1 >= CUT or not (pd0[j] > 0.0 and S[S_MAIN + S_PD + j] < 0.0):
                         continue
-                    d0, d1 = -pd0[j] * hh, -pd[j] * hh
+                    d0, d1 = -pd0[j] * hh, -S[S_MAIN + S_PD + j] * hh
                     for m in range(1, 16):
                         u = m / 16.0
                         gu = (
@@ -555,52 +587,14 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                             g_best, s_best = gu, u
                 if g_best < 0.0:
                     h_hi = s_best * hh
-                    _dp_step(
-                        y,
-                        f0,
-                        h_hi,
-                        p,
-                        active,
-                        vin,
-                        yt,
-                        fnew,
-                        k2,
-                        k3,
-                        k4,
-                        k5,
-                        k6,
-                        ylo,
-                        fn,
-                        pen,
-                        pd,
-                        sc,
-                    )
-                    _events(pen, active, ev1)
+                    _dp_step(W, R_Y, R_F0, R_YT, R_FNEW, R_YLO, h_hi, p, S, sc)
+                    _events(S, ev1)
                     for k in range(NF + 1):
                         if ev1[k] > 0.0 and ev0[k] <= 0.0:
                             trig = True
                     if not trig:  # not confirmed: restore the full step's values
-                        _dp_step(
-                            y,
-                            f0,
-                            hh,
-                            p,
-                            active,
-                            vin,
-                            ynew,
-                            fnew,
-                            k2,
-                            k3,
-                            k4,
-                            k5,
-                            k6,
-                            yt,
-                            fn,
-                            pen,
-                            pd,
-                            sc,
-                        )
-                        _events(pen, active, ev1)
+                        _dp_step(W, R_Y, R_F0, R_YNEW, R_FNEW, R_YT, hh, p, S, sc)
+                        _events(S, ev1)
                         h_hi = hh
             if trig:
                 # Illinois on G(h) = max over candidate events, re-stepping from y
@@ -621,27 +615,8 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                     hm = hi - ghi * (hi - lo) / (ghi - glo)
                     if not (hm > lo and hm < hi):
                         hm = 0.5 * (lo + hi)
-                    _dp_step(
-                        y,
-                        f0,
-                        hm,
-                        p,
-                        active,
-                        vin,
-                        yt,
-                        fnew,
-                        k2,
-                        k3,
-                        k4,
-                        k5,
-                        k6,
-                        ylo,
-                        fn,
-                        pen,
-                        pd,
-                        sc,
-                    )
-                    _events(pen, active, ev1)
+                    _dp_step(W, R_Y, R_F0, R_YT, R_FNEW, R_YLO, hm, p, S, sc)
+                    _events(S, ev1)
                     gm = -1e300
                     for k in range(NF + 1):
                         if ev0[k] <= 0.0 and ev1[k] > gm:
@@ -659,10 +634,8 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                             ghi *= 0.5
                         side = -1
                 hh = hi
-                _dp_step(
-                    y, f0, hh, p, active, vin, ynew, fnew, k2, k3, k4, k5, k6, yt, fn, pen, pd, sc
-                )
-                _events(pen, active, ev1)
+                _dp_step(W, R_Y, R_F0, R_YNEW, R_FNEW, R_YT, hh, p, S, sc)
+                _events(S, ev1)
                 hnext = max(hnext, 1e-7)
             # ---- history on (t, t + hh]
             if T > 0:
@@ -676,54 +649,59 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                     h01 = -2 * s**3 + 3 * s**2
                     h11 = s**3 - s**2
                     for i in range(NS):
-                        yi[i] = h00 * y[i] + h10 * hh * f0[i] + h01 * ynew[i] + h11 * hh * fnew[i]
-                    ep = rhs(yi, p, active, vin, dyi, fnh, penh, pdh)
+                        W[R_YI, i] = (
+                            h00 * W[R_Y, i]
+                            + h10 * hh * W[R_F0, i]
+                            + h01 * W[R_YNEW, i]
+                            + h11 * hh * W[R_FNEW, i]
+                        )
+                    ep = rhs(W, R_YI, R_DYI, p, S, S_HIST, False)
                     for i in range(NS):
-                        hist[c, i, ih] = yi[i]
-                    hist[c, H_FX, ih] = kx * yi[3] + dx * yi[9]
-                    hist[c, H_FZ, ih] = kz * yi[4] + dz * yi[10]
-                    hist[c, H_TY, ih] = kt * yi[5] + dt_ * yi[11]
+                        hist[c, i, ih] = W[R_YI, i]
+                    hist[c, H_FX, ih] = kx * W[R_YI, 3] + dx * W[R_YI, 9]
+                    hist[c, H_FZ, ih] = kz * W[R_YI, 4] + dz * W[R_YI, 10]
+                    hist[c, H_TY, ih] = kt * W[R_YI, 5] + dt_ * W[R_YI, 11]
                     fs = 0.0
                     for j in range(NF):
-                        fs += fnh[j]
+                        fs += S[S_HIST + S_FN + j]
                     hist[c, H_FN, ih] = fs
-                    hist[c, H_ENERGY, ih] = energy(yi, p, ep)
-                    qx, qz, _sx, _sz, _a, _b, _c, _d = _probe(yi, p)
+                    hist[c, H_ENERGY, ih] = energy(W, R_YI, p, ep)
+                    qx, qz, _sx, _sz, _a, _b, _c, _d = _probe(W, R_YI, p)
                     hist[c, H_TIPX, ih] = qx
                     hist[c, H_TIPZ, ih] = qz
                     ih += 1
             # ---- accept
             t += hh
             for i in range(NS):
-                y[i] = ynew[i]
-                f0[i] = fnew[i]
+                W[R_Y, i] = W[R_YNEW, i]
+                W[R_F0, i] = W[R_FNEW, i]
             h = hnext
             fresh = True
             if trig:
                 changed = False
                 for j in range(NF):
                     if ev1[j] > 0.0 and ev0[j] <= 0.0:
-                        if active[j]:
-                            active[j] = False
+                        if S[S_ACT + j] > 0.0:
+                            S[S_ACT + j] = 0.0
                             n_act -= 1
                             if n_act == 0:
                                 t_last_sep = t
                         else:
                             # onset: penetration rate at the located onset
-                            rhs(y, p, active, vin, yt, fn, pen, pd)
-                            active[j] = True
-                            vin[j] = max(pd[j], p[P_VINMIN])
-                            vin_out[c, j] = pd[j]
+                            rhs(W, R_Y, R_YT, p, S, S_MAIN, True)
+                            S[S_ACT + j] = 1.0
+                            S[S_VIN + j] = max(S[S_MAIN + S_PD + j], p[P_VINMIN])
+                            vin_out[c, j] = S[S_MAIN + S_PD + j]
                             if n_act == 0:
                                 if t_first < 0.0:
                                     t_first = t
                                     # closing speed of the tip along the drogue axis
-                                    cph = math.cos(y[2])
-                                    sph = math.sin(y[2])
+                                    cph = math.cos(W[R_Y, 2])
+                                    sph = math.sin(W[R_Y, 2])
                                     bx = -p[P_CX]
                                     bz = p[P_TIPZ] - p[P_CZ]
                                     rx = bx * cph + bz * sph
-                                    vi = y[7] - y[8] * rx
+                                    vi = W[R_Y, 7] - W[R_Y, 8] * rx
                                     ncont += 1
                                 elif t - t_last_sep >= episode_gap:
                                     ncont += 1
@@ -738,13 +716,13 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
                     outcome = CAPTURED
                     done = True
                 if changed:
-                    rhs(y, p, active, vin, f0, fn, pen, pd)
-            _events(pen, active, ev0)
+                    rhs(W, R_Y, R_F0, p, S, S_MAIN, True)
+            _events(S, ev0)
             for j in range(NF):
-                pd0[j] = pd[j]
+                pd0[j] = S[S_MAIN + S_PD + j]
             # ---- exits
             if not done:
-                px, pz, _sx, _sz, _a, _b, _c, _d = _probe(y, p)
+                px, pz, _sx, _sz, _a, _b, _c, _d = _probe(W, R_Y, p)
                 if pz < p[P_ZBACK]:
                     outcome = BACKED_OUT
                     done = True
@@ -757,12 +735,12 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
         if t_first >= 0.0:
             fmax = 0.0
             for j in range(NF):
-                if fn[j] > fmax:
-                    fmax = fn[j]
+                if S[S_MAIN + S_FN + j] > fmax:
+                    fmax = S[S_MAIN + S_FN + j]
             vals4 = (
-                abs(kx * y[3] + dx * y[9]),
-                abs(kz * y[4] + dz * y[10]),
-                abs(kt * y[5] + dt_ * y[11]),
+                abs(kx * W[R_Y, 3] + dx * W[R_Y, 9]),
+                abs(kz * W[R_Y, 4] + dz * W[R_Y, 10]),
+                abs(kt * W[R_Y, 5] + dt_ * W[R_Y, 11]),
                 fmax,
             )
             for q in range(4):
@@ -793,7 +771,7 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
         out[c, O_VZMIN] = vzmin
         out[c, O_NLOC] = nloc
         for i in range(NS):
-            yend[c, i] = y[i]
+            yend[c, i] = W[R_Y, i]
 
 
 @njit(cache=True)
@@ -804,7 +782,7 @@ def place(params, lateral, tilt, ux, uz, gap0, out):
     moving along the drogue axis at that lateral offset. out (N, 4): X, Z,
     phi, touched (1.0 if a contact point exists)."""
     N = params.shape[0]
-    y = np.zeros(NS)
+    W = np.zeros((1, NS))
     g = np.empty(NF)
     for c in range(N):
         p = params[c]
@@ -822,10 +800,10 @@ def place(params, lateral, tilt, ux, uz, gap0, out):
 
         prev = z0
         while zc <= z1:
-            y[0] = lateral[c] - rx
-            y[1] = zc - rz
-            y[2] = phi
-            gaps(y, p, g)
+            W[0, 0] = lateral[c] - rx
+            W[0, 1] = zc - rz
+            W[0, 2] = phi
+            gaps(W, 0, p, g)
             m = g[0]
             for j in range(1, NF):
                 if g[j] < m:
@@ -839,9 +817,9 @@ def place(params, lateral, tilt, ux, uz, gap0, out):
             lo, hi = prev, zc
             for _ in range(60):
                 mid = 0.5 * (lo + hi)
-                y[0] = lateral[c] - rx
-                y[1] = mid - rz
-                gaps(y, p, g)
+                W[0, 0] = lateral[c] - rx
+                W[0, 1] = mid - rz
+                gaps(W, 0, p, g)
                 m = g[0]
                 for j in range(1, NF):
                     if g[j] < m:
