@@ -106,6 +106,8 @@ S_FN, S_GAP, S_PD = 0, NF, 2 * NF + 1  # an rhs output block: fn, gap (+ latch),
 S_MAIN = 2 * NF  # output block of the integration
 S_HIST = S_MAIN + 3 * NF + 1  # output block of the history samples
 NSW = S_HIST + 3 * NF + 1
+# (row and block indices are passed as np.int64(...): a bare global constant would be
+# typed as a literal and compile one copy of the callee per value)
 
 # Dormand-Prince 5(4) tableau
 _C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
@@ -368,18 +370,18 @@ def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
     (absolute scale, relative factor)."""
     for i in range(NS):
         W[rs, i] = W[ry, i] + h * _A21 * W[rf, i]
-    rhs(W, rs, R_K2, p, S, S_MAIN, False)
+    rhs(W, rs, np.int64(R_K2), p, S, np.int64(S_MAIN), np.bool_(False))
     for i in range(NS):
         W[rs, i] = W[ry, i] + h * (_A31 * W[rf, i] + _A32 * W[R_K2, i])
-    rhs(W, rs, R_K3, p, S, S_MAIN, False)
+    rhs(W, rs, np.int64(R_K3), p, S, np.int64(S_MAIN), np.bool_(False))
     for i in range(NS):
         W[rs, i] = W[ry, i] + h * (_A41 * W[rf, i] + _A42 * W[R_K2, i] + _A43 * W[R_K3, i])
-    rhs(W, rs, R_K4, p, S, S_MAIN, False)
+    rhs(W, rs, np.int64(R_K4), p, S, np.int64(S_MAIN), np.bool_(False))
     for i in range(NS):
         W[rs, i] = W[ry, i] + h * (
             _A51 * W[rf, i] + _A52 * W[R_K2, i] + _A53 * W[R_K3, i] + _A54 * W[R_K4, i]
         )
-    rhs(W, rs, R_K5, p, S, S_MAIN, False)
+    rhs(W, rs, np.int64(R_K5), p, S, np.int64(S_MAIN), np.bool_(False))
     for i in range(NS):
         W[rs, i] = W[ry, i] + h * (
             _A61 * W[rf, i]
@@ -388,7 +390,7 @@ def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
             + _A64 * W[R_K4, i]
             + _A65 * W[R_K5, i]
         )
-    rhs(W, rs, R_K6, p, S, S_MAIN, False)
+    rhs(W, rs, np.int64(R_K6), p, S, np.int64(S_MAIN), np.bool_(False))
     for i in range(NS):
         W[ro, i] = W[ry, i] + h * (
             _B1 * W[rf, i]
@@ -397,7 +399,7 @@ def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
             + _B5 * W[R_K5, i]
             + _B6 * W[R_K6, i]
         )
-    rhs(W, ro, rfo, p, S, S_MAIN, True)
+    rhs(W, ro, rfo, p, S, np.int64(S_MAIN), np.bool_(True))
     err = 0.0
     for i in range(NS):
         ei = h * (
@@ -462,316 +464,391 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
     vin_out : (N, NF) approach speed at the last onset of each feature.
     """
     N = params.shape[0]
-    T = hist.shape[2]
     for c in prange(N):
-        p = params[c]
-        W = np.empty((NR, NS))
-        for i in range(NS):
-            W[R_Y, i] = y0[c, i]
-        S = np.zeros(NSW)
-        for j in range(NF):
-            S[S_VIN + j] = 1.0
-        ev0 = np.empty(NF + 1)
-        pd0 = np.empty(NF)
-        ev1 = np.empty(NF + 1)
-        t = 0.0
-        tmax = p[P_TMAX]
-        h = min(1e-4, h_max)
-        rhs(W, R_Y, R_F0, p, S, S_MAIN, True)
-        _events(S, ev0)
-        for j in range(NF):
-            pd0[j] = S[S_MAIN + S_PD + j]
-        outcome = TIMEOUT
-        t_first = -1.0
-        t_last_sep = -1e300
-        n_act = 0
-        ncont = 0
-        nsim = 0
-        pmax = 0.0
-        vi = 0.0
-        nstep = 0
-        nrej = 0
-        nloc = 0
-        # peak trackers for F_x, F_z, T_y and the normal force: last two samples
-        lt0 = np.zeros(4)
-        lv0 = np.zeros(4)
-        lt1 = np.zeros(4)
-        lv1 = np.zeros(4)
-        pk = np.zeros(4)
-        first = np.zeros(4)
-        nsamp = 0
-        vzmin = 1e300
-        ih = 0
-        kx, kz, kt = p[P_KX], p[P_KZ], p[P_KT]
-        dx, dz, dt_ = p[P_DX], p[P_DZ], p[P_DT]
-        done = False
-        fresh = True
-        while not done:
-            # ---- sample for peaks at the current accepted point
-            if fresh and t_first >= 0.0:
-                fmax = 0.0
-                for j in range(NF):
-                    if S[S_MAIN + S_FN + j] > fmax:
-                        fmax = S[S_MAIN + S_FN + j]
-                    if -S[S_MAIN + S_GAP + j] > pmax and S[S_ACT + j] > 0.0:
-                        pmax = -S[S_MAIN + S_GAP + j]
-                vals = (
-                    abs(kx * W[R_Y, 3] + dx * W[R_Y, 9]),
-                    abs(kz * W[R_Y, 4] + dz * W[R_Y, 10]),
-                    abs(kt * W[R_Y, 5] + dt_ * W[R_Y, 11]),
-                    fmax,
-                )
-                for q in range(4):
-                    v = vals[q]
-                    if nsamp >= 2 and lv1[q] >= lv0[q] and lv1[q] >= v:
-                        ref = _parabola_max(lt0[q], lv0[q], lt1[q], lv1[q], t, v)
-                        if ref > pk[q]:
-                            pk[q] = ref
-                        if ncont <= 1 and ref > first[q]:
-                            first[q] = ref
-                    if v > pk[q]:
-                        pk[q] = v
-                    if ncont <= 1 and v > first[q]:
-                        first[q] = v
-                    lt0[q], lv0[q] = lt1[q], lv1[q]
-                    lt1[q], lv1[q] = t, v
-                nsamp += 1
-                if W[R_Y, 7] < vzmin:
-                    vzmin = W[R_Y, 7]
-            fresh = False
-            if t >= tmax:
-                break
-            # ---- one step
-            hh = min(h, tmax - t)
-            if hh < 1e-14:
-                break
-            err = _dp_step(W, R_Y, R_F0, R_YNEW, R_FNEW, R_YT, hh, p, S, sc)
-            if not (err <= 1.0):
-                nrej += 1
-                fac = 0.9 * err ** (-0.2) if err == err and err < 1e300 else 0.2
-                h = hh * max(0.2, fac)
-                if h < 1e-13:
-                    break
-                continue
-            nstep += 1
-            fac = 0.9 * err ** (-0.2) if err > 0.0 else 5.0
-            hnext = min(h_max, hh * min(5.0, max(0.2, fac)))
-            # ---- events
-            _events(S, ev1)  # S holds rhs(ynew)'s gaps
-            trig = False
-            for k in range(NF + 1):
-                if ev1[k] > 0.0 and ev0[k] <= 0.0:
-                    trig = True
-            h_hi = hh
-            if not trig:
-                # a grazing contact that begins and ends inside the step: the gap
-                # has a minimum inside (approaching at the start, receding at the
-                # end); look for it on the cubic Hermite of the gap and re-step
-                s_best, g_best = 0.0, 0.0
-                for j in range(NF):
-                    if S[S_ACT + j] > 0.0 or not (ev0[j] < 0.0 and ev1[j] < 0.0):
-                        continue
-                    g0, g1 = -ev0[j], -ev1[j]
-                    if g0 >= CUT or g1 >= CUT or not (pd0[j] > 0.0 and S[S_MAIN + S_PD + j] < 0.0):
-                        continue
-                    d0, d1 = -pd0[j] * hh, -S[S_MAIN + S_PD + j] * hh
-                    for m in range(1, 16):
-                        u = m / 16.0
-                        gu = (
-                            (2 * u**3 - 3 * u**2 + 1) * g0
-                            + (u**3 - 2 * u**2 + u) * d0
-                            + (-2 * u**3 + 3 * u**2) * g1
-                            + (u**3 - u**2) * d1
-                        )
-                        if gu < g_best:
-                            g_best, s_best = gu, u
-                if g_best < 0.0:
-                    h_hi = s_best * hh
-                    _dp_step(W, R_Y, R_F0, R_YT, R_FNEW, R_YLO, h_hi, p, S, sc)
-                    _events(S, ev1)
-                    for k in range(NF + 1):
-                        if ev1[k] > 0.0 and ev0[k] <= 0.0:
-                            trig = True
-                    if not trig:  # not confirmed: restore the full step's values
-                        _dp_step(W, R_Y, R_F0, R_YNEW, R_FNEW, R_YT, hh, p, S, sc)
-                        _events(S, ev1)
-                        h_hi = hh
-            if trig:
-                # Illinois on G(h) = max over candidate events, re-stepping from y
-                lo, hi = 0.0, h_hi
-                glo = -1e300
-                for k in range(NF + 1):
-                    if ev0[k] <= 0.0 and ev0[k] > glo:
-                        glo = ev0[k]
-                ghi = -1e300
-                for k in range(NF + 1):
-                    if ev0[k] <= 0.0 and ev1[k] > ghi:
-                        ghi = ev1[k]
-                side = 0
-                for _it in range(60):
-                    if hi - lo <= 1e-12 + 1e-10 * hh:
-                        break
-                    nloc += 1
-                    hm = hi - ghi * (hi - lo) / (ghi - glo)
-                    if not (hm > lo and hm < hi):
-                        hm = 0.5 * (lo + hi)
-                    _dp_step(W, R_Y, R_F0, R_YT, R_FNEW, R_YLO, hm, p, S, sc)
-                    _events(S, ev1)
-                    gm = -1e300
-                    for k in range(NF + 1):
-                        if ev0[k] <= 0.0 and ev1[k] > gm:
-                            gm = ev1[k]
-                    if gm > 0.0:
-                        hi, ghi = hm, gm
-                        if side == 1:
-                            glo *= 0.5
-                        side = 1
-                        if gm < 1e-14:
-                            break
-                    else:
-                        lo, glo = hm, gm
-                        if side == -1:
-                            ghi *= 0.5
-                        side = -1
-                hh = hi
-                _dp_step(W, R_Y, R_F0, R_YNEW, R_FNEW, R_YT, hh, p, S, sc)
-                _events(S, ev1)
-                hnext = max(hnext, 1e-7)
-            # ---- history on (t, t + hh]
-            if T > 0:
-                while ih < T and ih * hist_dt <= t + hh:
-                    th = ih * hist_dt
-                    s = (th - t) / hh
-                    if s < 0.0:
-                        s = 0.0
-                    h00 = 2 * s**3 - 3 * s**2 + 1
-                    h10 = s**3 - 2 * s**2 + s
-                    h01 = -2 * s**3 + 3 * s**2
-                    h11 = s**3 - s**2
-                    for i in range(NS):
-                        W[R_YI, i] = (
-                            h00 * W[R_Y, i]
-                            + h10 * hh * W[R_F0, i]
-                            + h01 * W[R_YNEW, i]
-                            + h11 * hh * W[R_FNEW, i]
-                        )
-                    ep = rhs(W, R_YI, R_DYI, p, S, S_HIST, False)
-                    for i in range(NS):
-                        hist[c, i, ih] = W[R_YI, i]
-                    hist[c, H_FX, ih] = kx * W[R_YI, 3] + dx * W[R_YI, 9]
-                    hist[c, H_FZ, ih] = kz * W[R_YI, 4] + dz * W[R_YI, 10]
-                    hist[c, H_TY, ih] = kt * W[R_YI, 5] + dt_ * W[R_YI, 11]
-                    fs = 0.0
-                    for j in range(NF):
-                        fs += S[S_HIST + S_FN + j]
-                    hist[c, H_FN, ih] = fs
-                    hist[c, H_ENERGY, ih] = energy(W, R_YI, p, ep)
-                    qx, qz, _sx, _sz, _a, _b, _c, _d = _probe(W, R_YI, p)
-                    hist[c, H_TIPX, ih] = qx
-                    hist[c, H_TIPZ, ih] = qz
-                    ih += 1
-            # ---- accept
-            t += hh
-            for i in range(NS):
-                W[R_Y, i] = W[R_YNEW, i]
-                W[R_F0, i] = W[R_FNEW, i]
-            h = hnext
-            fresh = True
-            if trig:
-                changed = False
-                for j in range(NF):
-                    if ev1[j] > 0.0 and ev0[j] <= 0.0:
-                        if S[S_ACT + j] > 0.0:
-                            S[S_ACT + j] = 0.0
-                            n_act -= 1
-                            if n_act == 0:
-                                t_last_sep = t
-                        else:
-                            # onset: penetration rate at the located onset
-                            rhs(W, R_Y, R_YT, p, S, S_MAIN, True)
-                            S[S_ACT + j] = 1.0
-                            S[S_VIN + j] = max(S[S_MAIN + S_PD + j], p[P_VINMIN])
-                            vin_out[c, j] = S[S_MAIN + S_PD + j]
-                            if n_act == 0:
-                                if t_first < 0.0:
-                                    t_first = t
-                                    # closing speed of the tip along the drogue axis
-                                    cph = math.cos(W[R_Y, 2])
-                                    sph = math.sin(W[R_Y, 2])
-                                    bx = -p[P_CX]
-                                    bz = p[P_TIPZ] - p[P_CZ]
-                                    rx = bx * cph + bz * sph
-                                    vi = W[R_Y, 7] - W[R_Y, 8] * rx
-                                    ncont += 1
-                                elif t - t_last_sep >= episode_gap:
-                                    ncont += 1
-                                    if p[P_STOP2] > 0.0:  # the initial peak is complete
-                                        outcome = STOPPED
-                                        done = True
-                            n_act += 1
-                        changed = True
-                if n_act > nsim:
-                    nsim = n_act
-                if ev1[NF] > 0.0 and ev0[NF] <= 0.0 and outcome != STOPPED:
-                    outcome = CAPTURED
-                    done = True
-                if changed:
-                    rhs(W, R_Y, R_F0, p, S, S_MAIN, True)
-            _events(S, ev0)
-            for j in range(NF):
-                pd0[j] = S[S_MAIN + S_PD + j]
-            # ---- exits
-            if not done:
-                px, pz, _sx, _sz, _a, _b, _c, _d = _probe(W, R_Y, p)
-                if pz < p[P_ZBACK]:
-                    outcome = BACKED_OUT
-                    done = True
-                elif pz > p[P_ZM] and abs(px) > p[P_RM] + p[P_RT] and n_act == 0:
-                    outcome = MISSED
-                    done = True
-                elif t >= tmax:
-                    done = True
-        # final sample of the peak trackers at the end point is included above
-        if t_first >= 0.0:
+        # np.int64: the loop index is signed while typing, unsigned in the parallel body
+        _run_case(
+            np.int64(c), params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_out
+        )
+
+
+@njit(cache=True)
+def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_out):
+    """Case c of :func:`run_cases` (its own function: the parallel loop stays
+    small, which keeps the compilation short)."""
+    T = hist.shape[2]
+    p = params[c]
+    W = np.empty((NR, NS))
+    for i in range(NS):
+        W[R_Y, i] = y0[c, i]
+    S = np.zeros(NSW)
+    for j in range(NF):
+        S[S_VIN + j] = 1.0
+    ev0 = np.empty(NF + 1)
+    pd0 = np.empty(NF)
+    ev1 = np.empty(NF + 1)
+    t = 0.0
+    tmax = p[P_TMAX]
+    h = min(1e-4, h_max)
+    rhs(W, np.int64(R_Y), np.int64(R_F0), p, S, np.int64(S_MAIN), np.bool_(True))
+    _events(S, ev0)
+    for j in range(NF):
+        pd0[j] = S[S_MAIN + S_PD + j]
+    outcome = TIMEOUT
+    t_first = -1.0
+    t_last_sep = -1e300
+    n_act = 0
+    ncont = 0
+    nsim = 0
+    pmax = 0.0
+    vi = 0.0
+    nstep = 0
+    nrej = 0
+    nloc = 0
+    # peak trackers for F_x, F_z, T_y and the normal force: last two samples
+    lt0 = np.zeros(4)
+    lv0 = np.zeros(4)
+    lt1 = np.zeros(4)
+    lv1 = np.zeros(4)
+    pk = np.zeros(4)
+    first = np.zeros(4)
+    nsamp = 0
+    vzmin = 1e300
+    ih = 0
+    kx, kz, kt = p[P_KX], p[P_KZ], p[P_KT]
+    dx, dz, dt_ = p[P_DX], p[P_DZ], p[P_DT]
+    done = False
+    fresh = True
+    while not done:
+        # ---- sample for peaks at the current accepted point
+        if fresh and t_first >= 0.0:
             fmax = 0.0
             for j in range(NF):
                 if S[S_MAIN + S_FN + j] > fmax:
                     fmax = S[S_MAIN + S_FN + j]
-            vals4 = (
+                if -S[S_MAIN + S_GAP + j] > pmax and S[S_ACT + j] > 0.0:
+                    pmax = -S[S_MAIN + S_GAP + j]
+            vals = (
                 abs(kx * W[R_Y, 3] + dx * W[R_Y, 9]),
                 abs(kz * W[R_Y, 4] + dz * W[R_Y, 10]),
                 abs(kt * W[R_Y, 5] + dt_ * W[R_Y, 11]),
                 fmax,
             )
             for q in range(4):
-                if vals4[q] > pk[q]:
-                    pk[q] = vals4[q]
-                if ncont <= 1 and vals4[q] > first[q]:
-                    first[q] = vals4[q]
-        while ih < T:
-            for i in range(NH):
-                hist[c, i, ih] = np.nan
-            ih += 1
-        out[c, O_OUTCOME] = outcome
-        out[c, O_TFIRST] = t_first
-        out[c, O_TEND] = t
-        out[c, O_NCONT] = ncont
-        out[c, O_PEAKFN] = pk[3]
-        out[c, O_PEN] = pmax
-        out[c, O_PFX] = pk[0]
-        out[c, O_PFZ] = pk[1]
-        out[c, O_PTY] = pk[2]
-        out[c, O_FFX] = first[0]
-        out[c, O_FFZ] = first[1]
-        out[c, O_FTY] = first[2]
-        out[c, O_VI] = vi
-        out[c, O_NSIM] = nsim
-        out[c, O_NSTEP] = nstep
-        out[c, O_NREJ] = nrej
-        out[c, O_VZMIN] = vzmin
-        out[c, O_NLOC] = nloc
+                v = vals[q]
+                if nsamp >= 2 and lv1[q] >= lv0[q] and lv1[q] >= v:
+                    ref = _parabola_max(lt0[q], lv0[q], lt1[q], lv1[q], t, v)
+                    if ref > pk[q]:
+                        pk[q] = ref
+                    if ncont <= 1 and ref > first[q]:
+                        first[q] = ref
+                if v > pk[q]:
+                    pk[q] = v
+                if ncont <= 1 and v > first[q]:
+                    first[q] = v
+                lt0[q], lv0[q] = lt1[q], lv1[q]
+                lt1[q], lv1[q] = t, v
+            nsamp += 1
+            if W[R_Y, 7] < vzmin:
+                vzmin = W[R_Y, 7]
+        fresh = False
+        if t >= tmax:
+            break
+        # ---- one step
+        hh = min(h, tmax - t)
+        if hh < 1e-14:
+            break
+        err = _dp_step(
+            W,
+            np.int64(R_Y),
+            np.int64(R_F0),
+            np.int64(R_YNEW),
+            np.int64(R_FNEW),
+            np.int64(R_YT),
+            hh,
+            p,
+            S,
+            sc,
+        )
+        if not (err <= 1.0):
+            nrej += 1
+            fac = 0.9 * err ** (-0.2) if err == err and err < 1e300 else 0.2
+            h = hh * max(0.2, fac)
+            if h < 1e-13:
+                break
+            continue
+        nstep += 1
+        fac = 0.9 * err ** (-0.2) if err > 0.0 else 5.0
+        hnext = min(h_max, hh * min(5.0, max(0.2, fac)))
+        # ---- events
+        _events(S, ev1)  # S holds rhs(ynew)'s gaps
+        trig = False
+        for k in range(NF + 1):
+            if ev1[k] > 0.0 and ev0[k] <= 0.0:
+                trig = True
+        h_hi = hh
+        if not trig:
+            # a grazing contact that begins and ends inside the step: the gap
+            # has a minimum inside (approaching at the start, receding at the
+            # end); look for it on the cubic Hermite of the gap and re-step
+            s_best, g_best = 0.0, 0.0
+            for j in range(NF):
+                if S[S_ACT + j] > 0.0 or not (ev0[j] < 0.0 and ev1[j] < 0.0):
+                    continue
+                g0, g1 = -ev0[j], -ev1[j]
+                if g0 >= CUT or g1 >= CUT or not (pd0[j] > 0.0 and S[S_MAIN + S_PD + j] < 0.0):
+                    continue
+                d0, d1 = -pd0[j] * hh, -S[S_MAIN + S_PD + j] * hh
+                for m in range(1, 16):
+                    u = m / 16.0
+                    gu = (
+                        (2 * u**3 - 3 * u**2 + 1) * g0
+                        + (u**3 - 2 * u**2 + u) * d0
+                        + (-2 * u**3 + 3 * u**2) * g1
+                        + (u**3 - u**2) * d1
+                    )
+                    if gu < g_best:
+                        g_best, s_best = gu, u
+            if g_best < 0.0:
+                h_hi = s_best * hh
+                _dp_step(
+                    W,
+                    np.int64(R_Y),
+                    np.int64(R_F0),
+                    np.int64(R_YT),
+                    np.int64(R_FNEW),
+                    np.int64(R_YLO),
+                    h_hi,
+                    p,
+                    S,
+                    sc,
+                )
+                _events(S, ev1)
+                for k in range(NF + 1):
+                    if ev1[k] > 0.0 and ev0[k] <= 0.0:
+                        trig = True
+                if not trig:  # not confirmed: restore the full step's values
+                    _dp_step(
+                        W,
+                        np.int64(R_Y),
+                        np.int64(R_F0),
+                        np.int64(R_YNEW),
+                        np.int64(R_FNEW),
+                        np.int64(R_YT),
+                        hh,
+                        p,
+                        S,
+                        sc,
+                    )
+                    _events(S, ev1)
+                    h_hi = hh
+        if trig:
+            # Illinois on G(h) = max over candidate events, re-stepping from y
+            lo, hi = 0.0, h_hi
+            glo = -1e300
+            for k in range(NF + 1):
+                if ev0[k] <= 0.0 and ev0[k] > glo:
+                    glo = ev0[k]
+            ghi = -1e300
+            for k in range(NF + 1):
+                if ev0[k] <= 0.0 and ev1[k] > ghi:
+                    ghi = ev1[k]
+            side = 0
+            for _it in range(60):
+                if hi - lo <= 1e-12 + 1e-10 * hh:
+                    break
+                nloc += 1
+                hm = hi - ghi * (hi - lo) / (ghi - glo)
+                if not (hm > lo and hm < hi):
+                    hm = 0.5 * (lo + hi)
+                _dp_step(
+                    W,
+                    np.int64(R_Y),
+                    np.int64(R_F0),
+                    np.int64(R_YT),
+                    np.int64(R_FNEW),
+                    np.int64(R_YLO),
+                    hm,
+                    p,
+                    S,
+                    sc,
+                )
+                _events(S, ev1)
+                gm = -1e300
+                for k in range(NF + 1):
+                    if ev0[k] <= 0.0 and ev1[k] > gm:
+                        gm = ev1[k]
+                if gm > 0.0:
+                    hi, ghi = hm, gm
+                    if side == 1:
+                        glo *= 0.5
+                    side = 1
+                    if gm < 1e-14:
+                        break
+                else:
+                    lo, glo = hm, gm
+                    if side == -1:
+                        ghi *= 0.5
+                    side = -1
+            hh = hi
+            _dp_step(
+                W,
+                np.int64(R_Y),
+                np.int64(R_F0),
+                np.int64(R_YNEW),
+                np.int64(R_FNEW),
+                np.int64(R_YT),
+                hh,
+                p,
+                S,
+                sc,
+            )
+            _events(S, ev1)
+            hnext = max(hnext, 1e-7)
+        # ---- history on (t, t + hh]
+        if T > 0:
+            while ih < T and ih * hist_dt <= t + hh:
+                th = ih * hist_dt
+                s = (th - t) / hh
+                if s < 0.0:
+                    s = 0.0
+                h00 = 2 * s**3 - 3 * s**2 + 1
+                h10 = s**3 - 2 * s**2 + s
+                h01 = -2 * s**3 + 3 * s**2
+                h11 = s**3 - s**2
+                for i in range(NS):
+                    W[R_YI, i] = (
+                        h00 * W[R_Y, i]
+                        + h10 * hh * W[R_F0, i]
+                        + h01 * W[R_YNEW, i]
+                        + h11 * hh * W[R_FNEW, i]
+                    )
+                ep = rhs(
+                    W, np.int64(R_YI), np.int64(R_DYI), p, S, np.int64(S_HIST), np.bool_(False)
+                )
+                for i in range(NS):
+                    hist[c, i, ih] = W[R_YI, i]
+                hist[c, H_FX, ih] = kx * W[R_YI, 3] + dx * W[R_YI, 9]
+                hist[c, H_FZ, ih] = kz * W[R_YI, 4] + dz * W[R_YI, 10]
+                hist[c, H_TY, ih] = kt * W[R_YI, 5] + dt_ * W[R_YI, 11]
+                fs = 0.0
+                for j in range(NF):
+                    fs += S[S_HIST + S_FN + j]
+                hist[c, H_FN, ih] = fs
+                hist[c, H_ENERGY, ih] = energy(W, np.int64(R_YI), p, ep)
+                qx, qz, _sx, _sz, _a, _b, _c, _d = _probe(W, np.int64(R_YI), p)
+                hist[c, H_TIPX, ih] = qx
+                hist[c, H_TIPZ, ih] = qz
+                ih += 1
+        # ---- accept
+        t += hh
         for i in range(NS):
-            yend[c, i] = W[R_Y, i]
+            W[R_Y, i] = W[R_YNEW, i]
+            W[R_F0, i] = W[R_FNEW, i]
+        h = hnext
+        fresh = True
+        if trig:
+            changed = False
+            for j in range(NF):
+                if ev1[j] > 0.0 and ev0[j] <= 0.0:
+                    if S[S_ACT + j] > 0.0:
+                        S[S_ACT + j] = 0.0
+                        n_act -= 1
+                        if n_act == 0:
+                            t_last_sep = t
+                    else:
+                        # onset: penetration rate at the located onset
+                        rhs(
+                            W,
+                            np.int64(R_Y),
+                            np.int64(R_YT),
+                            p,
+                            S,
+                            np.int64(S_MAIN),
+                            np.bool_(True),
+                        )
+                        S[S_ACT + j] = 1.0
+                        S[S_VIN + j] = max(S[S_MAIN + S_PD + j], p[P_VINMIN])
+                        vin_out[c, j] = S[S_MAIN + S_PD + j]
+                        if n_act == 0:
+                            if t_first < 0.0:
+                                t_first = t
+                                # closing speed of the tip along the drogue axis
+                                cph = math.cos(W[R_Y, 2])
+                                sph = math.sin(W[R_Y, 2])
+                                bx = -p[P_CX]
+                                bz = p[P_TIPZ] - p[P_CZ]
+                                rx = bx * cph + bz * sph
+                                vi = W[R_Y, 7] - W[R_Y, 8] * rx
+                                ncont += 1
+                            elif t - t_last_sep >= episode_gap:
+                                ncont += 1
+                                if p[P_STOP2] > 0.0:  # the initial peak is complete
+                                    outcome = STOPPED
+                                    done = True
+                        n_act += 1
+                    changed = True
+            if n_act > nsim:
+                nsim = n_act
+            if ev1[NF] > 0.0 and ev0[NF] <= 0.0 and outcome != STOPPED:
+                outcome = CAPTURED
+                done = True
+            if changed:
+                rhs(W, np.int64(R_Y), np.int64(R_F0), p, S, np.int64(S_MAIN), np.bool_(True))
+        _events(S, ev0)
+        for j in range(NF):
+            pd0[j] = S[S_MAIN + S_PD + j]
+        # ---- exits
+        if not done:
+            px, pz, _sx, _sz, _a, _b, _c, _d = _probe(W, np.int64(R_Y), p)
+            if pz < p[P_ZBACK]:
+                outcome = BACKED_OUT
+                done = True
+            elif pz > p[P_ZM] and abs(px) > p[P_RM] + p[P_RT] and n_act == 0:
+                outcome = MISSED
+                done = True
+            elif t >= tmax:
+                done = True
+    # final sample of the peak trackers at the end point is included above
+    if t_first >= 0.0:
+        fmax = 0.0
+        for j in range(NF):
+            if S[S_MAIN + S_FN + j] > fmax:
+                fmax = S[S_MAIN + S_FN + j]
+        vals4 = (
+            abs(kx * W[R_Y, 3] + dx * W[R_Y, 9]),
+            abs(kz * W[R_Y, 4] + dz * W[R_Y, 10]),
+            abs(kt * W[R_Y, 5] + dt_ * W[R_Y, 11]),
+            fmax,
+        )
+        for q in range(4):
+            if vals4[q] > pk[q]:
+                pk[q] = vals4[q]
+            if ncont <= 1 and vals4[q] > first[q]:
+                first[q] = vals4[q]
+    while ih < T:
+        for i in range(NH):
+            hist[c, i, ih] = np.nan
+        ih += 1
+    out[c, O_OUTCOME] = outcome
+    out[c, O_TFIRST] = t_first
+    out[c, O_TEND] = t
+    out[c, O_NCONT] = ncont
+    out[c, O_PEAKFN] = pk[3]
+    out[c, O_PEN] = pmax
+    out[c, O_PFX] = pk[0]
+    out[c, O_PFZ] = pk[1]
+    out[c, O_PTY] = pk[2]
+    out[c, O_FFX] = first[0]
+    out[c, O_FFZ] = first[1]
+    out[c, O_FTY] = first[2]
+    out[c, O_VI] = vi
+    out[c, O_NSIM] = nsim
+    out[c, O_NSTEP] = nstep
+    out[c, O_NREJ] = nrej
+    out[c, O_VZMIN] = vzmin
+    out[c, O_NLOC] = nloc
+    for i in range(NS):
+        yend[c, i] = W[R_Y, i]
 
 
 @njit(cache=True)
@@ -803,7 +880,7 @@ def place(params, lateral, tilt, ux, uz, gap0, out):
             W[0, 0] = lateral[c] - rx
             W[0, 1] = zc - rz
             W[0, 2] = phi
-            gaps(W, 0, p, g)
+            gaps(W, np.int64(0), p, g)
             m = g[0]
             for j in range(1, NF):
                 if g[j] < m:
@@ -819,7 +896,7 @@ def place(params, lateral, tilt, ux, uz, gap0, out):
                 mid = 0.5 * (lo + hi)
                 W[0, 0] = lateral[c] - rx
                 W[0, 1] = mid - rz
-                gaps(W, 0, p, g)
+                gaps(W, np.int64(0), p, g)
                 m = g[0]
                 for j in range(1, NF):
                     if g[j] < m:
