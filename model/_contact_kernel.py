@@ -317,7 +317,7 @@ def rhs(W, r, d, p, S, o, full):
         if g >= 0.0 or not act:
             continue
         delta = -g
-        dn = delta**nc
+        dn = delta * math.sqrt(delta) if nc == 1.5 else delta**nc  # Hertz: no pow
         epot += kc * dn * delta / (nc + 1.0)
         F = kc * dn * (1.0 + 1.5 * (1.0 - e) * ddot / S[S_VIN + j])
         if F < 0.0:
@@ -414,6 +414,83 @@ def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
         r = ei / s
         err += r * r
     return math.sqrt(err / NS)
+
+
+@njit(cache=True)
+def _ringing(q0, v0, k, c, m, h):
+    """Exact free motion of a damped oscillator m q'' + c q' + k q = 0 over h:
+    (q, q') from (q0, v0), under-, critically or over-damped."""
+    sig = 0.5 * c / m
+    w02 = k / m
+    wd2 = w02 - sig * sig
+    x2 = wd2 * h * h
+    # EC = exp(-sig h) cos(wd h), ES = exp(-sig h) sin(wd h) / wd (and their
+    # continuations through critical damping into the over-damped range)
+    if abs(x2) < 1e-8:  # near critical damping: series of cos x and sin(x) / x
+        ex = math.exp(-sig * h)
+        EC = ex * (1.0 - 0.5 * x2 * (1.0 - x2 / 12.0))
+        ES = ex * h * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0))
+    elif wd2 > 0.0:
+        wd = math.sqrt(wd2)
+        ex = math.exp(-sig * h)
+        EC = ex * math.cos(wd * h)
+        ES = ex * math.sin(wd * h) / wd
+    else:  # over-damped: two decaying exponentials (no overflow of cosh, sinh)
+        wd = math.sqrt(-wd2)
+        e1 = math.exp((wd - sig) * h)
+        e2 = math.exp(-(wd + sig) * h)
+        EC = 0.5 * (e1 + e2)
+        ES = 0.5 * (e1 - e2) / wd
+    return q0 * EC + (v0 + sig * q0) * ES, v0 * EC - (sig * v0 + w02 * q0) * ES
+
+
+@njit(cache=True)
+def _free_flight(W, r, ro, h, p):
+    """Exact motion over h from the state in row r of W into row ro while no
+    contact is on: the chaser spins at its constant rate (the thrust acts at
+    its CM) and moves under the thrust along its turning axis (closed-form
+    integrals), each drogue DoF rings on its joint spring and damper."""
+    phi0, w = W[r, 2], W[r, 8]
+    c0, s0 = math.cos(phi0), math.sin(phi0)
+    a = w * h
+    a2 = a * a
+    if abs(a) < 1e-2:  # series of the integrals below
+        f1 = 1.0 - a2 / 6.0 * (1.0 - a2 / 20.0)
+        f2 = a * (0.5 - a2 / 24.0 * (1.0 - a2 / 30.0))
+        g1 = 0.5 - a2 / 24.0 * (1.0 - a2 / 30.0)
+        g2 = a * (1.0 / 6.0 - a2 / 120.0 * (1.0 - a2 / 42.0))
+    else:
+        ca, sa = math.cos(a), math.sin(a)
+        f1 = sa / a  # (1/h) int_0^h cos(w s) ds
+        f2 = (1.0 - ca) / a  # (1/h) int_0^h sin(w s) ds
+        g1 = (1.0 - ca) / a2  # (1/h^2) double integrals of the same
+        g2 = (a - sa) / a2
+    tm = p[P_THRUST] / p[P_MC]
+    W[ro, 0] = W[r, 0] + W[r, 6] * h + tm * h * h * (s0 * g1 + c0 * g2)
+    W[ro, 1] = W[r, 1] + W[r, 7] * h + tm * h * h * (c0 * g1 - s0 * g2)
+    W[ro, 2] = phi0 + a
+    W[ro, 6] = W[r, 6] + tm * h * (s0 * f1 + c0 * f2)
+    W[ro, 7] = W[r, 7] + tm * h * (c0 * f1 - s0 * f2)
+    W[ro, 8] = w
+    for i in range(3):
+        if i == 0:
+            k, cd, m = p[P_KX], p[P_DX], p[P_MD]
+        elif i == 1:
+            k, cd, m = p[P_KZ], p[P_DZ], p[P_MD]
+        else:
+            k, cd, m = p[P_KT], p[P_DT], p[P_ID]
+        W[ro, 3 + i], W[ro, 9 + i] = _ringing(W[r, 3 + i], W[r, 9 + i], k, cd, m, h)
+
+
+@njit(cache=True)
+def _step(W, ro, rfo, rs, h, p, S, sc, free):
+    """A step of h from rows R_Y / R_F0 of W into rows ro / rfo: exact
+    (:func:`_free_flight`, error 0) when ``free``, else Dormand-Prince."""
+    if free:
+        _free_flight(W, np.int64(R_Y), ro, h, p)
+        rhs(W, ro, rfo, p, S, np.int64(S_MAIN), np.bool_(True))
+        return 0.0
+    return _dp_step(W, np.int64(R_Y), np.int64(R_F0), ro, rfo, rs, h, p, S, sc)
 
 
 @njit(cache=True)
@@ -516,8 +593,18 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
     ih = 0
     kx, kz, kt = p[P_KX], p[P_KZ], p[P_KT]
     dx, dz, dt_ = p[P_DX], p[P_DZ], p[P_DT]
+    # fastest drogue mode (rate of its largest eigenvalue) for the free-flight step
+    lam_max = 0.0
+    for i in range(3):
+        mi = p[P_ID] if i == 2 else p[P_MD]
+        sig = 0.5 * p[P_DX + i] / mi
+        w02 = p[P_KX + i] / mi
+        lam = math.sqrt(w02) if w02 >= sig * sig else sig + math.sqrt(sig * sig - w02)
+        if lam > lam_max:
+            lam_max = lam
     done = False
     fresh = True
+    free = True
     while not done:
         # ---- sample for peaks at the current accepted point
         if fresh and t_first >= 0.0:
@@ -553,22 +640,32 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
         fresh = False
         if t >= tmax:
             break
-        # ---- one step
-        hh = min(h, tmax - t)
+        # ---- one step: exact while no contact is on (free flight), else Dormand-Prince
+        free = n_act == 0
+        if free:
+            # the free-flight step: h_max, or, after first contact while the
+            # drogue's ringing could still raise a joint-load peak (the bound
+            # |k q + c q'| <= sqrt(2 E) (sqrt(k) + c / sqrt(m)) of a DoF's
+            # energy E, which only decays, at or above the peak so far), a
+            # quarter radian of its fastest mode, so that the peak trackers
+            # resolve it
+            hf = h_max
+            if t_first >= 0.0:
+                for i in range(3):
+                    q, v = W[R_Y, 3 + i], W[R_Y, 9 + i]
+                    mi = p[P_ID] if i == 2 else p[P_MD]
+                    ki, ci = p[P_KX + i], p[P_DX + i]
+                    bound = math.sqrt(ki * q * q + mi * v * v) * (
+                        math.sqrt(ki) + ci / math.sqrt(mi)
+                    )
+                    if bound >= pk[i] and lam_max > 0.0:
+                        hf = min(hf, 0.25 / lam_max)
+            hh = min(hf, tmax - t)
+        else:
+            hh = min(h, tmax - t)
         if hh < 1e-14:
             break
-        err = _dp_step(
-            W,
-            np.int64(R_Y),
-            np.int64(R_F0),
-            np.int64(R_YNEW),
-            np.int64(R_FNEW),
-            np.int64(R_YT),
-            hh,
-            p,
-            S,
-            sc,
-        )
+        err = _step(W, np.int64(R_YNEW), np.int64(R_FNEW), np.int64(R_YT), hh, p, S, sc, free)
         if not (err <= 1.0):
             nrej += 1
             fac = 0.9 * err ** (-0.2) if err == err and err < 1e300 else 0.2
@@ -577,8 +674,11 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                 break
             continue
         nstep += 1
-        fac = 0.9 * err ** (-0.2) if err > 0.0 else 5.0
-        hnext = min(h_max, hh * min(5.0, max(0.2, fac)))
+        if free:
+            hnext = h  # the Dormand-Prince proposal waits for the next contact
+        else:
+            fac = 0.9 * err ** (-0.2) if err > 0.0 else 5.0
+            hnext = min(h_max, hh * min(5.0, max(0.2, fac)))
         # ---- events
         _events(S, ev1)  # S holds rhs(ynew)'s gaps
         trig = False
@@ -610,35 +710,13 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                         g_best, s_best = gu, u
             if g_best < 0.0:
                 h_hi = s_best * hh
-                _dp_step(
-                    W,
-                    np.int64(R_Y),
-                    np.int64(R_F0),
-                    np.int64(R_YT),
-                    np.int64(R_FNEW),
-                    np.int64(R_YLO),
-                    h_hi,
-                    p,
-                    S,
-                    sc,
-                )
+                _step(W, np.int64(R_YT), np.int64(R_FNEW), np.int64(R_YLO), h_hi, p, S, sc, free)
                 _events(S, ev1)
                 for k in range(NF + 1):
                     if ev1[k] > 0.0 and ev0[k] <= 0.0:
                         trig = True
                 if not trig:  # not confirmed: restore the full step's values
-                    _dp_step(
-                        W,
-                        np.int64(R_Y),
-                        np.int64(R_F0),
-                        np.int64(R_YNEW),
-                        np.int64(R_FNEW),
-                        np.int64(R_YT),
-                        hh,
-                        p,
-                        S,
-                        sc,
-                    )
+                    _step(W, np.int64(R_YNEW), np.int64(R_FNEW), np.int64(R_YT), hh, p, S, sc, free)
                     _events(S, ev1)
                     h_hi = hh
         if trig:
@@ -660,18 +738,7 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                 hm = hi - ghi * (hi - lo) / (ghi - glo)
                 if not (hm > lo and hm < hi):
                     hm = 0.5 * (lo + hi)
-                _dp_step(
-                    W,
-                    np.int64(R_Y),
-                    np.int64(R_F0),
-                    np.int64(R_YT),
-                    np.int64(R_FNEW),
-                    np.int64(R_YLO),
-                    hm,
-                    p,
-                    S,
-                    sc,
-                )
+                _step(W, np.int64(R_YT), np.int64(R_FNEW), np.int64(R_YLO), hm, p, S, sc, free)
                 _events(S, ev1)
                 gm = -1e300
                 for k in range(NF + 1):
@@ -690,20 +757,10 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                         ghi *= 0.5
                     side = -1
             hh = hi
-            _dp_step(
-                W,
-                np.int64(R_Y),
-                np.int64(R_F0),
-                np.int64(R_YNEW),
-                np.int64(R_FNEW),
-                np.int64(R_YT),
-                hh,
-                p,
-                S,
-                sc,
-            )
+            _step(W, np.int64(R_YNEW), np.int64(R_FNEW), np.int64(R_YT), hh, p, S, sc, free)
             _events(S, ev1)
-            hnext = max(hnext, 1e-7)
+            if not free:
+                hnext = max(hnext, 1e-7)
         # ---- history on (t, t + hh]
         if T > 0:
             while ih < T and ih * hist_dt <= t + hh:
@@ -715,13 +772,16 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                 h10 = s**3 - 2 * s**2 + s
                 h01 = -2 * s**3 + 3 * s**2
                 h11 = s**3 - s**2
-                for i in range(NS):
-                    W[R_YI, i] = (
-                        h00 * W[R_Y, i]
-                        + h10 * hh * W[R_F0, i]
-                        + h01 * W[R_YNEW, i]
-                        + h11 * hh * W[R_FNEW, i]
-                    )
+                if free:
+                    _free_flight(W, np.int64(R_Y), np.int64(R_YI), th - t, p)
+                else:
+                    for i in range(NS):
+                        W[R_YI, i] = (
+                            h00 * W[R_Y, i]
+                            + h10 * hh * W[R_F0, i]
+                            + h01 * W[R_YNEW, i]
+                            + h11 * hh * W[R_FNEW, i]
+                        )
                 ep = rhs(
                     W, np.int64(R_YI), np.int64(R_DYI), p, S, np.int64(S_HIST), np.bool_(False)
                 )
