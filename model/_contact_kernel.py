@@ -37,14 +37,27 @@ Equations of motion (Newton-Euler, planar): ``m_c X'' = F_c + T e``,
 CM); ``m_d q'' = -F_c - k q - c q'`` per DoF for the drogue, with the joint
 reaction ``k q + c q'`` of Eq. 4 and c from Eq. 8.
 
-Integration: Dormand-Prince 5(4) with step-size control (RMS norm), FSAL.
-Contact onset, separation and the latch are located by re-stepping from the
-start of the step with an Illinois (regula falsi) iteration on the earliest
-event function, so the contact law switches on at the located onset and
-``v_in`` is taken there; a contact that would begin and end inside one step
-is caught from the minimum of the cubic Hermite of its gap. Histories are
-interpolated on a uniform grid by cubic Hermite interpolation of the
-accepted steps.
+Integration: while a contact is on, Dormand-Prince 5(4) with step-size
+control (RMS norm), FSAL. In free flight (no contact on) the motion is
+linear and is stepped exactly instead (:func:`_free_flight`): the chaser
+turns at its constant rate and moves under the thrust along its turning axis
+(closed-form integrals), each drogue DoF rings on its joint spring and damper
+(exact damped-oscillator solution). Free-flight steps are ``h_max`` long, or
+a quarter radian of the drogue's fastest mode while its ringing could still
+raise a joint-load peak (a bound from its energy, which only decays), so the
+peak trackers resolve it; the Dormand-Prince step proposal is kept for the
+next contact. (Measured: the contact phase itself is accuracy-limited at
+rtol 1e-6 -- its step count scales as rtol^(-1/5) -- while the explicit steps
+of the free flight were held near the stability bound of the damped drogue
+modes, some 500-600 rad/s on the joint alone.) Contact onset, separation and
+the latch are located by re-stepping from the start of the step (exactly or
+with Dormand-Prince, as the step was taken) with an Illinois (regula falsi)
+iteration on the earliest event function, so the contact law switches on at
+the located onset and ``v_in`` is taken there; a contact that would begin
+and end inside one step is caught from the minimum of the cubic Hermite of
+its gap. Histories are interpolated on a uniform grid by cubic Hermite
+interpolation of the Dormand-Prince steps and evaluated exactly in free
+flight.
 """
 
 from __future__ import annotations
