@@ -4,16 +4,19 @@ In one run, on the same random approach states (bench spread: |x| <= 20 mm,
 |theta| <= 5 deg, 5-40 mm/s closing, small lateral and angular rates), the
 rigid joint of Table 3, the bench interface and the 76 mN fans:
 
-1. the compiled path (numba, prange over cases, Dormand-Prince 5(4), rtol
-   1e-6) on N cases with a 1 s contact window (t_max = 1 s from the start
-   pose, which is 0.1 mm before first contact), post-latch ringing off;
+1. the compiled path (numba, prange over cases, Dormand-Prince 5(4) at rtol
+   1e-6 while a contact is on, exact steps in free flight) on N cases with a
+   1 s contact window (t_max = 1 s from the start pose, which is 0.1 mm
+   before first contact), post-latch ringing off, by the wall clock (best of
+   3, all numba threads) and on one numba thread by the CPU clock;
 2. the per-case ``solve_ivp`` reference (LSODA, events, Python right-hand
    side) on a few of the same cases, at its test tolerance (rtol 1e-10) and
    at the compiled path's (rtol 1e-6), giving the speed-ups.
 
 Targets: >= 1e4 cases/s and >= 100x. Usage:
-``python benchmarks/bench_contact.py [--quick] [--cases N]``. Timings are wall
-clock on this machine (shared cores: other processes may be running);
+``python benchmarks/bench_contact.py [--quick] [--cases N]``. Wall-clock
+timings on this machine are disturbed by other processes on the shared
+cores (the load average is printed), hence also the CPU-clock figures;
 numba compilation happens in a warm-up call and is excluded.
 """
 
@@ -25,6 +28,7 @@ import sys
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's model/
@@ -64,6 +68,16 @@ def main() -> None:
         if wall < best:
             best, cpu = wall, time.process_time() - c0
     rate = n / best
+    # one numba thread timed by the process's CPU clock (far less disturbed by
+    # other jobs on the machine than the wall clock)
+    nthreads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    cpu1 = np.inf
+    for _ in range(3):
+        c0 = time.process_time()
+        model.capture("rigid", None, a, post_latch=False, **opts)
+        cpu1 = min(cpu1, time.process_time() - c0)
+    numba.set_num_threads(nthreads)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
     print(
         f"compiled contact path: {n} cases in {best:.3f} s -> {rate:,.0f} cases/s "
@@ -73,6 +87,10 @@ def main() -> None:
     print(
         f"  CPU time {cpu:.3f} s = {cpu / best:.2f} cores on average -> "
         f"{n / cpu * os.cpu_count():,.0f} cases/s if both cores were free"
+    )
+    print(
+        f"  one numba thread: {n / cpu1:,.0f} cases per CPU second "
+        f"(x {os.cpu_count()} cores = {n / cpu1 * os.cpu_count():,.0f} cases/s)"
     )
     sub = model.Approach(*(np.asarray(getattr(a, f))[:n_ref] for f in a.__dataclass_fields__))
     for rtol in (1e-10, 1e-6):

@@ -106,7 +106,9 @@ BULK_STEP = 8
 #: With ``objective.contact.weight`` > 0: the contact part is computed, per bulk
 #: evaluation (a chunk of the optimality check), for this many otherwise-feasible
 #: designs with the lowest lower bound ``(1 - w)`` x post-latch <= the incumbent.
-BULK_CONTACT = 8
+#: 64 (8 before the exact free flight of the contact kernel): the SROC contact loads
+#: cost 1.5 ms of CPU a design against 10 ms before, so 64 cost what 8 did.
+BULK_CONTACT = 64
 #: Approach cases of the contact part of the objective (``objective.contact``), as
 #: fractions of the approach budget (lateral, tilt): the budget rectangle's corners
 #: with the tip offset and the tilt on the same and on opposite sides. Mirror
