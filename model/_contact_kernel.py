@@ -615,6 +615,10 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
         lam = math.sqrt(w02) if w02 >= sig * sig else sig + math.sqrt(sig * sig - w02)
         if lam > lam_max:
             lam_max = lam
+    # lever arms of the look-ahead: drogue surface points from CJ, probe points
+    # from the chaser's CM (upper bounds)
+    lever_d = math.hypot(p[P_RM], p[P_ZM]) + math.hypot(p[P_RR], p[P_ZE])
+    lever_c = math.hypot(p[P_CX], p[P_TIPZ] - p[P_CZ]) + p[P_LS]
     done = False
     fresh = True
     free = True
@@ -663,16 +667,36 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
             # quarter radian of its fastest mode, so that the peak trackers
             # resolve it
             hf = h_max
-            if t_first >= 0.0:
-                for i in range(3):
-                    q, v = W[R_Y, 3 + i], W[R_Y, 9 + i]
-                    mi = p[P_ID] if i == 2 else p[P_MD]
-                    ki, ci = p[P_KX + i], p[P_DX + i]
-                    bound = math.sqrt(ki * q * q + mi * v * v) * (
-                        math.sqrt(ki) + ci / math.sqrt(mi)
-                    )
-                    if bound >= pk[i] and lam_max > 0.0:
+            amp = 0.0  # bound of the drogue's future displacement at its surface
+            for i in range(3):
+                q, v = W[R_Y, 3 + i], W[R_Y, 9 + i]
+                mi = p[P_ID] if i == 2 else p[P_MD]
+                ki, ci = p[P_KX + i], p[P_DX + i]
+                e2 = ki * q * q + mi * v * v  # 2 E of the DoF
+                if t_first >= 0.0 and lam_max > 0.0:
+                    if math.sqrt(e2) * (math.sqrt(ki) + ci / math.sqrt(mi)) >= pk[i]:
                         hf = min(hf, 0.25 / lam_max)
+                if e2 > 0.0:
+                    a_i = math.sqrt(e2 / ki) if ki > 0.0 else 1e300
+                    amp += a_i * (lever_d if i == 2 else 1.0)
+            # contact look-ahead: the smallest gap can close by at most twice the
+            # drogue's amplitude plus the probe's travel; while it could, steps of
+            # at most one radian of the drogue's fastest mode, so that the gap
+            # checks at the step ends (and the Hermite graze check) resolve it
+            gmin = CUT
+            for j in range(NF):
+                if S[S_MAIN + S_GAP + j] < gmin:
+                    gmin = S[S_MAIN + S_GAP + j]
+            vp = (
+                math.hypot(W[R_Y, 6], W[R_Y, 7])
+                + abs(W[R_Y, 8]) * lever_c
+                + p[P_THRUST] / p[P_MC] * hf
+            )
+            room = gmin - 2.0 * amp
+            if room <= vp * hf:
+                hs = room / vp if vp > 0.0 else hf
+                h1 = 1.0 / lam_max if lam_max > 0.0 else hf
+                hf = min(hf, max(hs, h1))
             hh = min(hf, tmax - t)
         else:
             hh = min(h, tmax - t)
