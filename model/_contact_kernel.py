@@ -42,11 +42,15 @@ control (RMS norm), FSAL. In free flight (no contact on) the motion is
 linear and is stepped exactly instead (:func:`_free_flight`): the chaser
 turns at its constant rate and moves under the thrust along its turning axis
 (closed-form integrals), each drogue DoF rings on its joint spring and damper
-(exact damped-oscillator solution). Free-flight steps are ``h_max`` long, or
-a quarter radian of the drogue's fastest mode while its ringing could still
-raise a joint-load peak (a bound from its energy, which only decays), so the
-peak trackers resolve it; the Dormand-Prince step proposal is kept for the
-next contact. (Measured: the contact phase itself is accuracy-limited at
+(exact damped-oscillator solution). Free-flight steps are ``h_max`` long;
+at most a quarter radian of the drogue's fastest mode while its ringing
+could still raise a joint-load peak (a bound from its energy, which only
+decays), so the peak trackers resolve it; and, while the smallest gap could
+close within the step (it can shrink by at most twice the drogue's amplitude
+bound plus the probe's travel), no longer than it takes to close the rest
+and at least one radian of that mode, so that brief contacts are still seen
+by the gap checks at the step ends. The Dormand-Prince step proposal is kept
+for the next contact. (Measured: the contact phase itself is accuracy-limited at
 rtol 1e-6 -- its step count scales as rtol^(-1/5) -- while the explicit steps
 of the free flight were held near the stability bound of the damped drogue
 modes, some 500-600 rad/s on the joint alone.) Contact onset, separation and
