@@ -276,6 +276,9 @@ def test_api_squeeze_len_index_pandas_and_errors():
     assert len(df) == 3 and {"captured", "peak_F_z_hat", "first_T_y_hat"} <= set(df.columns)
     sq = capture("rigid", None, Approach(0.01, 0.0), squeeze=False)
     assert len(sq) == 1 and sq.captured.shape == (1,)
+    nolatch = capture("rigid", None, Approach(0.01, 0.0), post_latch=False)  # squeezed
+    assert nolatch.captured and nolatch.post_latch is None
+    assert nolatch.latch_conditions is not None
     with pytest.raises(TypeError):
         capture("rigid", None, Approach(0.01, 0.0), not_an_option=1)
     with pytest.raises(TypeError):
@@ -433,3 +436,48 @@ def test_fig11_loads_grow_with_contact_velocity_and_joint_lowers_them():
     # joints, weigh more when the impact is weak), if less strongly
     reduction = peaks["compliant"] / peaks["rigid"] - 1.0
     assert reduction[0] > reduction[-1]
+
+
+@pytest.mark.parametrize(
+    "joint, dc", [("rigid", None), ("compliant", None), ("rigid", 0.0), ("rigid", 300.0)]
+)
+def test_free_flight_step_is_the_exact_solution(joint, dc):
+    """The kernel's free-flight step (no contact on) against solve_ivp of the free
+    equations: thrust along the turning chaser axis, each drogue DoF a damped
+    oscillator (under-, un- and over-damped); spin rates from 0 to 5 rad/s."""
+    from scipy.integrate import solve_ivp
+
+    from model import _contact_kernel as K
+    from model.contact import _assemble
+
+    asm = _assemble(
+        joint,
+        None,
+        Approach(0.01, 0.0),
+        None,
+        thrust=0.076,
+        t_max=1.0,
+        loss_factor=0.15,
+        damping_coefficients=None if dc is None else np.full(6, dc),
+    )
+    p = asm.params[0]
+    kq = p[[K.P_KX, K.P_KZ, K.P_KT]]
+    cq = p[[K.P_DX, K.P_DZ, K.P_DT]]
+    mq = p[[K.P_MD, K.P_MD, K.P_ID]]
+
+    def f(t, y):
+        d = np.zeros(12)
+        d[:6] = y[6:]
+        d[6] = p[K.P_THRUST] * np.sin(y[2]) / p[K.P_MC]
+        d[7] = p[K.P_THRUST] * np.cos(y[2]) / p[K.P_MC]
+        d[9:] = -(kq * y[3:6] + cq * y[9:]) / mq
+        return d
+
+    for w in (0.0, 1e-3, 0.3, 5.0):
+        y0 = np.array([0.01, -0.1, 0.05, 1e-5, -2e-5, 3e-4, 0.003, 0.02, w, 0.01, -0.02, 0.3])
+        for h in (1e-4, 3e-3, 0.05):
+            ref = solve_ivp(f, (0, h), y0, method="DOP853", rtol=1e-13, atol=1e-16).y[:, -1]
+            W = np.zeros((K.NR, K.NS))
+            W[K.R_Y] = y0
+            K._free_flight(W, np.int64(K.R_Y), np.int64(K.R_YT), h, p)
+            np.testing.assert_allclose(W[K.R_YT], ref, rtol=1e-9, atol=1e-15)
