@@ -26,7 +26,7 @@ from model import ModelError
 from model.design import BOUNDS
 from uq.errors import UQError
 
-from . import steps, terminal
+from . import interrupt, steps, terminal
 from .app import run_study
 from .bench import LIBRARY, OUTSIDE, generate
 from .calibration import run_calibration
@@ -401,7 +401,8 @@ def main(argv: list[str] | None = None) -> int:
     # log levels (also Optuna's) are set here, for this command only, never on import
     reporter = terminal.configure(verbosity)
     try:
-        return _dispatch(args, None if verbosity < 0 else reporter)
+        with interrupt.catching():
+            return _dispatch(args, None if verbosity < 0 else reporter)
     except (InputFileError, ModelError, UQError) as e:  # bad input, found by any layer
         return _fail(f"error: {e}")
     except UnicodeDecodeError as e:

@@ -9,11 +9,18 @@ from pathlib import Path
 
 import numpy as np
 
+from .interrupt import check as check_interrupt
+
 __all__ = ["write_atomic", "write_json"]
 
 
 def write_atomic(path: str | Path, data: str | bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file and ``os.replace``."""
+    """Write ``data`` to ``path`` through a temporary file and ``os.replace``.
+
+    Nothing is written after a Ctrl-C, even one a ctypes callback swallowed
+    (:func:`optimise.interrupt.check`).
+    """
+    check_interrupt()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     mode = "wb" if isinstance(data, bytes) else "w"

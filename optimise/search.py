@@ -38,6 +38,7 @@ import optuna
 from model.design import PARAMETERS
 from uq.progress import step
 
+from .interrupt import check as check_interrupt
 from .optimality import optimality_check
 from .polish import POLISH_RESTARTS, polish, project
 from .storage import LIVE, claim, drop_duplicates, fail_unclaimed, is_shared, shared_final
@@ -419,6 +420,7 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
         if nb <= 0:  # the budget is claimed: other workers are finishing their trials
             time.sleep(0.25)
             continue
+        check_interrupt()  # a Ctrl-C a ctypes callback swallowed (optimise.interrupt)
         trials = []
         _seed_batch(sampler, s.seed, n_done)
         for _ in range(nb):

@@ -21,6 +21,7 @@ import numpy as np
 from model.design import BOUNDS, PARAMETERS
 from uq.calibrate.record import CalibrationResult
 
+from . import interrupt
 from .fields import DESIGN_UNITS, field_unit, unit_label
 from .problem import design_display
 from .study import Study, nominal_input
@@ -118,6 +119,7 @@ class Reporter:
     """The progress receiver of the long steps: one INFO log record per line."""
 
     def __call__(self, line: str) -> None:
+        interrupt.check()  # every progress line is a safe point for a swallowed Ctrl-C
         LOGGER.info(line)
 
 
@@ -133,6 +135,8 @@ class BarReporter(Reporter):
 
     def advance(self, task: str, done: int, total: int, line: str) -> None:
         from tqdm import tqdm
+
+        interrupt.check()
 
         bar = self._bars.get(task)
         if bar is not None and bar.total != total:

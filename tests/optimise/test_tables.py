@@ -359,20 +359,26 @@ def test_a_tight_settling_time_binds(lab_dict, tmp_path):
 
 
 def test_a_peak_load_limit_constrains_the_search(lab_dict, tmp_path):
-    """lab with f_min 2.5 Hz, minimising T_y alone, peak F_z limited to 0.5 N: every trial's
+    """lab with f_min 2.5 Hz, minimising T_y alone, peak F_z limited to 0.7 N: every trial's
     g is its peak over the limit minus one, the trials above the limit are infeasible, and
-    the optimum keeps to the limit. (Whether the limit is active at the optimum depends on
-    which local optimum the 32-trial search reaches: measured 0.57 N and 0.39 N unlimited
-    on two histories, so the test does not pin it.)"""
+    the optimum keeps to the limit.
+
+    The limit is above the baseline's 0.654 N (the search's initial point), so a feasible
+    design exists in every history; at 0.5 N, below the baseline, a 32-trial search found
+    no feasible design in one history (TPE's trials 0.56-0.94 N) and the test depended on
+    the history. Whether the limit is active at the optimum depends on the local optimum
+    reached (0.57 N and 0.39 N unlimited on two histories), so it is not pinned."""
     lab_dict["constraints"]["frequency"]["min"] = "2.5 Hz"
     lab_dict["objective"]["weights"] = {"F_z": 0.0, "T_y": 1.0}
-    lab_dict["constraints"]["peak_load"] = {"F_z": "0.5 N"}
+    lab_dict["constraints"]["peak_load"] = {"F_z": "0.7 N"}
     s, df = _run_bound(lab_dict, tmp_path)
     o = s["optimum"]
-    assert o["feasible"] and o["peak_loads"]["F_z_N"] <= 0.5 * (1 + 1e-6)
+    assert o["feasible"] and o["peak_loads"]["F_z_N"] <= 0.7 * (1 + 1e-6)
     assert {"g_peak_F_z", "peak_F_z_N"} <= set(df.columns)
-    np.testing.assert_allclose(df["g_peak_F_z"], df["peak_F_z_N"] / 0.5 - 1.0, rtol=1e-9)
-    above = df["peak_F_z_N"] > 0.5
+    # trials.csv holds 10 significant digits (%.10g): a peak of about 1 N is exact to
+    # 5e-10 N, so g recomputed from it to about 1e-9 absolute
+    np.testing.assert_allclose(df["g_peak_F_z"], df["peak_F_z_N"] / 0.7 - 1.0, rtol=1e-9, atol=2e-9)
+    above = df["peak_F_z_N"] > 0.7
     assert above.any() and not df.loc[above, "feasible"].any()
 
 
