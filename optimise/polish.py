@@ -30,40 +30,39 @@ def polish(problem, space, u0, h=1e-6, maxiter=100):
     def batch(u):
         key = np.asarray(u, float).tobytes()
         if key not in cache:
-            U = np.vstack([u, u + h * np.eye(len(u))])
-            U = np.clip(U, 0, 1)
+            u = np.clip(np.asarray(u, float), 0.0, 1.0)
+            # forward differences, backward where a forward step would leave the cube: a
+            # step clipped at the bound instead (u = 1 - 3e-16 gives a 3e-16 step) turns
+            # rounding into a gradient of -3.5e4 and stalls SLSQP on a false optimum
+            steps = np.where(u + h <= 1.0, h, -h)
+            U = np.vstack([u, u + np.diag(steps)])
             ev = problem.evaluate(space.to_design(U))
             f = ev.objective
             g = np.where(np.isfinite(ev.constraints), ev.constraints, 1e6)
-            steps = (U[1:] - U[0]).diagonal()
-            steps = np.where(steps == 0, -h, steps)
-            if np.any(steps < 0):  # at the upper bound: difference backwards
-                back = np.where(steps < 0)[0]
-                U2 = U.copy()
-                U2[1 + back, back] = u[back] - h
-                ev = problem.evaluate(space.to_design(U2))
-                f, g = ev.objective, np.where(np.isfinite(ev.constraints), ev.constraints, 1e6)
-                steps = (U2[1:] - U2[0]).diagonal()
+            steps = (U[1:] - U[0]).diagonal()  # the steps as represented in floating point
             cache[key] = (f[0], (f[1:] - f[0]) / steps, g[0], (g[1:] - g[0]) / steps[:, None])
         return cache[key]
 
-    res = minimize(
-        lambda u: batch(u)[0],
-        u0,
-        jac=lambda u: batch(u)[1],
-        method="SLSQP",
-        bounds=[(0.0, 1.0)] * len(u0),
-        constraints=[
-            # a margin of POLISH_MARGIN (normalised g): SLSQP ends within ~1e-10 of an active
-            # constraint on either side, and the answer must be feasible (g <= 0)
-            {
-                "type": "ineq",
-                "fun": lambda u: -batch(u)[2] - POLISH_MARGIN,
-                "jac": lambda u: -batch(u)[3].T,
-            }
-        ],
-        options={"maxiter": maxiter, "ftol": 1e-10},
-    )
+    def run(u_start):
+        return minimize(
+            lambda u: batch(u)[0],
+            u_start,
+            jac=lambda u: batch(u)[1],
+            method="SLSQP",
+            bounds=[(0.0, 1.0)] * len(u_start),
+            constraints=[
+                # a margin of POLISH_MARGIN (normalised g): SLSQP ends within ~1e-10 of an
+                # active constraint on either side, and the answer must be feasible (g <= 0)
+                {
+                    "type": "ineq",
+                    "fun": lambda u: -batch(u)[2] - POLISH_MARGIN,
+                    "jac": lambda u: -batch(u)[3].T,
+                }
+            ],
+            options={"maxiter": maxiter, "ftol": 1e-10},
+        )
+
+    res = run(u0)
     return np.clip(res.x, 0, 1), {
         "iterations": int(res.nit),
         "message": str(res.message),

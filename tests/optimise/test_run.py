@@ -43,9 +43,10 @@ def summary(request, tmp_path_factory):
 #: and T_y 0.867 of the baseline's, is reduced less than the post-latch part), lab 0.646
 #: (0.632 post-latch alone; 0.271 under the old static sum, whose angular constraint bound
 #: there). The optimality check only reports samples at least as good as the optimiser: none
-#: at either study, so the pins can only be met by the optimiser (Optuna + polish; at sroc the
-#: polish from the best trial stalls infeasible and its restart from the third-best trial
-#: reaches the optimum).
+#: at either study, so the pins can only be met by the optimiser (Optuna + polish; at both
+#: studies the polish from the best trial is accepted: the sroc restart from the third-best
+#: trial that was needed before 2026-12-15 came from a polish stalled by a false gradient at
+#: a face of the cube, tests/optimise/test_polish.py).
 PINS = {"sroc.yaml": 0.34, "lab.yaml": 0.60}
 #: The answer must beat the check sample's best by this relative margin when the check
 #: reports one (it reports only samples at least as good as the optimiser's answer).

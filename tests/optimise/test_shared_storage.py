@@ -132,9 +132,11 @@ def test_three_workers_share_one_study(tmp_path, database):
     assert single.returncode == 0, single.stderr
     ref = json.loads((tmp_path / "single" / "summary.json").read_text())
     # the workers' interleaving gives another history than one worker's (each batch is
-    # seeded from the completed trials it sees), so the polish may start from another
-    # best trial and end in another local optimum: measured 3.8e-4 apart (2026-12-14)
-    assert sums[0]["optimum"]["objective"] == pytest.approx(ref["optimum"]["objective"], rel=1e-3)
+    # seeded from the completed trials it sees), so the polish starts from another best
+    # trial; every feasible trial of a 3-worker and of a 1-worker history polishes to the
+    # same lab optimum (15 of 15, 2026-12-15), measured 4e-12 apart. Before the polish's
+    # gradient at the cube's faces was fixed, CI measured 5.5 % (a stalled polish).
+    assert sums[0]["optimum"]["objective"] == pytest.approx(ref["optimum"]["objective"], rel=1e-6)
     assert sums[0]["search"]["trials"] == ref["search"]["trials"] == BUDGET
 
 
