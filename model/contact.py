@@ -58,6 +58,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from . import _contact_kernel as K
+from . import warm as kernel_wait
 from .chi import Stiffness, stiffness
 from .conditions import Conditions
 from .damping import KCPreset, LossFactor, damping
@@ -757,10 +758,10 @@ def _assemble(joint, mass, approach, iface, *, thrust, t_max, loss_factor, dampi
     ux = np.where(sp > 0, vx / np.where(sp > 0, sp, 1.0), 0.0)
     uz = np.where(sp > 0, vz / np.where(sp > 0, sp, 1.0), 1.0)
     pose = np.zeros((N, 4))
-    K.place(
+    K.place(  # fresh writable copies: one compiled signature whatever the caller passed
         P,
-        np.ascontiguousarray(ap["lateral"], float),
-        np.ascontiguousarray(ap["tilt"], float),
+        np.array(ap["lateral"], float),
+        np.array(ap["tilt"], float),
         ux,
         uz,
         iface.start_gap,
@@ -929,6 +930,7 @@ def capture(
     _check("max_step", max_step, 0.0, low_open=True)
     _check("episode_gap", episode_gap, 0.0)
     _check("history_dt", history_dt, 0.0, low_open=True)
+    kernel_wait.wait("contact")  # on a cold start another process may be compiling the kernels
     asm = _assemble(
         joint,
         mass,

@@ -33,6 +33,7 @@ from .problem import Problem
 from .search import SearchResult, StorageMismatchError, optimise
 from .storage import is_shared, make_storage
 from .study import Study
+from .warmup import start as start_warmup
 
 __all__ = [
     "run_study",
@@ -340,6 +341,22 @@ def _run_locked(
 ) -> RunResult:
     """:func:`run_study` inside the folder's lock."""
     storage = _check_storage(study, out, fresh, storage or study.search.storage)
+    # a cold cache: a second process compiles the contact and bootstrap kernels while this
+    # one compiles the rigid-body kernels the Problem's first evaluations need
+    helper = start_warmup()
+    try:
+        return _run_problem(
+            study, out, t_start, trials, check_samples, progress, uq, backend, reports, storage
+        )
+    finally:
+        if helper is not None:
+            helper.close()
+
+
+def _run_problem(
+    study, out, t_start, trials, check_samples, progress, uq, backend, reports, storage
+) -> RunResult:
+    """:func:`run_study` once the storage is checked."""
     problem = Problem(study)
     ost = optuna.create_study(
         storage=storage,

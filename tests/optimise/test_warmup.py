@@ -1,0 +1,99 @@
+"""The cold start's helper process (optimise.warmup, model.warm).
+
+Each case runs in fresh processes on an empty ``NUMBA_CACHE_DIR`` (this process has its
+kernels compiled already): the helper compiles the contact kernels into the cache, the
+main process then loads them instead of compiling, and gets the same bytes.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+
+from model import warm
+from tests.conftest import ROOT
+
+#: One capture through the public API; prints whether run_cases was compiled here, and a
+#: hash of the results.
+SCRIPT = r"""
+import hashlib, sys
+import numpy as np
+from numba.core import event
+compiled = []
+class L(event.Listener):
+    def on_start(self, e):
+        pass
+    def on_end(self, e):
+        compiled.append(e.data["dispatcher"].__name__)
+event.register("numba:compile", L())
+from optimise import warmup
+import model
+helper = warmup.start() if sys.argv[1] == "helper" else None
+if helper is not None:
+    print("started", " ".join(helper.groups))
+r = model.capture("compliant", None, model.Approach(np.linspace(0, 0.006, 5), 0.01, 0.0, 0.02, 0.0),
+                  post_latch=False, squeeze=False)
+h = hashlib.sha256()
+for a in (r.captured, r.n_contacts, r.peak_contact_force, r.latch_time):
+    h.update(np.ascontiguousarray(a, float).tobytes())
+print("compiled", " ".join(sorted(set(compiled))))
+print("hash", h.hexdigest())
+if helper is not None:  # let it finish the other groups (a real run outlasts it)
+    assert all(helper.wait(g) for g in helper.groups)
+    helper.close()
+"""
+
+
+def _run(mode: str, cache, env_extra=None) -> dict[str, str]:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
+    env.pop("CJW_NO_WARMUP", None)
+    env |= env_extra or {}
+    p = subprocess.run(
+        [sys.executable, "-c", SCRIPT, mode],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=env,
+        timeout=900,
+    )
+    assert p.returncode == 0, p.stderr[-3000:]
+    return {ln.split(" ", 1)[0]: ln.partition(" ")[2] for ln in p.stdout.splitlines()}
+
+
+def test_the_helper_compiles_the_contact_kernels_for_the_main_process(tmp_path):
+    out = _run("helper", tmp_path / "cache")
+    assert out["started"] == "small contact bootstrap"
+    assert "run_cases" not in out["compiled"].split()  # loaded from the helper's cache
+    assert "place" not in out["compiled"].split()
+    # the same bytes as a process that compiles everything itself (CJW_NO_WARMUP: no helper)
+    alone = _run("helper", tmp_path / "cache_alone", {"CJW_NO_WARMUP": "1"})
+    assert "started" not in alone
+    assert "run_cases" in alone["compiled"].split()
+    assert out["hash"] == alone["hash"]
+    # a warm cache starts nothing
+    again = _run("helper", tmp_path / "cache")
+    assert "started" not in again and again["compiled"] == ""
+    assert again["hash"] == alone["hash"]
+
+
+def test_a_helper_that_dies_costs_only_the_wait(tmp_path, monkeypatch):
+    """A helper that exits without reporting: wait() returns False at once, no hang."""
+    from optimise import warmup
+
+    monkeypatch.setattr(warmup.sys, "executable", sys.executable)
+    h = warmup.Warmup(["no-such-group"])  # the helper fails on the unknown group
+    t0 = time.monotonic()
+    assert h.wait("no-such-group", timeout=120) is False
+    assert time.monotonic() - t0 < 60
+    assert h.proc.returncode not in (None, 0)
+
+
+def test_wait_without_a_registration_returns_at_once():
+    calls = []
+    warm.register("g", lambda: calls.append(1))
+    warm.wait("g")
+    warm.wait("g")  # a waiter runs once
+    warm.wait("other")
+    assert calls == [1]
