@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -23,6 +24,25 @@ def run_cli(*args, module: str = "optimise", cwd=ROOT, timeout: float = 600):
         cwd=cwd,
         timeout=timeout,
     )
+
+
+def run_code(code: str, *args, numba_cache, env: dict | None = None, timeout: float = 900):
+    """``python -c code *args`` in a fresh process on the numba cache folder ``numba_cache``
+    (an empty one: the process compiles and writes it; a filled one: it loads); this
+    checkout first on the path. Asserts exit 0; returns its stdout."""
+    e = dict(os.environ, NUMBA_CACHE_DIR=str(numba_cache))
+    e["PYTHONPATH"] = os.pathsep.join([str(ROOT), e.get("PYTHONPATH", "")])
+    e |= env or {}
+    p = subprocess.run(
+        [sys.executable, "-c", code, *map(str, args)],
+        cwd=ROOT,
+        env=e,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    assert p.returncode == 0, p.stderr[-3000:]
+    return p.stdout
 
 
 _STUDY_CACHE: dict[str, dict] = {}

@@ -14,11 +14,7 @@ first compiles, the second loads. Their result bytes must be equal.
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
-from tests.conftest import ROOT
+from tests.conftest import run_code
 
 _SCRIPT = r"""
 import hashlib, sys
@@ -49,19 +45,8 @@ print(h.hexdigest())
 
 
 def test_cold_compiled_and_cached_kernels_agree_bit_for_bit(tmp_path):
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
-    digests = []
-    for _ in range(2):  # first: compiles and writes the cache; second: loads it
-        p = subprocess.run(
-            [sys.executable, "-c", _SCRIPT],
-            cwd=ROOT,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=900,
-        )
-        assert p.returncode == 0, p.stderr[-3000:]
-        digests.append(p.stdout.strip())
-    assert any((tmp_path / "numba-cache").rglob("*.nbi")), "nothing was cached"
+    cache = tmp_path / "numba-cache"
+    # first: compiles and writes the cache; second: loads it
+    digests = [run_code(_SCRIPT, numba_cache=cache).strip() for _ in range(2)]
+    assert any(cache.rglob("*.nbi")), "nothing was cached"
     assert digests[0] == digests[1]

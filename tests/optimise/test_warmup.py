@@ -7,13 +7,11 @@ main process then loads them instead of compiling, and gets the same bytes.
 
 from __future__ import annotations
 
-import os
-import subprocess
 import sys
 import time
 
 from model import warm
-from tests.conftest import ROOT
+from tests.conftest import run_code
 
 #: One capture through the public API; prints whether run_cases was compiled here, and a
 #: hash of the results.
@@ -47,19 +45,9 @@ if helper is not None:  # let it finish the other groups (a real run outlasts it
 
 
 def _run(mode: str, cache, env_extra=None) -> dict[str, str]:
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
-    env.pop("CJW_NO_WARMUP", None)
-    env |= env_extra or {}
-    p = subprocess.run(
-        [sys.executable, "-c", SCRIPT, mode],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        env=env,
-        timeout=900,
-    )
-    assert p.returncode == 0, p.stderr[-3000:]
-    return {ln.split(" ", 1)[0]: ln.partition(" ")[2] for ln in p.stdout.splitlines()}
+    env = {"CJW_NO_WARMUP": ""} | (env_extra or {})  # "" = helper on (the flag is unset)
+    out = run_code(SCRIPT, mode, numba_cache=cache, env=env)
+    return {ln.split(" ", 1)[0]: ln.partition(" ")[2] for ln in out.splitlines()}
 
 
 def test_the_helper_compiles_the_contact_kernels_for_the_main_process(tmp_path):
