@@ -341,9 +341,12 @@ def _run_locked(
 ) -> RunResult:
     """:func:`run_study` inside the folder's lock."""
     storage = _check_storage(study, out, fresh, storage or study.search.storage)
-    # a cold cache: a second process compiles the contact and bootstrap kernels while this
-    # one compiles the rigid-body kernels the Problem's first evaluations need
-    helper = start_warmup()
+    # a cold cache: a second process compiles the contact and bootstrap kernels this run
+    # needs while this one compiles the rigid-body kernels the Problem's first evaluations need
+    u, c = study.uncertainty, study.constraints
+    contact = uq or c.misalignment.mode == "computed" or study.objective.contact.weight > 0
+    sobol = uq and u is not None and u.sensitivity is not None
+    helper = start_warmup(("small",) + ("contact",) * contact + ("bootstrap",) * sobol)
     try:
         return _run_problem(
             study, out, t_start, trials, check_samples, progress, uq, backend, reports, storage

@@ -127,11 +127,14 @@ class Warmup:
         self.proc.stdout.close()
 
 
-def start() -> Warmup | None:
-    """Start the helper for the groups whose kernels are not cached; None if none is needed."""
+def start(groups=tuple(GROUPS)) -> Warmup | None:
+    """Start the helper for those of ``groups`` (the run's needs, :data:`GROUPS` order)
+    whose kernels are not cached; None if none is needed."""
     if os.environ.get("CJW_NO_WARMUP"):
         return None
-    todo = [g for g, (kernels, _) in GROUPS.items() if not all(map(_cached, kernels))]
+    todo = [
+        g for g, (kernels, _) in GROUPS.items() if g in groups and not all(map(_cached, kernels))
+    ]
     if not todo:
         return None
     try:

@@ -85,3 +85,9 @@ def test_wait_without_a_registration_returns_at_once():
     warm.wait("g")  # a waiter runs once
     warm.wait("other")
     assert calls == [1]
+
+
+def test_a_run_that_needs_no_group_starts_nothing():
+    from optimise import warmup
+
+    assert warmup.start(()) is None
