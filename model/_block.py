@@ -18,6 +18,7 @@ from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, P
 from ._modal import (
     FASTMATH_MODAL,
     HELPER_MODAL,
+    HELPER_NOREF,
     NTAYLOR,
     SCRATCH,
     _amplitudes,
@@ -43,7 +44,7 @@ def _pmul(a, na, b, nb, out):
     return na + nb - 1
 
 
-@njit(**HELPER_MODAL)
+@njit(**HELPER_NOREF)
 def _det_poly(n, Dq, out, t1, t2):
     """Coefficients of det D(s), D_ij(s) = Dq[i, j, 0] + Dq[i, j, 1] s + Dq[i, j, 2] s^2.
 
@@ -72,7 +73,7 @@ def _det_poly(n, Dq, out, t1, t2):
             out[i] += p[3] * t2[i]
 
 
-@njit(**HELPER_MODAL)
+@njit(**HELPER_NOREF)
 def _undamped_mu(n, M, k, mu, Dq, cf, t1, t2):
     """Eigenvalues mu = omega^2 of K phi = mu M phi (ascending) for n = 2 or 3.
 
@@ -130,7 +131,7 @@ def _sort3(v):
             v[0], v[1] = v[1], v[0]
 
 
-@njit(**HELPER_MODAL)
+@njit(**HELPER_NOREF)
 def _aberth(cf, deg, z):
     """Refine the deg roots z of sum cf[i] s^i in place (Aberth-Ehrlich).
 
@@ -172,7 +173,7 @@ def _aberth(cf, deg, z):
         prev = worst
 
 
-@njit(**HELPER_MODAL)
+@njit(**HELPER_NOREF)
 def _block_modes(n, M, k, c, q, v, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t2, z, A, b):
     """Eigenvalues and residues of an n-DoF block (n = 2, 3), in place.
 

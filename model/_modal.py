@@ -45,6 +45,12 @@ FASTMATH_MODAL = {"arcp", "nsz"}
 #: into their callers' machine code, which is what numba caches.
 HELPER = {"cache": True, "fastmath": FASTMATH, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 HELPER_MODAL = dict(HELPER, fastmath=FASTMATH_MODAL)  #: HELPER for the block / modal kernels
+#: HELPER_MODAL for helpers that allocate nothing, compiled without numba's reference
+#: counting (``_nrt=False``). With it, every call took and dropped a reference on each array
+#: argument on entry and exit (an atomic add / subtract per array, NRT_incref / NRT_decref):
+#: a quarter of the off-axis path's CPU time in perf samples. The caller keeps its arrays
+#: alive for the call, so the references are not needed; such a helper must not allocate.
+HELPER_NOREF = dict(HELPER_MODAL, _nrt=False)
 
 
 @njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
@@ -77,7 +83,7 @@ def _eval_d12(lam, res, wgt, t):
     return d1, d2
 
 
-@njit(**HELPER_MODAL)
+@njit(**HELPER_NOREF)
 def _refine(lam, res, wgt, yss, a, b):
     """Maximum of |y| on [a, b] given that a sampled local maximum lies inside.
 
@@ -134,7 +140,7 @@ def _eval_012(lam, res, wgt, yss, t):
     return y, d1, d2
 
 
-@njit(**HELPER_MODAL)
+@njit(**HELPER_NOREF)
 def _refine_bracket(lam, res, wgt, yss, a, b, ya, yb, da, db):
     """:func:`_refine` given y and y' at both ends (known from the march).
 
@@ -202,7 +208,7 @@ def _taylor_terms(r2):
     return n
 
 
-@njit(**HELPER_MODAL)
+@njit(**HELPER_NOREF)
 def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, ct):
     """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a + h / 2.
 
@@ -284,7 +290,7 @@ def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, ct):
     return best, tb
 
 
-@njit(**HELPER_MODAL)
+@njit(**HELPER_NOREF)
 def _envelope(lam, res, wgt, t, order):
     s = 0.0
     for k in range(lam.shape[0]):
@@ -424,7 +430,7 @@ def _grid(fastest, horizon, ppp):
     return dt, imax, nlev
 
 
-@njit(**HELPER_MODAL)
+@njit(**HELPER_NOREF)
 def _ladder(lam, wgt, dt, nlev, zc, zr):
     """Step factors e^{lam 2^j dt} (rows 2.. of ``zc``) and e^{Re(lam) 2^j dt} (of ``zr``),
     and e^{-lam dt / 2} (row ``HALF_BACK`` of ``zc``)."""
@@ -447,7 +453,7 @@ def _ladder(lam, wgt, dt, nlev, zc, zr):
             zr[2 + j, k] = es
 
 
-@njit(**HELPER_MODAL)
+@njit(**HELPER_NOREF)
 def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
     """The march of :func:`_modal_peak` given its grid and step ladder (rows 2.. of zc, zr).
 
@@ -582,7 +588,7 @@ def envelope_time(lam, res, wgt, target):
     return t
 
 
-@njit(**HELPER_MODAL)
+@njit(**HELPER_NOREF)
 def _amplitudes(res, wgt, amp, lamp):
     """amp_k = w_k |R_k| and its logarithm (-inf for a mode that carries nothing)."""
     for k in range(res.shape[0]):
@@ -593,7 +599,7 @@ def _amplitudes(res, wgt, amp, lamp):
         lamp[k] = math.log(a) if a > 0.0 else -math.inf
 
 
-@njit(**HELPER_MODAL)
+@njit(**HELPER_NOREF)
 def _envelope_time_amp(lam, amp, lamp, target):
     """:func:`envelope_time` given the modal amplitudes and their logs (:func:`_amplitudes`),
     which every envelope fraction of one signal shares."""
