@@ -61,7 +61,9 @@ def _sdof_output_py(sigma, Delta, w, rho, P, D, yss):
     if Delta > 0.0:
         # u' = e^{-sigma t} (D cos wt + E sin wt / w) = 0 at tan(wt) = -D w / E
         a, b = E, -D * w
-        r = math.hypot(a, b)
+        r2 = a * a + b * b
+        # sqrt(a^2 + b^2) unless the square under- or overflows (hypot is a slower call)
+        r = math.sqrt(r2) if 1e-290 < r2 < 1e290 else math.hypot(a, b)
         if r == 0.0:  # u is identically zero
             cphi, sphi, phi = -1.0, 0.0, math.pi
         else:
@@ -163,12 +165,15 @@ def _bisect_envelope(sigma, Delta, P, beta, target):
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, output):
+def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, output, rho_eta):
     """Closed-form statistics of one damped oscillator, written at ``out[i, j]``.
 
     ``m q'' + c q' + k q = f`` from ``q(0) = qi``, ``q'(0) = vi``: the load
     ``k q + c q'`` (peak, first peak, their times, envelope times, initial
     value), the deflection peak, the natural frequency and damping ratio.
+    ``rho_eta`` > 0 is the decay per half period exp(-sigma pi / w) when the caller
+    knows it for every oscillator (Eq. 8 damping, one loss factor: it depends on eta
+    only), used when the oscillator is underdamped; 0 to compute it.
     """
     sigma = 0.5 * ci / mi
     wn2 = ki / mi
@@ -176,7 +181,9 @@ def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, output):
     if abs(Delta) <= _CRIT_TOL * wn2:
         Delta = 0.0
     w = math.sqrt(abs(Delta))
-    rho = math.exp(-sigma * math.pi / w) if Delta > 0.0 else 0.0
+    rho = 0.0
+    if Delta > 0.0:
+        rho = rho_eta if rho_eta > 0.0 else math.exp(-sigma * math.pi / w)
     a0 = (fi - ci * vi - ki * qi) / mi
     yl0 = ki * qi + ci * vi
     P = yl0 - fi
@@ -239,6 +246,7 @@ def sdof_stats(m, c, k, q0, v0, f, cols, ps, out):
                 i,
                 j,
                 _sdof_output,
+                0.0,
             )
 
 
@@ -285,6 +293,12 @@ def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
     sq = 1 if q0.shape[0] > 1 else 0
     sv = 1 if v0.shape[0] > 1 else 0
     sf = 1 if f.shape[0] > 1 else 0
+    # c = eta sqrt(k m): sigma / w = (eta / 2) / sqrt(1 - eta^2 / 4) for every oscillator, so
+    # the decay per half period is one exponential per call (far from critical damping,
+    # where an oscillator's own roundings could make it critical or overdamped)
+    rho_eta = 0.0
+    if eta < 1.9:
+        rho_eta = math.exp(-math.pi * 0.5 * eta / math.sqrt(1.0 - 0.25 * eta * eta))
     # chunks of CHI_BLOCK designs: the chi-estimator of a chunk in one vectorised pass
     # into a scratch buffer allocated once per chunk, then the oscillators design by design
     nch = (N + CHI_BLOCK - 1) // CHI_BLOCK
@@ -316,5 +330,6 @@ def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
                     i,
                     jj,
                     _sdof_output_inline,
+                    rho_eta,
                 )
             _sort_row(out, i)  # the row's modes by frequency
