@@ -19,6 +19,7 @@ from numba import njit, prange
 from ._chi_kernel import CHI_BLOCK, KT, KX, KZ, WS_ROWS, _chi_block, _kpsi
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
 from ._modal import FASTMATH, HELPER
+from ._vmath import vatan2, vexp, vlog
 
 __all__ = ["sdof_stats", "paper_stats", "sort_rows"]
 
@@ -43,13 +44,16 @@ def _u(sigma, Delta, P, beta, t):
     return math.exp(-sigma * t) * (P * C + beta * S)
 
 
-def _sdof_output_py(sigma, Delta, w, rho, P, D, yss):
+def _sdof_output_py(sigma, Delta, w, rho, P, D, yss, t1g, u1g):
     """Peak statistics of y = yss + u(t), u the free response with u(0)=P, u'(0)=D.
 
     ``w = sqrt(|Delta|)`` and ``rho = exp(-sigma pi / w)`` (underdamped) are
-    shared by every output of one oscillator. Returns peak |y|, its time, the
-    first local maximum of |y|, its time, the transient peak max|u| and beta
-    (for the envelope).
+    shared by every output of one oscillator. ``t1g``, ``u1g``: the first
+    critical point of u and u there when the caller has them for an
+    underdamped oscillator (the SIMD pass of :func:`paper_stats`); ``u1g``
+    nan to compute them here. Returns peak |y|, its time, the first local
+    maximum of |y|, its time, the transient peak max|u| and beta (for the
+    envelope).
     """
     beta = D + sigma * P
     E = -sigma * beta - Delta * P
@@ -58,7 +62,12 @@ def _sdof_output_py(sigma, Delta, w, rho, P, D, yss):
     u1 = 0.0
     u2 = 0.0
     t2 = -1.0
-    if Delta > 0.0:
+    if Delta > 0.0 and u1g == u1g:
+        t1 = t1g
+        u1 = u1g
+        t2 = t1 + math.pi / w
+        u2 = -rho * u1
+    elif Delta > 0.0:
         # u' = e^{-sigma t} (D cos wt + E sin wt / w) = 0 at tan(wt) = -D w / E
         a, b = E, -D * w
         r2 = a * a + b * b
@@ -164,8 +173,92 @@ def _bisect_envelope(sigma, Delta, P, beta, target):
     return 0.5 * (lo + hi)
 
 
+KPSI = WS_ROWS  #: row of paper_stats' scratch receiving k_psi
+PRE_T1, PRE_U1, PRE_T1D, PRE_U1D, PRE_LA = 0, 1, 2, 3, 4  #: rows of _underdamped_block's output
+PRE_ROWS = 5
+
+
+@njit(
+    cache=True,
+    fastmath={"contract"},  # not "nsz": vatan2 tells -0 from +0
+    error_model="numpy",
+    no_cpython_wrapper=True,
+    no_cfunc_wrapper=True,
+    _nrt=False,
+)
+def _underdamped_block(ws, kr, m, q0, v0, f, g, i0, nb, sm, sq, sv, sf, eta, inp, pre):
+    """The transcendental part of DoF ``g`` of designs ``i0 : i0 + nb`` of :func:`paper_stats`,
+    in SIMD lanes: one loop over the block through the branch-free
+    :func:`~model._vmath.vatan2`, :func:`~model._vmath.vexp` and
+    :func:`~model._vmath.vlog` (``error_model="numpy"``: no zero-division checks, so
+    LLVM vectorises it). k is ``ws[kr]``, c = eta sqrt(k m) (Eq. 8).
+
+    Writes, for an underdamped oscillator (Delta > 0), into ``pre[:, jb]``: the
+    first critical point t_1 > 0 of the load's free response u and u(t_1)
+    (rows PRE_T1, PRE_U1), the same of the deflection (PRE_T1D, PRE_U1D) and
+    ln(A / max|u|) of the load's amplitude envelope (PRE_LA), as
+    :func:`_sdof_output_py` and :func:`_oscillator` compute them with libm. u(t_1) is
+    nan where that does not apply (Delta <= 0, u identically zero, a square out
+    of range): the scalar code then computes everything itself.
+    """
+    pi = math.pi
+    for jb in range(nb):  # gathered into rows first, so that the SIMD loop reads rows only
+        i = i0 + jb
+        inp[0, jb] = ws[kr, jb]
+        inp[1, jb] = m[i * sm, g]
+        inp[2, jb] = f[i * sf, g]
+        inp[3, jb] = q0[i * sq, g]
+        inp[4, jb] = v0[i * sv, g]
+    for jb in range(nb):
+        ki = inp[0, jb]
+        mi = inp[1, jb]
+        fi = inp[2, jb]
+        qi = inp[3, jb]
+        vi = inp[4, jb]
+        ci = eta * math.sqrt(ki * mi)
+        sigma = 0.5 * ci / mi
+        wn2 = ki / mi
+        Delta = wn2 - sigma * sigma
+        ok = Delta > _CRIT_TOL * wn2
+        w = math.sqrt(abs(Delta))
+        a0 = (fi - ci * vi - ki * qi) / mi
+        P = ki * qi + ci * vi - fi
+        D = ki * vi + ci * a0
+        # the load: u' = 0 at tan(w t) = -D w / E (as _sdof_output_py)
+        beta = D + sigma * P
+        E = -sigma * beta - Delta * P
+        b = -D * w
+        r2 = E * E + b * b
+        phi = vatan2(b, E)
+        flip = phi <= 0.0
+        phi = phi + pi if flip else phi
+        sgn = -1.0 if flip else 1.0
+        rinv = sgn / math.sqrt(r2)
+        t1 = phi / w
+        u1 = vexp(-sigma * t1) * (P * (E * rinv) + beta * (b * rinv) / w)
+        good = ok and 1e-290 < r2 < 1e290
+        pre[PRE_T1, jb] = t1
+        pre[PRE_U1, jb] = u1 if good else math.nan
+        ptr = max(abs(P), abs(u1))
+        pre[PRE_LA, jb] = vlog(math.sqrt(P * P + beta * beta / Delta) / ptr)
+        # the deflection: u(0) = q0 - f / k, u'(0) = v0
+        Pd = qi - fi / ki
+        betad = vi + sigma * Pd
+        Ed = -sigma * betad - Delta * Pd
+        bd = -vi * w
+        r2d = Ed * Ed + bd * bd
+        phid = vatan2(bd, Ed)
+        flipd = phid <= 0.0
+        phid = phid + pi if flipd else phid
+        rinvd = (-1.0 if flipd else 1.0) / math.sqrt(r2d)
+        t1d = phid / w
+        u1d = vexp(-sigma * t1d) * (Pd * (Ed * rinvd) + betad * (bd * rinvd) / w)
+        pre[PRE_T1D, jb] = t1d
+        pre[PRE_U1D, jb] = u1d if (ok and 1e-290 < r2d < 1e290) else math.nan
+
+
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, output, rho_eta):
+def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, output, rho_eta, pre, jb):
     """Closed-form statistics of one damped oscillator, written at ``out[i, j]``.
 
     ``m q'' + c q' + k q = f`` from ``q(0) = qi``, ``q'(0) = vi``: the load
@@ -173,7 +266,9 @@ def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, output, rho_eta):
     value), the deflection peak, the natural frequency and damping ratio.
     ``rho_eta`` > 0 is the decay per half period exp(-sigma pi / w) when the caller
     knows it for every oscillator (Eq. 8 damping, one loss factor: it depends on eta
-    only), used when the oscillator is underdamped; 0 to compute it.
+    only), used when the oscillator is underdamped; 0 to compute it. ``pre[:, jb]``
+    holds what the SIMD pass :func:`_underdamped_block` computed for this oscillator
+    (``pre[PRE_U1, jb]`` nan where it did not apply; ``pre`` of 0 columns: none).
     """
     sigma = 0.5 * ci / mi
     wn2 = ki / mi
@@ -187,19 +282,29 @@ def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, output, rho_eta):
     a0 = (fi - ci * vi - ki * qi) / mi
     yl0 = ki * qi + ci * vi
     P = yl0 - fi
-    pk, tp, fs, tf, ptr, beta = output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
+    nan = math.nan
+    have = pre.shape[1] > 0
+    t1l, u1l, t1d, u1d, lAg = 0.0, nan, 0.0, nan, nan
+    if have:
+        t1l, u1l = pre[PRE_T1, jb], pre[PRE_U1, jb]
+        t1d, u1d = pre[PRE_T1D, jb], pre[PRE_U1D, jb]
+        lAg = pre[PRE_LA, jb]
+    pk, tp, fs, tf, ptr, beta = output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi, t1l, u1l)
     # out[i, j, .] indexed in place: a view would touch the shared array's reference
     # count (an atomic on a cache line every thread writes) once per signal
     out[i, j, PEAK], out[i, j, T_PEAK], out[i, j, FIRST], out[i, j, T_FIRST] = pk, tp, fs, tf
     if Delta > 0.0 and sigma > 0.0 and ptr != 0.0:
         # amplitude envelope A e^{-sigma t}: one logarithm for every fraction p
-        lA = math.log(math.sqrt(P * P + beta * beta / Delta) / ptr)
+        if u1l == u1l and abs(lAg) < math.inf:  # the SIMD pass's (same t1, u1, so same ptr)
+            lA = lAg
+        else:
+            lA = math.log(math.sqrt(P * P + beta * beta / Delta) / ptr)
         for p in range(logps.shape[0]):
             out[i, j, ENVELOPE + p] = max(0.0, (lA - logps[p]) / sigma)
     else:
         for p in range(logps.shape[0]):
             out[i, j, ENVELOPE + p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
-    out[i, j, DEFLECTION] = output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
+    out[i, j, DEFLECTION] = output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki, t1d, u1d)[0]
     out[i, j, INITIAL] = yl0
     wn = math.sqrt(wn2)
     out[i, j, FREQUENCY] = wn / (2.0 * math.pi)
@@ -225,6 +330,7 @@ def sdof_stats(m, c, k, q0, v0, f, cols, ps, out):
     """
     N = out.shape[0]
     logps = np.log(ps)
+    _NO_PRE = np.empty((PRE_ROWS, 0))
     sm = 1 if m.shape[0] > 1 else 0  # row strides: 0 for a row shared by all cases
     sc = 1 if c.shape[0] > 1 else 0
     sk = 1 if k.shape[0] > 1 else 0
@@ -247,6 +353,8 @@ def sdof_stats(m, c, k, q0, v0, f, cols, ps, out):
                 j,
                 _sdof_output,
                 0.0,
+                _NO_PRE,
+                0,
             )
 
 
@@ -301,21 +409,27 @@ def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
         rho_eta = math.exp(-math.pi * 0.5 * eta / math.sqrt(1.0 - 0.25 * eta * eta))
     # chunks of CHI_BLOCK designs: the chi-estimator of a chunk in one vectorised pass
     # into a scratch buffer allocated once per chunk, then the oscillators design by design
+    # then per DoF the underdamped oscillators' atan2, exp and log in one SIMD pass
+    # (_underdamped_block) and their statistics design by design
     nch = (N + CHI_BLOCK - 1) // CHI_BLOCK
     for ch in prange(nch):
-        ws = np.empty((WS_ROWS, CHI_BLOCK))
+        ws = np.empty((WS_ROWS + 1, CHI_BLOCK))
+        pre = np.empty((PRE_ROWS, CHI_BLOCK))
+        inp = np.empty((5, CHI_BLOCK))
         i0 = ch * CHI_BLOCK
         nb = min(CHI_BLOCK, N - i0)
         _chi_block(x, i0, nb, k0x, k0z, k0t, ws)
-        for jb in range(nb):
-            i = i0 + jb
-            kx, kz, kt = ws[KX, jb], ws[KZ, jb], ws[KT, jb]
-            kpsi = 0.0
-            if need_psi:
-                kpsi = _kpsi(x[i, 0], x[i, 1], x[i, 3], x[i, 4], x[i, 5], kpsi_scale)
-            for jj in range(n):
-                g = cols[jj]
-                ki = kx if g <= 1 else (kz if g == 2 else (kt if g <= 4 else kpsi))
+        if need_psi:
+            for jb in range(nb):
+                i = i0 + jb
+                ws[KPSI, jb] = _kpsi(x[i, 0], x[i, 1], x[i, 3], x[i, 4], x[i, 5], kpsi_scale)
+        for jj in range(n):
+            g = cols[jj]
+            kr = KX if g <= 1 else (KZ if g == 2 else (KT if g <= 4 else KPSI))
+            _underdamped_block(ws, kr, m, q0, v0, f, g, i0, nb, sm, sq, sv, sf, eta, inp, pre)
+            for jb in range(nb):
+                i = i0 + jb
+                ki = ws[kr, jb]
                 mi = m[i * sm, g]
                 ci = eta * math.sqrt(ki * mi)
                 _oscillator(
@@ -331,5 +445,8 @@ def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
                     jj,
                     _sdof_output_inline,
                     rho_eta,
+                    pre,
+                    jb,
                 )
-            _sort_row(out, i)  # the row's modes by frequency
+        for jb in range(nb):
+            _sort_row(out, i0 + jb)  # the row's modes by frequency

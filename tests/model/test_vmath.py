@@ -1,9 +1,9 @@
-"""The branch-free exp / log of model._vmath against numpy, ulp by ulp, with special values."""
+"""The branch-free exp, log and atan2 of model._vmath against numpy, ulp by ulp, with specials."""
 
 import numpy as np
 from numba import njit
 
-from model._vmath import vexp, vlog
+from model._vmath import vatan2, vexp, vlog
 
 
 @njit(error_model="numpy")
@@ -19,6 +19,14 @@ def _apply_log(x):
     out = np.empty_like(x)
     for i in range(x.shape[0]):
         out[i] = vlog(x[i])
+    return out
+
+
+@njit(error_model="numpy")
+def _apply_atan2(y, x):
+    out = np.empty_like(x)
+    for i in range(x.shape[0]):
+        out[i] = vatan2(y[i], x[i])
     return out
 
 
@@ -67,3 +75,38 @@ def test_python_fallback_bitcasts_agree_with_the_compiled_ones():
     assert _ulps(vexp.py_func(1.0), np.exp(1.0)) <= 1.0
     assert _ulps(vlog.py_func(10.0), np.log(10.0)) <= 1.0
     assert vexp.py_func(-np.inf) == 0.0 and vlog.py_func(0.0) == -np.inf
+
+
+def test_vatan2_within_two_ulps_of_numpy_in_every_quadrant_and_octant():
+    rng = np.random.default_rng(5)
+    n = 400_000
+    sign = rng.choice([-1.0, 1.0], (2, n))
+    wide = np.exp(rng.uniform(-700.0, 700.0, (2, n))) * sign
+    y = np.concatenate([rng.uniform(-1.0, 1.0, n), wide[0], rng.uniform(-1.0, 1.0, n)])
+    x = np.concatenate([rng.uniform(-1.0, 1.0, n), wide[1], y[-n:] * (1.0 + 1e-3 * sign[0])])
+    u = _ulps(_apply_atan2(y, x), np.arctan2(y, x))
+    # atan t of the reduction is within 1 ulp; the octant step pi / 2 - atan t adds the
+    # rounding of t = min / max: up to 1.6 ulps from the exact value in a few per million
+    assert u.max() <= 2.0
+    assert np.mean(u > 1.0) < 1e-5
+
+
+def test_vatan2_ratios_across_the_reduction_breakpoints():
+    t = np.concatenate([np.linspace(0.0, 1.0, 100_001), [7 / 16, 11 / 16, np.nextafter(7 / 16, 0)]])
+    u = _ulps(_apply_atan2(t, np.ones_like(t)), np.arctan2(t, 1.0))
+    assert u[t > 0].max() <= 1.0
+
+
+def test_vatan2_special_values_as_c99():
+    v = [0.0, -0.0, 1.0, -1.0, np.inf, -np.inf, np.nan, 5e-324, -5e-324, 1e308, -1e308]
+    y, x = (a.ravel() for a in np.meshgrid(v, v))
+    got, want = _apply_atan2(y, x), np.arctan2(y, x)
+    nan = np.isnan(want)
+    assert np.array_equal(np.isnan(got), nan)
+    assert np.all(_ulps(got[~nan], want[~nan]) <= 1.0)
+    assert np.array_equal(np.signbit(got[~nan]), np.signbit(want[~nan]))  # signed zeros, +-pi
+
+
+def test_vatan2_python_fallback():
+    assert _ulps(vatan2.py_func(1.0, -2.0), np.arctan2(1.0, -2.0)) <= 1.0
+    assert vatan2.py_func(-0.0, -1.0) == -np.pi
