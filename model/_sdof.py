@@ -24,6 +24,7 @@ from ._vmath import vatan2, vexp, vlog
 __all__ = ["sdof_stats", "paper_stats", "sort_rows"]
 
 _CRIT_TOL = 1e-10  # |Delta| / omega_n^2 below which damping is treated as critical
+_HELPER_NOREF = dict(HELPER, _nrt=False)  #: a helper that allocates nothing (model._modal)
 
 
 @njit(**HELPER)
@@ -44,30 +45,55 @@ def _u(sigma, Delta, P, beta, t):
     return math.exp(-sigma * t) * (P * C + beta * S)
 
 
-def _sdof_output_py(sigma, Delta, w, rho, P, D, yss, t1g, u1g):
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _peaks(yss, P, D, t1, u1, t2, u2):
+    """Peak statistics of y = yss + u(t) given u(0) = P, u'(0) = D and u's first two
+    critical points after t = 0 (t1, u1), (t2, u2) (a time <= 0: none).
+
+    Returns peak |y|, its time, the first local maximum of |y|, its time and the
+    transient peak max|u| (|u2| < |u1|)."""
+    y0 = yss + P
+    peak = abs(y0)
+    tpk = 0.0
+    if t1 > 0.0:
+        v = abs(yss + u1)
+        if v > peak:
+            peak, tpk = v, t1
+    if t2 > 0.0:
+        v = abs(yss + u2)
+        if v > peak:
+            peak, tpk = v, t2
+    if abs(yss) > peak:  # supremum approached as t -> infinity
+        peak, tpk = abs(yss), math.inf
+    # first local maximum of |y|: at t = 0 unless |y| is increasing there
+    if (y0 * D > 0.0 or (y0 == 0.0 and D != 0.0)) and t1 > 0.0:
+        first, tfirst = abs(yss + u1), t1
+    else:
+        first, tfirst = abs(y0), 0.0
+    # transient peak, the reference of the envelope times
+    ptr = abs(P)
+    if t1 > 0.0:
+        ptr = max(ptr, abs(u1))
+    return peak, tpk, first, tfirst, ptr
+
+
+@njit(**HELPER)
+def _sdof_output(sigma, Delta, w, rho, P, D, yss):
     """Peak statistics of y = yss + u(t), u the free response with u(0)=P, u'(0)=D.
 
     ``w = sqrt(|Delta|)`` and ``rho = exp(-sigma pi / w)`` (underdamped) are
-    shared by every output of one oscillator. ``t1g``, ``u1g``: the first
-    critical point of u and u there when the caller has them for an
-    underdamped oscillator (the SIMD pass of :func:`paper_stats`); ``u1g``
-    nan to compute them here. Returns peak |y|, its time, the first local
-    maximum of |y|, its time, the transient peak max|u| and beta (for the
-    envelope).
+    shared by every output of one oscillator. Returns peak |y|, its time, the
+    first local maximum of |y|, its time, the transient peak max|u| and beta
+    (for the envelope). A called helper (sdof_stats, and paper_stats where its
+    SIMD pass does not apply): an inlined copy per call site took 3 x the compile time.
     """
     beta = D + sigma * P
     E = -sigma * beta - Delta * P
-    y0 = yss + P
     t1 = -1.0  # first critical point of u after t = 0 (none if < 0)
     u1 = 0.0
     u2 = 0.0
     t2 = -1.0
-    if Delta > 0.0 and u1g == u1g:
-        t1 = t1g
-        u1 = u1g
-        t2 = t1 + math.pi / w
-        u2 = -rho * u1
-    elif Delta > 0.0:
+    if Delta > 0.0:
         # u' = e^{-sigma t} (D cos wt + E sin wt / w) = 0 at tan(wt) = -D w / E
         a, b = E, -D * w
         r2 = a * a + b * b
@@ -95,37 +121,8 @@ def _sdof_output_py(sigma, Delta, w, rho, P, D, yss, t1g, u1g):
         if E != 0.0 and -D / E > 0.0:
             t1 = -D / E
             u1 = _u(sigma, Delta, P, beta, t1)
-    peak = abs(y0)
-    tpk = 0.0
-    if t1 > 0.0:
-        v = abs(yss + u1)
-        if v > peak:
-            peak, tpk = v, t1
-    if t2 > 0.0:
-        v = abs(yss + u2)
-        if v > peak:
-            peak, tpk = v, t2
-    if abs(yss) > peak:  # supremum approached as t -> infinity
-        peak, tpk = abs(yss), math.inf
-    # first local maximum of |y|: at t = 0 unless |y| is increasing there
-    if (y0 * D > 0.0 or (y0 == 0.0 and D != 0.0)) and t1 > 0.0:
-        first, tfirst = abs(yss + u1), t1
-    else:
-        first, tfirst = abs(y0), 0.0
-    # transient peak, the reference of the envelope times (|u2| < |u1|)
-    ptr = abs(P)
-    if t1 > 0.0:
-        ptr = max(ptr, abs(u1))
+    peak, tpk, first, tfirst, ptr = _peaks(yss, P, D, t1, u1, t2, u2)
     return peak, tpk, first, tfirst, ptr, beta
-
-
-#: the same statistics twice: a compiled helper that sdof_stats calls (the rigid-body path
-#: of the studies: compiled in a third of the time of an inlined copy per call site) and a
-#: copy inlined into the fused paper kernel (4 % more designs per CPU second there). The
-#: inlined copy is not cached on its own (it would share the helper's cache file, which is
-#: named after the Python function); its code is cached within paper_stats.
-_sdof_output = njit(**HELPER)(_sdof_output_py)
-_sdof_output_inline = njit(fastmath=FASTMATH, inline="always")(_sdof_output_py)
 
 
 @njit(**HELPER)
@@ -174,8 +171,13 @@ def _bisect_envelope(sigma, Delta, P, beta, target):
 
 
 KPSI = WS_ROWS  #: row of paper_stats' scratch receiving k_psi
-PRE_T1, PRE_U1, PRE_T1D, PRE_U1D, PRE_LA = 0, 1, 2, 3, 4  #: rows of _underdamped_block's output
-PRE_ROWS = 5
+#: rows of the scratch ``pre`` (PRE_ROWS, 2 CHI_BLOCK) of _underdamped_block: column jb holds
+#: design jb's load, column nb + jb its deflection (the inputs k, m, f, q0, v0 and the
+#: envelope's logarithm in the first nb columns only)
+_KI, _MI, _FI, _QI, _VI = range(5)
+_E, _B, _P, _BETA, _SIG, _W, _OK, _DELTA = range(5, 13)
+PRE_T1, PRE_U1, PRE_LA = range(13, 16)
+PRE_ROWS = 16
 
 
 @njit(
@@ -186,79 +188,85 @@ PRE_ROWS = 5
     no_cfunc_wrapper=True,
     _nrt=False,
 )
-def _underdamped_block(ws, kr, m, q0, v0, f, g, i0, nb, sm, sq, sv, sf, eta, inp, pre):
+def _underdamped_block(ws, kr, m, q0, v0, f, g, i0, nb, sm, sq, sv, sf, eta, pre):
     """The transcendental part of DoF ``g`` of designs ``i0 : i0 + nb`` of :func:`paper_stats`,
-    in SIMD lanes: one loop over the block through the branch-free
+    in SIMD lanes: loops over the block through the branch-free
     :func:`~model._vmath.vatan2`, :func:`~model._vmath.vexp` and
     :func:`~model._vmath.vlog` (``error_model="numpy"``: no zero-division checks, so
-    LLVM vectorises it). k is ``ws[kr]``, c = eta sqrt(k m) (Eq. 8).
+    LLVM vectorises them; the load and the deflection in one loop of 2 nb, so each is
+    inlined once). k is ``ws[kr]``, c = eta sqrt(k m) (Eq. 8).
 
-    Writes, for an underdamped oscillator (Delta > 0), into ``pre[:, jb]``: the
-    first critical point t_1 > 0 of the load's free response u and u(t_1)
-    (rows PRE_T1, PRE_U1), the same of the deflection (PRE_T1D, PRE_U1D) and
-    ln(A / max|u|) of the load's amplitude envelope (PRE_LA), as
-    :func:`_sdof_output_py` and :func:`_oscillator` compute them with libm. u(t_1) is
-    nan where that does not apply (Delta <= 0, u identically zero, a square out
-    of range): the scalar code then computes everything itself.
+    Writes, for an underdamped oscillator (Delta > 0), the first critical point
+    t_1 > 0 of the free response u and u(t_1) (rows PRE_T1, PRE_U1: column jb the
+    load, nb + jb the deflection) and ln(A / max|u|) of the load's amplitude
+    envelope (PRE_LA, column jb), as :func:`_sdof_output` and :func:`_oscillator`
+    compute them with libm. u(t_1) is nan where that does not apply (Delta <= 0, u
+    identically zero, a square out of range): the scalar code then computes
+    everything itself.
     """
     pi = math.pi
-    for jb in range(nb):  # gathered into rows first, so that the SIMD loop reads rows only
+    for jb in range(nb):  # gathered into rows first, so that the SIMD loops read rows only
         i = i0 + jb
-        inp[0, jb] = ws[kr, jb]
-        inp[1, jb] = m[i * sm, g]
-        inp[2, jb] = f[i * sf, g]
-        inp[3, jb] = q0[i * sq, g]
-        inp[4, jb] = v0[i * sv, g]
+        pre[_KI, jb] = ws[kr, jb]
+        pre[_MI, jb] = m[i * sm, g]
+        pre[_FI, jb] = f[i * sf, g]
+        pre[_QI, jb] = q0[i * sq, g]
+        pre[_VI, jb] = v0[i * sv, g]
     for jb in range(nb):
-        ki = inp[0, jb]
-        mi = inp[1, jb]
-        fi = inp[2, jb]
-        qi = inp[3, jb]
-        vi = inp[4, jb]
+        ki = pre[_KI, jb]
+        mi = pre[_MI, jb]
+        fi = pre[_FI, jb]
+        qi = pre[_QI, jb]
+        vi = pre[_VI, jb]
         ci = eta * math.sqrt(ki * mi)
         sigma = 0.5 * ci / mi
         wn2 = ki / mi
         Delta = wn2 - sigma * sigma
-        ok = Delta > _CRIT_TOL * wn2
+        ok = 1.0 if Delta > _CRIT_TOL * wn2 else 0.0
         w = math.sqrt(abs(Delta))
         a0 = (fi - ci * vi - ki * qi) / mi
+        # the load: u(0) = P, u'(0) = D; u' = 0 at tan(w t) = -D w / E (as _sdof_output)
         P = ki * qi + ci * vi - fi
         D = ki * vi + ci * a0
-        # the load: u' = 0 at tan(w t) = -D w / E (as _sdof_output_py)
         beta = D + sigma * P
-        E = -sigma * beta - Delta * P
-        b = -D * w
+        pre[_P, jb] = P
+        pre[_BETA, jb] = beta
+        pre[_E, jb] = -sigma * beta - Delta * P
+        pre[_B, jb] = -D * w
+        # the deflection: u(0) = q0 - f / k, u'(0) = v0
+        Pd = qi - fi / ki
+        betad = vi + sigma * Pd
+        pre[_P, nb + jb] = Pd
+        pre[_BETA, nb + jb] = betad
+        pre[_E, nb + jb] = -sigma * betad - Delta * Pd
+        pre[_B, nb + jb] = -vi * w
+        for c in (jb, nb + jb):
+            pre[_SIG, c] = sigma
+            pre[_W, c] = w
+            pre[_OK, c] = ok
+        pre[_DELTA, jb] = Delta
+    for c in range(2 * nb):
+        E = pre[_E, c]
+        b = pre[_B, c]
+        w = pre[_W, c]
         r2 = E * E + b * b
         phi = vatan2(b, E)
         flip = phi <= 0.0
         phi = phi + pi if flip else phi
-        sgn = -1.0 if flip else 1.0
-        rinv = sgn / math.sqrt(r2)
+        rinv = (-1.0 if flip else 1.0) / math.sqrt(r2)
         t1 = phi / w
-        u1 = vexp(-sigma * t1) * (P * (E * rinv) + beta * (b * rinv) / w)
-        good = ok and 1e-290 < r2 < 1e290
-        pre[PRE_T1, jb] = t1
-        pre[PRE_U1, jb] = u1 if good else math.nan
-        ptr = max(abs(P), abs(u1))
-        pre[PRE_LA, jb] = vlog(math.sqrt(P * P + beta * beta / Delta) / ptr)
-        # the deflection: u(0) = q0 - f / k, u'(0) = v0
-        Pd = qi - fi / ki
-        betad = vi + sigma * Pd
-        Ed = -sigma * betad - Delta * Pd
-        bd = -vi * w
-        r2d = Ed * Ed + bd * bd
-        phid = vatan2(bd, Ed)
-        flipd = phid <= 0.0
-        phid = phid + pi if flipd else phid
-        rinvd = (-1.0 if flipd else 1.0) / math.sqrt(r2d)
-        t1d = phid / w
-        u1d = vexp(-sigma * t1d) * (Pd * (Ed * rinvd) + betad * (bd * rinvd) / w)
-        pre[PRE_T1D, jb] = t1d
-        pre[PRE_U1D, jb] = u1d if (ok and 1e-290 < r2d < 1e290) else math.nan
+        u1 = vexp(-pre[_SIG, c] * t1) * (pre[_P, c] * (E * rinv) + pre[_BETA, c] * (b * rinv) / w)
+        pre[PRE_T1, c] = t1
+        pre[PRE_U1, c] = u1 if (pre[_OK, c] != 0.0 and 1e-290 < r2 < 1e290) else math.nan
+    for jb in range(nb):
+        P = pre[_P, jb]
+        beta = pre[_BETA, jb]
+        ptr = max(abs(P), abs(pre[PRE_U1, jb]))
+        pre[PRE_LA, jb] = vlog(math.sqrt(P * P + beta * beta / pre[_DELTA, jb]) / ptr)
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, output, rho_eta, pre, jb):
+@njit(**_HELPER_NOREF)
+def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, rho_eta):
     """Closed-form statistics of one damped oscillator, written at ``out[i, j]``.
 
     ``m q'' + c q' + k q = f`` from ``q(0) = qi``, ``q'(0) = vi``: the load
@@ -266,9 +274,9 @@ def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, output, rho_eta, pre, 
     value), the deflection peak, the natural frequency and damping ratio.
     ``rho_eta`` > 0 is the decay per half period exp(-sigma pi / w) when the caller
     knows it for every oscillator (Eq. 8 damping, one loss factor: it depends on eta
-    only), used when the oscillator is underdamped; 0 to compute it. ``pre[:, jb]``
-    holds what the SIMD pass :func:`_underdamped_block` computed for this oscillator
-    (``pre[PRE_U1, jb]`` nan where it did not apply; ``pre`` of 0 columns: none).
+    only), used when the oscillator is underdamped; 0 to compute it. A called helper
+    shared by :func:`sdof_stats` and :func:`paper_stats` (where the SIMD pass does not
+    apply), compiled once, without reference counting (it allocates nothing).
     """
     sigma = 0.5 * ci / mi
     wn2 = ki / mi
@@ -282,29 +290,57 @@ def _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, output, rho_eta, pre, 
     a0 = (fi - ci * vi - ki * qi) / mi
     yl0 = ki * qi + ci * vi
     P = yl0 - fi
-    nan = math.nan
-    have = pre.shape[1] > 0
-    t1l, u1l, t1d, u1d, lAg = 0.0, nan, 0.0, nan, nan
-    if have:
-        t1l, u1l = pre[PRE_T1, jb], pre[PRE_U1, jb]
-        t1d, u1d = pre[PRE_T1D, jb], pre[PRE_U1D, jb]
-        lAg = pre[PRE_LA, jb]
-    pk, tp, fs, tf, ptr, beta = output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi, t1l, u1l)
+    pk, tp, fs, tf, ptr, beta = _sdof_output(sigma, Delta, w, rho, P, ki * vi + ci * a0, fi)
     # out[i, j, .] indexed in place: a view would touch the shared array's reference
     # count (an atomic on a cache line every thread writes) once per signal
     out[i, j, PEAK], out[i, j, T_PEAK], out[i, j, FIRST], out[i, j, T_FIRST] = pk, tp, fs, tf
     if Delta > 0.0 and sigma > 0.0 and ptr != 0.0:
         # amplitude envelope A e^{-sigma t}: one logarithm for every fraction p
-        if u1l == u1l and abs(lAg) < math.inf:  # the SIMD pass's (same t1, u1, so same ptr)
-            lA = lAg
-        else:
-            lA = math.log(math.sqrt(P * P + beta * beta / Delta) / ptr)
+        lA = math.log(math.sqrt(P * P + beta * beta / Delta) / ptr)
         for p in range(logps.shape[0]):
             out[i, j, ENVELOPE + p] = max(0.0, (lA - logps[p]) / sigma)
     else:
         for p in range(logps.shape[0]):
             out[i, j, ENVELOPE + p] = _sdof_tp(sigma, Delta, P, beta, ptr, logps[p])
-    out[i, j, DEFLECTION] = output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki, t1d, u1d)[0]
+    out[i, j, DEFLECTION] = _sdof_output(sigma, Delta, w, rho, qi - fi / ki, vi, fi / ki)[0]
+    out[i, j, INITIAL] = yl0
+    wn = math.sqrt(wn2)
+    out[i, j, FREQUENCY] = wn / (2.0 * math.pi)
+    out[i, j, DAMPING] = sigma / wn
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _oscillator_pre(mi, ci, ki, fi, qi, vi, logps, out, i, j, rho_eta, pre, jb, nb):
+    """:func:`_oscillator` given what :func:`_underdamped_block` computed in ``pre[:, jb]``.
+
+    The underdamped oscillator's statistics from t_1, u(t_1) of the load and the
+    deflection and the envelope's logarithm, with no transcendental call (inlined
+    into :func:`paper_stats`); where the SIMD pass does not apply (``pre[PRE_U1, jb]``
+    nan, not underdamped, no damping) :func:`_oscillator` computes everything.
+    """
+    sigma = 0.5 * ci / mi
+    wn2 = ki / mi
+    Delta = wn2 - sigma * sigma
+    t1, u1 = pre[PRE_T1, jb], pre[PRE_U1, jb]
+    t1d, u1d = pre[PRE_T1, nb + jb], pre[PRE_U1, nb + jb]
+    lA = pre[PRE_LA, jb]
+    if not (
+        Delta > _CRIT_TOL * wn2 and sigma > 0.0 and u1 == u1 and u1d == u1d and abs(lA) < math.inf
+    ):
+        _oscillator(mi, ci, ki, fi, qi, vi, logps, out, i, j, rho_eta)
+        return
+    w = math.sqrt(Delta)
+    rho = rho_eta if rho_eta > 0.0 else math.exp(-sigma * math.pi / w)
+    half = math.pi / w  # the next extremum half a period later, rho times as large
+    a0 = (fi - ci * vi - ki * qi) / mi
+    yl0 = ki * qi + ci * vi
+    P = yl0 - fi
+    pk, tp, fs, tf, ptr = _peaks(fi, P, ki * vi + ci * a0, t1, u1, t1 + half, -rho * u1)
+    out[i, j, PEAK], out[i, j, T_PEAK], out[i, j, FIRST], out[i, j, T_FIRST] = pk, tp, fs, tf
+    for p in range(logps.shape[0]):  # lA: ln(A / ptr) of the same t_1, u(t_1), so ptr
+        out[i, j, ENVELOPE + p] = max(0.0, (lA - logps[p]) / sigma)
+    qss = fi / ki
+    out[i, j, DEFLECTION] = _peaks(qss, qi - qss, vi, t1d, u1d, t1d + half, -rho * u1d)[0]
     out[i, j, INITIAL] = yl0
     wn = math.sqrt(wn2)
     out[i, j, FREQUENCY] = wn / (2.0 * math.pi)
@@ -330,7 +366,6 @@ def sdof_stats(m, c, k, q0, v0, f, cols, ps, out):
     """
     N = out.shape[0]
     logps = np.log(ps)
-    _NO_PRE = np.empty((PRE_ROWS, 0))
     sm = 1 if m.shape[0] > 1 else 0  # row strides: 0 for a row shared by all cases
     sc = 1 if c.shape[0] > 1 else 0
     sk = 1 if k.shape[0] > 1 else 0
@@ -351,10 +386,7 @@ def sdof_stats(m, c, k, q0, v0, f, cols, ps, out):
                 out,
                 i,
                 j,
-                _sdof_output,
                 0.0,
-                _NO_PRE,
-                0,
             )
 
 
@@ -414,8 +446,7 @@ def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
     nch = (N + CHI_BLOCK - 1) // CHI_BLOCK
     for ch in prange(nch):
         ws = np.empty((WS_ROWS + 1, CHI_BLOCK))
-        pre = np.empty((PRE_ROWS, CHI_BLOCK))
-        inp = np.empty((5, CHI_BLOCK))
+        pre = np.empty((PRE_ROWS, 2 * CHI_BLOCK))
         i0 = ch * CHI_BLOCK
         nb = min(CHI_BLOCK, N - i0)
         _chi_block(x, i0, nb, k0x, k0z, k0t, ws)
@@ -426,13 +457,13 @@ def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
         for jj in range(n):
             g = cols[jj]
             kr = KX if g <= 1 else (KZ if g == 2 else (KT if g <= 4 else KPSI))
-            _underdamped_block(ws, kr, m, q0, v0, f, g, i0, nb, sm, sq, sv, sf, eta, inp, pre)
+            _underdamped_block(ws, kr, m, q0, v0, f, g, i0, nb, sm, sq, sv, sf, eta, pre)
             for jb in range(nb):
                 i = i0 + jb
                 ki = ws[kr, jb]
                 mi = m[i * sm, g]
                 ci = eta * math.sqrt(ki * mi)
-                _oscillator(
+                _oscillator_pre(
                     mi,
                     ci,
                     ki,
@@ -443,10 +474,10 @@ def paper_stats(x, k0x, k0z, k0t, kpsi_scale, m, eta, q0, v0, f, cols, ps, out):
                     out,
                     i,
                     jj,
-                    _sdof_output_inline,
                     rho_eta,
                     pre,
                     jb,
+                    nb,
                 )
         for jb in range(nb):
             _sort_row(out, i0 + jb)  # the row's modes by frequency
