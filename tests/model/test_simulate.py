@@ -370,6 +370,43 @@ def test_fused_paper_path_equals_general_path(dofs):
     assert fast.dofs == slow.dofs
 
 
+@pytest.mark.parametrize("eta", [0.0, 0.15, 1.2, 2.0 - 1e-12, 2.0, 3.0])
+def test_fused_paper_path_equals_general_path_at_any_damping(eta):
+    """The fused kernel's SIMD pass covers underdamped oscillators; undamped, critically
+    damped and overdamped ones (and a DoF at rest, whose response is identically zero, and
+    one released from rest against a load) go through the scalar code: both must give the
+    general path's numbers, over more than one chunk of CHI_BLOCK designs."""
+    rng = np.random.default_rng(9)
+    n = 300
+    x = np.tile(NOMINAL.to_array(), (n, 1))
+    x[:, 0] = rng.uniform(0.07, 0.09, n)
+    x[:, 3] = rng.uniform(0.0015, 0.0045, n)
+    x[:, 4] = rng.uniform(54.0, 72.0, n)
+    vel = np.zeros((n, 6))
+    vel[:, 2] = 0.012
+    vel[:, 4] = rng.uniform(-0.5, 0.5, n)
+    vel[::3, 4] = 0.0
+    force = np.zeros((n, 3))
+    force[:, 0] = rng.choice([-0.05, 0.0, 0.05], n)  # x released from rest against a load
+    cond = Conditions(velocity=vel, force=force)
+    fast = simulate(x, OFFSET_MASS, cond, dofs="6dof", loss_factor=eta)
+    slow = simulate(stiffness(x), OFFSET_MASS, cond, dofs="6dof", loss_factor=eta)
+    for name in (
+        "peak_load",
+        "peak_time",
+        "first_peak",
+        "first_time",
+        "initial_load",
+        "envelope_times",
+        "peak_deflection",
+        "frequencies",
+        "damping_ratios",
+    ):
+        np.testing.assert_allclose(
+            getattr(fast, name), getattr(slow, name), rtol=1e-12, atol=1e-300, err_msg=name
+        )
+
+
 def test_adaptive_peak_search_never_below_fixed_march_or_dense_grid():
     """The adaptive modal peak search against the former fixed 12-points-per-period march and
     a dense grid, on random signals of three modes: lightly damped (zeta down to 0.002),
