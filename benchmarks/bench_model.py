@@ -12,10 +12,11 @@ In one run, on the same random designs inside Table 1:
    same designs, per path, giving the speed-up of the exact path;
 5. a machine-limit loop per path: the same number of transcendental calls
    (exp, pow, log, sin, cos, atan2, acos of libm, and the branch-free SIMD
-   vexp / vlog of model._vmath) per design as the kernel makes (counted by
-   running the kernels as plain Python with counting functions on 50 of the
-   designs), compiled, parallel, on the same design arrays (the vexp / vlog
-   calls over blocks of designs, in SIMD lanes as in the kernel); the
+   vexp / vlog / vatan2 of model._vmath) per design as the kernel makes (counted
+   by running the kernels as plain Python with counting functions on 50 of the
+   designs, after the imports), compiled, parallel, on the same design arrays
+   (the vexp / vlog / vatan2 calls over blocks of designs, in SIMD lanes as in
+   the kernel); the
    kernel's throughput is printed as a fraction of it;
 6. designs per CPU second of each path on one numba thread (steadier than the wall
    clock on a shared machine);
@@ -55,13 +56,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # measure the checkout this file is in
 
 import model  # noqa: E402
-from model._vmath import vexp, vlog  # noqa: E402
+from model._vmath import vatan2, vexp, vlog  # noqa: E402
 from model.design import BOUNDS, PARAMETERS  # noqa: E402
 from model.reference import reference_peaks  # noqa: E402
 
 LO = np.array([BOUNDS[p][0] for p in PARAMETERS])
 HI = np.array([BOUNDS[p][1] for p in PARAMETERS])
-FUNCS = ("exp", "pow", "log", "sin", "cos", "atan2", "acos", "vexp", "vlog")
+FUNCS = ("exp", "pow", "log", "sin", "cos", "atan2", "acos", "vexp", "vlog", "vatan2")
 
 
 def random_designs(n: int, rng: np.random.Generator) -> np.ndarray:
@@ -133,8 +134,13 @@ wrap(np, "exp", "exp", per_complex=("exp", "sin", "cos"))  # complex exp = exp +
 wrap(np, "log", "log")
 import model
 import model._chi_kernel as ck
-for name in ("vexp", "vlog"):  # the branch-free SIMD exp / log of model._vmath
-    wrap(ck, name, name)
+import model._sdof as sd
+for mod in (ck, sd):  # the branch-free SIMD exp / log / atan2 of model._vmath
+    for name in ("vexp", "vlog", "vatan2"):
+        if hasattr(mod, name):
+            wrap(mod, name, name)
+for k in counts:  # not the module constants computed at import
+    counts[k] = 0.0
 x = np.asarray(json.loads(sys.argv[1]))
 fid, which = sys.argv[2], sys.argv[3]
 mass = model.MassProperties.bench_mockup() if which == "bench" else model.MassProperties(
@@ -184,9 +190,9 @@ def _limit_loop(x, n_exp, n_pow, n_log, n_sin, n_cos, n_atan2, n_acos):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def _limit_loop_simd(xt, n_vexp, n_vlog, out):
-    """The kernel's vexp / vlog calls per design, over blocks of designs (vectorised as in
-    the chi pass of the kernel), added to ``out``; ``xt`` is the (6, N) transposed designs."""
+def _limit_loop_simd(xt, n_vexp, n_vlog, n_vatan2, out):
+    """The kernel's vexp / vlog / vatan2 calls per design, over blocks of designs (vectorised
+    as in the kernel), added to ``out``; ``xt`` is the (6, N) transposed designs."""
     N = xt.shape[1]
     nch = (N + 255) // 256
     for ch in prange(nch):
@@ -199,6 +205,9 @@ def _limit_loop_simd(xt, n_vexp, n_vlog, out):
         for j in range(n_vlog):
             for i in range(i0, i1):
                 out[i] += vlog(xt[j % 6, i] + j)
+        for j in range(n_vatan2):
+            for i in range(i0, i1):
+                out[i] += vatan2(xt[j % 6, i] - 0.05, xt[(j + 1) % 6, i] - 0.01)
 
 
 def limit_rate(x: np.ndarray, counts: dict[str, float]) -> float:
@@ -214,7 +223,7 @@ def limit_rate(x: np.ndarray, counts: dict[str, float]) -> float:
         return out
 
     _limit_loop(x[:64], *n)
-    _limit_loop_simd(xt[:, :64].copy(), *nv, np.zeros(64))
+    _limit_loop_simd(xt[:, :64].copy(), *nv, np.zeros(64))  # compile
     return len(x) / timed(run)
 
 
