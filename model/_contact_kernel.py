@@ -144,7 +144,7 @@ _E1, _E3, _E4, _E5, _E6, _E7 = (
 )
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _wall_point(ux, uz, L, ax, az, qx, qz, best):
     """Signed distance of q to the interior of the wall a + s u, 0 < s < L, along
     its left-hand normal (-u_z, u_x), which points into the cavity; returns
@@ -157,7 +157,7 @@ def _wall_point(ux, uz, L, ax, az, qx, qz, best):
     return d, d >= 0.0 and d < best
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _polyline(p, px, pz, sx, sz):
     """Right wall polyline (x >= 0 side, drogue frame) against the probe capsule.
 
@@ -209,7 +209,7 @@ def _polyline(p, px, pz, sx, sz):
     return best - rt, bnx, bnz, bcx, bcz
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _feature(p, j, px, pz, sx, sz):
     """Gap, normal (on the probe) and surface point of feature j, drogue frame.
 
@@ -229,7 +229,7 @@ def _feature(p, j, px, pz, sx, sz):
     return CUT, 0.0, -1.0, px, ze
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _sincos_small(a):
     """cos, sin of a small angle (the drogue's tilt) by Taylor series when |a| < 0.01."""
     if abs(a) < 0.01:
@@ -240,7 +240,7 @@ def _sincos_small(a):
     return math.cos(a), math.sin(a)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _probe(W, r, p):
     """Tip centre P and shaft end S in the drogue frame, and the trig values,
     for the state in row r of W."""
@@ -262,7 +262,7 @@ def _probe(W, r, p):
     return px, pz, sx, sz, cth, sth, cph, sph
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def gaps(W, r, p, out):
     """Gap of every feature (NF,) for the state in row r of W; returns tip (x, z)
     in the drogue frame."""
@@ -273,7 +273,7 @@ def gaps(W, r, p, out):
     return px, pz
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def rhs(W, r, d, p, S, o, full):
     """Equations of motion for the state in row r of W; fills row d with its
     derivative and the output block of S at offset o: the normal force
@@ -367,7 +367,7 @@ def rhs(W, r, d, p, S, o, full):
     return epot
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def energy(W, r, p, epot):
     """Mechanical energy of the state in row r of W: kinetic of both bodies +
     joint springs + contact potential."""
@@ -377,7 +377,7 @@ def energy(W, r, p, epot):
     return ke + pe + epot
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
     """One Dormand-Prince step of h from the state in row ry of W and its
     derivative in row rf; the new state goes to row ro, its derivative to
@@ -433,7 +433,7 @@ def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
     return math.sqrt(err / NS)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _ringing(q0, v0, k, c, m, h):
     """Exact free motion of a damped oscillator m q'' + c q' + k q = 0 over h:
     (q, q') from (q0, v0), under-, critically or over-damped."""
@@ -461,7 +461,7 @@ def _ringing(q0, v0, k, c, m, h):
     return q0 * EC + (v0 + sig * q0) * ES, v0 * EC - (sig * v0 + w02 * q0) * ES
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _free_flight(W, r, ro, h, p):
     """Exact motion over h from the state in row r of W into row ro while no
     contact is on: the chaser spins at its constant rate (the thrust acts at
@@ -499,7 +499,7 @@ def _free_flight(W, r, ro, h, p):
         W[ro, 3 + i], W[ro, 9 + i] = _ringing(W[r, 3 + i], W[r, 9 + i], k, cd, m, h)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _step(W, ro, rfo, rs, h, p, S, sc, free):
     """A step of h from rows R_Y / R_F0 of W into rows ro / rfo: exact
     (:func:`_free_flight`, error 0) when ``free``, else Dormand-Prince."""
@@ -510,7 +510,7 @@ def _step(W, ro, rfo, rs, h, p, S, sc, free):
     return _dp_step(W, np.int64(R_Y), np.int64(R_F0), ro, rfo, rs, h, p, S, sc)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _parabola_max(t0, v0, t1, v1, t2, v2):
     """Vertex value of the parabola through three samples with v1 the largest."""
     a, b = t0 - t1, t2 - t1
@@ -529,7 +529,7 @@ def _parabola_max(t0, v0, t1, v1, t2, v2):
     return v if v > v1 else v1
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _events(S, ev):
     """Event functions, positive once triggered, from the gaps rhs left in the
     S_MAIN block of S: onset (penetration of an inactive feature), separation
