@@ -772,6 +772,7 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                 if ev0[k] <= 0.0 and ev1[k] > ghi:
                     ghi = ev1[k]
             side = 0
+            at_hi = False  # the last trial step ended at hi (its result is in row R_YT)
             for _it in range(60):
                 if hi - lo <= 1e-12 + 1e-10 * hh:
                     break
@@ -785,6 +786,7 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                 for k in range(NF + 1):
                     if ev0[k] <= 0.0 and ev1[k] > gm:
                         gm = ev1[k]
+                at_hi = gm > 0.0
                 if gm > 0.0:
                     hi, ghi = hm, gm
                     if side == 1:
@@ -798,8 +800,12 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                         ghi *= 0.5
                     side = -1
             hh = hi
-            _step(W, np.int64(R_YNEW), np.int64(R_FNEW), np.int64(R_YT), hh, p, S, sc, free)
-            _events(S, ev1)
+            if at_hi:  # the step to hi is the last one taken: keep it (R_FNEW, S, ev1 are its)
+                for i in range(NS):
+                    W[R_YNEW, i] = W[R_YT, i]
+            else:
+                _step(W, np.int64(R_YNEW), np.int64(R_FNEW), np.int64(R_YT), hh, p, S, sc, free)
+                _events(S, ev1)
             if not free:
                 hnext = max(hnext, 1e-7)
         # ---- history on (t, t + hh]
