@@ -530,6 +530,38 @@ def _parabola_max(t0, v0, t1, v1, t2, v2):
 
 
 @njit(cache=True, _nrt=False)
+def _hermite_root(e0, d0, e1, d1):
+    """A root in (0, 1) of the cubic Hermite with values e0 <= 0 < e1 and slopes
+    d0, d1 (per unit u) at u = 0, 1 (Illinois, to 1e-12 in u)."""
+    lo, hi, flo, fhi = 0.0, 1.0, e0, e1
+    side = 0
+    u = 0.5
+    for _ in range(40):
+        if hi - lo <= 1e-12:
+            break
+        u = hi - fhi * (hi - lo) / (fhi - flo)
+        if not (u > lo and u < hi):
+            u = 0.5 * (lo + hi)
+        u2 = u * u
+        u3 = u2 * u
+        f = (2 * u3 - 3 * u2 + 1) * e0 + (u3 - 2 * u2 + u) * d0
+        f += (-2 * u3 + 3 * u2) * e1 + (u3 - u2) * d1
+        if f > 0.0:
+            hi, fhi = u, f
+            if side == 1:
+                flo *= 0.5
+            side = 1
+        elif f < 0.0:
+            lo, flo = u, f
+            if side == -1:
+                fhi *= 0.5
+            side = -1
+        else:
+            break
+    return u
+
+
+@njit(cache=True, _nrt=False)
 def _events(S, ev):
     """Event functions, positive once triggered, from the gaps rhs left in the
     S_MAIN block of S: onset (penetration of an inactive feature), separation
@@ -623,6 +655,9 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
     # from the chaser's CM (upper bounds)
     lever_d = math.hypot(p[P_RM], p[P_ZM]) + math.hypot(p[P_RR], p[P_ZE])
     lever_c = math.hypot(p[P_CX], p[P_TIPZ] - p[P_CZ]) + p[P_LS]
+    # events are located to a gap (or latch distance) of 1 % of the absolute
+    # position tolerance (1e-12 m at rtol 1e-6), and at least 1e-14 m
+    gtol = max(1e-14, 1e-2 * sc[0, 0])
     done = False
     fresh = True
     free = True
@@ -761,44 +796,78 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                     _events(S, ev1)
                     h_hi = hh
         if trig:
-            # Illinois on G(h) = max over candidate events, re-stepping from y
+            # Locate the earliest event: G(h) = max over the candidate events
+            # (those not triggered at the start) of the step of h from y, G(0) <= 0
+            # < G(h_hi). First guess: the root of each triggered event's cubic
+            # Hermite on the step (its rates are the penetration rates rhs left in
+            # S), the earliest one; then Newton steps on the re-stepped G with the
+            # event's rate at the trial end (secant for the latch), aimed at the
+            # middle of the accepted 0 < G < gtol, inside the bracket, falling back
+            # to Illinois and bisection.
             lo, hi = 0.0, h_hi
             glo = -1e300
             for k in range(NF + 1):
                 if ev0[k] <= 0.0 and ev0[k] > glo:
                     glo = ev0[k]
             ghi = -1e300
+            kp = 0
             for k in range(NF + 1):
                 if ev0[k] <= 0.0 and ev1[k] > ghi:
                     ghi = ev1[k]
+                    kp = k
+            hp, gp = hi, ghi  # the previous trial and its leading event (for the secant)
+            hm = hi
+            for k in range(NF + 1):
+                if not (ev0[k] <= 0.0 and ev1[k] > 0.0):
+                    continue
+                if k < NF:
+                    sg = 1.0 if S[S_ACT + k] == 0.0 else -1.0  # event = -gap at onset
+                    u = _hermite_root(
+                        ev0[k], sg * pd0[k] * h_hi, ev1[k], sg * S[S_MAIN + S_PD + k] * h_hi
+                    )
+                else:
+                    u = -ev0[k] / (ev1[k] - ev0[k])
+                if u * h_hi < hm:
+                    hm = u * h_hi
             side = 0
             at_hi = False  # the last trial step ended at hi (its result is in row R_YT)
             for _it in range(60):
                 if hi - lo <= 1e-12 + 1e-10 * hh:
                     break
-                nloc += 1
-                hm = hi - ghi * (hi - lo) / (ghi - glo)
                 if not (hm > lo and hm < hi):
-                    hm = 0.5 * (lo + hi)
+                    hm = hi - ghi * (hi - lo) / (ghi - glo)
+                    if not (hm > lo and hm < hi):
+                        hm = 0.5 * (lo + hi)
+                nloc += 1
                 _step(W, np.int64(R_YT), np.int64(R_FNEW), np.int64(R_YLO), hm, p, S, sc, free)
                 _events(S, ev1)
                 gm = -1e300
+                km = 0
                 for k in range(NF + 1):
                     if ev0[k] <= 0.0 and ev1[k] > gm:
                         gm = ev1[k]
+                        km = k
                 at_hi = gm > 0.0
                 if gm > 0.0:
                     hi, ghi = hm, gm
                     if side == 1:
                         glo *= 0.5
                     side = 1
-                    if gm < 1e-14:
+                    if gm < gtol:
                         break
                 else:
                     lo, glo = hm, gm
                     if side == -1:
                         ghi *= 0.5
                     side = -1
+                # next trial: Newton on the event's rate, else the secant
+                rate = 0.0
+                if km < NF:
+                    rate = S[S_MAIN + S_PD + km] * (1.0 if S[S_ACT + km] == 0.0 else -1.0)
+                elif km == kp and hp != hm:
+                    rate = (gm - gp) / (hm - hp)
+                hp, gp, kp = hm, gm, km
+                hm = hm - (gm - 0.5 * gtol) / rate if rate > 0.0 else -1.0
             hh = hi
             if at_hi:  # the step to hi is the last one taken: keep it (R_FNEW, S, ev1 are its)
                 for i in range(NS):
