@@ -615,6 +615,8 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
     t = 0.0
     tmax = p[P_TMAX]
     h = min(1e-4, h_max)
+    h_on = h  # first step of a contact episode
+    onset_step = False
     rhs(W, np.int64(R_Y), np.int64(R_F0), p, S, np.int64(S_MAIN), np.bool_(True))
     _events(S, ev0)
     for j in range(NF):
@@ -755,6 +757,11 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
         else:
             fac = 0.9 * err ** (-0.2) if err > 0.0 else 5.0
             hnext = min(h_max, hh * min(5.0, max(0.2, fac)))
+            if onset_step:
+                # the first step of a contact episode: the next episode starts
+                # with the step that would have given an error of about 0.6
+                h_on = hh * min(2.0, max(0.5, 0.9 * err ** (-0.25) if err > 0.0 else 2.0))
+                onset_step = False
         # ---- events
         _events(S, ev1)  # S holds rhs(ynew)'s gaps
         trig = False
@@ -946,6 +953,10 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                         S[S_VIN + j] = max(S[S_MAIN + S_PD + j], p[P_VINMIN])
                         vin_out[c, j] = S[S_MAIN + S_PD + j]
                         if n_act == 0:
+                            # a contact episode begins: the step proposal of the
+                            # last one is often too long for the onset
+                            h = min(h, h_on)
+                            onset_step = True
                             if t_first < 0.0:
                                 t_first = t
                                 # closing speed of the tip along the drogue axis
