@@ -112,17 +112,21 @@ NO = 18
 
 # Per-case work arrays. Every state-sized vector of a case is a row of one
 # (NR, NS) array and every feature-sized one a slice of one vector S, so
-# that the inner functions take three arrays instead of eight to eighteen
-# (each array argument costs a reference-count increment and decrement).
+# that the inner functions take three arrays instead of eight to eighteen.
+# The functions below _run_case are compiled without NRT (``_nrt=False``): an
+# array argument would otherwise cost an atomic reference-count increment and
+# decrement per call (a quarter of the CPU time); their callers hold the
+# references.
 R_Y, R_F0, R_YNEW, R_FNEW, R_K2, R_K3, R_K4, R_K5, R_K6 = 0, 1, 2, 3, 4, 5, 6, 7, 8
 R_YT, R_YLO, R_YI, R_DYI = 9, 10, 11, 12
 NR = 13
 S_ACT = 0  # NF flags: 1.0 while the contact law of the feature is on
-S_VIN = NF  # NF penetration rates at onset
+S_HC = NF  # NF Hunt-Crossley factors 1.5 (1 - e) / v_in, v_in the penetration rate at onset
 S_FN, S_GAP, S_PD = 0, NF, 2 * NF + 1  # an rhs output block: fn, gap (+ latch), pdot
 S_MAIN = 2 * NF  # output block of the integration
 S_HIST = S_MAIN + 3 * NF + 1  # output block of the history samples
-NSW = S_HIST + 3 * NF + 1
+S_INV = S_HIST + 3 * NF + 1  # 1 / m_c, 1 / I_c, 1 / m_d, 1 / I_d, 1 / v_eps
+NSW = S_INV + 5
 # (row and block indices are passed as np.int64(...): a bare global constant would be
 # typed as a literal and compile one copy of the callee per value)
 
@@ -230,6 +234,26 @@ def _feature(p, j, px, pz, sx, sz):
 
 
 @njit(cache=True, _nrt=False)
+def _tanh(x):
+    """tanh(x) to about 1 ulp, by exp (libm's tanh goes through the slower expm1):
+    Cephes' rational form below |x| = 0.625, 1 - 2 / (exp(2|x|) + 1) above, 1
+    beyond |x| = 19.1 (where tanh rounds to 1)."""
+    ax = abs(x)
+    if ax < 0.625:
+        z = x * x
+        r = (
+            -9.64399179425052238628e-1 * z - 9.92877231001918586564e1
+        ) * z - 1.61468768441708447952e3
+        q = ((z + 1.12811678491632931402e2) * z + 2.23548839060100448583e3) * z
+        return x + x * z * r / (q + 4.84406305325125486048e3)
+    if ax > 19.1:
+        t = 1.0
+    else:
+        t = 1.0 - 2.0 / (math.exp(2.0 * ax) + 1.0)
+    return t if x > 0.0 else -t
+
+
+@njit(cache=True, _nrt=False)
 def _sincos_small(a):
     """cos, sin of a small angle (the drogue's tilt) by Taylor series when |a| < 0.01."""
     if abs(a) < 0.01:
@@ -279,7 +303,7 @@ def rhs(W, r, d, p, S, o, full):
     derivative and the output block of S at offset o: the normal force
     (S_FN), gap (S_GAP; its last entry the latch function) and penetration
     rate (S_PD) of every feature. The contact law is on for the features
-    flagged in S[S_ACT:], with the onset rates S[S_VIN:]. Returns the contact
+    flagged in S[S_ACT:], with the onset factors S[S_HC:]. Returns the contact
     potential energy sum k_c delta^(n+1) / (n+1) over the active features.
 
     With ``full`` False only the active features are evaluated (the other
@@ -287,7 +311,6 @@ def rhs(W, r, d, p, S, o, full):
     function, are left as they are): an inactive feature exerts no force, so
     the derivative is the same; used for the inner stages of a step and the
     history samples, whose gaps are never read."""
-    mc, ic, md, idr = p[P_MC], p[P_IC], p[P_MD], p[P_ID]
     Fcx, Fcz, Tc = 0.0, 0.0, 0.0
     Fdx, Fdz, Td = 0.0, 0.0, 0.0
     epot = 0.0
@@ -304,7 +327,7 @@ def rhs(W, r, d, p, S, o, full):
         a = pz - p[P_ZLATCH]
         b = p[P_RLATCH] - abs(px)
         S[o + S_GAP + NF] = a if a < b else b
-    kc, nc, e, mu, veps = p[P_KC], p[P_NC], p[P_E], p[P_MU], p[P_VEPS]
+    kc, nc, mu = p[P_KC], p[P_NC], p[P_MU]
     y0, y1, y3, y4 = W[r, 0], W[r, 1], W[r, 3], W[r, 4]
     y6, y7, y8, y9, y10, y11 = W[r, 6], W[r, 7], W[r, 8], W[r, 9], W[r, 10], W[r, 11]
     for j in range(NF):
@@ -336,13 +359,13 @@ def rhs(W, r, d, p, S, o, full):
         delta = -g
         dn = delta * math.sqrt(delta) if nc == 1.5 else delta**nc  # Hertz: no pow
         epot += kc * dn * delta / (nc + 1.0)
-        F = kc * dn * (1.0 + 1.5 * (1.0 - e) * ddot / S[S_VIN + j])
+        F = kc * dn * (1.0 + S[S_HC + j] * ddot)
         if F < 0.0:
             F = 0.0
         S[o + S_FN + j] = F
         twx, twz = nwz, -nwx
         vt = vrx * twx + vrz * twz
-        Ft = -mu * F * math.tanh(vt / veps) if mu > 0.0 else 0.0
+        Ft = -mu * F * _tanh(vt * S[S_INV + 4]) if mu > 0.0 else 0.0
         fx = F * nwx + Ft * twx
         fz = F * nwz + Ft * twz
         Fcx += fx
@@ -358,12 +381,12 @@ def rhs(W, r, d, p, S, o, full):
     W[d, 3] = y9
     W[d, 4] = y10
     W[d, 5] = y11
-    W[d, 6] = (Fcx + T * sph) / mc
-    W[d, 7] = (Fcz + T * cph) / mc
-    W[d, 8] = Tc / ic
-    W[d, 9] = (Fdx - p[P_KX] * y3 - p[P_DX] * y9) / md
-    W[d, 10] = (Fdz - p[P_KZ] * y4 - p[P_DZ] * y10) / md
-    W[d, 11] = (Td - p[P_KT] * W[r, 5] - p[P_DT] * y11) / idr
+    W[d, 6] = (Fcx + T * sph) * S[S_INV]
+    W[d, 7] = (Fcz + T * cph) * S[S_INV]
+    W[d, 8] = Tc * S[S_INV + 1]
+    W[d, 9] = (Fdx - p[P_KX] * y3 - p[P_DX] * y9) * S[S_INV + 2]
+    W[d, 10] = (Fdz - p[P_KZ] * y4 - p[P_DZ] * y10) * S[S_INV + 2]
+    W[d, 11] = (Td - p[P_KT] * W[r, 5] - p[P_DT] * y11) * S[S_INV + 3]
     return epot
 
 
@@ -607,8 +630,11 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
     for i in range(NS):
         W[R_Y, i] = y0[c, i]
     S = np.zeros(NSW)
-    for j in range(NF):
-        S[S_VIN + j] = 1.0
+    S[S_INV] = 1.0 / p[P_MC]
+    S[S_INV + 1] = 1.0 / p[P_IC]
+    S[S_INV + 2] = 1.0 / p[P_MD]
+    S[S_INV + 3] = 1.0 / p[P_ID]
+    S[S_INV + 4] = 1.0 / p[P_VEPS]
     ev0 = np.empty(NF + 1)
     pd0 = np.empty(NF)
     ev1 = np.empty(NF + 1)
@@ -950,7 +976,8 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                             np.bool_(True),
                         )
                         S[S_ACT + j] = 1.0
-                        S[S_VIN + j] = max(S[S_MAIN + S_PD + j], p[P_VINMIN])
+                        vin = max(S[S_MAIN + S_PD + j], p[P_VINMIN])
+                        S[S_HC + j] = 1.5 * (1.0 - p[P_E]) / vin
                         vin_out[c, j] = S[S_MAIN + S_PD + j]
                         if n_act == 0:
                             # a contact episode begins: the step proposal of the
