@@ -126,9 +126,14 @@ S_FN, S_GAP, S_PD = 0, NF, 2 * NF + 1  # an rhs output block: fn, gap (+ latch),
 S_MAIN = 2 * NF  # output block of the integration
 S_HIST = S_MAIN + 3 * NF + 1  # output block of the history samples
 S_INV = S_HIST + 3 * NF + 1  # 1 / m_c, 1 / I_c, 1 / m_d, 1 / I_d, 1 / v_eps
-NSW = S_INV + 5
+S_REF = S_INV + 5  # reference angle of _sincos_near, its cos and sin
+NSW = S_REF + 3
 # (row and block indices are passed as np.int64(...): a bare global constant would be
 # typed as a literal and compile one copy of the callee per value)
+
+# Taylor coefficients
+_I6, _I24, _I120, _I720 = 1 / 6, 1 / 24, 1 / 120, 1 / 720
+_I5040, _I40320, _I362880 = 1 / 5040, 1 / 40320, 1 / 362880
 
 # Dormand-Prince 5(4) tableau
 _C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
@@ -254,21 +259,41 @@ def _tanh(x):
 
 
 @njit(cache=True, _nrt=False)
+def _cos_sin_series(a):
+    """cos, sin of |a| < 0.01 by their Taylor series (to a^8, a^9)."""
+    a2 = a * a
+    c = 1.0 - a2 * (0.5 - a2 * (_I24 - a2 * (_I720 - a2 * _I40320)))
+    return c, a * (1.0 - a2 * (_I6 - a2 * (_I120 - a2 * (_I5040 - a2 * _I362880))))
+
+
+@njit(cache=True, _nrt=False)
 def _sincos_small(a):
     """cos, sin of a small angle (the drogue's tilt) by Taylor series when |a| < 0.01."""
     if abs(a) < 0.01:
-        a2 = a * a
-        return 1.0 - a2 * (0.5 - a2 * (1.0 / 24.0 - a2 / 720.0)), a * (
-            1.0 - a2 * (1.0 / 6.0 - a2 * (1.0 / 120.0 - a2 / 5040.0))
-        )
+        return _cos_sin_series(a)
     return math.cos(a), math.sin(a)
 
 
 @njit(cache=True, _nrt=False)
-def _probe(W, r, p):
-    """Tip centre P and shaft end S in the drogue frame, and the trig values,
-    for the state in row r of W."""
-    cph, sph = math.cos(W[r, 2]), math.sin(W[r, 2])
+def _sincos_near(a, S):
+    """cos, sin of the chaser's angle a: by rotating those of the reference angle
+    in S[S_REF:] (angle, cos, sin) through the difference while it is below
+    0.01 rad, else from libm, and a becomes the reference (the angle moves by
+    mrad a step: one libm call per many right-hand sides)."""
+    d = a - S[S_REF]
+    if abs(d) < 0.01:
+        cd, sd = _cos_sin_series(d)
+        c0, s0 = S[S_REF + 1], S[S_REF + 2]
+        return c0 * cd - s0 * sd, s0 * cd + c0 * sd
+    c, s = math.cos(a), math.sin(a)
+    S[S_REF], S[S_REF + 1], S[S_REF + 2] = a, c, s
+    return c, s
+
+
+@njit(cache=True, _nrt=False)
+def _probe(W, r, p, cph, sph):
+    """Tip centre P and shaft end S in the drogue frame, and the drogue's trig
+    values, for the state in row r of W (cph, sph: cos, sin of its angle)."""
     cth, sth = _sincos_small(W[r, 5])
     bx = -p[P_CX]
     bzt = p[P_TIPZ] - p[P_CZ]
@@ -283,14 +308,14 @@ def _probe(W, r, p):
     pz = Px * sth + Pz * cth
     sx = Sx * cth - Sz * sth
     sz = Sx * sth + Sz * cth
-    return px, pz, sx, sz, cth, sth, cph, sph
+    return px, pz, sx, sz, cth, sth
 
 
 @njit(cache=True, _nrt=False)
 def gaps(W, r, p, out):
     """Gap of every feature (NF,) for the state in row r of W; returns tip (x, z)
     in the drogue frame."""
-    px, pz, sx, sz, cth, sth, cph, sph = _probe(W, r, p)
+    px, pz, sx, sz, cth, sth = _probe(W, r, p, math.cos(W[r, 2]), math.sin(W[r, 2]))
     for j in range(NF):
         g, nx, nz, cx, cz = _feature(p, j, px, pz, sx, sz)
         out[j] = g
@@ -318,10 +343,10 @@ def rhs(W, r, d, p, S, o, full):
     for j in range(NF):
         if S[S_ACT + j] > 0.0:
             n_on += 1
+    cph, sph = _sincos_near(W[r, 2], S)
     if full or n_on > 0:
-        px, pz, sx, sz, cth, sth, cph, sph = _probe(W, r, p)
+        px, pz, sx, sz, cth, sth = _probe(W, r, p, cph, sph)
     else:
-        cph, sph = math.cos(W[r, 2]), math.sin(W[r, 2])
         px = pz = sx = sz = cth = sth = 0.0
     if full:
         a = pz - p[P_ZLATCH]
@@ -635,6 +660,7 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
     S[S_INV + 2] = 1.0 / p[P_MD]
     S[S_INV + 3] = 1.0 / p[P_ID]
     S[S_INV + 4] = 1.0 / p[P_VEPS]
+    S[S_REF + 1] = 1.0  # reference angle 0
     ev0 = np.empty(NF + 1)
     pd0 = np.empty(NF)
     ev1 = np.empty(NF + 1)
@@ -944,7 +970,8 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                     fs += S[S_HIST + S_FN + j]
                 hist[c, H_FN, ih] = fs
                 hist[c, H_ENERGY, ih] = energy(W, np.int64(R_YI), p, ep)
-                qx, qz, _sx, _sz, _a, _b, _c, _d = _probe(W, np.int64(R_YI), p)
+                cph, sph = _sincos_near(W[R_YI, 2], S)
+                qx, qz, _sx, _sz, _a, _b = _probe(W, np.int64(R_YI), p, cph, sph)
                 hist[c, H_TIPX, ih] = qx
                 hist[c, H_TIPZ, ih] = qz
                 ih += 1
@@ -1013,7 +1040,8 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
             pd0[j] = S[S_MAIN + S_PD + j]
         # ---- exits
         if not done:
-            px, pz, _sx, _sz, _a, _b, _c, _d = _probe(W, np.int64(R_Y), p)
+            cph, sph = _sincos_near(W[R_Y, 2], S)
+            px, pz, _sx, _sz, _a, _b = _probe(W, np.int64(R_Y), p, cph, sph)
             if pz < p[P_ZBACK]:
                 outcome = BACKED_OUT
                 done = True
