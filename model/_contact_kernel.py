@@ -55,13 +55,17 @@ rtol 1e-6 -- its step count scales as rtol^(-1/5) -- while the explicit steps
 of the free flight were held near the stability bound of the damped drogue
 modes, some 500-600 rad/s on the joint alone.) Contact onset, separation and
 the latch are located by re-stepping from the start of the step (exactly or
-with Dormand-Prince, as the step was taken) with an Illinois (regula falsi)
-iteration on the earliest event function, so the contact law switches on at
-the located onset and ``v_in`` is taken there; a contact that would begin
+with Dormand-Prince, as the step was taken) on the earliest event function:
+first guess the root of each event's cubic Hermite on the step (gaps and
+penetration rates at both ends), then Newton steps with the event's rate at
+the trial end (a secant for the latch) inside an Illinois bracket, to a gap
+of 1 % of the absolute position tolerance; the contact law switches on at
+the located onset and ``v_in`` is taken there. A contact that would begin
 and end inside one step is caught from the minimum of the cubic Hermite of
-its gap. Histories are interpolated on a uniform grid by cubic Hermite
-interpolation of the Dormand-Prince steps and evaluated exactly in free
-flight.
+its gap. Each contact episode after the first starts with the step that
+suited the last onset, when it is shorter than the kept proposal.
+Histories are interpolated on a uniform grid by cubic Hermite interpolation
+of the Dormand-Prince steps and evaluated exactly in free flight.
 """
 
 from __future__ import annotations
@@ -620,6 +624,93 @@ def _events(S, ev):
     ev[NF] = S[S_MAIN + S_GAP + NF]
 
 
+@njit(cache=True, _nrt=False)
+def _locate(W, p, S, sc, ev0, ev1, pd0, h_hi, hh, free, gtol):
+    """Locate the earliest event in the step of h_hi from row R_Y of W (its
+    events ev0, pd0 at the start, ev1 and the rates in S at the end): the
+    step to it ends in rows R_YNEW / R_FNEW, S and ev1 hold its outputs.
+    Returns its length and the number of trial steps."""
+    nloc = 0
+    # Locate the earliest event: G(h) = max over the candidate events
+    # (those not triggered at the start) of the step of h from y, G(0) <= 0
+    # < G(h_hi). First guess: the root of each triggered event's cubic
+    # Hermite on the step (its rates are the penetration rates rhs left in
+    # S), the earliest one; then Newton steps on the re-stepped G with the
+    # event's rate at the trial end (secant for the latch), aimed at the
+    # middle of the accepted 0 < G < gtol, inside the bracket, falling back
+    # to Illinois and bisection.
+    lo, hi = 0.0, h_hi
+    glo = -1e300
+    for k in range(NF + 1):
+        if ev0[k] <= 0.0 and ev0[k] > glo:
+            glo = ev0[k]
+    ghi = -1e300
+    kp = 0
+    for k in range(NF + 1):
+        if ev0[k] <= 0.0 and ev1[k] > ghi:
+            ghi = ev1[k]
+            kp = k
+    hp, gp = hi, ghi  # the previous trial and its leading event (for the secant)
+    hm = hi
+    for k in range(NF + 1):
+        if not (ev0[k] <= 0.0 and ev1[k] > 0.0):
+            continue
+        if k < NF:
+            sg = 1.0 if S[S_ACT + k] == 0.0 else -1.0  # event = -gap at onset
+            u = _hermite_root(ev0[k], sg * pd0[k] * h_hi, ev1[k], sg * S[S_MAIN + S_PD + k] * h_hi)
+        else:
+            u = -ev0[k] / (ev1[k] - ev0[k])
+        if u * h_hi < hm:
+            hm = u * h_hi
+    side = 0
+    at_hi = False  # the last trial step ended at hi (its result is in row R_YT)
+    for _it in range(60):
+        if hi - lo <= 1e-12 + 1e-10 * hh:
+            break
+        if not (hm > lo and hm < hi):
+            hm = hi - ghi * (hi - lo) / (ghi - glo)
+            if not (hm > lo and hm < hi):
+                hm = 0.5 * (lo + hi)
+        nloc += 1
+        _step(W, np.int64(R_YT), np.int64(R_FNEW), np.int64(R_YLO), hm, p, S, sc, free)
+        _events(S, ev1)
+        gm = -1e300
+        km = 0
+        for k in range(NF + 1):
+            if ev0[k] <= 0.0 and ev1[k] > gm:
+                gm = ev1[k]
+                km = k
+        at_hi = gm > 0.0
+        if gm > 0.0:
+            hi, ghi = hm, gm
+            if side == 1:
+                glo *= 0.5
+            side = 1
+            if gm < gtol:
+                break
+        else:
+            lo, glo = hm, gm
+            if side == -1:
+                ghi *= 0.5
+            side = -1
+        # next trial: Newton on the event's rate, else the secant
+        rate = 0.0
+        if km < NF:
+            rate = S[S_MAIN + S_PD + km] * (1.0 if S[S_ACT + km] == 0.0 else -1.0)
+        elif km == kp and hp != hm:
+            rate = (gm - gp) / (hm - hp)
+        hp, gp, kp = hm, gm, km
+        hm = hm - (gm - 0.5 * gtol) / rate if rate > 0.0 else -1.0
+    hh = hi
+    if at_hi:  # the step to hi is the last one taken: keep it (R_FNEW, S, ev1 are its)
+        for i in range(NS):
+            W[R_YNEW, i] = W[R_YT, i]
+    else:
+        _step(W, np.int64(R_YNEW), np.int64(R_FNEW), np.int64(R_YT), hh, p, S, sc, free)
+        _events(S, ev1)
+    return hh, nloc
+
+
 @njit(parallel=True, cache=True)
 def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_out):
     """Integrate every case from its start state to latch, exit or time-out.
@@ -855,85 +946,8 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                     _events(S, ev1)
                     h_hi = hh
         if trig:
-            # Locate the earliest event: G(h) = max over the candidate events
-            # (those not triggered at the start) of the step of h from y, G(0) <= 0
-            # < G(h_hi). First guess: the root of each triggered event's cubic
-            # Hermite on the step (its rates are the penetration rates rhs left in
-            # S), the earliest one; then Newton steps on the re-stepped G with the
-            # event's rate at the trial end (secant for the latch), aimed at the
-            # middle of the accepted 0 < G < gtol, inside the bracket, falling back
-            # to Illinois and bisection.
-            lo, hi = 0.0, h_hi
-            glo = -1e300
-            for k in range(NF + 1):
-                if ev0[k] <= 0.0 and ev0[k] > glo:
-                    glo = ev0[k]
-            ghi = -1e300
-            kp = 0
-            for k in range(NF + 1):
-                if ev0[k] <= 0.0 and ev1[k] > ghi:
-                    ghi = ev1[k]
-                    kp = k
-            hp, gp = hi, ghi  # the previous trial and its leading event (for the secant)
-            hm = hi
-            for k in range(NF + 1):
-                if not (ev0[k] <= 0.0 and ev1[k] > 0.0):
-                    continue
-                if k < NF:
-                    sg = 1.0 if S[S_ACT + k] == 0.0 else -1.0  # event = -gap at onset
-                    u = _hermite_root(
-                        ev0[k], sg * pd0[k] * h_hi, ev1[k], sg * S[S_MAIN + S_PD + k] * h_hi
-                    )
-                else:
-                    u = -ev0[k] / (ev1[k] - ev0[k])
-                if u * h_hi < hm:
-                    hm = u * h_hi
-            side = 0
-            at_hi = False  # the last trial step ended at hi (its result is in row R_YT)
-            for _it in range(60):
-                if hi - lo <= 1e-12 + 1e-10 * hh:
-                    break
-                if not (hm > lo and hm < hi):
-                    hm = hi - ghi * (hi - lo) / (ghi - glo)
-                    if not (hm > lo and hm < hi):
-                        hm = 0.5 * (lo + hi)
-                nloc += 1
-                _step(W, np.int64(R_YT), np.int64(R_FNEW), np.int64(R_YLO), hm, p, S, sc, free)
-                _events(S, ev1)
-                gm = -1e300
-                km = 0
-                for k in range(NF + 1):
-                    if ev0[k] <= 0.0 and ev1[k] > gm:
-                        gm = ev1[k]
-                        km = k
-                at_hi = gm > 0.0
-                if gm > 0.0:
-                    hi, ghi = hm, gm
-                    if side == 1:
-                        glo *= 0.5
-                    side = 1
-                    if gm < gtol:
-                        break
-                else:
-                    lo, glo = hm, gm
-                    if side == -1:
-                        ghi *= 0.5
-                    side = -1
-                # next trial: Newton on the event's rate, else the secant
-                rate = 0.0
-                if km < NF:
-                    rate = S[S_MAIN + S_PD + km] * (1.0 if S[S_ACT + km] == 0.0 else -1.0)
-                elif km == kp and hp != hm:
-                    rate = (gm - gp) / (hm - hp)
-                hp, gp, kp = hm, gm, km
-                hm = hm - (gm - 0.5 * gtol) / rate if rate > 0.0 else -1.0
-            hh = hi
-            if at_hi:  # the step to hi is the last one taken: keep it (R_FNEW, S, ev1 are its)
-                for i in range(NS):
-                    W[R_YNEW, i] = W[R_YT, i]
-            else:
-                _step(W, np.int64(R_YNEW), np.int64(R_FNEW), np.int64(R_YT), hh, p, S, sc, free)
-                _events(S, ev1)
+            hh, k = _locate(W, p, S, sc, ev0, ev1, pd0, h_hi, hh, free, gtol)
+            nloc += k
             if not free:
                 hnext = max(hnext, 1e-7)
         # ---- history on (t, t + hh]
