@@ -481,3 +481,28 @@ def test_free_flight_step_is_the_exact_solution(joint, dc):
             W[K.R_Y] = y0
             K._free_flight(W, np.int64(K.R_Y), np.int64(K.R_YT), h, p)
             np.testing.assert_allclose(W[K.R_YT], ref, rtol=1e-9, atol=1e-15)
+
+
+def test_kernel_tanh_and_rotated_sincos_match_libm():
+    """The kernel's own tanh (friction law) and the chaser angle's cos, sin by
+    rotation from a reference angle agree with libm to a few ulp, across the
+    reference renewals."""
+    import math
+
+    from model import _contact_kernel as K
+
+    x = np.concatenate(
+        [np.linspace(-25.0, 25.0, 20001), np.logspace(-300, 1.5, 2000), [0.0, 0.625, 19.1]]
+    )
+    x = np.concatenate([x, -x])
+    for v in x:
+        t, ref = K._tanh(v), math.tanh(v)
+        assert abs(t - ref) <= 2 * np.spacing(abs(ref)), v
+    S = np.zeros(K.NSW)
+    S[K.S_REF + 1] = 1.0
+    rng = np.random.default_rng(3)
+    a = np.cumsum(rng.normal(0.0, 3e-3, 5000)) + 0.4  # steps of mrad, renewals past 0.01
+    for v in a:
+        c, s = K._sincos_near(v, S)
+        assert abs(c - math.cos(v)) <= 4e-16 and abs(s - math.sin(v)) <= 4e-16, v
+    assert abs(S[K.S_REF] - a[-1]) < 0.01
