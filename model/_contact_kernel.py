@@ -582,38 +582,6 @@ def _parabola_max(t0, v0, t1, v1, t2, v2):
 
 
 @njit(cache=True, _nrt=False)
-def _hermite_root(e0, d0, e1, d1):
-    """A root in (0, 1) of the cubic Hermite with values e0 <= 0 < e1 and slopes
-    d0, d1 (per unit u) at u = 0, 1 (Illinois, to 1e-12 in u)."""
-    lo, hi, flo, fhi = 0.0, 1.0, e0, e1
-    side = 0
-    u = 0.5
-    for _ in range(40):
-        if hi - lo <= 1e-12:
-            break
-        u = hi - fhi * (hi - lo) / (fhi - flo)
-        if not (u > lo and u < hi):
-            u = 0.5 * (lo + hi)
-        u2 = u * u
-        u3 = u2 * u
-        f = (2 * u3 - 3 * u2 + 1) * e0 + (u3 - 2 * u2 + u) * d0
-        f += (-2 * u3 + 3 * u2) * e1 + (u3 - u2) * d1
-        if f > 0.0:
-            hi, fhi = u, f
-            if side == 1:
-                flo *= 0.5
-            side = 1
-        elif f < 0.0:
-            lo, flo = u, f
-            if side == -1:
-                fhi *= 0.5
-            side = -1
-        else:
-            break
-    return u
-
-
-@njit(cache=True, _nrt=False)
 def _events(S, ev):
     """Event functions, positive once triggered, from the gaps rhs left in the
     S_MAIN block of S: onset (penetration of an inactive feature), separation
@@ -634,11 +602,11 @@ def _locate(W, p, S, sc, ev0, ev1, pd0, h_hi, hh, free, gtol):
     # Locate the earliest event: G(h) = max over the candidate events
     # (those not triggered at the start) of the step of h from y, G(0) <= 0
     # < G(h_hi). First guess: the root of each triggered event's cubic
-    # Hermite on the step (its rates are the penetration rates rhs left in
-    # S), the earliest one; then Newton steps on the re-stepped G with the
-    # event's rate at the trial end (secant for the latch), aimed at the
-    # middle of the accepted 0 < G < gtol, inside the bracket, falling back
-    # to Illinois and bisection.
+    # Hermite on the step (Newton from the linear guess; its rates are the
+    # penetration rates rhs left in S), the earliest one; then Newton steps
+    # on the re-stepped G with the event's rate at the trial end (secant for
+    # the latch), aimed at the middle of the accepted 0 < G < gtol, inside
+    # the bracket, falling back to Illinois and bisection.
     lo, hi = 0.0, h_hi
     glo = -1e300
     for k in range(NF + 1):
@@ -655,11 +623,20 @@ def _locate(W, p, S, sc, ev0, ev1, pd0, h_hi, hh, free, gtol):
     for k in range(NF + 1):
         if not (ev0[k] <= 0.0 and ev1[k] > 0.0):
             continue
-        if k < NF:
-            sg = 1.0 if S[S_ACT + k] == 0.0 else -1.0  # event = -gap at onset
-            u = _hermite_root(ev0[k], sg * pd0[k] * h_hi, ev1[k], sg * S[S_MAIN + S_PD + k] * h_hi)
-        else:
-            u = -ev0[k] / (ev1[k] - ev0[k])
+        e0, e1 = ev0[k], ev1[k]
+        u = -e0 / (e1 - e0)
+        if k < NF:  # Newton on the cubic Hermite from the linear guess
+            sg = h_hi if S[S_ACT + k] == 0.0 else -h_hi  # event = -gap at onset
+            d0, d1 = sg * pd0[k], sg * S[S_MAIN + S_PD + k]
+            for _n in range(4):
+                u2 = u * u
+                f = (2 * u - 3) * u2 * (e0 - e1) + e0 + (u2 - 2 * u + 1) * u * d0
+                f += (u - 1) * u2 * d1
+                df = 6 * (u - 1) * u * (e0 - e1) + (3 * u2 - 4 * u + 1) * d0
+                df += (3 * u - 2) * u * d1
+                if not df > 0.0:
+                    break
+                u = min(1.0, max(0.0, u - f / df))
         if u * h_hi < hm:
             hm = u * h_hi
     side = 0
@@ -984,7 +961,7 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                     fs += S[S_HIST + S_FN + j]
                 hist[c, H_FN, ih] = fs
                 hist[c, H_ENERGY, ih] = energy(W, np.int64(R_YI), p, ep)
-                cph, sph = _sincos_near(W[R_YI, 2], S)
+                cph, sph = math.cos(W[R_YI, 2]), math.sin(W[R_YI, 2])
                 qx, qz, _sx, _sz, _a, _b = _probe(W, np.int64(R_YI), p, cph, sph)
                 hist[c, H_TIPX, ih] = qx
                 hist[c, H_TIPZ, ih] = qz
