@@ -55,13 +55,17 @@ rtol 1e-6 -- its step count scales as rtol^(-1/5) -- while the explicit steps
 of the free flight were held near the stability bound of the damped drogue
 modes, some 500-600 rad/s on the joint alone.) Contact onset, separation and
 the latch are located by re-stepping from the start of the step (exactly or
-with Dormand-Prince, as the step was taken) with an Illinois (regula falsi)
-iteration on the earliest event function, so the contact law switches on at
-the located onset and ``v_in`` is taken there; a contact that would begin
+with Dormand-Prince, as the step was taken) on the earliest event function:
+first guess the root of each event's cubic Hermite on the step (gaps and
+penetration rates at both ends), then Newton steps with the event's rate at
+the trial end (a secant for the latch) inside an Illinois bracket, to a gap
+of 1 % of the absolute position tolerance; the contact law switches on at
+the located onset and ``v_in`` is taken there. A contact that would begin
 and end inside one step is caught from the minimum of the cubic Hermite of
-its gap. Histories are interpolated on a uniform grid by cubic Hermite
-interpolation of the Dormand-Prince steps and evaluated exactly in free
-flight.
+its gap. Each contact episode after the first starts with the step that
+suited the last onset, when it is shorter than the kept proposal.
+Histories are interpolated on a uniform grid by cubic Hermite interpolation
+of the Dormand-Prince steps and evaluated exactly in free flight.
 """
 
 from __future__ import annotations
@@ -112,19 +116,28 @@ NO = 18
 
 # Per-case work arrays. Every state-sized vector of a case is a row of one
 # (NR, NS) array and every feature-sized one a slice of one vector S, so
-# that the inner functions take three arrays instead of eight to eighteen
-# (each array argument costs a reference-count increment and decrement).
+# that the inner functions take three arrays instead of eight to eighteen.
+# The functions below _run_case are compiled without NRT (``_nrt=False``): an
+# array argument would otherwise cost an atomic reference-count increment and
+# decrement per call (a quarter of the CPU time); their callers hold the
+# references.
 R_Y, R_F0, R_YNEW, R_FNEW, R_K2, R_K3, R_K4, R_K5, R_K6 = 0, 1, 2, 3, 4, 5, 6, 7, 8
 R_YT, R_YLO, R_YI, R_DYI = 9, 10, 11, 12
 NR = 13
 S_ACT = 0  # NF flags: 1.0 while the contact law of the feature is on
-S_VIN = NF  # NF penetration rates at onset
+S_HC = NF  # NF Hunt-Crossley factors 1.5 (1 - e) / v_in, v_in the penetration rate at onset
 S_FN, S_GAP, S_PD = 0, NF, 2 * NF + 1  # an rhs output block: fn, gap (+ latch), pdot
 S_MAIN = 2 * NF  # output block of the integration
 S_HIST = S_MAIN + 3 * NF + 1  # output block of the history samples
-NSW = S_HIST + 3 * NF + 1
+S_INV = S_HIST + 3 * NF + 1  # 1 / m_c, 1 / I_c, 1 / m_d, 1 / I_d, 1 / v_eps
+S_REF = S_INV + 5  # reference angle of _sincos_near, its cos and sin
+NSW = S_REF + 3
 # (row and block indices are passed as np.int64(...): a bare global constant would be
 # typed as a literal and compile one copy of the callee per value)
+
+# Taylor coefficients
+_I6, _I24, _I120, _I720 = 1 / 6, 1 / 24, 1 / 120, 1 / 720
+_I5040, _I40320, _I362880 = 1 / 5040, 1 / 40320, 1 / 362880
 
 # Dormand-Prince 5(4) tableau
 _C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
@@ -144,7 +157,7 @@ _E1, _E3, _E4, _E5, _E6, _E7 = (
 )
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _wall_point(ux, uz, L, ax, az, qx, qz, best):
     """Signed distance of q to the interior of the wall a + s u, 0 < s < L, along
     its left-hand normal (-u_z, u_x), which points into the cavity; returns
@@ -157,7 +170,7 @@ def _wall_point(ux, uz, L, ax, az, qx, qz, best):
     return d, d >= 0.0 and d < best
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _polyline(p, px, pz, sx, sz):
     """Right wall polyline (x >= 0 side, drogue frame) against the probe capsule.
 
@@ -209,7 +222,7 @@ def _polyline(p, px, pz, sx, sz):
     return best - rt, bnx, bnz, bcx, bcz
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _feature(p, j, px, pz, sx, sz):
     """Gap, normal (on the probe) and surface point of feature j, drogue frame.
 
@@ -229,22 +242,62 @@ def _feature(p, j, px, pz, sx, sz):
     return CUT, 0.0, -1.0, px, ze
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
+def _tanh(x):
+    """tanh(x) to about 1 ulp, by exp (libm's tanh goes through the slower expm1):
+    Cephes' rational form below |x| = 0.625, 1 - 2 / (exp(2|x|) + 1) above, 1
+    beyond |x| = 19.1 (where tanh rounds to 1)."""
+    ax = abs(x)
+    if ax < 0.625:
+        z = x * x
+        r = (
+            -9.64399179425052238628e-1 * z - 9.92877231001918586564e1
+        ) * z - 1.61468768441708447952e3
+        q = ((z + 1.12811678491632931402e2) * z + 2.23548839060100448583e3) * z
+        return x + x * z * r / (q + 4.84406305325125486048e3)
+    if ax > 19.1:
+        t = 1.0
+    else:
+        t = 1.0 - 2.0 / (math.exp(2.0 * ax) + 1.0)
+    return t if x > 0.0 else -t
+
+
+@njit(cache=True, _nrt=False)
+def _cos_sin_series(a):
+    """cos, sin of |a| < 0.01 by their Taylor series (to a^8, a^9)."""
+    a2 = a * a
+    c = 1.0 - a2 * (0.5 - a2 * (_I24 - a2 * (_I720 - a2 * _I40320)))
+    return c, a * (1.0 - a2 * (_I6 - a2 * (_I120 - a2 * (_I5040 - a2 * _I362880))))
+
+
+@njit(cache=True, _nrt=False)
 def _sincos_small(a):
     """cos, sin of a small angle (the drogue's tilt) by Taylor series when |a| < 0.01."""
     if abs(a) < 0.01:
-        a2 = a * a
-        return 1.0 - a2 * (0.5 - a2 * (1.0 / 24.0 - a2 / 720.0)), a * (
-            1.0 - a2 * (1.0 / 6.0 - a2 * (1.0 / 120.0 - a2 / 5040.0))
-        )
+        return _cos_sin_series(a)
     return math.cos(a), math.sin(a)
 
 
-@njit(cache=True)
-def _probe(W, r, p):
-    """Tip centre P and shaft end S in the drogue frame, and the trig values,
-    for the state in row r of W."""
-    cph, sph = math.cos(W[r, 2]), math.sin(W[r, 2])
+@njit(cache=True, _nrt=False)
+def _sincos_near(a, S):
+    """cos, sin of the chaser's angle a: by rotating those of the reference angle
+    in S[S_REF:] (angle, cos, sin) through the difference while it is below
+    0.01 rad, else from libm, and a becomes the reference (the angle moves by
+    mrad a step: one libm call per many right-hand sides)."""
+    d = a - S[S_REF]
+    if abs(d) < 0.01:
+        cd, sd = _cos_sin_series(d)
+        c0, s0 = S[S_REF + 1], S[S_REF + 2]
+        return c0 * cd - s0 * sd, s0 * cd + c0 * sd
+    c, s = math.cos(a), math.sin(a)
+    S[S_REF], S[S_REF + 1], S[S_REF + 2] = a, c, s
+    return c, s
+
+
+@njit(cache=True, _nrt=False)
+def _probe(W, r, p, cph, sph):
+    """Tip centre P and shaft end S in the drogue frame, and the drogue's trig
+    values, for the state in row r of W (cph, sph: cos, sin of its angle)."""
     cth, sth = _sincos_small(W[r, 5])
     bx = -p[P_CX]
     bzt = p[P_TIPZ] - p[P_CZ]
@@ -259,27 +312,27 @@ def _probe(W, r, p):
     pz = Px * sth + Pz * cth
     sx = Sx * cth - Sz * sth
     sz = Sx * sth + Sz * cth
-    return px, pz, sx, sz, cth, sth, cph, sph
+    return px, pz, sx, sz, cth, sth
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def gaps(W, r, p, out):
     """Gap of every feature (NF,) for the state in row r of W; returns tip (x, z)
     in the drogue frame."""
-    px, pz, sx, sz, cth, sth, cph, sph = _probe(W, r, p)
+    px, pz, sx, sz, cth, sth = _probe(W, r, p, math.cos(W[r, 2]), math.sin(W[r, 2]))
     for j in range(NF):
         g, nx, nz, cx, cz = _feature(p, j, px, pz, sx, sz)
         out[j] = g
     return px, pz
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def rhs(W, r, d, p, S, o, full):
     """Equations of motion for the state in row r of W; fills row d with its
     derivative and the output block of S at offset o: the normal force
     (S_FN), gap (S_GAP; its last entry the latch function) and penetration
     rate (S_PD) of every feature. The contact law is on for the features
-    flagged in S[S_ACT:], with the onset rates S[S_VIN:]. Returns the contact
+    flagged in S[S_ACT:], with the onset factors S[S_HC:]. Returns the contact
     potential energy sum k_c delta^(n+1) / (n+1) over the active features.
 
     With ``full`` False only the active features are evaluated (the other
@@ -287,7 +340,6 @@ def rhs(W, r, d, p, S, o, full):
     function, are left as they are): an inactive feature exerts no force, so
     the derivative is the same; used for the inner stages of a step and the
     history samples, whose gaps are never read."""
-    mc, ic, md, idr = p[P_MC], p[P_IC], p[P_MD], p[P_ID]
     Fcx, Fcz, Tc = 0.0, 0.0, 0.0
     Fdx, Fdz, Td = 0.0, 0.0, 0.0
     epot = 0.0
@@ -295,16 +347,16 @@ def rhs(W, r, d, p, S, o, full):
     for j in range(NF):
         if S[S_ACT + j] > 0.0:
             n_on += 1
+    cph, sph = _sincos_near(W[r, 2], S)
     if full or n_on > 0:
-        px, pz, sx, sz, cth, sth, cph, sph = _probe(W, r, p)
+        px, pz, sx, sz, cth, sth = _probe(W, r, p, cph, sph)
     else:
-        cph, sph = math.cos(W[r, 2]), math.sin(W[r, 2])
         px = pz = sx = sz = cth = sth = 0.0
     if full:
         a = pz - p[P_ZLATCH]
         b = p[P_RLATCH] - abs(px)
         S[o + S_GAP + NF] = a if a < b else b
-    kc, nc, e, mu, veps = p[P_KC], p[P_NC], p[P_E], p[P_MU], p[P_VEPS]
+    kc, nc, mu = p[P_KC], p[P_NC], p[P_MU]
     y0, y1, y3, y4 = W[r, 0], W[r, 1], W[r, 3], W[r, 4]
     y6, y7, y8, y9, y10, y11 = W[r, 6], W[r, 7], W[r, 8], W[r, 9], W[r, 10], W[r, 11]
     for j in range(NF):
@@ -336,13 +388,13 @@ def rhs(W, r, d, p, S, o, full):
         delta = -g
         dn = delta * math.sqrt(delta) if nc == 1.5 else delta**nc  # Hertz: no pow
         epot += kc * dn * delta / (nc + 1.0)
-        F = kc * dn * (1.0 + 1.5 * (1.0 - e) * ddot / S[S_VIN + j])
+        F = kc * dn * (1.0 + S[S_HC + j] * ddot)
         if F < 0.0:
             F = 0.0
         S[o + S_FN + j] = F
         twx, twz = nwz, -nwx
         vt = vrx * twx + vrz * twz
-        Ft = -mu * F * math.tanh(vt / veps) if mu > 0.0 else 0.0
+        Ft = -mu * F * _tanh(vt * S[S_INV + 4]) if mu > 0.0 else 0.0
         fx = F * nwx + Ft * twx
         fz = F * nwz + Ft * twz
         Fcx += fx
@@ -358,16 +410,16 @@ def rhs(W, r, d, p, S, o, full):
     W[d, 3] = y9
     W[d, 4] = y10
     W[d, 5] = y11
-    W[d, 6] = (Fcx + T * sph) / mc
-    W[d, 7] = (Fcz + T * cph) / mc
-    W[d, 8] = Tc / ic
-    W[d, 9] = (Fdx - p[P_KX] * y3 - p[P_DX] * y9) / md
-    W[d, 10] = (Fdz - p[P_KZ] * y4 - p[P_DZ] * y10) / md
-    W[d, 11] = (Td - p[P_KT] * W[r, 5] - p[P_DT] * y11) / idr
+    W[d, 6] = (Fcx + T * sph) * S[S_INV]
+    W[d, 7] = (Fcz + T * cph) * S[S_INV]
+    W[d, 8] = Tc * S[S_INV + 1]
+    W[d, 9] = (Fdx - p[P_KX] * y3 - p[P_DX] * y9) * S[S_INV + 2]
+    W[d, 10] = (Fdz - p[P_KZ] * y4 - p[P_DZ] * y10) * S[S_INV + 2]
+    W[d, 11] = (Td - p[P_KT] * W[r, 5] - p[P_DT] * y11) * S[S_INV + 3]
     return epot
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def energy(W, r, p, epot):
     """Mechanical energy of the state in row r of W: kinetic of both bodies +
     joint springs + contact potential."""
@@ -377,7 +429,7 @@ def energy(W, r, p, epot):
     return ke + pe + epot
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
     """One Dormand-Prince step of h from the state in row ry of W and its
     derivative in row rf; the new state goes to row ro, its derivative to
@@ -433,7 +485,7 @@ def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
     return math.sqrt(err / NS)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _ringing(q0, v0, k, c, m, h):
     """Exact free motion of a damped oscillator m q'' + c q' + k q = 0 over h:
     (q, q') from (q0, v0), under-, critically or over-damped."""
@@ -461,7 +513,7 @@ def _ringing(q0, v0, k, c, m, h):
     return q0 * EC + (v0 + sig * q0) * ES, v0 * EC - (sig * v0 + w02 * q0) * ES
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _free_flight(W, r, ro, h, p):
     """Exact motion over h from the state in row r of W into row ro while no
     contact is on: the chaser spins at its constant rate (the thrust acts at
@@ -499,7 +551,7 @@ def _free_flight(W, r, ro, h, p):
         W[ro, 3 + i], W[ro, 9 + i] = _ringing(W[r, 3 + i], W[r, 9 + i], k, cd, m, h)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _step(W, ro, rfo, rs, h, p, S, sc, free):
     """A step of h from rows R_Y / R_F0 of W into rows ro / rfo: exact
     (:func:`_free_flight`, error 0) when ``free``, else Dormand-Prince."""
@@ -510,7 +562,7 @@ def _step(W, ro, rfo, rs, h, p, S, sc, free):
     return _dp_step(W, np.int64(R_Y), np.int64(R_F0), ro, rfo, rs, h, p, S, sc)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _parabola_max(t0, v0, t1, v1, t2, v2):
     """Vertex value of the parabola through three samples with v1 the largest."""
     a, b = t0 - t1, t2 - t1
@@ -529,7 +581,7 @@ def _parabola_max(t0, v0, t1, v1, t2, v2):
     return v if v > v1 else v1
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _events(S, ev):
     """Event functions, positive once triggered, from the gaps rhs left in the
     S_MAIN block of S: onset (penetration of an inactive feature), separation
@@ -538,6 +590,102 @@ def _events(S, ev):
         g = S[S_MAIN + S_GAP + j]
         ev[j] = g if S[S_ACT + j] > 0.0 else -g
     ev[NF] = S[S_MAIN + S_GAP + NF]
+
+
+@njit(cache=True, _nrt=False)
+def _locate(W, p, S, sc, ev0, ev1, pd0, h_hi, hh, free, gtol):
+    """Locate the earliest event in the step of h_hi from row R_Y of W (its
+    events ev0, pd0 at the start, ev1 and the rates in S at the end): the
+    step to it ends in rows R_YNEW / R_FNEW, S and ev1 hold its outputs.
+    Returns its length and the number of trial steps."""
+    nloc = 0
+    # Locate the earliest event: G(h) = max over the candidate events
+    # (those not triggered at the start) of the step of h from y, G(0) <= 0
+    # < G(h_hi). First guess: the root of each triggered event's cubic
+    # Hermite on the step (Newton from the linear guess; its rates are the
+    # penetration rates rhs left in S), the earliest one; then Newton steps
+    # on the re-stepped G with the event's rate at the trial end (secant for
+    # the latch), aimed at the middle of the accepted 0 < G < gtol, inside
+    # the bracket, falling back to Illinois and bisection.
+    lo, hi = 0.0, h_hi
+    glo = -1e300
+    for k in range(NF + 1):
+        if ev0[k] <= 0.0 and ev0[k] > glo:
+            glo = ev0[k]
+    ghi = -1e300
+    kp = 0
+    for k in range(NF + 1):
+        if ev0[k] <= 0.0 and ev1[k] > ghi:
+            ghi = ev1[k]
+            kp = k
+    hp, gp = hi, ghi  # the previous trial and its leading event (for the secant)
+    hm = hi
+    for k in range(NF + 1):
+        if not (ev0[k] <= 0.0 and ev1[k] > 0.0):
+            continue
+        e0, e1 = ev0[k], ev1[k]
+        u = -e0 / (e1 - e0)
+        if k < NF:  # Newton on the cubic Hermite from the linear guess
+            sg = h_hi if S[S_ACT + k] == 0.0 else -h_hi  # event = -gap at onset
+            d0, d1 = sg * pd0[k], sg * S[S_MAIN + S_PD + k]
+            for _n in range(4):
+                u2 = u * u
+                f = (2 * u - 3) * u2 * (e0 - e1) + e0 + (u2 - 2 * u + 1) * u * d0
+                f += (u - 1) * u2 * d1
+                df = 6 * (u - 1) * u * (e0 - e1) + (3 * u2 - 4 * u + 1) * d0
+                df += (3 * u - 2) * u * d1
+                if not df > 0.0:
+                    break
+                u = min(1.0, max(0.0, u - f / df))
+        if u * h_hi < hm:
+            hm = u * h_hi
+    side = 0
+    at_hi = False  # the last trial step ended at hi (its result is in row R_YT)
+    for _it in range(60):
+        if hi - lo <= 1e-12 + 1e-10 * hh:
+            break
+        if not (hm > lo and hm < hi):
+            hm = hi - ghi * (hi - lo) / (ghi - glo)
+            if not (hm > lo and hm < hi):
+                hm = 0.5 * (lo + hi)
+        nloc += 1
+        _step(W, np.int64(R_YT), np.int64(R_FNEW), np.int64(R_YLO), hm, p, S, sc, free)
+        _events(S, ev1)
+        gm = -1e300
+        km = 0
+        for k in range(NF + 1):
+            if ev0[k] <= 0.0 and ev1[k] > gm:
+                gm = ev1[k]
+                km = k
+        at_hi = gm > 0.0
+        if gm > 0.0:
+            hi, ghi = hm, gm
+            if side == 1:
+                glo *= 0.5
+            side = 1
+            if gm < gtol:
+                break
+        else:
+            lo, glo = hm, gm
+            if side == -1:
+                ghi *= 0.5
+            side = -1
+        # next trial: Newton on the event's rate, else the secant
+        rate = 0.0
+        if km < NF:
+            rate = S[S_MAIN + S_PD + km] * (1.0 if S[S_ACT + km] == 0.0 else -1.0)
+        elif km == kp and hp != hm:
+            rate = (gm - gp) / (hm - hp)
+        hp, gp, kp = hm, gm, km
+        hm = hm - (gm - 0.5 * gtol) / rate if rate > 0.0 else -1.0
+    hh = hi
+    if at_hi:  # the step to hi is the last one taken: keep it (R_FNEW, S, ev1 are its)
+        for i in range(NS):
+            W[R_YNEW, i] = W[R_YT, i]
+    else:
+        _step(W, np.int64(R_YNEW), np.int64(R_FNEW), np.int64(R_YT), hh, p, S, sc, free)
+        _events(S, ev1)
+    return hh, nloc
 
 
 @njit(parallel=True, cache=True)
@@ -575,14 +723,20 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
     for i in range(NS):
         W[R_Y, i] = y0[c, i]
     S = np.zeros(NSW)
-    for j in range(NF):
-        S[S_VIN + j] = 1.0
+    S[S_INV] = 1.0 / p[P_MC]
+    S[S_INV + 1] = 1.0 / p[P_IC]
+    S[S_INV + 2] = 1.0 / p[P_MD]
+    S[S_INV + 3] = 1.0 / p[P_ID]
+    S[S_INV + 4] = 1.0 / p[P_VEPS]
+    S[S_REF + 1] = 1.0  # reference angle 0
     ev0 = np.empty(NF + 1)
     pd0 = np.empty(NF)
     ev1 = np.empty(NF + 1)
     t = 0.0
     tmax = p[P_TMAX]
     h = min(1e-4, h_max)
+    h_on = h  # first step of a contact episode
+    onset_step = False
     rhs(W, np.int64(R_Y), np.int64(R_F0), p, S, np.int64(S_MAIN), np.bool_(True))
     _events(S, ev0)
     for j in range(NF):
@@ -623,6 +777,9 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
     # from the chaser's CM (upper bounds)
     lever_d = math.hypot(p[P_RM], p[P_ZM]) + math.hypot(p[P_RR], p[P_ZE])
     lever_c = math.hypot(p[P_CX], p[P_TIPZ] - p[P_CZ]) + p[P_LS]
+    # events are located to a gap (or latch distance) of 1 % of the absolute
+    # position tolerance (1e-12 m at rtol 1e-6), and at least 1e-14 m
+    gtol = max(1e-14, 1e-2 * sc[0, 0])
     done = False
     fresh = True
     free = True
@@ -720,6 +877,11 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
         else:
             fac = 0.9 * err ** (-0.2) if err > 0.0 else 5.0
             hnext = min(h_max, hh * min(5.0, max(0.2, fac)))
+            if onset_step:
+                # the first step of a contact episode: the next episode starts
+                # with the step that would have given an error of about 0.6
+                h_on = hh * min(2.0, max(0.5, 0.9 * err ** (-0.25) if err > 0.0 else 2.0))
+                onset_step = False
         # ---- events
         _events(S, ev1)  # S holds rhs(ynew)'s gaps
         trig = False
@@ -761,45 +923,8 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                     _events(S, ev1)
                     h_hi = hh
         if trig:
-            # Illinois on G(h) = max over candidate events, re-stepping from y
-            lo, hi = 0.0, h_hi
-            glo = -1e300
-            for k in range(NF + 1):
-                if ev0[k] <= 0.0 and ev0[k] > glo:
-                    glo = ev0[k]
-            ghi = -1e300
-            for k in range(NF + 1):
-                if ev0[k] <= 0.0 and ev1[k] > ghi:
-                    ghi = ev1[k]
-            side = 0
-            for _it in range(60):
-                if hi - lo <= 1e-12 + 1e-10 * hh:
-                    break
-                nloc += 1
-                hm = hi - ghi * (hi - lo) / (ghi - glo)
-                if not (hm > lo and hm < hi):
-                    hm = 0.5 * (lo + hi)
-                _step(W, np.int64(R_YT), np.int64(R_FNEW), np.int64(R_YLO), hm, p, S, sc, free)
-                _events(S, ev1)
-                gm = -1e300
-                for k in range(NF + 1):
-                    if ev0[k] <= 0.0 and ev1[k] > gm:
-                        gm = ev1[k]
-                if gm > 0.0:
-                    hi, ghi = hm, gm
-                    if side == 1:
-                        glo *= 0.5
-                    side = 1
-                    if gm < 1e-14:
-                        break
-                else:
-                    lo, glo = hm, gm
-                    if side == -1:
-                        ghi *= 0.5
-                    side = -1
-            hh = hi
-            _step(W, np.int64(R_YNEW), np.int64(R_FNEW), np.int64(R_YT), hh, p, S, sc, free)
-            _events(S, ev1)
+            hh, k = _locate(W, p, S, sc, ev0, ev1, pd0, h_hi, hh, free, gtol)
+            nloc += k
             if not free:
                 hnext = max(hnext, 1e-7)
         # ---- history on (t, t + hh]
@@ -836,7 +961,8 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                     fs += S[S_HIST + S_FN + j]
                 hist[c, H_FN, ih] = fs
                 hist[c, H_ENERGY, ih] = energy(W, np.int64(R_YI), p, ep)
-                qx, qz, _sx, _sz, _a, _b, _c, _d = _probe(W, np.int64(R_YI), p)
+                cph, sph = math.cos(W[R_YI, 2]), math.sin(W[R_YI, 2])
+                qx, qz, _sx, _sz, _a, _b = _probe(W, np.int64(R_YI), p, cph, sph)
                 hist[c, H_TIPX, ih] = qx
                 hist[c, H_TIPZ, ih] = qz
                 ih += 1
@@ -868,9 +994,14 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                             np.bool_(True),
                         )
                         S[S_ACT + j] = 1.0
-                        S[S_VIN + j] = max(S[S_MAIN + S_PD + j], p[P_VINMIN])
+                        vin = max(S[S_MAIN + S_PD + j], p[P_VINMIN])
+                        S[S_HC + j] = 1.5 * (1.0 - p[P_E]) / vin
                         vin_out[c, j] = S[S_MAIN + S_PD + j]
                         if n_act == 0:
+                            # a contact episode begins: the step proposal of the
+                            # last one is often too long for the onset
+                            h = min(h, h_on)
+                            onset_step = True
                             if t_first < 0.0:
                                 t_first = t
                                 # closing speed of the tip along the drogue axis
@@ -900,7 +1031,8 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
             pd0[j] = S[S_MAIN + S_PD + j]
         # ---- exits
         if not done:
-            px, pz, _sx, _sz, _a, _b, _c, _d = _probe(W, np.int64(R_Y), p)
+            cph, sph = _sincos_near(W[R_Y, 2], S)
+            px, pz, _sx, _sz, _a, _b = _probe(W, np.int64(R_Y), p, cph, sph)
             if pz < p[P_ZBACK]:
                 outcome = BACKED_OUT
                 done = True
