@@ -139,8 +139,15 @@ def heterogeneity(fit: Fit, residual: np.ndarray, labels: np.ndarray, cols: list
     return phi, nb
 
 
-def inflate(P: Problem, fit: Fit, residual: np.ndarray) -> tuple[Fit, dict]:
+def inflate(
+    P: Problem, fit: Fit, residual: np.ndarray, base_ratio: np.ndarray | None = None
+) -> tuple[Fit, dict]:
     """``fit`` with its covariance widened by the segment heterogeneity.
+
+    ``base_ratio`` (per reported parameter) is the ratio of ``fit.cov`` to the
+    unit-noise covariance already applied (default: the residual variance ratio
+    ``s2`` of the fit; after :func:`.sandwich.residual_spectrum_covariance`, its
+    ``variance_ratio``): the Birge ratio widens an interval only beyond it.
 
     Returns the new fit and a record ``{parameter: {birge_ratio, segments,
     inflation}}`` (``inflation`` the factor on the standard error, >= 1).
@@ -153,9 +160,11 @@ def inflate(P: Problem, fit: Fit, residual: np.ndarray) -> tuple[Fit, dict]:
     # rows after the data's are the priors' (see ``engine.PRIOR_SIGMA``): in no segment
     labels = np.r_[labels, np.full(len(residual) - len(labels), -1, np.int64)]
     phi, nb = heterogeneity(fit, residual, labels, fit.jac_cols)
-    dof = max(1, fit.n - fit.n_params)
-    s2 = max(1.0, fit.chi2 / dof)
-    factor = np.where(np.isfinite(phi), np.sqrt(np.maximum(1.0, phi / s2)), 1.0)
+    if base_ratio is None:
+        dof = max(1, fit.n - fit.n_params)
+        base_ratio = np.full(len(fit.names), max(1.0, fit.chi2 / dof))
+    base = np.where(np.isfinite(base_ratio) & (base_ratio > 0), base_ratio, 1.0)
+    factor = np.where(np.isfinite(phi), np.sqrt(np.maximum(1.0, phi / base)), 1.0)
     cov = fit.cov * np.outer(factor, factor)
     info = {
         name: {

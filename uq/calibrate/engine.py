@@ -140,6 +140,8 @@ class Fit:
     jac_cols: list[int] | None = field(default=None, repr=False)
     #: the residual at the fit (rows of ``jac``)
     resid: np.ndarray | None = field(default=None, repr=False)
+    #: unit of each reported parameter's ``jac`` column (``cov = units C units``; None: 1)
+    jac_units: np.ndarray | None = field(default=None, repr=False)
 
     def se(self, name: str) -> float:
         j = self.names.index(name)
@@ -613,6 +615,7 @@ class Problem:
             jac=Jf,
             jac_cols=keep,
             resid=r,
+            jac_units=np.r_[np.ones(nout), bunits],
         )
         self._fill(fit, r_data, raw, coef if False else None)
         return fit

@@ -40,6 +40,7 @@ from .discrepancy import inflate
 from .effects import EFFECTS
 from .engine import Fit, Problem
 from .record import CalibrationResult, _plain, scale_entries
+from .sandwich import residual_spectrum_covariance
 from .screening import screen
 from .selection import evidence, identified, select
 
@@ -194,7 +195,15 @@ def calibrate(
             )
             final = declared
             diag_after = residual_diagnostics(P, final)
-    final, discrepancy = inflate(P, final, final.resid)
+    final, noise_check = residual_spectrum_covariance(P, final)
+    ratio = np.array(
+        [
+            (noise_check.get("parameters", {}).get(n) or {}).get("variance_ratio") or np.nan
+            for n in final.names
+        ],
+        float,
+    )
+    final, discrepancy = inflate(P, final, final.resid, ratio if noise_check else None)
     effects = []
     err_final = nrms(P, final)
     for e in chosen:
@@ -271,6 +280,14 @@ def calibrate(
         "confounded": confounded,
         "notes": notes,
         "screening": screening,
+        "residual_noise": {
+            "method": "sandwich covariance C = G J^T S J G (G = (J^T J)^-1) with S the "
+            "whitened residual's autocovariance per load-cell channel (pooled over runs and "
+            "the post- and pre-latch records, corrected for the fitted directions, Parzen "
+            f"window of {noise_check.get('max_lag')} lags); camera channels white at their "
+            "residual variance ratio (not below 1)",
+            **{k: v for k, v in noise_check.items() if k != "max_lag"},
+        },
         "model_discrepancy": {
             "method": "segment-wise one-step estimates (two periods of the slowest joint mode "
             "per segment); per parameter the Birge ratio Q / (B - 1) of Cochran's Q; its "
