@@ -254,10 +254,12 @@ class Problem:
         #: load-cell zeros (shared by the pre- and post-latch records) and the
         #: three camera offsets
         self.n_fixed = 5 * len(camp.runs)
-        #: per effect, a second solution the data cannot reject (see selection)
+        #: per effect, a second solution the data cannot reject (see selection):
+        #: ``{param: (value, se[, (lo, hi) hull of several solutions' intervals])}``
         self.alternatives: dict[str, dict] = {}
         #: per such effect, the log scales ``{name: (value, se)}`` of the other solution
-        self.alternative_scales: dict[str, dict] = {}
+        #: (or a list of them, one per other solution)
+        self.alternative_scales: dict[str, dict | list[dict]] = {}
         #: bounds of a fit narrower than the parameter's (one sign of a CM shift at a time)
         self.search_bounds: dict[str, tuple[float, float]] = {}
         self._nuisance: list[np.ndarray] | None = None  # per run orthonormal residual columns

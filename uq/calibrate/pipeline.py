@@ -42,7 +42,7 @@ from .engine import Fit, Problem
 from .record import CalibrationResult, _plain, scale_entries
 from .sandwich import residual_spectrum_covariance
 from .screening import screen
-from .selection import evidence, identified, select
+from .selection import evidence, explore_solutions, identified, select
 
 __all__ = ["calibrate"]
 
@@ -195,6 +195,9 @@ def calibrate(
             )
             final = declared
             diag_after = residual_diagnostics(P, final)
+    for e in chosen:
+        if EFFECTS[e].starts and not withheld:
+            final = explore_solutions(P, final, e, updated.p, say)
     final, noise_check = residual_spectrum_covariance(P, final)
     ratio = np.array(
         [

@@ -71,12 +71,14 @@ def scale_entries(P, fit, identified_limit: float = 0.25) -> dict:
                 # an effect with a second solution the data cannot reject (the sign of a
                 # CM shift): the interval covers the scale of both solutions
                 for e in fit.effects:
-                    alt = P.alternative_scales.get(e, {})
-                    if name in alt and np.isfinite(alt[name][1]):
-                        ua, sa = alt[name]
-                        reach = max(abs(ua - Z95 * sa - u), abs(ua + Z95 * sa - u)) / Z95
-                        se = max(se, reach)
-                        ent["alternative_scale"] = float(np.exp(ua))
+                    alts = P.alternative_scales.get(e, [])
+                    for alt in [alts] if isinstance(alts, dict) else alts:
+                        if name in alt and np.isfinite(alt[name][1]):
+                            ua, sa = alt[name]
+                            reach = max(abs(ua - Z95 * sa - u), abs(ua + Z95 * sa - u)) / Z95
+                            if reach > se or "alternative_scale" not in ent:
+                                ent["alternative_scale"] = float(np.exp(ua))
+                            se = max(se, reach)
                 ent.update(
                     scale=float(np.exp(u)),
                     interval=[float(np.exp(u - Z95 * se)), float(np.exp(u + Z95 * se))],

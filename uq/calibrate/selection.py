@@ -42,7 +42,7 @@ from ..progress import step
 from .effects import EFFECTS, null_value
 from .engine import Fit, Problem
 
-__all__ = ["select", "evidence", "identified"]
+__all__ = ["select", "evidence", "identified", "explore_solutions"]
 
 _Z = 1.959963984540054
 #: delta BIC beyond the margin at which the likelihood ratio alone rejects the null
@@ -59,8 +59,9 @@ def identified(P: Problem, fit: Fit, effect: str) -> tuple[bool, list[dict]]:
         lo, hi = v - _Z * se, v + _Z * se
         alt_iv = None
         if q.name in alt:  # two solutions the data cannot tell apart: both reported
-            va, sa = alt[q.name]
-            alt_iv = [va - _Z * sa, va + _Z * sa]
+            va, sa = alt[q.name][:2]
+            # (value, se[, (lo, hi)]): the hull of several other solutions' intervals
+            alt_iv = list(alt[q.name][2]) if len(alt[q.name]) > 2 else [va - _Z * sa, va + _Z * sa]
         sig = bool(np.isfinite(se) and se > 0 and (lo > nv or hi < nv))
         if alt_iv is not None:
             sig = sig and (alt_iv[0] > nv or alt_iv[1] < nv)
@@ -434,3 +435,78 @@ def select(
         "stopped": stopped,
         "own_evidence": own,
     }
+
+
+#: likelihood-ratio threshold (chi2, one parameter) of the solutions an interval must cover
+LR_REGION = 4.0
+
+
+#: multiples of an effect's alternative start from which :func:`explore_solutions` refits
+EXPLORE = (0.5, 1.0)
+
+
+def explore_solutions(P: Problem, fit: Fit, effect: str, base: dict | None = None, say=None) -> Fit:
+    """Local optima of ``fit`` along ``effect``'s ambiguous parameter; intervals cover them.
+
+    The likelihood of a small CM shift has several basins a few chi2 units apart
+    (measured on the independent generator at 3x: the true shift, a shift near zero
+    with a larger lateral amplitude and a k_x that makes up the coupled frequency, the
+    other sign), each with a narrow local interval. The model is refitted from
+    ``EXPLORE`` times each of the effect's alternative starts, each sign in its half
+    space, the other parameters from the fit's own values and from ``base`` (the
+    parameter-updated model without effects: from the fit's own scales some fits fall
+    back into its basin, from the updated model's others). The best solution becomes
+    the fit. Every other solution whose likelihood ratio to it is below
+    :data:`LR_REGION` (about the 95 % point of chi2_1: the data do not reject it)
+    and that lies outside the best's interval is reported: the effect parameter's
+    ``alternative_interval`` is the hull of their 95 % intervals, and the scale
+    intervals reach theirs (``record.scale_entries``).
+    """
+    starts = [{k: v * m for k, v in alt.items()} for alt in EFFECTS[effect].starts for m in EXPLORE]
+    bases = [fit.p] if base is None else [fit.p, {**fit.p, **base}]
+    if not starts or not all(EFFECTS[e].linear for e in fit.effects):
+        return fit
+    sols = [fit]
+    for st, b in ((st, b) for st in starts for b in bases):
+        P.search_bounds = _half_space(effect, st)
+        try:
+            with np.errstate(all="ignore"):
+                f = P.fit(fit.effects, {**b, **st})
+        except (np.linalg.LinAlgError, FloatingPointError, ValueError, ZeroDivisionError):
+            f = None
+        finally:
+            P.search_bounds = {}
+        if f is not None and np.isfinite(f.chi2):
+            sols.append(f)
+    best = min(sols, key=lambda f: f.chi2)
+    q = EFFECTS[effect].params[0].name
+    s2 = max(1.0, best.chi2 / max(1, best.n - best.n_params))
+    vb, sb = best.value(q), best.se(q)
+    others = [
+        f
+        for f in sols
+        if (f.chi2 - best.chi2) / s2 < LR_REGION and abs(f.value(q) - vb) > _Z * sb + 1e-12
+    ]
+    P.alternatives.pop(effect, None)
+    P.alternative_scales.pop(effect, None)
+    if others:
+        runner = min(others, key=lambda f: f.chi2)
+        P.alternatives[effect] = {}
+        for p in EFFECTS[effect].params:
+            lo = min(f.value(p.name) - _Z * f.se(p.name) for f in others)
+            hi = max(f.value(p.name) + _Z * f.se(p.name) for f in others)
+            P.alternatives[effect][p.name] = (
+                runner.value(p.name),
+                runner.se(p.name),
+                (lo, hi),
+            )
+        P.alternative_scales[effect] = [
+            {n: (f.value(n), f.se(n)) for n in f.names if n.startswith("log_")} for f in others
+        ]
+        if say:
+            say(
+                f"  {effect}: {len(others)} other solution(s) within a likelihood ratio of "
+                f"{LR_REGION:g} ({q} {', '.join(f'{f.value(q):.4g}' for f in others)}); "
+                "the intervals cover them"
+            )
+    return best
