@@ -4,7 +4,7 @@ numba compiles a kernel on its first call and, with ``cache=True``, writes the
 machine code to its on-disk cache; a later process loads it from there. On a
 fresh checkout the main command would compile every kernel one after the
 other on one core (numba's compiler lock serialises threads), so
-:mod:`optimise.warmup` starts a second process that compiles some kernels
+:mod:`uq.warmup` starts a second process that compiles some kernels
 into the shared cache while this process compiles the others.
 
 This module is the meeting point, a leaf importing nothing of the project:

@@ -25,6 +25,7 @@ import sqlalchemy
 
 import model
 from reports import write_reports
+from uq.warmup import start as start_warmup
 
 from . import steps, terminal
 from .errors import InputFileError, StudyError
@@ -33,7 +34,6 @@ from .problem import Problem
 from .search import SearchResult, StorageMismatchError, optimise
 from .storage import is_shared, make_storage
 from .study import Study
-from .warmup import start as start_warmup
 
 __all__ = [
     "run_study",
@@ -346,7 +346,7 @@ def _run_locked(
     u, c = study.uncertainty, study.constraints
     contact = uq or c.misalignment.mode == "computed" or study.objective.contact.weight > 0
     sobol = uq and u is not None and u.sensitivity is not None
-    helper = start_warmup(("small",) + ("contact",) * contact + ("bootstrap",) * sobol)
+    helper = start_warmup(("contact",) * contact + ("small",) + ("bootstrap",) * sobol)
     try:
         return _run_problem(
             study, out, t_start, trials, check_samples, progress, uq, backend, reports, storage

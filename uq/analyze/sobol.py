@@ -107,7 +107,7 @@ def analyze(
             AB[:, j] = y[j + 1 :: step]
         S1 = np.array([first_order(A, AB[:, j], B) for j in range(D)])
         ST = np.array([total_order(A, AB[:, j], B) for j in range(D)])
-        kernel_wait.wait("bootstrap")  # compiled by optimise.warmup's helper on a cold start
+        kernel_wait.wait("bootstrap")  # compiled by uq.warmup's helper on a cold start
         s1b, stb, ptp = _bootstrap(A, B, AB, rT)
         if ptp != 0.0:
             S1c = Z * s1b.std(axis=0, ddof=1)

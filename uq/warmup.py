@@ -20,6 +20,7 @@ turns the helper off.
 
 from __future__ import annotations
 
+import logging
 import os
 import selectors
 import subprocess
@@ -32,9 +33,12 @@ import numpy as np
 import model
 from model import _contact_kernel, _layout, _sdof, design
 from model import warm as kernel_wait
-from uq.analyze import sobol
+
+from .analyze import sobol
 
 __all__ = ["GROUPS", "WAIT_TIMEOUT", "Warmup", "start"]
+
+log = logging.getLogger(__name__)
 
 #: Longest wait for a group before compiling it here instead [s].
 WAIT_TIMEOUT = 300.0
@@ -71,8 +75,8 @@ def _warm_bootstrap() -> None:
 
 #: group -> (the kernels it compiles, the function compiling them with real argument types)
 GROUPS = {
-    "small": ((_sdof.sort_rows, design._screen), _warm_small),
     "contact": ((_contact_kernel.place, _contact_kernel.run_cases), _warm_contact),
+    "small": ((_sdof.sort_rows, design._screen), _warm_small),
     "bootstrap": ((sobol._bootstrap,), _warm_bootstrap),
 }
 
@@ -91,7 +95,7 @@ class Warmup:
         self.groups = list(groups)
         self.done: set[str] = set()
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "optimise.warmup", *self.groups],
+            [sys.executable, "-m", "uq.warmup", *self.groups],
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
@@ -105,17 +109,23 @@ class Warmup:
 
     def wait(self, group: str, timeout: float = WAIT_TIMEOUT) -> bool:
         """Block until the helper reports ``group`` (True), ends or times out (False)."""
-        end = time.monotonic() + timeout
+        t0 = time.monotonic()
+        end = t0 + timeout
         while group not in self.done:
             left = end - time.monotonic()
             if left <= 0 or not self._sel.select(left):
+                log.debug("compile helper: no %s after %.1f s; compiling here", group, timeout)
                 self.close()
                 return False
             line = self.proc.stdout.readline()
             if not line:  # the helper ended without reporting the group
+                log.debug("compile helper ended without %s; compiling here", group)
                 self.close()
                 return False
-            self.done.add(line.strip())
+            name, _, took = line.partition(" ")
+            self.done.add(name)
+            log.debug("compile helper: %s cached %s s after its start", name, took.strip())
+        log.debug("compile helper: waited %.1f s for %s", time.monotonic() - t0, group)
         return True
 
     def close(self) -> None:
@@ -145,9 +155,10 @@ def start(groups=tuple(GROUPS)) -> Warmup | None:
 
 def main(groups: list[str]) -> int:
     """The helper: compile each group in turn and report it on stdout."""
+    t0 = time.monotonic()
     for g in groups:
         GROUPS[g][1]()
-        print(g, flush=True)
+        print(g, f"{time.monotonic() - t0:.1f}", flush=True)
     return 0
 
 

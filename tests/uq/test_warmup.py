@@ -1,4 +1,4 @@
-"""The cold start's helper process (optimise.warmup, model.warm).
+"""The cold start's helper process (uq.warmup, model.warm).
 
 Each case runs in fresh processes on an empty ``NUMBA_CACHE_DIR`` (this process has its
 kernels compiled already): the helper compiles the contact kernels into the cache, the
@@ -26,7 +26,7 @@ class L(event.Listener):
     def on_end(self, e):
         compiled.append(e.data["dispatcher"].__name__)
 event.register("numba:compile", L())
-from optimise import warmup
+from uq import warmup
 import model
 helper = warmup.start() if sys.argv[1] == "helper" else None
 if helper is not None:
@@ -52,7 +52,7 @@ def _run(mode: str, cache, env_extra=None) -> dict[str, str]:
 
 def test_the_helper_compiles_the_contact_kernels_for_the_main_process(tmp_path):
     out = _run("helper", tmp_path / "cache")
-    assert out["started"] == "small contact bootstrap"
+    assert out["started"] == "contact small bootstrap"
     assert "run_cases" not in out["compiled"].split()  # loaded from the helper's cache
     assert "place" not in out["compiled"].split()
     # the same bytes as a process that compiles everything itself (CJW_NO_WARMUP: no helper)
@@ -68,7 +68,7 @@ def test_the_helper_compiles_the_contact_kernels_for_the_main_process(tmp_path):
 
 def test_a_helper_that_dies_costs_only_the_wait(tmp_path, monkeypatch):
     """A helper that exits without reporting: wait() returns False at once, no hang."""
-    from optimise import warmup
+    from uq import warmup
 
     monkeypatch.setattr(warmup.sys, "executable", sys.executable)
     h = warmup.Warmup(["no-such-group"])  # the helper fails on the unknown group
@@ -88,6 +88,6 @@ def test_wait_without_a_registration_returns_at_once():
 
 
 def test_a_run_that_needs_no_group_starts_nothing():
-    from optimise import warmup
+    from uq import warmup
 
     assert warmup.start(()) is None
