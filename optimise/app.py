@@ -346,7 +346,7 @@ def _run_locked(
     u, c = study.uncertainty, study.constraints
     contact = uq or c.misalignment.mode == "computed" or study.objective.contact.weight > 0
     sobol = uq and u is not None and u.sensitivity is not None
-    helper = start_warmup(("contact",) * contact + ("small",) + ("bootstrap",) * sobol)
+    helper = start_warmup(("small",) + ("contact",) * contact + ("bootstrap",) * sobol)
     try:
         return _run_problem(
             study, out, t_start, trials, check_samples, progress, uq, backend, reports, storage

@@ -75,8 +75,8 @@ def _warm_bootstrap() -> None:
 
 #: group -> (the kernels it compiles, the function compiling them with real argument types)
 GROUPS = {
-    "contact": ((_contact_kernel.place, _contact_kernel.run_cases), _warm_contact),
     "small": ((_sdof.sort_rows, design._screen), _warm_small),
+    "contact": ((_contact_kernel.place, _contact_kernel.run_cases), _warm_contact),
     "bootstrap": ((sobol._bootstrap,), _warm_bootstrap),
 }
 

@@ -52,7 +52,7 @@ def _run(mode: str, cache, env_extra=None) -> dict[str, str]:
 
 def test_the_helper_compiles_the_contact_kernels_for_the_main_process(tmp_path):
     out = _run("helper", tmp_path / "cache")
-    assert out["started"] == "contact small bootstrap"
+    assert out["started"] == "small contact bootstrap"
     assert "run_cases" not in out["compiled"].split()  # loaded from the helper's cache
     assert "place" not in out["compiled"].split()
     # the same bytes as a process that compiles everything itself (CJW_NO_WARMUP: no helper)
