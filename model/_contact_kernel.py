@@ -592,6 +592,19 @@ def _events(S, ev):
     ev[NF] = S[S_MAIN + S_GAP + NF]
 
 
+@njit(cache=True, _nrt=False, inline="always")
+def _leading(ev0, ev1):
+    """The largest event value in ``ev1`` among the events not triggered at the step's
+    start (``ev0 <= 0``), and its index."""
+    g = -1e300
+    kk = 0
+    for k in range(NF + 1):
+        if ev0[k] <= 0.0 and ev1[k] > g:
+            g = ev1[k]
+            kk = k
+    return g, kk
+
+
 @njit(cache=True, _nrt=False)
 def _locate(W, p, S, sc, ev0, ev1, pd0, h_hi, hh, free, gtol):
     """Locate the earliest event in the step of h_hi from row R_Y of W (its
@@ -612,12 +625,7 @@ def _locate(W, p, S, sc, ev0, ev1, pd0, h_hi, hh, free, gtol):
     for k in range(NF + 1):
         if ev0[k] <= 0.0 and ev0[k] > glo:
             glo = ev0[k]
-    ghi = -1e300
-    kp = 0
-    for k in range(NF + 1):
-        if ev0[k] <= 0.0 and ev1[k] > ghi:
-            ghi = ev1[k]
-            kp = k
+    ghi, kp = _leading(ev0, ev1)
     hp, gp = hi, ghi  # the previous trial and its leading event (for the secant)
     hm = hi
     for k in range(NF + 1):
@@ -651,12 +659,7 @@ def _locate(W, p, S, sc, ev0, ev1, pd0, h_hi, hh, free, gtol):
         nloc += 1
         _step(W, np.int64(R_YT), np.int64(R_FNEW), np.int64(R_YLO), hm, p, S, sc, free)
         _events(S, ev1)
-        gm = -1e300
-        km = 0
-        for k in range(NF + 1):
-            if ev0[k] <= 0.0 and ev1[k] > gm:
-                gm = ev1[k]
-                km = k
+        gm, km = _leading(ev0, ev1)
         at_hi = gm > 0.0
         if gm > 0.0:
             hi, ghi = hm, gm
