@@ -1,7 +1,7 @@
 """Command line of the workbench: ``python -m optimise SUBCOMMAND`` (or ``cjw``).
 
 Subcommands: run, sensitivity, robustness, calibrate, bench, validate, evaluate,
-schema; ``--help`` on each says what it does, its arguments and their defaults.
+schema, warmup; ``--help`` on each says what it does, its arguments and their defaults.
 ``-v`` / ``-q`` (before or after the subcommand) set the log level.
 """
 
@@ -25,6 +25,7 @@ import model
 from model import ModelError
 from model.design import BOUNDS
 from uq.errors import UQError
+from uq.warmup import compile_all
 
 from . import interrupt, steps, terminal
 from .app import run_study
@@ -215,6 +216,21 @@ def _parser() -> argparse.ArgumentParser:
         help="print the JSON schema of a study file (for editor completion)",
         description="Print the JSON schema (draft 2020-12) of a study file: point an editor's "
         "YAML/JSON support at it for completion, hover text and checks as you type.",
+    )
+    w = sub.add_parser(
+        "warmup",
+        help="compile the numba kernels into the cache (once, after installing)",
+        description="Compile every numba kernel of the workbench into numba's on-disk cache, "
+        "so that the first run of a study starts as fast as later ones (the README's set-up "
+        "line runs it after the install). Kernels already cached are skipped; a changed "
+        "source file is recompiled. Prints one line per kernel group.",
+    )
+    w.add_argument(
+        "--jobs",
+        type=int,
+        default=min(2, os.cpu_count() or 1),
+        help="processes compiling at once (1 or 2: numba compiles one kernel at a time "
+        "per process)",
     )
     return ap
 
@@ -465,6 +481,17 @@ def _dispatch(args, progress) -> int:
     """
     if args.cmd == "schema":
         print(json.dumps(json_schema(), indent=2))
+        return 0
+    if args.cmd == "warmup":
+        if args.jobs < 1:
+            raise InputFileError("--jobs", "", args.jobs, "must be 1 or more")
+        t0 = time.monotonic()
+        done = compile_all(args.jobs, progress)
+        fresh = sum(v > 0 for v in done.values())
+        print(
+            f"kernels cached: {len(done)} groups ({fresh} compiled now) "
+            f"in {time.monotonic() - t0:.1f} s"
+        )
         return 0
     if args.cmd == "calibrate":
         if args.time_budget is not None and not args.time_budget > 0:

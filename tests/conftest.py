@@ -15,14 +15,18 @@ ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ROOT / "studies"
 
 
-def run_cli(*args, module: str = "optimise", cwd=ROOT, timeout: float = 600):
-    """``python -m <module> *args`` in a subprocess; the CompletedProcess (text)."""
+def run_cli(
+    *args, module: str = "optimise", cwd=ROOT, timeout: float = 600, env: dict | None = None
+):
+    """``python -m <module> *args`` in a subprocess (``env``: variables added to this
+    process's environment); the CompletedProcess (text)."""
     return subprocess.run(
         [sys.executable, "-m", module, *map(str, args)],
         capture_output=True,
         text=True,
         cwd=cwd,
         timeout=timeout,
+        env=None if env is None else dict(os.environ, **env),
     )
 
 

@@ -16,6 +16,10 @@ cache-loaded kernels are bit-identical: ``tests/model/test_cache.py``).
 
 With a warm cache (every later run) nothing is started. ``CJW_NO_WARMUP=1``
 turns the helper off.
+
+:func:`compile_all` (``python -m optimise warmup``, the README's set-up line) compiles
+every kernel group at install time instead, in this process and one helper at once, so
+that the first run of a study starts warm.
 """
 
 from __future__ import annotations
@@ -31,12 +35,12 @@ from pathlib import Path
 import numpy as np
 
 import model
-from model import _contact_kernel, _layout, _sdof, design
+from model import _block, _chi_kernel, _contact_kernel, _layout, _modal, _sdof, design
 from model import warm as kernel_wait
 
 from .analyze import sobol
 
-__all__ = ["GROUPS", "WAIT_TIMEOUT", "Warmup", "start"]
+__all__ = ["GROUPS", "WAIT_TIMEOUT", "Warmup", "compile_all", "start"]
 
 log = logging.getLogger(__name__)
 
@@ -73,12 +77,57 @@ def _warm_bootstrap() -> None:
     sobol.analyze(problem, {"y": y}, 8, bootstrap=4, seed=0)
 
 
+def _conditions(n: int) -> model.Conditions:
+    """Latch conditions of ``n`` cases (the studies' shape: (N, 6) velocities)."""
+    v = np.zeros((n, 6))
+    v[:, 2] = 0.02
+    v[:, 0] = 0.002
+    v[:, 4] = 0.01
+    return model.Conditions(velocity=v)
+
+
+def _warm_rigid() -> None:
+    """Compile the rigid-body kernels of planar studies: the chi-estimator, the uncoupled
+    oscillators and the coupled lateral/tilt block of an off-axis CM, for one mass and for
+    sampled masses (the Monte-Carlo steps)."""
+    x = np.repeat(model.JointDesign.nominal().to_array()[None], 2, axis=0)
+    k = model.stiffness(x, extrapolate=True)
+    # CM behind the joint on its axis (z alone, x-theta coupled), and off it (x-z-theta)
+    one = model.MassProperties.from_principal(2.3, [0.02, 0.02, 0.01], [0.0, 0.0, -0.085])
+    many = model.MassProperties.from_principal(
+        np.full(2, 2.3), np.full((2, 3), 0.02), np.tile([0.005, 0.0, -0.085], (2, 1))
+    )
+    for mass in (one, many):
+        model.simulate(k, mass, _conditions(2), fidelity="rigid-body", dofs="planar")
+
+
+def _warm_six_dof() -> None:
+    """Compile the 6-DoF off-axis path (the larger coupled blocks' modal peak search)."""
+    k = model.stiffness(model.JointDesign.nominal().to_array()[None], extrapolate=True)
+    mass = model.MassProperties.from_principal(2.3, [0.02, 0.02, 0.01], [0.005, 0.003, -0.085])
+    model.simulate(k, mass, _conditions(1), fidelity="rigid-body", dofs="6dof")
+
+
+def _warm_paper() -> None:
+    """Compile the fused paper-fidelity kernel (chi-estimator, Eq. 8 and the oscillators)."""
+    x = np.repeat(model.JointDesign.nominal().to_array()[None], 2, axis=0)
+    mass = model.MassProperties.bench_mockup()
+    for dofs in ("planar", "6dof"):
+        model.simulate(x, mass, _conditions(2), fidelity="paper", dofs=dofs)
+
+
 #: group -> (the kernels it compiles, the function compiling them with real argument types)
 GROUPS = {
     "small": ((_sdof.sort_rows, design._screen), _warm_small),
     "contact": ((_contact_kernel.place, _contact_kernel.run_cases), _warm_contact),
     "bootstrap": ((sobol._bootstrap,), _warm_bootstrap),
+    "rigid": ((_chi_kernel.chi_stiffness, _sdof.sdof_stats, _block.block_stats), _warm_rigid),
+    "six_dof": ((_modal.modal_stats,), _warm_six_dof),
+    "paper": ((_sdof.paper_stats,), _warm_paper),
 }
+
+#: the groups a helper process takes in :func:`compile_all` (about half the compile time)
+SECOND = ("contact", "paper")
 
 
 def _cached(dispatcher) -> bool:
@@ -151,6 +200,59 @@ def start(groups=tuple(GROUPS)) -> Warmup | None:
         return Warmup(todo)
     except OSError:  # no process can be started: compile here as before
         return None
+
+
+def compile_all(jobs: int = 2, progress=None) -> dict[str, float]:
+    """Compile every kernel group of :data:`GROUPS` into numba's on-disk cache.
+
+    With ``jobs >= 2`` a helper process compiles the :data:`SECOND` groups while this
+    process compiles the others (numba compiles one function at a time per process).
+    Groups already cached are skipped.
+
+    Parameters
+    ----------
+    jobs : int
+        1: everything here; 2 or more: this process and one helper.
+    progress : callable, optional
+        Called with one line per group as it is cached.
+
+    Returns
+    -------
+    dict
+        Seconds after the start at which each group was cached (0.0 when it already was).
+    """
+    t0 = time.monotonic()
+    say = progress or (lambda line: None)
+    todo = [g for g, (kernels, _) in GROUPS.items() if not all(map(_cached, kernels))]
+    done = {g: 0.0 for g in GROUPS if g not in todo}
+    for g in done:
+        say(f"{g}: cached already")
+    there = [g for g in todo if g in SECOND] if jobs >= 2 else []
+    helper = None
+    if there:
+        try:
+            helper = Warmup(there)
+        except OSError:
+            helper = None
+    here = [g for g in todo if helper is None or g not in there]
+    try:
+        for g in here:
+            GROUPS[g][1]()
+            done[g] = time.monotonic() - t0
+            say(f"{g}: compiled in {done[g]:.1f} s")
+        if helper is not None:
+            for g in there:
+                if helper.wait(g):
+                    done[g] = time.monotonic() - t0
+                    say(f"{g}: compiled by the helper, {done[g]:.1f} s")
+                else:  # the helper failed: compile it here
+                    GROUPS[g][1]()
+                    done[g] = time.monotonic() - t0
+                    say(f"{g}: compiled in {done[g]:.1f} s (the helper failed)")
+    finally:
+        if helper is not None:
+            helper.close()
+    return {g: done[g] for g in GROUPS}
 
 
 def main(groups: list[str]) -> int:

@@ -10,8 +10,10 @@ from __future__ import annotations
 import sys
 import time
 
+import yaml
+
 from model import warm
-from tests.conftest import run_code
+from tests.conftest import run_cli, run_code, study_dict
 
 #: One capture through the public API; prints whether run_cases was compiled here, and a
 #: hash of the results.
@@ -91,3 +93,40 @@ def test_a_run_that_needs_no_group_starts_nothing():
     from uq import warmup
 
     assert warmup.start(()) is None
+
+
+def _cache_files(folder) -> set[str]:
+    return {str(p.relative_to(folder)) for p in folder.rglob("*") if p.suffix in (".nbi", ".nbc")}
+
+
+def test_warmup_command_leaves_a_run_nothing_to_compile(tmp_path):
+    """``python -m optimise warmup`` (the README's set-up line) on an empty cache; then a
+    whole run of the SROC study (search, check, every UQ step, capture, reports) on reduced
+    budgets writes no new kernel into the cache: it compiled nothing."""
+    cache = tmp_path / "cache"
+    env = {"NUMBA_CACHE_DIR": str(cache), "CJW_NO_WARMUP": ""}
+    p = run_cli("warmup", env=env, timeout=900)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert "6 groups (6 compiled now)" in p.stdout, p.stdout
+    before = _cache_files(cache)
+    assert any("block_stats" in f for f in before) and any("run_cases" in f for f in before)
+    d = study_dict("sroc")
+    d["search"] |= {"trials": 16, "check_samples": 2048}
+    u = d["uncertainty"]
+    u["sensitivity"] |= {"base_samples": 64, "bootstrap": 20}
+    u["robustness"]["samples"] = 2000
+    u["robust"] |= {"samples": 32, "trials": 8, "check_samples": 32}
+    d["constraints"]["capture"] |= {"samples": 50, "search_samples": 50}
+    study = tmp_path / "sroc.yaml"
+    study.write_text(yaml.safe_dump(d))
+    r = run_cli("run", study, "--out", tmp_path / "out", "-q", env=env, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert sorted(_cache_files(cache) - before) == []  # names any kernel the run compiled
+    again = run_cli("warmup", env=env, timeout=300)
+    assert again.returncode == 0 and "(0 compiled now)" in again.stdout, again.stdout
+
+
+def test_warmup_rejects_a_bad_jobs_count():
+    p = run_cli("warmup", "--jobs", "0")
+    assert p.returncode == 2
+    assert p.stderr.strip() == "error: --jobs = 0: must be 1 or more"
