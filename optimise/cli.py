@@ -44,11 +44,13 @@ __all__ = ["main"]
 
 EPILOG = """exit status:
   0    success
+  1    internal error (a bug): the traceback is saved to cjw-crash-<time>.txt
   2    bad input: the message names the file, the key or row, the value and what is allowed
   130  interrupted: run keeps its finished trials (rerun the same command to resume);
        calibrate, sensitivity, robustness and bench write nothing (rerun from the start)
 
 example:
+  python -m optimise warmup        # once after installing: compile the kernels
   python -m optimise run studies/sroc.yaml
   python -m optimise evaluate studies/lab.yaml --design d_e=85mm,t=2mm
   python -m optimise evaluate studies/lab.yaml --designs designs.csv -o results.csv

@@ -23,7 +23,8 @@ from uq import evaluate as E
 from uq.parallel import record_backends
 
 from .output import write_atomic, write_json
-from .problem import OUTPUT_UNITS, SOBOL_OUTPUTS, Problem
+from .outputs import OUTPUT_UNITS, SOBOL_OUTPUTS
+from .problem import Problem
 from .search import optimise
 
 __all__ = ["sensitivity", "robustness", "robust_optimum", "capture", "FIG10_CASES"]

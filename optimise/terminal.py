@@ -23,7 +23,7 @@ from uq.calibrate.record import CalibrationResult
 
 from . import interrupt
 from .fields import DESIGN_UNITS, field_unit, unit_label
-from .problem import design_display
+from .outputs import design_display
 from .study import Study, nominal_input
 from .uncertainty import APPROACH_UNITS, UNCERTAIN_INPUTS
 from .units import from_si, to_si
