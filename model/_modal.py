@@ -209,18 +209,21 @@ def _taylor_terms(r2):
 
 
 @njit(**HELPER_NOREF)
-def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, ct):
+def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, zr, ct):
     """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a + h / 2.
 
-    Called by :func:`_march` right after its grid step from a to a + h, so
-    ``zc[0, k]`` holds R_k e^{lam_k (a + h)} and ``zc[HALF_BACK, k]`` the
-    factor e^{-lam_k h / 2}: their product is each mode's value at the
-    midpoint (no exponential here). Requires |lam_k| h <= 2 pi / 8 for every
-    mode (one step of the march at ``ppp >= 8``). y is expanded once about the
-    midpoint (``ct`` (NTAYLOR,) receiving the coefficients), each mode to as
-    many terms as ``r_k^n / n! < 1e-17`` needs, ``r_k = |lam_k| h / 2`` (13
-    for the fastest mode at 12 points per period); each Newton step is then a
-    polynomial evaluation of y, y' and y'' of the fastest mode's degree.
+    Called by :func:`_march` right after its grid step from a to a + h, h the
+    grid step dt of the ladder, so ``zc[0, k]`` holds R_k e^{lam_k (a + h)}
+    and rows ``TAYLOR..`` of ``zc`` the table P_kn = w_k e^{-lam_k h / 2}
+    lam_k^n / n! of :func:`_ladder` (``zr[TAYLOR, 0]`` its number of terms): the
+    n-th coefficient about the midpoint is sum_k Re(zc[0, k] P_kn), with no
+    exponential and no chain of complex products here. Requires
+    |lam_k| h <= 2 pi / 8 for every mode (one step of the march at ``ppp >= 8``).
+    y is expanded once about the midpoint (``ct`` (NTAYLOR,) receiving the
+    coefficients), each mode to as many terms as ``r_k^n / n! < 1e-17`` needs,
+    ``r_k = |lam_k| h / 2`` (13 for the fastest mode at 12 points per period);
+    each Newton step is then a polynomial evaluation of y, y' and y'' of the
+    fastest mode's degree.
     """
     best, tb = abs(ya), a
     if abs(yb) > best:
@@ -228,24 +231,20 @@ def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, ct):
     if da * db > 0.0:
         return best, tb
     half = 0.5 * h
-    h2 = half * half
-    r2 = 0.0
-    for k in range(lam.shape[0]):
-        if wgt[k] != 0.0:
-            r2 = max(r2, lam[k].real * lam[k].real + lam[k].imag * lam[k].imag)
-    nt = _taylor_terms(r2 * h2)
+    nt = int(zr[TAYLOR, 0])
     for n in range(nt):
         ct[n] = 0.0
     ct[0] = yss
-    for k in range(lam.shape[0]):
-        if wgt[k] == 0.0:
-            continue
-        lk = lam[k]
-        zk = zc[0, k] * zc[HALF_BACK, k] * wgt[k]
-        # each mode to the terms its own |lam_k| needs (slow modes need fewer)
-        for n in range(_taylor_terms((lk.real * lk.real + lk.imag * lk.imag) * h2)):
-            ct[n] += zk.real * _INV_FACT[n]
-            zk = zk * lk
+    # c_n = sum_k Re(R_k e^{lam_k (a + h)} P_kn), P_kn = w_k e^{-lam_k h / 2} lam_k^n / n!
+    # (rows TAYLOR.. of zc, from _ladder): independent products, no chain of
+    # complex multiplications per refinement
+    for n in range(nt):
+        s = ct[n]
+        for k in range(lam.shape[0]):
+            p = zc[TAYLOR + n, k]
+            z = zc[0, k]
+            s += z.real * p.real - z.imag * p.imag
+        ct[n] = s
     lo, hi = 0.0, h
     dlo = da
     x = h * (da / (da - db)) if da != db else half
@@ -370,8 +369,8 @@ def _modal_peak_grid(lam, res, wgt, yss, horizon, ppp, zc, zr):
 
 
 LEVELS = 30  #: step ladder: steps of 2^j dt, j < LEVELS
-HALF_BACK = 2 + LEVELS  #: row of zc holding e^{-lam dt / 2} (end of a grid step -> its middle)
-SCRATCH = 3 + LEVELS  #: rows of the complex and float scratch arrays of _modal_peak
+TAYLOR = 2 + LEVELS  #: first row of zc holding the Taylor table of _refine_taylor (_ladder)
+SCRATCH = TAYLOR + NTAYLOR  #: rows of the complex and float scratch arrays of _modal_peak
 
 
 @njit(cache=True, fastmath=FASTMATH_MODAL)
@@ -433,17 +432,34 @@ def _grid(fastest, horizon, ppp):
 @njit(**HELPER_NOREF)
 def _ladder(lam, wgt, dt, nlev, zc, zr):
     """Step factors e^{lam 2^j dt} (rows 2.. of ``zc``) and e^{Re(lam) 2^j dt} (of ``zr``),
-    and e^{-lam dt / 2} (row ``HALF_BACK`` of ``zc``)."""
+    and the Taylor table of :func:`_refine_taylor` for steps of dt.
+
+    Rows ``TAYLOR + n`` of ``zc`` receive P_kn = w_k e^{-lam_k dt / 2} lam_k^n / n!
+    for the n < n_k terms mode k needs (r_k^n / n! < 1e-17, r_k = |lam_k| dt / 2), 0
+    beyond; ``zr[TAYLOR, 0]`` the largest n_k (a float).
+    """
+    h2 = 0.25 * dt * dt
+    ntmax = 1
     for k in range(lam.shape[0]):
         if wgt[k] == 0.0:
             for j in range(nlev):
                 zc[2 + j, k] = 1.0
                 zr[2 + j, k] = 1.0
-            zc[HALF_BACK, k] = 1.0
+            for n in range(NTAYLOR):
+                zc[TAYLOR + n, k] = 0.0
             continue
-        zc[HALF_BACK, k] = np.exp(lam[k] * (-0.5 * dt))
-        st = np.exp(lam[k] * dt)
-        es = math.exp(lam[k].real * dt)
+        lk = lam[k]
+        nk = _taylor_terms((lk.real * lk.real + lk.imag * lk.imag) * h2)
+        ntmax = max(ntmax, nk)
+        p = np.exp(lk * (-0.5 * dt)) * wgt[k]
+        for n in range(NTAYLOR):
+            if n < nk:
+                zc[TAYLOR + n, k] = p * _INV_FACT[n]
+                p = p * lk
+            else:
+                zc[TAYLOR + n, k] = 0.0
+        st = np.exp(lk * dt)
+        es = math.exp(lk.real * dt)
         zc[2, k] = st
         zr[2, k] = es
         for j in range(1, nlev):
@@ -451,6 +467,7 @@ def _ladder(lam, wgt, dt, nlev, zc, zr):
             es = es * es
             zc[2 + j, k] = st
             zr[2 + j, k] = es
+    zr[TAYLOR, 0] = ntmax
 
 
 @njit(**HELPER_NOREF)
@@ -538,7 +555,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
             )
             if cand and (first < 0.0 or max(abs(y), abs(yn)) + 0.125 * M2 * dt * dt >= best):
                 if ppp >= 8:
-                    v, tv = _refine_taylor(lam, wgt, yss, a, dt, y, yn, d, dn, zc, ct)
+                    v, tv = _refine_taylor(lam, wgt, yss, a, dt, y, yn, d, dn, zc, zr, ct)
                 else:
                     v, tv = _refine_bracket(lam, res, wgt, yss, a, t, y, yn, d, dn)
                 if first < 0.0:
