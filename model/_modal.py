@@ -247,21 +247,44 @@ def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, zr, ct):
         ct[n] = s
     lo, hi = 0.0, h
     dlo = da
-    x = h * (da / (da - db)) if da != db else half
+    # first guess: the root nearest the midpoint of the quadratic model c_1 + 2 c_2 u
+    # + 3 c_3 u^2 of y'; the secant of y' (then the midpoint) if it has none in the step
+    c3 = ct[3] if nt > 3 else 0.0
+    c2 = ct[2] if nt > 2 else 0.0
+    c1 = ct[1] if nt > 1 else 0.0
+    x = -1.0
+    disc = 4.0 * c2 * c2 - 12.0 * c3 * c1
+    if disc >= 0.0:
+        q = -(c2 + 0.5 * math.copysign(math.sqrt(disc), c2))
+        if q != 0.0:
+            x = half + c1 / q
     if not (lo < x < hi):
-        x = 0.5 * (lo + hi)
-    small = 1e-6 * h
+        x = h * (da / (da - db)) if da != db else half
+        if not (lo < x < hi):
+            x = half
+    # Newton's error after a step st is |y''' / (2 y'')| st^2 to leading order, and
+    # |y'''| <= M3 on the step (the modal envelope's bound): stop when M3 st^2 / (2 |y''|)
+    # is below 1e-10 h (t_peak to 1e-10 of a grid step) and |st| <= 1e-4 h, so that the
+    # peak's value from the cubic Taylor series about x is exact to (|lam| st)^4 / 24
+    # < 4e-19 of the envelope (|lam| h <= 2 pi / 8)
+    M3 = 0.0
+    for k in range(lam.shape[0]):
+        M3 += zr[0, k] * zr[TAYLOR + 1, k]
+    tol2 = 2e-10 * h
+    small = 1e-4 * h
     v = -1.0
     for _ in range(100):
         u = x - half
         y = ct[nt - 1]
         d = 0.0
         d2 = 0.0
+        d3 = 0.0
         for n in range(nt - 2, -1, -1):
+            d3 = d3 * u + d2
             d2 = d2 * u + d
             d = d * u + y
             y = y * u + ct[n]
-        d2 *= 2.0
+        d2 *= 2.0  # d3 is y''' / 6
         v = abs(y)
         if d == 0.0:
             break
@@ -272,9 +295,9 @@ def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, zr, ct):
         if d2 != 0.0:
             st = -d / d2
             xn = x + st
-            if lo < xn < hi and abs(st) <= small:
-                # converged: error after this step ~ st^2 / period, value exact to O(st^3)
-                v = abs(y + 0.5 * d * st)
+            if lo < xn < hi and abs(st) <= small and M3 * st * st <= tol2 * abs(d2):
+                # converged: y at the new point from its Taylor series about x
+                v = abs(y + st * (d + st * (0.5 * d2 + st * d3)))
                 x = xn
                 break
         else:
@@ -436,7 +459,9 @@ def _ladder(lam, wgt, dt, nlev, zc, zr):
 
     Rows ``TAYLOR + n`` of ``zc`` receive P_kn = w_k e^{-lam_k dt / 2} lam_k^n / n!
     for the n < n_k terms mode k needs (r_k^n / n! < 1e-17, r_k = |lam_k| dt / 2), 0
-    beyond; ``zr[TAYLOR, 0]`` the largest n_k (a float).
+    beyond; ``zr[TAYLOR, 0]`` the largest n_k (a float); ``zr[TAYLOR + 1, k]``
+    |lam_k|^3 max(1, e^{-Re(lam_k) dt}), so that sum_k zr[0, k] zr[TAYLOR + 1, k]
+    bounds |y'''| over the grid step that ends where ``zr[0]`` holds the envelope.
     """
     h2 = 0.25 * dt * dt
     ntmax = 1
@@ -447,6 +472,7 @@ def _ladder(lam, wgt, dt, nlev, zc, zr):
                 zr[2 + j, k] = 1.0
             for n in range(NTAYLOR):
                 zc[TAYLOR + n, k] = 0.0
+            zr[TAYLOR + 1, k] = 0.0
             continue
         lk = lam[k]
         nk = _taylor_terms((lk.real * lk.real + lk.imag * lk.imag) * h2)
@@ -460,6 +486,8 @@ def _ladder(lam, wgt, dt, nlev, zc, zr):
                 zc[TAYLOR + n, k] = 0.0
         st = np.exp(lk * dt)
         es = math.exp(lk.real * dt)
+        a2 = lk.real * lk.real + lk.imag * lk.imag
+        zr[TAYLOR + 1, k] = a2 * math.sqrt(a2) * max(1.0, 1.0 / es)
         zc[2, k] = st
         zr[2, k] = es
         for j in range(1, nlev):
@@ -510,42 +538,48 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
         elif d == 0.0 and y0 * _eval(lam, res, wgt, yss, 0.0, 2) < 0.0:
             first, tfirst = abs(y0), 0.0
     ayss = abs(yss)
-    rdt = 0.9 / dt
+    # a step of 2^j dt is taken when 2^j dt / 0.9 is proven safe: T = 2^j dt / 0.9 <= h,
+    # tested without dividing (h_monotone = |y'| / M2, and h_prune the positive root of
+    # M2 T^2 / 2 + |y'| T = best - |y|, the quadratic being increasing in T > 0)
+    tunit = dt / 0.9
+    # envelope bound and curvature bound at the current point, updated with each step
+    M2 = 0.0
+    bound = ayss
+    for k in range(K):
+        bound += zr[0, k]
+        M2 += zr[0, k] * zr[1, k]
     i = 0
     while True:
-        M2 = 0.0
-        bound = ayss
-        for k in range(K):
-            bound += zr[0, k]
-            M2 += zr[0, k] * zr[1, k]
         if first >= 0.0 and bound < best:  # no later value can exceed the best
             break
         if i >= imax:
             break
-        h = 0.0
+        j = -1
         if decays and M2 > 0.0:
             ad = abs(d)
-            if first >= 0.0:
-                g = best - abs(y)
-                if g > 0.0:
-                    h = 2.0 * g / (ad + math.sqrt(ad * ad + 2.0 * M2 * g))
-            h = max(h, ad / M2)
-        n = int(min(h * rdt, 1e18))
-        j = 0
-        safe = n >= 1
-        if safe:
-            while j + 1 < nlev and (2 << j) <= n:
+            g = best - abs(y) if first >= 0.0 else 0.0  # prune only after the first maximum
+            tj = tunit
+            while j + 1 < nlev and (M2 * tj <= ad or tj * (ad + 0.5 * M2 * tj) <= g):
                 j += 1
+                tj += tj
+        safe = j >= 0
+        if not safe:
+            j = 0
         while j > 0 and i + (1 << j) > imax:
             j -= 1
         a = i * dt
         i += 1 << j
         yn = yss
         dn = 0.0
+        bound = ayss
+        M2n = 0.0
         for k in range(K):
             zk = zc[0, k] * zc[2 + j, k]
             zc[0, k] = zk
-            zr[0, k] *= zr[2 + j, k]
+            ek = zr[0, k] * zr[2 + j, k]
+            zr[0, k] = ek
+            bound += ek
+            M2n += ek * zr[1, k]
             yn += wgt[k] * zk.real
             dn += wgt[k] * (zk * zc[1, k]).real
         t = i * dt
@@ -564,7 +598,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
                     best, tbest = v, tv
         if abs(yn) > best:
             best, tbest = abs(yn), t
-        y, d = yn, dn
+        y, d, M2 = yn, dn, M2n
     if first < 0.0:
         first, tfirst = best, tbest
     return best, tbest, first, tfirst
