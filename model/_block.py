@@ -10,14 +10,17 @@ array of :mod:`model._layout`.
 from __future__ import annotations
 
 import math
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 
+import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ._layout import DAMPING, DEFLECTION, ENVELOPE, FIRST, FREQUENCY, INITIAL, PEAK, T_FIRST, T_PEAK
 from ._modal import (
     FASTMATH_MODAL,
-    HELPER_MODAL,
     HELPER_NOREF,
     NTAYLOR,
     SCRATCH,
@@ -29,8 +32,6 @@ from ._modal import (
 )
 
 __all__ = ["block_stats"]
-
-_CHUNKS = 256  #: parallel tasks of block_stats (each allocates its scratch once)
 
 
 @njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
@@ -246,57 +247,100 @@ def _cofactor(A, n, i, j):
     return minor if (i + j) % 2 == 0 else -minor
 
 
-@njit(parallel=True, cache=True, fastmath=FASTMATH_MODAL)
 def block_stats(
-    M,
-    k,
-    c,
-    q0,
-    v0,
-    f,
-    cols,
-    ps,
-    horizon,
-    ppp,
-    out,
-):
+    M: np.ndarray,
+    k: np.ndarray,
+    c: np.ndarray,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    f: np.ndarray,
+    cols: np.ndarray,
+    ps: np.ndarray,
+    horizon: float,
+    ppp: int,
+    out: np.ndarray,
+) -> None:
     """Exact statistics of one coupled block of 2 or 3 DoFs ``cols``, in place.
 
-    Inputs are (N or 1, n, n) for M and (N or 1, n) for the rest; ``out`` is
-    the (N, n, ENVELOPE + P) structure of :mod:`model._layout`. The FREQUENCY
-    column receives the block's undamped natural frequencies [Hz] (ascending)
-    in the block's columns and DAMPING the damping ratio of the modes in the
-    same order.
+    Parameters
+    ----------
+    M : float array (N or 1, n, n)
+        Mass matrix rows [kg, kg m, kg m^2].
+    k, c, q0, v0, f : float arrays (N or 1, n)
+        Stiffness, damping, initial deflection and rate, constant load per DoF (SI).
+    cols : int64 array (2,) or (3,)
+        The block's DoFs (columns of the inputs and of ``out``).
+    ps : float array (P,)
+        Envelope fractions.
+    horizon : float
+        Peak search window [s].
+    ppp : int
+        Grid points per period of the fastest mode.
+    out : float array (N, n, ENVELOPE + P)
+        The structure of :mod:`model._layout`; the FREQUENCY column receives the
+        block's undamped natural frequencies [Hz] (ascending) in the block's columns
+        and DAMPING the damping ratio of the modes in the same order.
+
+    Notes
+    -----
+    The compiled case loop :func:`_block_cases` (``nogil``) runs on
+    ``numba.get_num_threads()`` threads, one contiguous share of the cases each
+    (the calling thread takes the first), instead of a ``prange`` loop: a
+    parallel kernel compiles its body again as a gufunc, with wrappers, and
+    LLVM optimised and emitted the linked module of every helper once per
+    layer (about a third of the block kernel's compile time).
     """
     N = out.shape[0]
     nb = cols.shape[0]
-    deg = 2 * nb
-    sM = 1 if M.shape[0] > 1 else 0
-    sk = 1 if k.shape[0] > 1 else 0
-    sc = 1 if c.shape[0] > 1 else 0
-    sq = 1 if q0.shape[0] > 1 else 0
-    sv = 1 if v0.shape[0] > 1 else 0
-    sf = 1 if f.shape[0] > 1 else 0
-    npp = ps.shape[0]
-    # one call per chunk of cases (one chunk per task): it allocates its scratch once
-    nch = min(N, _CHUNKS)
-    for ch in prange(nch):
-        _block_cases(
-            ch * N // nch, (ch + 1) * N // nch, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out,
-            sM, sk, sc, sq, sv, sf, nb, deg, npp,
-        )  # fmt: skip
+    flags = (
+        1 if M.shape[0] > 1 else 0,
+        1 if k.shape[0] > 1 else 0,
+        1 if c.shape[0] > 1 else 0,
+        1 if q0.shape[0] > 1 else 0,
+        1 if v0.shape[0] > 1 else 0,
+        1 if f.shape[0] > 1 else 0,
+    )
+    args = (M, k, c, q0, v0, f, cols, ps, float(horizon), int(ppp), out, *flags)
+    args += (nb, 2 * nb, ps.shape[0])
+    nth = max(1, min(numba.get_num_threads(), N // _MIN_SHARE))
+    if nth == 1:
+        _block_cases(0, N, *args)
+        return
+    cuts = [N * t // nth for t in range(nth + 1)]
+    pool = _pool(nth - 1)
+    jobs = [pool.submit(_block_cases, cuts[t], cuts[t + 1], *args) for t in range(1, nth)]
+    _block_cases(cuts[0], cuts[1], *args)
+    for j in jobs:
+        j.result()
 
 
-@njit(**HELPER_MODAL)
+_MIN_SHARE = 16  #: cases per thread at least (fewer run in the calling thread alone)
+_POOL: dict = {"pool": None, "size": 0, "pid": 0}  #: the worker threads of block_stats
+_POOL_LOCK = threading.Lock()
+
+
+def _pool(n: int) -> ThreadPoolExecutor:
+    """A pool of at least ``n`` worker threads, created once per process (and grown)."""
+    with _POOL_LOCK:
+        # a forked child inherits the pool object but not its threads: make a new one
+        if _POOL["size"] < n or _POOL["pid"] != os.getpid():
+            if _POOL["pool"] is not None and _POOL["pid"] == os.getpid():
+                _POOL["pool"].shutdown(wait=False)
+            _POOL["pool"] = ThreadPoolExecutor(max_workers=n, thread_name_prefix="block_stats")
+            _POOL["size"] = n
+            _POOL["pid"] = os.getpid()
+        return _POOL["pool"]
+
+
+@njit(cache=True, fastmath=FASTMATH_MODAL, nogil=True)
 def _block_cases(
     i0, i1, M, k, c, q0, v0, f, cols, ps, horizon, ppp, out, sM, sk, sc, sq, sv, sf, nb, deg, npp
 ):  # fmt: skip
     """Cases ``i0 <= i < i1`` of :func:`block_stats`, scratch allocated once per call.
 
-    One call per chunk of cases, not per case: each call takes and drops a
-    reference to every shared input array, atomics on cache lines that both
-    threads write. The scratch is allocated here rather than in the parallel
-    loop's body, which keeps that body (compiled as a separate gufunc) small.
+    ``sM`` .. ``sf`` are 1 where the input has a row per case, 0 where one row
+    serves all; ``nb`` the block's size, ``deg = 2 nb``, ``npp`` the number of
+    envelope fractions. Runs without the GIL, so threads share the cases.
     """
     Mb = np.empty((3, 3))
     kb = np.empty(3)

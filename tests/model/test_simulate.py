@@ -440,3 +440,62 @@ def test_adaptive_peak_search_never_below_fixed_march_or_dense_grid():
         # the value reported is |y| at the time reported
         y_at = yss + (wgt * res * np.exp(lam * new[1])).real.sum()
         assert abs(y_at) == pytest.approx(new[0], rel=1e-12)
+
+
+@pytest.mark.parametrize("ppp", [8, 12, 16])
+def test_refined_peaks_are_the_roots_of_the_derivative(ppp):
+    """Each refined maximum of the adaptive search (Taylor series about the step's middle,
+    Newton from the root of its quadratic model, stopped on the error bound) against the
+    root of y'(t) found by bisection to the last bit, on random signals: lightly damped
+    pairs (zeta 1e-3), nearly real pairs (zeta 0.999), over-damped real modes, repeated
+    and widely separated (up to 100x) frequencies, with and without a steady part."""
+    from scipy.optimize import brentq
+
+    from model._modal import NTAYLOR, SCRATCH, _modal_peak
+
+    rng = np.random.default_rng(5)
+    checked = 0
+    for case in range(240):
+        kind = case % 4
+        f = np.exp(rng.uniform(np.log(0.3), np.log(30.0), 3))
+        zeta = np.exp(rng.uniform(np.log(1e-3), np.log(0.5), 3))
+        if kind == 1:
+            f[1] = f[0] * (1 + 1e-9)  # repeated frequency
+        elif kind == 2:
+            zeta[rng.integers(3)] = 0.999  # a nearly real pair
+        w = 2 * np.pi * f
+        lam = np.empty(6, complex)
+        lam[0::2] = -zeta * w + 1j * w * np.sqrt(1 - zeta**2)
+        lam[1::2] = np.conj(lam[0::2])
+        res = np.empty(6, complex)
+        res[0::2] = rng.normal(size=3) + 1j * rng.normal(size=3)
+        res[1::2] = np.conj(res[0::2])
+        wgt = np.array([2.0, 0.0] * 3)
+        if kind == 3:  # one pair replaced by two over-damped real modes
+            lam[4], lam[5] = -0.4 * w[2], -2.5 * w[2]
+            res[4], res[5] = rng.normal(), rng.normal()
+            wgt[4], wgt[5] = 1.0, 1.0
+        yss = 0.0 if case % 2 else rng.normal()
+
+        def y(t, order=0, lam=lam, res=res, wgt=wgt, yss=yss):
+            z = (wgt * res * lam**order * np.exp(lam * t)).real.sum()
+            return z + (yss if order == 0 else 0.0)
+
+        zc = np.empty((SCRATCH, 6), complex)
+        zr = np.empty((SCRATCH, 6))
+        ct = np.empty(NTAYLOR)
+        pk, tp, fs, tf = _modal_peak(lam, res, wgt, yss, 20.0, ppp, zc, zr, ct)
+        dt = 2 * np.pi / (np.abs(lam[wgt != 0]).max() * ppp)
+        for value, t in ((pk, tp), (fs, tf)):
+            a, b = t - 0.01 * dt, t + 0.01 * dt
+            if t <= 0.01 * dt or y(a, 1) * y(b, 1) > 0.0:
+                continue  # a maximum at t = 0 or at the horizon
+            root = brentq(lambda s: y(s, 1), a, b, xtol=1e-16, rtol=8.9e-16, maxiter=500)
+            # the stopping rule's bound is 1e-10 of a grid step
+            assert abs(t - root) <= 1e-9 * dt, (case, t, root, dt)
+            # the value: |y| at the root, to the march's own accuracy (its complex
+            # recurrence over many steps: main's kernel is off by up to 4e-14 of the envelope)
+            env = (wgt * np.abs(res) * np.exp(lam.real * root)).sum() + abs(yss)
+            assert abs(value - abs(y(root))) <= 1e-13 * env, (case, value, abs(y(root)))
+            checked += 1
+    assert checked > 200
