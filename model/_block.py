@@ -175,6 +175,56 @@ def _aberth(cf, deg, z):
 
 
 @njit(**HELPER_NOREF)
+def _aberth_pairs(cf, deg, z):
+    """:func:`_aberth` for roots in complex-conjugate pairs, z[2j + 1] = conj(z[2j]).
+
+    The polynomial is real, so the Aberth correction of conj(z) is the conjugate of
+    that of z: one polynomial evaluation and one correction per pair (the partner
+    follows exactly), half the work of :func:`_aberth`. Returns False, leaving ``z``
+    to be restarted, when a pair comes within 1e-3 of the real axis (two real
+    roots, which a conjugate pair cannot reach) or does not converge in 60 sweeps.
+    Same stopping rule as :func:`_aberth`.
+    """
+    npair = deg // 2
+    prev = 1.0
+    for _ in range(60):
+        worst = 0.0
+        for kp in range(npair):
+            k = 2 * kp
+            zk = z[k]
+            p = complex(cf[deg], 0.0)
+            dp = 0j
+            for i in range(deg - 1, -1, -1):
+                dp = dp * zk + p
+                p = p * zk + cf[i]
+            if p == 0:
+                continue
+            ratio = p / dp
+            sr = 0.0
+            si = 0.0
+            for m in range(deg):
+                if m != k:
+                    w = zk - z[m]
+                    q = 1.0 / (w.real * w.real + w.imag * w.imag)
+                    sr += w.real * q
+                    si -= w.imag * q
+            step = ratio / (1.0 - ratio * complex(sr, si))
+            zn = zk - step
+            a2 = zn.real * zn.real + zn.imag * zn.imag
+            if zn.imag * zn.imag <= 1e-6 * a2:
+                return False
+            z[k] = zn
+            z[k + 1] = zn.conjugate()
+            r2 = (step.real * step.real + step.imag * step.imag) / max(a2, 1e-300)
+            worst = max(worst, r2)
+        worst = math.sqrt(worst)
+        if worst < 1e-15 or (worst < 1e-6 and worst < prev**1.5):
+            return True
+        prev = worst
+    return False
+
+
+@njit(**HELPER_NOREF)
 def _block_modes(n, M, k, c, q, v, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t2, z, A, b):
     """Eigenvalues and residues of an n-DoF block (n = 2, 3), in place.
 
@@ -197,8 +247,14 @@ def _block_modes(n, M, k, c, q, v, lam, rq, rf, wgt, mu, Dq, Dq2, cf, cf2, t1, t
         w = math.sqrt(max(mu[j], 1e-300))
         zeta = min(0.5 * c[j] / math.sqrt(k[j] * M[j, j]), 0.9) + 0.013 * (j + 1)
         z[2 * j] = complex(-zeta * w, w * math.sqrt(1.0 - zeta * zeta))
-        z[2 * j + 1] = complex(-zeta * w, -w * math.sqrt(1.0 - zeta * zeta)) * 1.0001
-    _aberth(cf, deg, z)
+        z[2 * j + 1] = z[2 * j].conjugate()
+    if not _aberth_pairs(cf, deg, z):  # real roots: every root on its own, from the start
+        for j in range(n):
+            w = math.sqrt(max(mu[j], 1e-300))
+            zeta = min(0.5 * c[j] / math.sqrt(k[j] * M[j, j]), 0.9) + 0.013 * (j + 1)
+            z[2 * j] = complex(-zeta * w, w * math.sqrt(1.0 - zeta * zeta))
+            z[2 * j + 1] = complex(-zeta * w, -w * math.sqrt(1.0 - zeta * zeta)) * 1.0001
+        _aberth(cf, deg, z)
     for kk in range(deg):
         l = z[kk]
         if abs(l.imag) <= 1e-9 * abs(l):

@@ -499,3 +499,89 @@ def test_refined_peaks_are_the_roots_of_the_derivative(ppp):
             assert abs(value - abs(y(root))) <= 1e-13 * env, (case, value, abs(y(root)))
             checked += 1
     assert checked > 200
+
+
+def _block_roots():
+    """A compiled caller of the coupled block's root finder (its helpers have no Python
+    entry point): (eigenvalues, weights, characteristic polynomial) of one block."""
+    from numba import njit
+
+    from model._block import _block_modes
+
+    @njit
+    def roots(n, M, k, c):
+        deg = 2 * n
+        lam = np.empty(deg, np.complex128)
+        rq = np.empty((3, deg), np.complex128)
+        rf = np.empty((3, deg), np.complex128)
+        wgt = np.empty(deg)
+        cf = np.empty(7)
+        q = np.ones(n)
+        v = np.ones(n)
+        _block_modes(
+            n, M, k, c, q, v, lam, rq, rf, wgt, np.empty(3), np.empty((3, 3, 3)),
+            np.empty((3, 3, 3)), cf, np.empty(7), np.empty(7), np.empty(7),
+            np.empty(deg, np.complex128), np.empty((3, 3), np.complex128),
+            np.empty(3, np.complex128),
+        )  # fmt: skip
+        return lam, wgt, cf
+
+    return roots
+
+
+@pytest.mark.parametrize(
+    "kind", ["light", "over", "nearly-real", "separated", "repeated", "mixed", "two-dof"]
+)
+def test_block_roots_against_extended_precision(kind):
+    """The roots of det(s^2 M + s C + K) of 2- and 3-DoF blocks (Aberth on conjugate pairs,
+    the general Aberth when a pair has real roots) against mpmath's at 50 digits: every
+    root found once, with a backward error of a few roundings, and to 1e-10 relative where
+    it is well separated from the others (near-double roots are ill-conditioned)."""
+    import mpmath
+
+    roots = _block_roots()
+    rng = np.random.default_rng(["light", "over", "nearly-real", "separated", "repeated",
+                                 "mixed", "two-dof"].index(kind))  # fmt: skip
+    mpmath.mp.dps = 50
+    for _ in range(40):
+        n = 2 if kind == "two-dof" else 3
+        B = rng.normal(size=(n, n))
+        M = B @ B.T + np.diag(rng.uniform(0.5, 2.0, n))
+        k = np.exp(rng.uniform(0.0, 4.0, n))
+        if kind == "separated":
+            k = k * np.array([1.0, 1e4, 1e2])[:n]
+        if kind == "repeated":  # two equal undamped frequencies, weakly coupled
+            M = np.diag([1.0, 1.0, 2.0]) + 1e-9 * (B + B.T)
+            k = np.array([3.0, 3.0, 5.0]) * (1 + 1e-12 * rng.normal(size=3))
+        zeta = {"light": 1e-3, "over": 3.0, "nearly-real": 0.999, "separated": 0.15,
+                "repeated": 0.02, "mixed": 0.0, "two-dof": 0.5}[kind]  # fmt: skip
+        zeta = np.full(n, zeta)
+        if kind == "mixed":
+            zeta = np.array([2.5, 0.01, 0.3])
+        if kind == "nearly-real":
+            M = np.diag(np.diag(M)) + 1e-3 * (B + B.T)  # nearly uncoupled: nearly critical
+        c = 2.0 * zeta * np.sqrt(k * np.diag(M))
+        lam, wgt, cf = roots(n, M, k, c)
+        coeffs = [mpmath.mpf(float(x)) for x in cf[: 2 * n + 1][::-1]]
+        exact = mpmath.polyroots(coeffs, maxsteps=400, extraprec=200)
+        exact = np.array([complex(r) for r in exact])
+        scale = np.abs(exact).max()
+        # backward error: |p(z)| against sum |c_i| |z|^i
+        for z in lam:
+            pz = sum(cf[i] * z**i for i in range(2 * n + 1))
+            size = sum(abs(cf[i]) * abs(z) ** i for i in range(2 * n + 1))
+            assert abs(pz) <= 1e-13 * size, (kind, z, abs(pz) / size)
+        # each exact root matched by one computed root (greedy nearest)
+        left = list(lam)
+        for i, r in enumerate(exact):
+            j = int(np.argmin([abs(z - r) for z in left]))
+            z = left.pop(j)
+            gap = np.delete(np.abs(exact - r), i).min()
+            # Aberth's stopping rule (last correction below 1e-6 while converging with
+            # order >= 1.5) leaves up to 7e-12 on nearly real pairs, and a near-double root
+            # is fixed only to ~sqrt(rounding) (main's kernel: 1.3e-11 on the nearly real
+            # pairs here, 1.4e-6 relative on a triple root)
+            tol = 1e-10 * abs(r) if gap > 1e-3 * abs(r) else 1e-5 * scale
+            assert abs(z - r) <= tol, (kind, z, r, gap)
+        # one weighted member per complex pair, weight 1 per real root
+        assert wgt.sum() == pytest.approx(2 * n)
