@@ -209,18 +209,21 @@ def _taylor_terms(r2):
 
 
 @njit(**HELPER_NOREF)
-def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, ct):
+def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, zr, ct):
     """:func:`_refine_bracket` on [a, a + h] by the Taylor series of y about a + h / 2.
 
-    Called by :func:`_march` right after its grid step from a to a + h, so
-    ``zc[0, k]`` holds R_k e^{lam_k (a + h)} and ``zc[HALF_BACK, k]`` the
-    factor e^{-lam_k h / 2}: their product is each mode's value at the
-    midpoint (no exponential here). Requires |lam_k| h <= 2 pi / 8 for every
-    mode (one step of the march at ``ppp >= 8``). y is expanded once about the
-    midpoint (``ct`` (NTAYLOR,) receiving the coefficients), each mode to as
-    many terms as ``r_k^n / n! < 1e-17`` needs, ``r_k = |lam_k| h / 2`` (13
-    for the fastest mode at 12 points per period); each Newton step is then a
-    polynomial evaluation of y, y' and y'' of the fastest mode's degree.
+    Called by :func:`_march` right after its grid step from a to a + h, h the
+    grid step dt of the ladder, so ``zc[0, k]`` holds R_k e^{lam_k (a + h)}
+    and rows ``TAYLOR..`` of ``zc`` the table P_kn = w_k e^{-lam_k h / 2}
+    lam_k^n / n! of :func:`_ladder` (``zr[TAYLOR, 0]`` its number of terms): the
+    n-th coefficient about the midpoint is sum_k Re(zc[0, k] P_kn), with no
+    exponential and no chain of complex products here. Requires
+    |lam_k| h <= 2 pi / 8 for every mode (one step of the march at ``ppp >= 8``).
+    y is expanded once about the midpoint (``ct`` (NTAYLOR,) receiving the
+    coefficients), each mode to as many terms as ``r_k^n / n! < 1e-17`` needs,
+    ``r_k = |lam_k| h / 2`` (13 for the fastest mode at 12 points per period);
+    each Newton step is then a polynomial evaluation of y, y' and y'' of the
+    fastest mode's degree.
     """
     best, tb = abs(ya), a
     if abs(yb) > best:
@@ -228,41 +231,60 @@ def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, ct):
     if da * db > 0.0:
         return best, tb
     half = 0.5 * h
-    h2 = half * half
-    r2 = 0.0
-    for k in range(lam.shape[0]):
-        if wgt[k] != 0.0:
-            r2 = max(r2, lam[k].real * lam[k].real + lam[k].imag * lam[k].imag)
-    nt = _taylor_terms(r2 * h2)
+    nt = int(zr[TAYLOR, 0])
     for n in range(nt):
         ct[n] = 0.0
     ct[0] = yss
-    for k in range(lam.shape[0]):
-        if wgt[k] == 0.0:
-            continue
-        lk = lam[k]
-        zk = zc[0, k] * zc[HALF_BACK, k] * wgt[k]
-        # each mode to the terms its own |lam_k| needs (slow modes need fewer)
-        for n in range(_taylor_terms((lk.real * lk.real + lk.imag * lk.imag) * h2)):
-            ct[n] += zk.real * _INV_FACT[n]
-            zk = zk * lk
+    # c_n = sum_k Re(R_k e^{lam_k (a + h)} P_kn), P_kn = w_k e^{-lam_k h / 2} lam_k^n / n!
+    # (rows TAYLOR.. of zc, from _ladder): independent products, no chain of
+    # complex multiplications per refinement
+    for n in range(nt):
+        s = ct[n]
+        for k in range(lam.shape[0]):
+            p = zc[TAYLOR + n, k]
+            z = zc[0, k]
+            s += z.real * p.real - z.imag * p.imag
+        ct[n] = s
     lo, hi = 0.0, h
     dlo = da
-    x = h * (da / (da - db)) if da != db else half
+    # first guess: the root nearest the midpoint of the quadratic model c_1 + 2 c_2 u
+    # + 3 c_3 u^2 of y'; the secant of y' (then the midpoint) if it has none in the step
+    c3 = ct[3] if nt > 3 else 0.0
+    c2 = ct[2] if nt > 2 else 0.0
+    c1 = ct[1] if nt > 1 else 0.0
+    x = -1.0
+    disc = 4.0 * c2 * c2 - 12.0 * c3 * c1
+    if disc >= 0.0:
+        q = -(c2 + 0.5 * math.copysign(math.sqrt(disc), c2))
+        if q != 0.0:
+            x = half + c1 / q
     if not (lo < x < hi):
-        x = 0.5 * (lo + hi)
-    small = 1e-6 * h
+        x = h * (da / (da - db)) if da != db else half
+        if not (lo < x < hi):
+            x = half
+    # Newton's error after a step st is |y''' / (2 y'')| st^2 to leading order, and
+    # |y'''| <= M3 on the step (the modal envelope's bound): stop when M3 st^2 / (2 |y''|)
+    # is below 1e-10 h (t_peak to 1e-10 of a grid step) and |st| <= 1e-4 h, so that the
+    # peak's value from the cubic Taylor series about x is exact to (|lam| st)^4 / 24
+    # < 4e-19 of the envelope (|lam| h <= 2 pi / 8)
+    M3 = 0.0
+    for k in range(lam.shape[0]):
+        M3 += zr[0, k] * zr[TAYLOR + 1, k]
+    tol2 = 2e-10 * h
+    small = 1e-4 * h
     v = -1.0
     for _ in range(100):
         u = x - half
         y = ct[nt - 1]
         d = 0.0
         d2 = 0.0
+        d3 = 0.0
         for n in range(nt - 2, -1, -1):
+            d3 = d3 * u + d2
             d2 = d2 * u + d
             d = d * u + y
             y = y * u + ct[n]
-        d2 *= 2.0
+        d2 *= 2.0  # d3 is y''' / 6
         v = abs(y)
         if d == 0.0:
             break
@@ -273,9 +295,9 @@ def _refine_taylor(lam, wgt, yss, a, h, ya, yb, da, db, zc, ct):
         if d2 != 0.0:
             st = -d / d2
             xn = x + st
-            if lo < xn < hi and abs(st) <= small:
-                # converged: error after this step ~ st^2 / period, value exact to O(st^3)
-                v = abs(y + 0.5 * d * st)
+            if lo < xn < hi and abs(st) <= small and M3 * st * st <= tol2 * abs(d2):
+                # converged: y at the new point from its Taylor series about x
+                v = abs(y + st * (d + st * (0.5 * d2 + st * d3)))
                 x = xn
                 break
         else:
@@ -370,8 +392,8 @@ def _modal_peak_grid(lam, res, wgt, yss, horizon, ppp, zc, zr):
 
 
 LEVELS = 30  #: step ladder: steps of 2^j dt, j < LEVELS
-HALF_BACK = 2 + LEVELS  #: row of zc holding e^{-lam dt / 2} (end of a grid step -> its middle)
-SCRATCH = 3 + LEVELS  #: rows of the complex and float scratch arrays of _modal_peak
+TAYLOR = 2 + LEVELS  #: first row of zc holding the Taylor table of _refine_taylor (_ladder)
+SCRATCH = TAYLOR + NTAYLOR  #: rows of the complex and float scratch arrays of _modal_peak
 
 
 @njit(cache=True, fastmath=FASTMATH_MODAL)
@@ -433,17 +455,39 @@ def _grid(fastest, horizon, ppp):
 @njit(**HELPER_NOREF)
 def _ladder(lam, wgt, dt, nlev, zc, zr):
     """Step factors e^{lam 2^j dt} (rows 2.. of ``zc``) and e^{Re(lam) 2^j dt} (of ``zr``),
-    and e^{-lam dt / 2} (row ``HALF_BACK`` of ``zc``)."""
+    and the Taylor table of :func:`_refine_taylor` for steps of dt.
+
+    Rows ``TAYLOR + n`` of ``zc`` receive P_kn = w_k e^{-lam_k dt / 2} lam_k^n / n!
+    for the n < n_k terms mode k needs (r_k^n / n! < 1e-17, r_k = |lam_k| dt / 2), 0
+    beyond; ``zr[TAYLOR, 0]`` the largest n_k (a float); ``zr[TAYLOR + 1, k]``
+    |lam_k|^3 max(1, e^{-Re(lam_k) dt}), so that sum_k zr[0, k] zr[TAYLOR + 1, k]
+    bounds |y'''| over the grid step that ends where ``zr[0]`` holds the envelope.
+    """
+    h2 = 0.25 * dt * dt
+    ntmax = 1
     for k in range(lam.shape[0]):
         if wgt[k] == 0.0:
             for j in range(nlev):
                 zc[2 + j, k] = 1.0
                 zr[2 + j, k] = 1.0
-            zc[HALF_BACK, k] = 1.0
+            for n in range(NTAYLOR):
+                zc[TAYLOR + n, k] = 0.0
+            zr[TAYLOR + 1, k] = 0.0
             continue
-        zc[HALF_BACK, k] = np.exp(lam[k] * (-0.5 * dt))
-        st = np.exp(lam[k] * dt)
-        es = math.exp(lam[k].real * dt)
+        lk = lam[k]
+        nk = _taylor_terms((lk.real * lk.real + lk.imag * lk.imag) * h2)
+        ntmax = max(ntmax, nk)
+        p = np.exp(lk * (-0.5 * dt)) * wgt[k]
+        for n in range(NTAYLOR):
+            if n < nk:
+                zc[TAYLOR + n, k] = p * _INV_FACT[n]
+                p = p * lk
+            else:
+                zc[TAYLOR + n, k] = 0.0
+        st = np.exp(lk * dt)
+        es = math.exp(lk.real * dt)
+        a2 = lk.real * lk.real + lk.imag * lk.imag
+        zr[TAYLOR + 1, k] = a2 * math.sqrt(a2) * max(1.0, 1.0 / es)
         zc[2, k] = st
         zr[2, k] = es
         for j in range(1, nlev):
@@ -451,6 +495,7 @@ def _ladder(lam, wgt, dt, nlev, zc, zr):
             es = es * es
             zc[2 + j, k] = st
             zr[2 + j, k] = es
+    zr[TAYLOR, 0] = ntmax
 
 
 @njit(**HELPER_NOREF)
@@ -493,42 +538,48 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
         elif d == 0.0 and y0 * _eval(lam, res, wgt, yss, 0.0, 2) < 0.0:
             first, tfirst = abs(y0), 0.0
     ayss = abs(yss)
-    rdt = 0.9 / dt
+    # a step of 2^j dt is taken when 2^j dt / 0.9 is proven safe: T = 2^j dt / 0.9 <= h,
+    # tested without dividing (h_monotone = |y'| / M2, and h_prune the positive root of
+    # M2 T^2 / 2 + |y'| T = best - |y|, the quadratic being increasing in T > 0)
+    tunit = dt / 0.9
+    # envelope bound and curvature bound at the current point, updated with each step
+    M2 = 0.0
+    bound = ayss
+    for k in range(K):
+        bound += zr[0, k]
+        M2 += zr[0, k] * zr[1, k]
     i = 0
     while True:
-        M2 = 0.0
-        bound = ayss
-        for k in range(K):
-            bound += zr[0, k]
-            M2 += zr[0, k] * zr[1, k]
         if first >= 0.0 and bound < best:  # no later value can exceed the best
             break
         if i >= imax:
             break
-        h = 0.0
+        j = -1
         if decays and M2 > 0.0:
             ad = abs(d)
-            if first >= 0.0:
-                g = best - abs(y)
-                if g > 0.0:
-                    h = 2.0 * g / (ad + math.sqrt(ad * ad + 2.0 * M2 * g))
-            h = max(h, ad / M2)
-        n = int(min(h * rdt, 1e18))
-        j = 0
-        safe = n >= 1
-        if safe:
-            while j + 1 < nlev and (2 << j) <= n:
+            g = best - abs(y) if first >= 0.0 else 0.0  # prune only after the first maximum
+            tj = tunit
+            while j + 1 < nlev and (M2 * tj <= ad or tj * (ad + 0.5 * M2 * tj) <= g):
                 j += 1
+                tj += tj
+        safe = j >= 0
+        if not safe:
+            j = 0
         while j > 0 and i + (1 << j) > imax:
             j -= 1
         a = i * dt
         i += 1 << j
         yn = yss
         dn = 0.0
+        bound = ayss
+        M2n = 0.0
         for k in range(K):
             zk = zc[0, k] * zc[2 + j, k]
             zc[0, k] = zk
-            zr[0, k] *= zr[2 + j, k]
+            ek = zr[0, k] * zr[2 + j, k]
+            zr[0, k] = ek
+            bound += ek
+            M2n += ek * zr[1, k]
             yn += wgt[k] * zk.real
             dn += wgt[k] * (zk * zc[1, k]).real
         t = i * dt
@@ -538,7 +589,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
             )
             if cand and (first < 0.0 or max(abs(y), abs(yn)) + 0.125 * M2 * dt * dt >= best):
                 if ppp >= 8:
-                    v, tv = _refine_taylor(lam, wgt, yss, a, dt, y, yn, d, dn, zc, ct)
+                    v, tv = _refine_taylor(lam, wgt, yss, a, dt, y, yn, d, dn, zc, zr, ct)
                 else:
                     v, tv = _refine_bracket(lam, res, wgt, yss, a, t, y, yn, d, dn)
                 if first < 0.0:
@@ -547,7 +598,7 @@ def _march(lam, res, wgt, yss, ppp, dt, imax, nlev, decays, zc, zr, ct):
                     best, tbest = v, tv
         if abs(yn) > best:
             best, tbest = abs(yn), t
-        y, d = yn, dn
+        y, d, M2 = yn, dn, M2n
     if first < 0.0:
         first, tfirst = best, tbest
     return best, tbest, first, tfirst
