@@ -121,7 +121,7 @@ GROUPS = {
     "small": ((_sdof.sort_rows, design._screen), _warm_small),
     "contact": ((_contact_kernel.place, _contact_kernel.run_cases), _warm_contact),
     "bootstrap": ((sobol._bootstrap,), _warm_bootstrap),
-    "rigid": ((_chi_kernel.chi_stiffness, _sdof.sdof_stats, _block.block_stats), _warm_rigid),
+    "rigid": ((_chi_kernel.chi_stiffness, _sdof.sdof_stats, _block._block_cases), _warm_rigid),
     "six_dof": ((_modal.modal_stats,), _warm_six_dof),
     "paper": ((_sdof.paper_stats,), _warm_paper),
 }

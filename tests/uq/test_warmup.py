@@ -109,7 +109,7 @@ def test_warmup_command_leaves_a_run_nothing_to_compile(tmp_path):
     assert p.returncode == 0, p.stderr[-3000:]
     assert "6 groups (6 compiled now)" in p.stdout, p.stdout
     before = _cache_files(cache)
-    assert any("block_stats" in f for f in before) and any("run_cases" in f for f in before)
+    assert any("_block_cases" in f for f in before) and any("run_cases" in f for f in before)
     d = study_dict("sroc")
     d["search"] |= {"trials": 16, "check_samples": 2048}
     u = d["uncertainty"]
@@ -130,3 +130,16 @@ def test_warmup_rejects_a_bad_jobs_count():
     p = run_cli("warmup", "--jobs", "0")
     assert p.returncode == 2
     assert p.stderr.strip() == "error: --jobs = 0: must be 1 or more"
+
+
+def test_every_group_names_cached_numba_kernels():
+    """The cache check of a group looks at numba dispatchers with an on-disk cache: a plain
+    Python function there (say a kernel's wrapper) would always count as cached."""
+    from uq.warmup import GROUPS
+
+    for group, (kernels, _) in GROUPS.items():
+        for k in kernels:
+            path = getattr(
+                getattr(getattr(k, "_cache", None), "_cache_file", None), "_index_path", None
+            )
+            assert path is not None, f"{group}: {k!r} is not a cached numba kernel"
