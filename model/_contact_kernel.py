@@ -66,6 +66,15 @@ its gap. Each contact episode after the first starts with the step that
 suited the last onset, when it is shorter than the kept proposal.
 Histories are interpolated on a uniform grid by cubic Hermite interpolation
 of the Dormand-Prince steps and evaluated exactly in free flight.
+
+Peaks after first contact (the normal force, the penetration, the joint loads
+F_x, F_z, T_y, overall and in the first contact episode) are the larger of the
+values at the step ends and the maxima inside the steps, looked for only in a
+step that shows one (:func:`_step_peaks`: a rate that changes sign across it) and
+located there on the Dormand-Prince continuous extension (order 4) by two rounds
+of parabolic interpolation, or exactly on the free motion by Newton steps. (At
+the step ends alone the peak force was off by a median 1e-3 relative at rtol
+1e-6, the penetration of a grazing contact by up to all of it.)
 """
 
 from __future__ import annotations
@@ -131,7 +140,8 @@ S_MAIN = 2 * NF  # output block of the integration
 S_HIST = S_MAIN + 3 * NF + 1  # output block of the history samples
 S_INV = S_HIST + 3 * NF + 1  # 1 / m_c, 1 / I_c, 1 / m_d, 1 / I_d, 1 / v_eps
 S_REF = S_INV + 5  # reference angle of _sincos_near, its cos and sin
-NSW = S_REF + 3
+S_BEG = S_REF + 3  # the S_MAIN block at the start of the current step (for the peaks)
+NSW = S_BEG + 3 * NF + 1
 # (row and block indices are passed as np.int64(...): a bare global constant would be
 # typed as a literal and compile one copy of the callee per value)
 
@@ -154,6 +164,15 @@ _E1, _E3, _E4, _E5, _E6, _E7 = (
     -17253 / 339200,
     22 / 525,
     -1 / 40,
+)
+# its continuous extension (Hairer, Norsett & Wanner's DOPRI5, order 4)
+_D1, _D3, _D4, _D5, _D6, _D7 = (
+    -12715105075 / 11282082432,
+    87487479700 / 32700410799,
+    -10690763975 / 1880347072,
+    701980252875 / 199316789632,
+    -1453857185 / 822651844,
+    69997945 / 29380423,
 )
 
 
@@ -563,22 +582,208 @@ def _step(W, ro, rfo, rs, h, p, S, sc, free):
 
 
 @njit(cache=True, _nrt=False)
-def _parabola_max(t0, v0, t1, v1, t2, v2):
-    """Vertex value of the parabola through three samples with v1 the largest."""
-    a, b = t0 - t1, t2 - t1
-    da, db = v0 - v1, v2 - v1
-    den = a * b * (a - b)
-    if den == 0.0:
-        return v1
-    alpha = (da * b - db * a) / den
-    beta = (db * a * a - da * b * b) / den
-    if alpha >= 0.0:
-        return v1
-    x = -beta / (2.0 * alpha)
-    if x < a or x > b:
-        return v1
-    v = v1 - beta * beta / (4.0 * alpha)
-    return v if v > v1 else v1
+def _dense(W, hh, s):
+    """State at s in [0, 1] of the Dormand-Prince step of hh just taken (rows R_Y,
+    R_F0, the stages R_K3..R_K6, R_YNEW, R_FNEW of W) into row R_YI: the
+    method's continuous extension of order 4 (Hairer, Norsett & Wanner, DOPRI5)."""
+    s1 = 1.0 - s
+    for i in range(NS):
+        y0 = W[R_Y, i]
+        r2 = W[R_YNEW, i] - y0
+        r3 = hh * W[R_F0, i] - r2
+        r4 = r2 - hh * W[R_FNEW, i] - r3
+        r5 = hh * (
+            _D1 * W[R_F0, i]
+            + _D3 * W[R_K3, i]
+            + _D4 * W[R_K4, i]
+            + _D5 * W[R_K5, i]
+            + _D6 * W[R_K6, i]
+            + _D7 * W[R_FNEW, i]
+        )
+        W[R_YI, i] = y0 + s * (r2 + s1 * (r3 + s * (r4 + s1 * r5)))
+
+
+@njit(cache=True, _nrt=False)
+def _value_at(W, p, S, hh, s, kind):
+    """Tracked quantity ``kind`` at s in [0, 1] of the Dormand-Prince step just
+    taken, on its continuous extension: 0..2 the joint load |k q + c q'| of DoF
+    x, z, theta; 3 + j the normal force of contact feature j, 3 + NF + j its
+    penetration (the contact law as in the step)."""
+    _dense(W, hh, s)
+    if kind < 3:
+        return abs(p[P_KX + kind] * W[R_YI, 3 + kind] + p[P_DX + kind] * W[R_YI, 9 + kind])
+    rhs(W, np.int64(R_YI), np.int64(R_DYI), p, S, np.int64(S_HIST), np.bool_(False))
+    if kind < 3 + NF:
+        return S[S_HIST + S_FN + kind - 3]
+    return -S[S_HIST + S_GAP + kind - 3 - NF]
+
+
+@njit(cache=True, _nrt=False)
+def _maximise(W, p, S, hh, kind, s, f0, f1):
+    """Largest value of quantity ``kind`` (:func:`_value_at`) on the step just
+    taken, from a first guess s of its interior maximum and its values f0, f1 at
+    the step's ends: two rounds of a parabola through s and s +- d (d = 0.05,
+    then 0.005 of the step) and its vertex."""
+    best = f0 if f0 > f1 else f1
+    d = 0.05
+    for _r in range(2):
+        sa = s - d if s - d > 0.0 else 0.0
+        sb = s + d if s + d < 1.0 else 1.0
+        fa = f0 if sa == 0.0 else _value_at(W, p, S, hh, sa, kind)
+        fm = _value_at(W, p, S, hh, s, kind)
+        fb = f1 if sb == 1.0 else _value_at(W, p, S, hh, sb, kind)
+        best = max(best, fa, fm, fb)
+        a, b = sa - s, sb - s
+        da, db = fa - fm, fb - fm
+        den = a * b * (a - b)
+        if den == 0.0:
+            break
+        alpha = (da * b - db * a) / den
+        beta = (db * a * a - da * b * b) / den
+        if alpha < 0.0:
+            x = -beta / (2.0 * alpha)
+            x = a if x < a else (b if x > b else x)
+        else:  # not concave: toward the larger side
+            x = a if fa > fb else b
+        s = s + x
+        fv = _value_at(W, p, S, hh, s, kind)
+        if fv > best:
+            best = fv
+        d *= 0.1
+    return best
+
+
+@njit(cache=True, _nrt=False)
+def _cubic_max(v0, v1, d0, d1):
+    """Interior critical point s in (0, 1) of the cubic Hermite through (v0, d0),
+    (v1, d1) (values, derivatives times the step) where its |value| is largest,
+    and that |value|; s = -1 when there is none."""
+    a = 6.0 * (v0 - v1) + 3.0 * (d0 + d1)
+    b = -6.0 * (v0 - v1) - 4.0 * d0 - 2.0 * d1
+    c = d0
+    sb, vb = -1.0, -1.0
+    if a == 0.0:
+        r1 = -c / b if b != 0.0 else -1.0
+        r2 = -1.0
+    else:
+        disc = b * b - 4.0 * a * c
+        if disc < 0.0:
+            return sb, vb
+        q = -0.5 * (b + math.copysign(math.sqrt(disc), b))
+        r1 = q / a
+        r2 = c / q if q != 0.0 else -1.0
+    for k in range(2):
+        u = r1 if k == 0 else r2
+        if u > 0.0 and u < 1.0:
+            u2 = u * u
+            v = (2 * u - 3) * u2 * (v0 - v1) + v0 + (u2 - 2 * u + 1) * u * d0 + (u - 1) * u2 * d1
+            if abs(v) > vb:
+                sb, vb = u, abs(v)
+    return sb, vb
+
+
+@njit(cache=True, _nrt=False)
+def _ringing_max(q0, v0, k, c, m, tau, hh):
+    """|k q + c q'| at its critical point near tau in (0, hh) of the exact free
+    motion of a damped oscillator from (q0, v0) (:func:`_ringing`): Newton steps on
+    the load's rate (the load rings like q: L'' = -(c L' + k L) / m)."""
+    for _n in range(6):
+        q, v = _ringing(q0, v0, k, c, m, tau)
+        L = k * q + c * v
+        a = -L / m
+        L1 = k * v + c * a
+        L2 = -(c * L1 + k * L) / m
+        if L2 == 0.0:
+            break
+        dt = L1 / L2
+        tau = min(hh, max(0.0, tau - dt))
+        if abs(dt) <= 1e-9 * hh:
+            break
+    q, v = _ringing(q0, v0, k, c, m, tau)
+    return abs(k * q + c * v)
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _raise(pk, k, v, isfirst):
+    """pk[k] = max(pk[k], v), and pk[5 + k] too when ``isfirst``."""
+    if v > pk[k]:
+        pk[k] = v
+    if isfirst and v > pk[5 + k]:
+        pk[5 + k] = v
+
+
+@njit(cache=True, _nrt=False)
+def _step_peaks(W, p, S, hh, free, pk, isfirst):
+    """Raise the peak trackers pk[:5] (F_x, F_z, T_y, normal force, penetration),
+    and pk[5:] (the same in the first contact episode) when ``isfirst``, by the
+    interior maxima of the step of hh just taken (rows R_Y / R_F0 and R_YNEW /
+    R_FNEW of W, the rhs outputs of its ends in the S_BEG and S_MAIN blocks of S).
+
+    A maximum is looked for only where the step shows one: a joint load whose
+    magnitude falls at the step's end and whose cubic Hermite (exact end values
+    and rates) has an interior critical point; a penetration whose rate turns from
+    positive to negative; a normal force whose rate does (its rate at an end from
+    the penetration, its rate and the penetration's acceleration from the
+    penetration's cubic Hermite on the step). It is then located on the step's
+    continuous extension (:func:`_maximise`), or exactly on the free motion
+    (:func:`_ringing_max`)."""
+    for i in range(3):
+        ki, ci = p[P_KX + i], p[P_DX + i]
+        L1 = ki * W[R_YNEW, 3 + i] + ci * W[R_YNEW, 9 + i]
+        d1 = hh * (ki * W[R_FNEW, 3 + i] + ci * W[R_FNEW, 9 + i])
+        if not d1 * L1 < 0.0:
+            continue
+        L0 = ki * W[R_Y, 3 + i] + ci * W[R_Y, 9 + i]
+        d0 = hh * (ki * W[R_F0, 3 + i] + ci * W[R_F0, 9 + i])
+        s, v = _cubic_max(L0, L1, d0, d1)
+        if s < 0.0:
+            continue
+        if free:
+            mi = p[P_ID] if i == 2 else p[P_MD]
+            v = _ringing_max(W[R_Y, 3 + i], W[R_Y, 9 + i], ki, ci, mi, s * hh, hh)
+        else:
+            v = _maximise(W, p, S, hh, i, s, abs(L0), abs(L1))
+        _raise(pk, i, v, isfirst)
+    if free:
+        return
+    kc, nc = p[P_KC], p[P_NC]
+    for j in range(NF):
+        if not S[S_ACT + j] > 0.0:
+            continue
+        x0, x1 = -S[S_BEG + S_GAP + j], -S[S_MAIN + S_GAP + j]  # penetrations
+        e0, e1 = S[S_BEG + S_PD + j], S[S_MAIN + S_PD + j]  # their rates
+        if e0 > 0.0 and e1 < 0.0:
+            s, v = _cubic_max(x0, x1, e0 * hh, e1 * hh)
+            if s < 0.0:
+                s = 0.5
+            v = _maximise(W, p, S, hh, 3 + NF + j, s, x0, x1)
+            _raise(pk, 4, v, isfirst)
+        # normal force F = k_c x^n (1 + hc x'): its rate at the ends with x'' from
+        # the cubic Hermite of x
+        hc = S[S_HC + j]
+        D = x1 - x0
+        r0, r1 = e0 > 0.0, e1 < 0.0  # rising at the start, falling at the end
+        F0, F1 = 0.0, 0.0
+        g0 = g1 = 0.0
+        if x0 > 0.0:
+            a0 = (6.0 * D - hh * (4.0 * e0 + 2.0 * e1)) / (hh * hh)
+            g0 = kc * x0 ** (nc - 1.0) * (nc * e0 * (1.0 + hc * e0) + x0 * hc * a0)
+            F0 = kc * x0**nc * (1.0 + hc * e0)
+            r0 = g0 > 0.0
+        if x1 > 0.0:
+            a1 = (-6.0 * D + hh * (2.0 * e0 + 4.0 * e1)) / (hh * hh)
+            g1 = kc * x1 ** (nc - 1.0) * (nc * e1 * (1.0 + hc * e1) + x1 * hc * a1)
+            F1 = kc * x1**nc * (1.0 + hc * e1)
+            r1 = g1 < 0.0
+        if not (r0 and r1):
+            continue
+        s, v = _cubic_max(F0, F1, g0 * hh, g1 * hh)
+        if s < 0.0:
+            s, v = _cubic_max(x0, x1, e0 * hh, e1 * hh)
+            if s < 0.0:
+                s = 0.5
+        v = _maximise(W, p, S, hh, 3 + j, s, S[S_BEG + S_FN + j], S[S_MAIN + S_FN + j])
+        _raise(pk, 3, v, isfirst)
 
 
 @njit(cache=True, _nrt=False)
@@ -744,25 +949,22 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
     _events(S, ev0)
     for j in range(NF):
         pd0[j] = S[S_MAIN + S_PD + j]
+    for i in range(3 * NF + 1):
+        S[S_BEG + i] = S[S_MAIN + i]
     outcome = TIMEOUT
     t_first = -1.0
     t_last_sep = -1e300
     n_act = 0
     ncont = 0
     nsim = 0
-    pmax = 0.0
     vi = 0.0
     nstep = 0
     nrej = 0
     nloc = 0
-    # peak trackers for F_x, F_z, T_y and the normal force: last two samples
-    lt0 = np.zeros(4)
-    lv0 = np.zeros(4)
-    lt1 = np.zeros(4)
-    lv1 = np.zeros(4)
-    pk = np.zeros(4)
-    first = np.zeros(4)
-    nsamp = 0
+    # peak trackers: F_x, F_z, T_y, the normal force, the penetration; then the
+    # same in the first contact episode
+    pk = np.zeros(10)
+    first = pk[5:]
     vzmin = 1e300
     ih = 0
     kx, kz, kt = p[P_KX], p[P_KZ], p[P_KT]
@@ -793,8 +995,8 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
             for j in range(NF):
                 if S[S_MAIN + S_FN + j] > fmax:
                     fmax = S[S_MAIN + S_FN + j]
-                if -S[S_MAIN + S_GAP + j] > pmax and S[S_ACT + j] > 0.0:
-                    pmax = -S[S_MAIN + S_GAP + j]
+                if -S[S_MAIN + S_GAP + j] > pk[4] and S[S_ACT + j] > 0.0:
+                    pk[4] = -S[S_MAIN + S_GAP + j]
             vals = (
                 abs(kx * W[R_Y, 3] + dx * W[R_Y, 9]),
                 abs(kz * W[R_Y, 4] + dz * W[R_Y, 10]),
@@ -803,19 +1005,10 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
             )
             for q in range(4):
                 v = vals[q]
-                if nsamp >= 2 and lv1[q] >= lv0[q] and lv1[q] >= v:
-                    ref = _parabola_max(lt0[q], lv0[q], lt1[q], lv1[q], t, v)
-                    if ref > pk[q]:
-                        pk[q] = ref
-                    if ncont <= 1 and ref > first[q]:
-                        first[q] = ref
                 if v > pk[q]:
                     pk[q] = v
                 if ncont <= 1 and v > first[q]:
                     first[q] = v
-                lt0[q], lv0[q] = lt1[q], lv1[q]
-                lt1[q], lv1[q] = t, v
-            nsamp += 1
             if W[R_Y, 7] < vzmin:
                 vzmin = W[R_Y, 7]
         fresh = False
@@ -930,6 +1123,9 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
             nloc += k
             if not free:
                 hnext = max(hnext, 1e-7)
+        # ---- the peaks inside the step (between its ends, which are sampled above)
+        if t_first >= 0.0:
+            _step_peaks(W, p, S, hh, free, pk, ncont <= 1)
         # ---- history on (t, t + hh]
         if T > 0:
             while ih < T and ih * hist_dt <= t + hh:
@@ -1032,6 +1228,8 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
         _events(S, ev0)
         for j in range(NF):
             pd0[j] = S[S_MAIN + S_PD + j]
+        for i in range(3 * NF + 1):
+            S[S_BEG + i] = S[S_MAIN + i]
         # ---- exits
         if not done:
             cph, sph = _sincos_near(W[R_Y, 2], S)
@@ -1050,6 +1248,8 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
         for j in range(NF):
             if S[S_MAIN + S_FN + j] > fmax:
                 fmax = S[S_MAIN + S_FN + j]
+            if -S[S_MAIN + S_GAP + j] > pk[4] and S[S_ACT + j] > 0.0:
+                pk[4] = -S[S_MAIN + S_GAP + j]
         vals4 = (
             abs(kx * W[R_Y, 3] + dx * W[R_Y, 9]),
             abs(kz * W[R_Y, 4] + dz * W[R_Y, 10]),
@@ -1070,7 +1270,7 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
     out[c, O_TEND] = t
     out[c, O_NCONT] = ncont
     out[c, O_PEAKFN] = pk[3]
-    out[c, O_PEN] = pmax
+    out[c, O_PEN] = pk[4]
     out[c, O_PFX] = pk[0]
     out[c, O_PFZ] = pk[1]
     out[c, O_PTY] = pk[2]

@@ -29,8 +29,8 @@ step 1 ms, so that no brief contact falls between two event checks) with
 terminal events at every contact onset (a gap crossing zero downward),
 separation (upward), latch, back-out and miss; at each event the contact set
 is switched and the integration restarts. Peaks are read from the dense
-output on a 10 us grid and refined by a parabola through the largest sample
-and its neighbours.
+output on a 10 us grid, then located on the dense output of the largest
+sample's segment between its neighbours (bounded Brent, to 1e-12 s).
 
 Slow by design (a Python right-hand side); used only by the tests and the
 benchmark.
@@ -42,7 +42,7 @@ import math
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from .chi import Stiffness, stiffness
 from .contact import TABLE3_JOINTS, Approach, Interface
@@ -294,21 +294,20 @@ def _joint(joint, mass: MassProperties, iface: Interface, loss_factor, damping_c
     return k6, c6
 
 
-def _parabola_vertex(t, v, i):
-    """Largest value of the parabola through samples i-1, i, i+1 (v[i] the largest)."""
-    if not 0 < i < len(v) - 1:
-        return v[i]
-    A = np.vander(t[i - 1 : i + 2] - t[i], 3)
-    try:
-        a, b, c = np.linalg.solve(A, v[i - 1 : i + 2])
-    except np.linalg.LinAlgError:
-        return v[i]
-    if a >= 0:
-        return v[i]
-    s = -b / (2 * a)
-    if not (t[i - 1] - t[i] <= s <= t[i + 1] - t[i]):
-        return v[i]
-    return max(v[i], c - b * b / (4 * a))
+def _tracked(case: _Case, y, active, vin, fn) -> np.ndarray:
+    """|F_z|, |T_y| of the joint, the largest normal force and the largest
+    penetration of an active contact at state y."""
+    case.rhs(y, active, vin, fn)
+    g = np.array(case.gaps(y))
+    pa = -g[active]
+    return np.array(
+        [
+            abs(case.kz * y[4] + case.cz * y[10]),
+            abs(case.kt * y[5] + case.ct * y[11]),
+            fn.max(),
+            pa.max() if pa.size else 0.0,
+        ]
+    )
 
 
 def reference_capture(
@@ -437,7 +436,7 @@ def _one(case: _Case, y0, t_max, episode_gap, rtol, atol, method, sample_dt, max
     t_first, t_last_sep, t_second = np.nan, -np.inf, np.inf
     n_act = ncont = 0
     vi = np.nan
-    ts_all, v_all = [], []
+    ts_all, v_all, sg_all, segs = [], [], [], []
     while t < t_max:
         evs = [gap_event(j) for j in range(nf)] + [latch_ev, back_ev]
         if n_act == 0:
@@ -462,16 +461,11 @@ def _one(case: _Case, y0, t_max, episode_gap, rtol, atol, method, sample_dt, max
             Y = sol.sol(ts)
             V = np.empty((len(ts), 4))
             for m in range(len(ts)):
-                yi = Y[:, m]
-                case.rhs(yi, active, vin, fn)
-                V[m, 0] = abs(case.kz * yi[4] + case.cz * yi[10])
-                V[m, 1] = abs(case.kt * yi[5] + case.ct * yi[11])
-                V[m, 2] = fn.max()
-                g = np.array(case.gaps(yi))
-                pa = -g[active]
-                V[m, 3] = pa.max() if pa.size else 0.0
+                V[m] = _tracked(case, Y[:, m], active, vin, fn)
+            segs.append((t, t1, sol.sol, active.copy(), vin.copy()))
             ts_all.append(ts)
             v_all.append(V)
+            sg_all.append(np.full(len(ts), len(segs) - 1))
         fired = [k for k, te in enumerate(sol.t_events) if len(te)]
         if sol.status == 0 or not fired:
             t, y = t1, sol.y[:, -1]
@@ -514,15 +508,30 @@ def _one(case: _Case, y0, t_max, episode_gap, rtol, atol, method, sample_dt, max
     if ts_all:
         ts = np.concatenate(ts_all)
         V = np.concatenate(v_all)
+        sg = np.concatenate(sg_all)
         order = np.argsort(ts, kind="stable")
-        ts, V = ts[order], V[order]
+        ts, V, sg = ts[order], V[order], sg[order]
+
+        def refine(q, i, t_hi=np.inf):
+            # the largest sample, then the maximum on the dense output of its
+            # segment between its neighbours (bounded Brent)
+            t0, t1, dense, act, vi = segs[sg[i]]
+            a = max(ts[i - 1] if i > 0 else ts[i], t0)
+            b = min(ts[i + 1] if i + 1 < len(ts) else ts[i], t1, t_hi)
+            best = V[i, q]
+            if b > a:
+                g = lambda tt: -_tracked(case, dense(tt), act, vi, fn)[q]  # noqa: E731
+                r = minimize_scalar(g, bounds=(a, b), method="bounded", options={"xatol": 1e-12})
+                best = max(best, -r.fun)
+            return best
+
         for q in range(4):
             v = V[:, q]
             i = int(np.argmax(v))
-            peaks[q] = _parabola_vertex(ts, v, i)
+            peaks[q] = refine(q, i)
             w = ts <= t_second
             i1 = int(np.argmax(np.where(w, v, -np.inf)))
-            firsts[q] = _parabola_vertex(ts, v, i1) if w[min(i1 + 1, len(w) - 1)] else v[i1]
+            firsts[q] = refine(q, i1, t_second)
     return {
         "outcome": outcome,
         "captured": outcome == "captured",

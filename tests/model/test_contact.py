@@ -99,6 +99,42 @@ def test_compiled_matches_solve_ivp_reference(name):
         assert abs(res.latch_time - ref["latch_time"][0]) < 1e-3
 
 
+# peaks between the steps: grazing contacts (the tip sphere touches the mouth rim
+# for a fraction of a millisecond; a maximum inside one step), a single contact, a
+# double contact and a rebound, on a 0.4 s window
+PEAK_CASES = {
+    "grazing the rim, rigid": ("rigid", Approach(0.03496, 0.68 * DEG, 0.00284, 0.02165, 0.0)),
+    "grazing the rim, compliant": ("compliant", Approach(0.034986, 0.86 * DEG, 0.001, 0.0119, 0.0)),
+    "single contact": REF_CASES["single contact, aligned, slow, thrust"][:2],
+    "double contact": REF_CASES["double contact (tip on wall + shaft on rim)"][:2],
+    "rebound": REF_CASES["rebound, rigid joint (Fig. 10b)"][:2],
+}
+
+
+@pytest.mark.parametrize("name", list(PEAK_CASES))
+def test_peaks_between_steps_match_reference(name):
+    """Peak contact force, largest penetration and peak joint loads are located
+    inside the steps, on the step's continuous extension, not sampled at the step
+    ends: against the reference (LSODA rtol 1e-10, peaks on its dense output). At
+    the default rtol 1e-6 the peak force and the penetration are within 1e-4
+    (grazing: 2e-4; measured 1.1e-4 and 6e-5 there, 1e-5 elsewhere), at rtol 1e-8
+    within 1e-5 (measured 3e-6) and the joint loads within 1e-4 (measured 1.4e-5).
+    Sampled at the steps they were off by up to 7 % (force) and 58 % (penetration)
+    at rtol 1e-6, and 1.6 % / 29 % at rtol 1e-8."""
+    joint, app = PEAK_CASES[name]
+    ref = reference_capture(joint, None, app, BENCH, t_max=0.4)
+    grazing = name.startswith("grazing")
+    for rtol, tol in ((1e-6, 2e-4 if grazing else 1e-4), (1e-8, 1e-5)):
+        res = capture(joint, None, app, BENCH, rtol=rtol, t_max=0.4, post_latch=False)
+        assert res.n_contacts == ref["n_contacts"][0]
+        assert res.peak_contact_force == pytest.approx(ref["peak_contact_force"][0], rel=tol)
+        assert res.max_penetration == pytest.approx(ref["max_penetration"][0], rel=tol)
+    assert res.peak("F_z") == pytest.approx(ref["peak_F_z"][0], rel=1e-4)
+    assert res.peak("T_y") == pytest.approx(ref["peak_T_y"][0], rel=1e-4, abs=1e-9)
+    assert res.first_peak("F_z") == pytest.approx(ref["first_F_z"][0], rel=1e-4)
+    assert res.first_peak("T_y") == pytest.approx(ref["first_T_y"][0], rel=1e-4, abs=1e-9)
+
+
 def test_reference_cases_cover_the_listed_behaviours():
     """The cases above do show what their names say."""
     r = {
