@@ -581,26 +581,25 @@ def _step(W, ro, rfo, rs, h, p, S, sc, free):
     return _dp_step(W, np.int64(R_Y), np.int64(R_F0), ro, rfo, rs, h, p, S, sc)
 
 
-@njit(cache=True, _nrt=False)
-def _dense(W, hh, s):
-    """State at s in [0, 1] of the Dormand-Prince step of hh just taken (rows R_Y,
-    R_F0, the stages R_K3..R_K6, R_YNEW, R_FNEW of W) into row R_YI: the
+@njit(cache=True, _nrt=False, inline="always")
+def _dense1(W, hh, s, i):
+    """Component i of the state at s in [0, 1] of the Dormand-Prince step of hh
+    just taken (rows R_Y, R_F0, the stages R_K3..R_K6, R_YNEW, R_FNEW of W): the
     method's continuous extension of order 4 (Hairer, Norsett & Wanner, DOPRI5)."""
+    y0 = W[R_Y, i]
+    r2 = W[R_YNEW, i] - y0
+    r3 = hh * W[R_F0, i] - r2
+    r4 = r2 - hh * W[R_FNEW, i] - r3
+    r5 = hh * (
+        _D1 * W[R_F0, i]
+        + _D3 * W[R_K3, i]
+        + _D4 * W[R_K4, i]
+        + _D5 * W[R_K5, i]
+        + _D6 * W[R_K6, i]
+        + _D7 * W[R_FNEW, i]
+    )
     s1 = 1.0 - s
-    for i in range(NS):
-        y0 = W[R_Y, i]
-        r2 = W[R_YNEW, i] - y0
-        r3 = hh * W[R_F0, i] - r2
-        r4 = r2 - hh * W[R_FNEW, i] - r3
-        r5 = hh * (
-            _D1 * W[R_F0, i]
-            + _D3 * W[R_K3, i]
-            + _D4 * W[R_K4, i]
-            + _D5 * W[R_K5, i]
-            + _D6 * W[R_K6, i]
-            + _D7 * W[R_FNEW, i]
-        )
-        W[R_YI, i] = y0 + s * (r2 + s1 * (r3 + s * (r4 + s1 * r5)))
+    return y0 + s * (r2 + s1 * (r3 + s * (r4 + s1 * r5)))
 
 
 @njit(cache=True, _nrt=False)
@@ -609,9 +608,11 @@ def _value_at(W, p, S, hh, s, kind):
     taken, on its continuous extension: 0..2 the joint load |k q + c q'| of DoF
     x, z, theta; 3 + j the normal force of contact feature j, 3 + NF + j its
     penetration (the contact law as in the step)."""
-    _dense(W, hh, s)
     if kind < 3:
-        return abs(p[P_KX + kind] * W[R_YI, 3 + kind] + p[P_DX + kind] * W[R_YI, 9 + kind])
+        q, v = _dense1(W, hh, s, 3 + kind), _dense1(W, hh, s, 9 + kind)
+        return abs(p[P_KX + kind] * q + p[P_DX + kind] * v)
+    for i in range(NS):
+        W[R_YI, i] = _dense1(W, hh, s, i)
     rhs(W, np.int64(R_YI), np.int64(R_DYI), p, S, np.int64(S_HIST), np.bool_(False))
     if kind < 3 + NF:
         return S[S_HIST + S_FN + kind - 3]
@@ -650,6 +651,38 @@ def _maximise(W, p, S, hh, kind, s, f0, f1):
         if fv > best:
             best = fv
         d *= 0.1
+    return best
+
+
+@njit(cache=True, _nrt=False)
+def _max_penetration(W, p, S, hh, j, s, e0, e1):
+    """Largest penetration of feature j on the step just taken, its rate e0 > 0 at
+    the start and e1 < 0 at the end, from a first guess s: the root of its rate
+    on the continuous extension by Illinois steps inside the bracket, to 1e-4 of
+    the step (the penetration is flat there: its error is of the order of that
+    squared)."""
+    lo, hi, flo, fhi = 0.0, 1.0, e0, e1
+    best = 0.0
+    side = 0
+    for _n in range(8):
+        v = _value_at(W, p, S, hh, s, 3 + NF + j)
+        if v > best:
+            best = v
+        r = S[S_HIST + S_PD + j]
+        if r > 0.0:
+            lo, flo = s, r
+            if side == 1:
+                fhi *= 0.5
+            side = 1
+        else:
+            hi, fhi = s, r
+            if side == -1:
+                flo *= 0.5
+            side = -1
+        sn = lo + (hi - lo) * flo / (flo - fhi)
+        if abs(sn - s) < 1e-4:
+            break
+        s = sn
     return best
 
 
@@ -713,30 +746,36 @@ def _raise(pk, k, v, isfirst):
 
 
 @njit(cache=True, _nrt=False)
-def _step_peaks(W, p, S, hh, free, pk, isfirst):
+def _step_peaks(W, p, S, hh, free, pk, isfirst, ring):
     """Raise the peak trackers pk[:5] (F_x, F_z, T_y, normal force, penetration),
     and pk[5:] (the same in the first contact episode) when ``isfirst``, by the
     interior maxima of the step of hh just taken (rows R_Y / R_F0 and R_YNEW /
     R_FNEW of W, the rhs outputs of its ends in the S_BEG and S_MAIN blocks of S).
 
-    A maximum is looked for only where the step shows one: a joint load whose
+    A maximum is looked for only where the step shows one that could raise its
+    tracker (a first estimate at least 0.9 of it; 0.95 for the loads): a joint load whose
     magnitude falls at the step's end and whose cubic Hermite (exact end values
     and rates) has an interior critical point; a penetration whose rate turns from
     positive to negative; a normal force whose rate does (its rate at an end from
     the penetration, its rate and the penetration's acceleration from the
     penetration's cubic Hermite on the step). It is then located on the step's
     continuous extension (:func:`_maximise`), or exactly on the free motion
-    (:func:`_ringing_max`)."""
-    for i in range(3):
+    (:func:`_ringing_max`). The loads are not looked at in free flight when
+    ``ring`` is False (the bound of the ringing from its energy is below the
+    peaks)."""
+    for i in range(3 if ring else 0):
         ki, ci = p[P_KX + i], p[P_DX + i]
-        L1 = ki * W[R_YNEW, 3 + i] + ci * W[R_YNEW, 9 + i]
-        d1 = hh * (ki * W[R_FNEW, 3 + i] + ci * W[R_FNEW, 9 + i])
-        if not d1 * L1 < 0.0:
-            continue
         L0 = ki * W[R_Y, 3 + i] + ci * W[R_Y, 9 + i]
+        L1 = ki * W[R_YNEW, 3 + i] + ci * W[R_YNEW, 9 + i]
         d0 = hh * (ki * W[R_F0, 3 + i] + ci * W[R_F0, 9 + i])
+        d1 = hh * (ki * W[R_FNEW, 3 + i] + ci * W[R_FNEW, 9 + i])
+        tgt = 0.95 * pk[5 + i if isfirst else i]
+        # first a bound of the cubic Hermite (|h10|, |h11| <= 4 / 27; mostly below
+        # the peak, a branch that is well predicted), then |L| falling at the end
+        if max(abs(L0), abs(L1)) + 0.15 * (abs(d0) + abs(d1)) < tgt or not d1 * L1 < 0.0:
+            continue
         s, v = _cubic_max(L0, L1, d0, d1)
-        if s < 0.0:
+        if s < 0.0 or v < tgt:
             continue
         if free:
             mi = p[P_ID] if i == 2 else p[P_MD]
@@ -755,34 +794,37 @@ def _step_peaks(W, p, S, hh, free, pk, isfirst):
         if e0 > 0.0 and e1 < 0.0:
             s, v = _cubic_max(x0, x1, e0 * hh, e1 * hh)
             if s < 0.0:
-                s = 0.5
-            v = _maximise(W, p, S, hh, 3 + NF + j, s, x0, x1)
-            _raise(pk, 4, v, isfirst)
+                s, v = 0.5, max(x0, x1)
+            if v >= 0.9 * pk[9 if isfirst else 4]:
+                v = _max_penetration(W, p, S, hh, j, s, e0, e1)
+                _raise(pk, 4, v, isfirst)
         # normal force F = k_c x^n (1 + hc x'): its rate at the ends with x'' from
         # the cubic Hermite of x
+        # (F' = k_c x^(n-1) (n x' (1 + hc x') + x hc x''))
         hc = S[S_HC + j]
         D = x1 - x0
         r0, r1 = e0 > 0.0, e1 < 0.0  # rising at the start, falling at the end
-        F0, F1 = 0.0, 0.0
-        g0 = g1 = 0.0
-        if x0 > 0.0:
-            a0 = (6.0 * D - hh * (4.0 * e0 + 2.0 * e1)) / (hh * hh)
-            g0 = kc * x0 ** (nc - 1.0) * (nc * e0 * (1.0 + hc * e0) + x0 * hc * a0)
-            F0 = kc * x0**nc * (1.0 + hc * e0)
-            r0 = g0 > 0.0
+        q0 = q1 = 0.0
+        h2 = hh * hh
+        if x0 > 0.0:  # q0 = hh^2 F'(0) / (k_c x^(n-1))
+            q0 = nc * e0 * (1.0 + hc * e0) * h2 + x0 * hc * (6.0 * D - hh * (4.0 * e0 + 2.0 * e1))
+            r0 = q0 > 0.0
         if x1 > 0.0:
-            a1 = (-6.0 * D + hh * (2.0 * e0 + 4.0 * e1)) / (hh * hh)
-            g1 = kc * x1 ** (nc - 1.0) * (nc * e1 * (1.0 + hc * e1) + x1 * hc * a1)
-            F1 = kc * x1**nc * (1.0 + hc * e1)
-            r1 = g1 < 0.0
+            q1 = nc * e1 * (1.0 + hc * e1) * h2 + x1 * hc * (-6.0 * D + hh * (2.0 * e0 + 4.0 * e1))
+            r1 = q1 < 0.0
         if not (r0 and r1):
             continue
-        s, v = _cubic_max(F0, F1, g0 * hh, g1 * hh)
+        F0, F1 = S[S_BEG + S_FN + j], S[S_MAIN + S_FN + j]
+        g0 = q0 / hh * kc * (math.sqrt(x0) if nc == 1.5 else x0 ** (nc - 1.0)) if x0 > 0.0 else 0.0
+        g1 = q1 / hh * kc * (math.sqrt(x1) if nc == 1.5 else x1 ** (nc - 1.0)) if x1 > 0.0 else 0.0
+        s, v = _cubic_max(F0, F1, g0, g1)
+        if x0 > 0.0 and x1 > 0.0 and max(v, F0, F1) < 0.9 * pk[8 if isfirst else 3]:
+            continue  # in contact over the whole step, far below the peak
         if s < 0.0:
             s, v = _cubic_max(x0, x1, e0 * hh, e1 * hh)
             if s < 0.0:
                 s = 0.5
-        v = _maximise(W, p, S, hh, 3 + j, s, S[S_BEG + S_FN + j], S[S_MAIN + S_FN + j])
+        v = _maximise(W, p, S, hh, 3 + j, s, F0, F1)
         _raise(pk, 3, v, isfirst)
 
 
@@ -1024,6 +1066,7 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
             # quarter radian of its fastest mode, so that the peak trackers
             # resolve it
             hf = h_max
+            ring = False  # the ringing could raise a joint-load peak
             amp = 0.0  # bound of the drogue's future displacement at its surface
             for i in range(3):
                 q, v = W[R_Y, 3 + i], W[R_Y, 9 + i]
@@ -1033,6 +1076,7 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                 if t_first >= 0.0 and lam_max > 0.0:
                     if math.sqrt(e2) * (math.sqrt(ki) + ci / math.sqrt(mi)) >= pk[i]:
                         hf = min(hf, 0.25 / lam_max)
+                        ring = True
                 if e2 > 0.0:
                     a_i = math.sqrt(e2 / ki) if ki > 0.0 else 1e300
                     amp += a_i * (lever_d if i == 2 else 1.0)
@@ -1057,6 +1101,7 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
             hh = min(hf, tmax - t)
         else:
             hh = min(h, tmax - t)
+            ring = True
         if hh < 1e-14:
             break
         err = _step(W, np.int64(R_YNEW), np.int64(R_FNEW), np.int64(R_YT), hh, p, S, sc, free)
@@ -1125,7 +1170,7 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
                 hnext = max(hnext, 1e-7)
         # ---- the peaks inside the step (between its ends, which are sampled above)
         if t_first >= 0.0:
-            _step_peaks(W, p, S, hh, free, pk, ncont <= 1)
+            _step_peaks(W, p, S, hh, free, pk, ncont <= 1, ring)
         # ---- history on (t, t + hh]
         if T > 0:
             while ih < T and ih * hist_dt <= t + hh:
