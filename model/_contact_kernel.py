@@ -4,38 +4,9 @@ One numba kernel, :func:`run_cases`, integrates N independent cases in
 parallel (``prange``). Each case is the planar (x, z, theta) motion of two
 rigid bodies in the joint frame of Sec. 2:
 
-* the chaser (mass ``m_c``, inertia ``I_c`` about its CM), carrying the
-  probe: a capsule of radius ``r_t`` whose axis runs from the tip-sphere
-  centre back along the chaser axis for the shaft length;
-* the drogue, i.e. the joint's mobile part B, CM at the joint centre CJ, held
-  by the joint's springs and dampers (Eq. 4, one per DoF).
-
-State y (12): chaser CM (X, Z), chaser angle phi, drogue CJ deflection
-(x, z, theta), then the six velocities. A rotation a about +y maps body
-coordinates (b_x, b_z) to (b_x cos a + b_z sin a, -b_x sin a + b_z cos a);
-a moment about +y of a force F at r is ``r_z F_x - r_x F_z``.
-
-Contacts (three features per case, all in the drogue frame): on each side
-the wall polyline (mouth rim corner -> cone wall -> throat corner ->
-receptacle wall -> bottom corner) against the whole probe capsule, tip
-sphere and shaft (the double contact of Sec. 5.2 is the tip on one wall and
-the shaft on the opposite rim: one contact on each side), and the receptacle
-bottom against the tip. Each feature's gap is the exact distance between
-the polyline and the probe axis minus ``r_t`` (one contact per feature, at
-its deepest point; two parts of the probe pressing the same side at once
-are represented by the deeper one). The normal force is the Hunt-Crossley
-law
-
-    F_n = k_c delta^n (1 + 3 (1 - e) / 2 * delta_dot / v_in),  F_n >= 0,
-
-``v_in`` the penetration rate at onset (floored), and the tangential force
-the regularised Coulomb law ``F_t = -mu F_n tanh(v_t / v_eps)``; both act
-with opposite signs on the two bodies at the drogue's surface point.
-
-Equations of motion (Newton-Euler, planar): ``m_c X'' = F_c + T e``,
-``I_c phi'' = M_c`` for the chaser (thrust T along its axis e through the
-CM); ``m_d q'' = -F_c - k q - c q'`` per DoF for the drogue, with the joint
-reaction ``k q + c q'`` of Eq. 4 and c from Eq. 8.
+The bodies, the geometry and the contact law are in :mod:`model._contact_law`
+(``rhs``), the exact free flight in :mod:`model._free_flight`, the array
+layouts in :mod:`model._contact_layout` (re-exported here).
 
 Integration: while a contact is on, Dormand-Prince 5(4) with step-size
 control (RMS norm), FSAL. In free flight (no contact on) the motion is
@@ -75,6 +46,7 @@ located there on the Dormand-Prince continuous extension (order 4) by two rounds
 of parabolic interpolation, or exactly on the free motion by Newton steps. (At
 the step ends alone the peak force was off by a median 1e-3 relative at rtol
 1e-6, the penetration of a grazing contact by up to all of it.)
+
 """
 
 from __future__ import annotations
@@ -84,70 +56,109 @@ import math
 import numpy as np
 from numba import njit, prange
 
-# parameter vector layout (one row per case)
-P_RM, P_ZM, P_RR, P_ZB, P_ZE, P_RT, P_LS, P_TIPZ = 0, 1, 2, 3, 4, 5, 6, 7
-P_CX, P_CZ, P_MC, P_IC, P_MD, P_ID = 8, 9, 10, 11, 12, 13
-P_KX, P_KZ, P_KT, P_DX, P_DZ, P_DT = 14, 15, 16, 17, 18, 19
-P_KC, P_NC, P_E, P_MU, P_VEPS, P_THRUST = 20, 21, 22, 23, 24, 25
-P_ZLATCH, P_RLATCH, P_ZBACK, P_VINMIN, P_TMAX = 26, 27, 28, 29, 30
-P_UX, P_UZ, P_L0, P_LR, P_IW2 = 31, 32, 33, 34, 35  # derived: cone-wall unit vector, lengths
-P_STOP2 = 36  # > 0: end the case at the onset of the second contact episode
-NP = 37
-CUT = 1e-3  # gaps above this are reported as CUT (no contact is near)
-
-NF = 3  # contact features: right wall, left wall (probe capsule), bottom (tip)
-NS = 12  # state size
-# history channels
-H_STATE = 0  # 0..11 the state
-H_FX, H_FZ, H_TY, H_FN, H_ENERGY, H_TIPX, H_TIPZ = 12, 13, 14, 15, 16, 17, 18
-NH = 19
-
-# outcome codes
-TIMEOUT, CAPTURED, BACKED_OUT, MISSED, STOPPED = 0, 1, 2, 3, 4
-
-# per-case scalar outputs
-O_OUTCOME, O_TFIRST, O_TEND, O_NCONT, O_PEAKFN, O_PEN = 0, 1, 2, 3, 4, 5
-O_PFX, O_PFZ, O_PTY, O_FFX, O_FFZ, O_FTY, O_VI, O_NSIM, O_NSTEP, O_NREJ = (
-    6,
-    7,
-    8,
-    9,
-    10,
-    11,
-    12,
-    13,
-    14,
-    15,
+from ._contact_law import (
+    _probe,
+    _sincos_near,
+    _tanh,  # noqa: F401  (reached through this module by the tests)
+    energy,
+    gaps,
+    rhs,
 )
-O_VZMIN = 16
-O_NLOC = 17
-NO = 18
+from ._contact_layout import (
+    BACKED_OUT,
+    CAPTURED,
+    CUT,
+    H_ENERGY,
+    H_FN,
+    H_FX,
+    H_FZ,
+    H_TIPX,
+    H_TIPZ,
+    H_TY,
+    MISSED,
+    NF,
+    NH,
+    NR,
+    NS,
+    NSW,
+    O_FFX,
+    O_FFZ,
+    O_FTY,
+    O_NCONT,
+    O_NLOC,
+    O_NREJ,
+    O_NSIM,
+    O_NSTEP,
+    O_OUTCOME,
+    O_PEAKFN,
+    O_PEN,
+    O_PFX,
+    O_PFZ,
+    O_PTY,
+    O_TEND,
+    O_TFIRST,
+    O_VI,
+    O_VZMIN,
+    P_CX,
+    P_CZ,
+    P_DT,
+    P_DX,
+    P_DZ,
+    P_E,
+    P_IC,
+    P_ID,
+    P_KC,
+    P_KT,
+    P_KX,
+    P_KZ,
+    P_LS,
+    P_MC,
+    P_MD,
+    P_NC,
+    P_RM,
+    P_RR,
+    P_RT,
+    P_STOP2,
+    P_THRUST,
+    P_TIPZ,
+    P_TMAX,
+    P_VEPS,
+    P_VINMIN,
+    P_ZBACK,
+    P_ZE,
+    P_ZM,
+    R_DYI,
+    R_F0,
+    R_FNEW,
+    R_K2,
+    R_K3,
+    R_K4,
+    R_K5,
+    R_K6,
+    R_Y,
+    R_YI,
+    R_YLO,
+    R_YNEW,
+    R_YT,
+    S_ACT,
+    S_BEG,
+    S_FN,
+    S_GAP,
+    S_HC,
+    S_HIST,
+    S_INV,
+    S_MAIN,
+    S_PD,
+    S_REF,
+    STOPPED,
+    TIMEOUT,
+)
+from ._free_flight import (
+    _free_flight,
+    _ringing_max,
+)
 
-# Per-case work arrays. Every state-sized vector of a case is a row of one
-# (NR, NS) array and every feature-sized one a slice of one vector S, so
-# that the inner functions take three arrays instead of eight to eighteen.
-# The functions below _run_case are compiled without NRT (``_nrt=False``): an
-# array argument would otherwise cost an atomic reference-count increment and
-# decrement per call (a quarter of the CPU time); their callers hold the
-# references.
-R_Y, R_F0, R_YNEW, R_FNEW, R_K2, R_K3, R_K4, R_K5, R_K6 = 0, 1, 2, 3, 4, 5, 6, 7, 8
-R_YT, R_YLO, R_YI, R_DYI = 9, 10, 11, 12
-NR = 13
-S_ACT = 0  # NF flags: 1.0 while the contact law of the feature is on
-S_HC = NF  # NF Hunt-Crossley factors 1.5 (1 - e) / v_in, v_in the penetration rate at onset
-S_FN, S_GAP, S_PD = 0, NF, 2 * NF + 1  # an rhs output block: fn, gap (+ latch), pdot
-S_MAIN = 2 * NF  # output block of the integration
-S_HIST = S_MAIN + 3 * NF + 1  # output block of the history samples
-S_INV = S_HIST + 3 * NF + 1  # 1 / m_c, 1 / I_c, 1 / m_d, 1 / I_d, 1 / v_eps
-S_REF = S_INV + 5  # reference angle of _sincos_near, its cos and sin
-S_BEG = S_REF + 3  # the S_MAIN block at the start of the current step (for the peaks)
-NSW = S_BEG + 3 * NF + 1
-# (row and block indices are passed as np.int64(...): a bare global constant would be
-# typed as a literal and compile one copy of the callee per value)
-
-# Taylor coefficients
-_I6, _I24, _I120, _I720 = 1 / 6, 1 / 24, 1 / 120, 1 / 720
-_I5040, _I40320, _I362880 = 1 / 5040, 1 / 40320, 1 / 362880
+__all__ = ["run_cases", "place"]
 
 # Dormand-Prince 5(4) tableau
 _C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
@@ -174,278 +185,6 @@ _D1, _D3, _D4, _D5, _D6, _D7 = (
     -1453857185 / 822651844,
     69997945 / 29380423,
 )
-
-
-@njit(cache=True, _nrt=False)
-def _wall_point(ux, uz, L, ax, az, qx, qz, best):
-    """Signed distance of q to the interior of the wall a + s u, 0 < s < L, along
-    its left-hand normal (-u_z, u_x), which points into the cavity; returns
-    (d, ok) with ok when the interior is closer than ``best``."""
-    dx, dz = qx - ax, qz - az
-    s = dx * ux + dz * uz
-    if s <= 0.0 or s >= L:
-        return 0.0, False
-    d = -dx * uz + dz * ux
-    return d, d >= 0.0 and d < best
-
-
-@njit(cache=True, _nrt=False)
-def _polyline(p, px, pz, sx, sz):
-    """Right wall polyline (x >= 0 side, drogue frame) against the probe capsule.
-
-    The polyline runs rim corner -> cone wall -> throat corner -> receptacle
-    wall -> bottom corner; the capsule is the axis S -> P (shaft end to tip
-    centre) dilated by r_t. Their distance is the smallest of: either axis end
-    against either wall's interior (signed, toward the cavity) and every
-    corner against the axis segment -- the exact distance of a segment to a
-    polyline it does not cross. One contact per polyline: the deepest point.
-
-    Returns (gap, nx, nz, cx, cz): gap = distance - r_t (reported as CUT when
-    larger), n the unit normal on the probe (from the drogue toward the
-    probe), c the drogue surface point.
-    """
-    rm, zm, rr, zb, ze, rt = p[P_RM], p[P_ZM], p[P_RR], p[P_ZB], p[P_ZE], p[P_RT]
-    best = rt + CUT
-    bnx, bnz, bcx, bcz = 0.0, -1.0, 0.0, 0.0
-    ux, uz, L0 = p[P_UX], p[P_UZ], p[P_L0]
-    for e in range(2):
-        qx, qz = (px, pz) if e == 0 else (sx, sz)
-        # cone wall from the rim corner inward; normal (-u_z, u_x) = (-x, -z)
-        d, ok = _wall_point(ux, uz, L0, rm, zm, qx, qz, best)
-        if ok:
-            best, bnx, bnz = d, -uz, ux
-            bcx, bcz = qx + d * uz, qz - d * ux
-        # receptacle wall x = r_r from the throat to the bottom corner; normal -x
-        d, ok = _wall_point(0.0, 1.0, ze - zb, rr, zb, qx, qz, best)
-        if ok:
-            best, bnx, bnz, bcx, bcz = d, -1.0, 0.0, rr, qz
-    wx, wz = px - sx, pz - sz
-    for k in range(3):
-        if k == 0:
-            vx, vz = rm, zm
-        elif k == 1:
-            vx, vz = rr, zb
-        else:
-            vx, vz = rr, ze
-        s = ((vx - sx) * wx + (vz - sz) * wz) * p[P_IW2]
-        if s < 0.0:
-            s = 0.0
-        elif s > 1.0:
-            s = 1.0
-        qx, qz = sx + s * wx - vx, sz + s * wz - vz
-        if abs(qx) >= best or abs(qz) >= best:
-            continue
-        d = math.sqrt(qx * qx + qz * qz)
-        if d < best and d > 0.0:
-            best, bnx, bnz, bcx, bcz = d, qx / d, qz / d, vx, vz
-    return best - rt, bnx, bnz, bcx, bcz
-
-
-@njit(cache=True, _nrt=False)
-def _feature(p, j, px, pz, sx, sz):
-    """Gap, normal (on the probe) and surface point of feature j, drogue frame.
-
-    j = 0 right wall polyline / probe, 1 left (mirror image), 2 receptacle
-    bottom / tip sphere."""
-    if j == 0:
-        return _polyline(p, px, pz, sx, sz)
-    if j == 1:
-        g, nx, nz, cx, cz = _polyline(p, -px, pz, -sx, sz)
-        return g, -nx, nz, -cx, cz
-    # bottom: tip sphere only, plane z = z_e, normal -z, |x| < r_r
-    rr, ze, rt = p[P_RR], p[P_ZE], p[P_RT]
-    if abs(px) < rr:
-        d = ze - pz
-        if d >= 0.0 and d < rt + CUT:
-            return d - rt, 0.0, -1.0, px, ze
-    return CUT, 0.0, -1.0, px, ze
-
-
-@njit(cache=True, _nrt=False)
-def _tanh(x):
-    """tanh(x) to about 1 ulp, by exp (libm's tanh goes through the slower expm1):
-    Cephes' rational form below |x| = 0.625, 1 - 2 / (exp(2|x|) + 1) above, 1
-    beyond |x| = 19.1 (where tanh rounds to 1)."""
-    ax = abs(x)
-    if ax < 0.625:
-        z = x * x
-        r = (
-            -9.64399179425052238628e-1 * z - 9.92877231001918586564e1
-        ) * z - 1.61468768441708447952e3
-        q = ((z + 1.12811678491632931402e2) * z + 2.23548839060100448583e3) * z
-        return x + x * z * r / (q + 4.84406305325125486048e3)
-    if ax > 19.1:
-        t = 1.0
-    else:
-        t = 1.0 - 2.0 / (math.exp(2.0 * ax) + 1.0)
-    return t if x > 0.0 else -t
-
-
-@njit(cache=True, _nrt=False)
-def _cos_sin_series(a):
-    """cos, sin of |a| < 0.01 by their Taylor series (to a^8, a^9)."""
-    a2 = a * a
-    c = 1.0 - a2 * (0.5 - a2 * (_I24 - a2 * (_I720 - a2 * _I40320)))
-    return c, a * (1.0 - a2 * (_I6 - a2 * (_I120 - a2 * (_I5040 - a2 * _I362880))))
-
-
-@njit(cache=True, _nrt=False)
-def _sincos_small(a):
-    """cos, sin of a small angle (the drogue's tilt) by Taylor series when |a| < 0.01."""
-    if abs(a) < 0.01:
-        return _cos_sin_series(a)
-    return math.cos(a), math.sin(a)
-
-
-@njit(cache=True, _nrt=False)
-def _sincos_near(a, S):
-    """cos, sin of the chaser's angle a: by rotating those of the reference angle
-    in S[S_REF:] (angle, cos, sin) through the difference while it is below
-    0.01 rad, else from libm, and a becomes the reference (the angle moves by
-    mrad a step: one libm call per many right-hand sides)."""
-    d = a - S[S_REF]
-    if abs(d) < 0.01:
-        cd, sd = _cos_sin_series(d)
-        c0, s0 = S[S_REF + 1], S[S_REF + 2]
-        return c0 * cd - s0 * sd, s0 * cd + c0 * sd
-    c, s = math.cos(a), math.sin(a)
-    S[S_REF], S[S_REF + 1], S[S_REF + 2] = a, c, s
-    return c, s
-
-
-@njit(cache=True, _nrt=False)
-def _probe(W, r, p, cph, sph):
-    """Tip centre P and shaft end S in the drogue frame, and the drogue's trig
-    values, for the state in row r of W (cph, sph: cos, sin of its angle)."""
-    cth, sth = _sincos_small(W[r, 5])
-    bx = -p[P_CX]
-    bzt = p[P_TIPZ] - p[P_CZ]
-    bzs = bzt - p[P_LS]
-    # world positions relative to CJ
-    Px = W[r, 0] + bx * cph + bzt * sph - W[r, 3]
-    Pz = W[r, 1] - bx * sph + bzt * cph - W[r, 4]
-    Sx = W[r, 0] + bx * cph + bzs * sph - W[r, 3]
-    Sz = W[r, 1] - bx * sph + bzs * cph - W[r, 4]
-    # into the drogue frame (R^T)
-    px = Px * cth - Pz * sth
-    pz = Px * sth + Pz * cth
-    sx = Sx * cth - Sz * sth
-    sz = Sx * sth + Sz * cth
-    return px, pz, sx, sz, cth, sth
-
-
-@njit(cache=True, _nrt=False)
-def gaps(W, r, p, out):
-    """Gap of every feature (NF,) for the state in row r of W; returns tip (x, z)
-    in the drogue frame."""
-    px, pz, sx, sz, cth, sth = _probe(W, r, p, math.cos(W[r, 2]), math.sin(W[r, 2]))
-    for j in range(NF):
-        g, nx, nz, cx, cz = _feature(p, j, px, pz, sx, sz)
-        out[j] = g
-    return px, pz
-
-
-@njit(cache=True, _nrt=False)
-def rhs(W, r, d, p, S, o, full):
-    """Equations of motion for the state in row r of W; fills row d with its
-    derivative and the output block of S at offset o: the normal force
-    (S_FN), gap (S_GAP; its last entry the latch function) and penetration
-    rate (S_PD) of every feature. The contact law is on for the features
-    flagged in S[S_ACT:], with the onset factors S[S_HC:]. Returns the contact
-    potential energy sum k_c delta^(n+1) / (n+1) over the active features.
-
-    With ``full`` False only the active features are evaluated (the other
-    entries of the output block but their zero force, and the latch
-    function, are left as they are): an inactive feature exerts no force, so
-    the derivative is the same; used for the inner stages of a step and the
-    history samples, whose gaps are never read."""
-    Fcx, Fcz, Tc = 0.0, 0.0, 0.0
-    Fdx, Fdz, Td = 0.0, 0.0, 0.0
-    epot = 0.0
-    n_on = 0
-    for j in range(NF):
-        if S[S_ACT + j] > 0.0:
-            n_on += 1
-    cph, sph = _sincos_near(W[r, 2], S)
-    if full or n_on > 0:
-        px, pz, sx, sz, cth, sth = _probe(W, r, p, cph, sph)
-    else:
-        px = pz = sx = sz = cth = sth = 0.0
-    if full:
-        a = pz - p[P_ZLATCH]
-        b = p[P_RLATCH] - abs(px)
-        S[o + S_GAP + NF] = a if a < b else b
-    kc, nc, mu = p[P_KC], p[P_NC], p[P_MU]
-    y0, y1, y3, y4 = W[r, 0], W[r, 1], W[r, 3], W[r, 4]
-    y6, y7, y8, y9, y10, y11 = W[r, 6], W[r, 7], W[r, 8], W[r, 9], W[r, 10], W[r, 11]
-    for j in range(NF):
-        act = S[S_ACT + j] > 0.0
-        S[o + S_FN + j] = 0.0
-        if not (full or act):
-            continue
-        g, nx, nz, cx, cz = _feature(p, j, px, pz, sx, sz)
-        S[o + S_GAP + j] = g
-        S[o + S_PD + j] = 0.0
-        if g >= CUT:  # far from contact: no rate needed (onsets are located at g = 0)
-            continue
-        # to the world frame
-        nwx = nx * cth + nz * sth
-        nwz = -nx * sth + nz * cth
-        cwx = y3 + cx * cth + cz * sth
-        cwz = y4 - cx * sth + cz * cth
-        rcx, rcz = cwx - y0, cwz - y1  # from chaser CM
-        rdx, rdz = cwx - y3, cwz - y4  # from CJ
-        vpx = y6 + y8 * rcz
-        vpz = y7 - y8 * rcx
-        vdx = y9 + y11 * rdz
-        vdz = y10 - y11 * rdx
-        vrx, vrz = vpx - vdx, vpz - vdz
-        ddot = -(vrx * nwx + vrz * nwz)
-        S[o + S_PD + j] = ddot
-        if g >= 0.0 or not act:
-            continue
-        delta = -g
-        dn = delta * math.sqrt(delta) if nc == 1.5 else delta**nc  # Hertz: no pow
-        epot += kc * dn * delta / (nc + 1.0)
-        F = kc * dn * (1.0 + S[S_HC + j] * ddot)
-        if F < 0.0:
-            F = 0.0
-        S[o + S_FN + j] = F
-        twx, twz = nwz, -nwx
-        vt = vrx * twx + vrz * twz
-        Ft = -mu * F * _tanh(vt * S[S_INV + 4]) if mu > 0.0 else 0.0
-        fx = F * nwx + Ft * twx
-        fz = F * nwz + Ft * twz
-        Fcx += fx
-        Fcz += fz
-        Tc += rcz * fx - rcx * fz
-        Fdx -= fx
-        Fdz -= fz
-        Td -= rdz * fx - rdx * fz
-    T = p[P_THRUST]
-    W[d, 0] = y6
-    W[d, 1] = y7
-    W[d, 2] = y8
-    W[d, 3] = y9
-    W[d, 4] = y10
-    W[d, 5] = y11
-    W[d, 6] = (Fcx + T * sph) * S[S_INV]
-    W[d, 7] = (Fcz + T * cph) * S[S_INV]
-    W[d, 8] = Tc * S[S_INV + 1]
-    W[d, 9] = (Fdx - p[P_KX] * y3 - p[P_DX] * y9) * S[S_INV + 2]
-    W[d, 10] = (Fdz - p[P_KZ] * y4 - p[P_DZ] * y10) * S[S_INV + 2]
-    W[d, 11] = (Td - p[P_KT] * W[r, 5] - p[P_DT] * y11) * S[S_INV + 3]
-    return epot
-
-
-@njit(cache=True, _nrt=False)
-def energy(W, r, p, epot):
-    """Mechanical energy of the state in row r of W: kinetic of both bodies +
-    joint springs + contact potential."""
-    ke = 0.5 * p[P_MC] * (W[r, 6] ** 2 + W[r, 7] ** 2) + 0.5 * p[P_IC] * W[r, 8] ** 2
-    ke += 0.5 * p[P_MD] * (W[r, 9] ** 2 + W[r, 10] ** 2) + 0.5 * p[P_ID] * W[r, 11] ** 2
-    pe = 0.5 * (p[P_KX] * W[r, 3] ** 2 + p[P_KZ] * W[r, 4] ** 2 + p[P_KT] * W[r, 5] ** 2)
-    return ke + pe + epot
 
 
 @njit(cache=True, _nrt=False)
@@ -502,72 +241,6 @@ def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
         r = ei / s
         err += r * r
     return math.sqrt(err / NS)
-
-
-@njit(cache=True, _nrt=False)
-def _ringing(q0, v0, k, c, m, h):
-    """Exact free motion of a damped oscillator m q'' + c q' + k q = 0 over h:
-    (q, q') from (q0, v0), under-, critically or over-damped."""
-    sig = 0.5 * c / m
-    w02 = k / m
-    wd2 = w02 - sig * sig
-    x2 = wd2 * h * h
-    # EC = exp(-sig h) cos(wd h), ES = exp(-sig h) sin(wd h) / wd (and their
-    # continuations through critical damping into the over-damped range)
-    if abs(x2) < 1e-8:  # near critical damping: series of cos x and sin(x) / x
-        ex = math.exp(-sig * h)
-        EC = ex * (1.0 - 0.5 * x2 * (1.0 - x2 / 12.0))
-        ES = ex * h * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0))
-    elif wd2 > 0.0:
-        wd = math.sqrt(wd2)
-        ex = math.exp(-sig * h)
-        EC = ex * math.cos(wd * h)
-        ES = ex * math.sin(wd * h) / wd
-    else:  # over-damped: two decaying exponentials (no overflow of cosh, sinh)
-        wd = math.sqrt(-wd2)
-        e1 = math.exp((wd - sig) * h)
-        e2 = math.exp(-(wd + sig) * h)
-        EC = 0.5 * (e1 + e2)
-        ES = 0.5 * (e1 - e2) / wd
-    return q0 * EC + (v0 + sig * q0) * ES, v0 * EC - (sig * v0 + w02 * q0) * ES
-
-
-@njit(cache=True, _nrt=False)
-def _free_flight(W, r, ro, h, p):
-    """Exact motion over h from the state in row r of W into row ro while no
-    contact is on: the chaser spins at its constant rate (the thrust acts at
-    its CM) and moves under the thrust along its turning axis (closed-form
-    integrals), each drogue DoF rings on its joint spring and damper."""
-    phi0, w = W[r, 2], W[r, 8]
-    c0, s0 = math.cos(phi0), math.sin(phi0)
-    a = w * h
-    a2 = a * a
-    if abs(a) < 1e-2:  # series of the integrals below
-        f1 = 1.0 - a2 / 6.0 * (1.0 - a2 / 20.0)
-        f2 = a * (0.5 - a2 / 24.0 * (1.0 - a2 / 30.0))
-        g1 = 0.5 - a2 / 24.0 * (1.0 - a2 / 30.0)
-        g2 = a * (1.0 / 6.0 - a2 / 120.0 * (1.0 - a2 / 42.0))
-    else:
-        ca, sa = math.cos(a), math.sin(a)
-        f1 = sa / a  # (1/h) int_0^h cos(w s) ds
-        f2 = (1.0 - ca) / a  # (1/h) int_0^h sin(w s) ds
-        g1 = (1.0 - ca) / a2  # (1/h^2) double integrals of the same
-        g2 = (a - sa) / a2
-    tm = p[P_THRUST] / p[P_MC]
-    W[ro, 0] = W[r, 0] + W[r, 6] * h + tm * h * h * (s0 * g1 + c0 * g2)
-    W[ro, 1] = W[r, 1] + W[r, 7] * h + tm * h * h * (c0 * g1 - s0 * g2)
-    W[ro, 2] = phi0 + a
-    W[ro, 6] = W[r, 6] + tm * h * (s0 * f1 + c0 * f2)
-    W[ro, 7] = W[r, 7] + tm * h * (c0 * f1 - s0 * f2)
-    W[ro, 8] = w
-    for i in range(3):
-        if i == 0:
-            k, cd, m = p[P_KX], p[P_DX], p[P_MD]
-        elif i == 1:
-            k, cd, m = p[P_KZ], p[P_DZ], p[P_MD]
-        else:
-            k, cd, m = p[P_KT], p[P_DT], p[P_ID]
-        W[ro, 3 + i], W[ro, 9 + i] = _ringing(W[r, 3 + i], W[r, 9 + i], k, cd, m, h)
 
 
 @njit(cache=True, _nrt=False)
@@ -713,27 +386,6 @@ def _cubic_max(v0, v1, d0, d1):
             if abs(v) > vb:
                 sb, vb = u, abs(v)
     return sb, vb
-
-
-@njit(cache=True, _nrt=False)
-def _ringing_max(q0, v0, k, c, m, tau, hh):
-    """|k q + c q'| at its critical point near tau in (0, hh) of the exact free
-    motion of a damped oscillator from (q0, v0) (:func:`_ringing`): Newton steps on
-    the load's rate (the load rings like q: L'' = -(c L' + k L) / m)."""
-    for _n in range(6):
-        q, v = _ringing(q0, v0, k, c, m, tau)
-        L = k * q + c * v
-        a = -L / m
-        L1 = k * v + c * a
-        L2 = -(c * L1 + k * L) / m
-        if L2 == 0.0:
-            break
-        dt = L1 / L2
-        tau = min(hh, max(0.0, tau - dt))
-        if abs(dt) <= 1e-9 * hh:
-            break
-    q, v = _ringing(q0, v0, k, c, m, tau)
-    return abs(k * q + c * v)
 
 
 @njit(cache=True, _nrt=False, inline="always")

@@ -58,14 +58,15 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from . import _contact_kernel as K
+from . import _contact_layout as L
 from . import warm as kernel_wait
 from .chi import Stiffness, stiffness
 from .conditions import Conditions
+from .contact_results import CaptureResult, ContactHistory
 from .damping import KCPreset, LossFactor, damping
 from .design import JointDesign
 from .errors import ContactParameterError
 from .mass import MassProperties
-from .results import B_LC, TransientResult
 from .simulate import simulate
 
 __all__ = [
@@ -89,8 +90,6 @@ TABLE3_JOINTS: dict[str, np.ndarray] = {
     "rigid": np.array([16570.0, 16570.0, 29206.0, 41.93, 41.93, 40.12]),
     "compliant": np.array([16570.0, 16570.0, 3265.0, 12.88, 12.88, 40.12]),
 }
-
-_LOADS = ("F_x", "F_z", "T_y")
 
 
 def _check(name, value, low=-np.inf, high=np.inf, low_open=False, high_open=False):
@@ -370,272 +369,6 @@ class Interface:
 
 
 # ----------------------------------------------------------------------------
-# results
-
-
-@dataclass(frozen=True)
-class ContactHistory:
-    """Histories of N cases on a uniform grid from the start pose (NaN after the end).
-
-    Attributes
-    ----------
-    t : (T,) [s] time from the start pose.
-    data : (N, 19, T) channels: the 12 states (chaser X, Z, phi, drogue x, z,
-        theta, then velocities), F_x, F_z, T_y (joint loads on the stator,
-        Eq. 4), total normal contact force, mechanical energy, tip centre x, z
-        in the drogue frame.
-    """
-
-    t: np.ndarray
-    data: np.ndarray
-    b_lc: float = B_LC
-
-    CHANNELS = (
-        "X",
-        "Z",
-        "phi",
-        "x",
-        "z",
-        "theta",
-        "X_dot",
-        "Z_dot",
-        "phi_dot",
-        "x_dot",
-        "z_dot",
-        "theta_dot",
-        "F_x",
-        "F_z",
-        "T_y",
-        "F_contact",
-        "energy",
-        "tip_x",
-        "tip_z",
-    )
-
-    def __len__(self) -> int:
-        return int(self.data.shape[0])
-
-    def signal(self, name: str) -> np.ndarray:
-        """A channel (N, T), or a load-cell channel by Eq. 20 (``F_ch0``, ``F_ch1``)."""
-        if name in ("F_ch0", "F_ch1"):
-            s = 1.0 if name == "F_ch0" else -1.0
-            return 0.5 * self.signal("F_z") + s * self.signal("T_y") / self.b_lc
-        if name not in self.CHANNELS:
-            raise KeyError(f"unknown signal {name!r}; have {self.CHANNELS} and F_ch0/F_ch1")
-        return self.data[:, self.CHANNELS.index(name)]
-
-    def _take(self, idx) -> ContactHistory:
-        return ContactHistory(self.t, self.data[idx], self.b_lc)
-
-    def to_pandas(self, case: int = 0):
-        """Long table of one case: t_s, every channel and the two load cells."""
-        import pandas as pd
-
-        d = {"t_s": self.t}
-        for j, n in enumerate(self.CHANNELS):
-            d[n] = self.data[case, j]
-        d["F_ch0"] = self.signal("F_ch0")[case]
-        d["F_ch1"] = self.signal("F_ch1")[case]
-        return pd.DataFrame(d)
-
-
-@dataclass(frozen=True)
-class CaptureResult:
-    """Outcome of N soft-docking cases (scalars when squeezed to one case).
-
-    Attributes
-    ----------
-    captured : bool (N,)
-    outcome : str (N,) one of :data:`OUTCOMES`.
-    n_contacts : int (N,)
-        Contact episodes: intervals with any contact penetration, separated
-        by free flight of at least ``episode_gap``.
-    peak_contact_force : (N,)
-        Largest normal force of a single contact [N].
-    latch_time : (N,)
-        Time from first contact to latch [s] (NaN if not captured).
-    latch_conditions : Conditions or None
-        State handed to :func:`model.simulate`, one row per captured case
-        (in case order; ``captured_index`` maps them).
-    latch_mass : MassProperties or None
-        The combined body (chaser + drogue) at latch, same rows.
-    post_latch : TransientResult or None
-        ``simulate(..., fidelity="rigid-body")`` of the captured cases.
-    contact_velocity : (N,)
-        v_i of Eq. 21: closing speed of the tip at first contact [m/s].
-    first_contact_time : (N,)
-        From the start pose [s] (NaN if never touched).
-    max_penetration : (N,) [m]
-    max_simultaneous : int (N,)
-        Largest number of simultaneous contacts (2: a double contact).
-    min_closing_speed : (N,)
-        Smallest z velocity of the chaser's CM after first contact [m/s];
-        negative when the chaser bounced back (a rebound).
-    contact_peak : (N, 3)
-        Peak |F_x|, |F_z|, |T_y| on the stator from first contact to the end
-        of the contact phase [N, N m].
-    contact_first : (N, 3)
-        The initial peak of Eq. 21: the largest |load| from first contact to
-        the onset of the second contact episode (or the end).
-    end_time : (N,) [s] from the start pose.
-    end_state : (N, 12)
-        State at the end of the contact phase (at latch, before the plastic
-        latch, for captured cases): chaser CM X, Z, angle, drogue deflection
-        x, z, theta, then the six velocities (joint frame, SI).
-    n_steps : (N,) accepted integrator steps.
-    captured_index : (M,) indices of the captured cases.
-    histories : ContactHistory or None
-    """
-
-    captured: np.ndarray
-    outcome: np.ndarray
-    n_contacts: np.ndarray
-    peak_contact_force: np.ndarray
-    latch_time: np.ndarray
-    latch_conditions: Conditions | None
-    latch_mass: MassProperties | None
-    post_latch: TransientResult | None
-    contact_velocity: np.ndarray
-    first_contact_time: np.ndarray
-    max_penetration: np.ndarray
-    max_simultaneous: np.ndarray
-    min_closing_speed: np.ndarray
-    contact_peak: np.ndarray
-    contact_first: np.ndarray
-    end_time: np.ndarray
-    end_state: np.ndarray
-    n_steps: np.ndarray
-    captured_index: np.ndarray
-    histories: ContactHistory | None = None
-    squeezed: bool = False
-
-    def __len__(self) -> int:
-        return 1 if self.squeezed else int(np.asarray(self.captured).shape[0])
-
-    @staticmethod
-    def _col(load: str) -> int:
-        if load not in _LOADS:
-            raise KeyError(f"{load!r} is not a contact-phase load; available: {_LOADS}")
-        return _LOADS.index(load)
-
-    def peak(self, load: str = "F_z", phase: str = "contact"):
-        """Peak |load| on the stator: ``phase="contact"`` (first contact to
-        latch or exit) or ``"all"`` (also the post-latch ringing of the
-        captured cases)."""
-        v = np.asarray(self.contact_peak)[..., self._col(load)]
-        if phase == "contact":
-            return v
-        if phase != "all":
-            raise ValueError(f"phase = {phase!r}; allowed: ('contact', 'all')")
-        if self.post_latch is None:
-            return v
-        post = self.post_latch.peak(load)
-        v = np.array(v, float, copy=True).reshape(-1)
-        idx = np.atleast_1d(self.captured_index)
-        v[idx] = np.maximum(v[idx], post)
-        return v[0] if self.squeezed else v
-
-    @property
-    def rebound(self):
-        """True where the chaser bounced back (its CM's z velocity went negative)."""
-        return np.asarray(self.min_closing_speed) < 0.0
-
-    def normalised_peak(self, load: str = "F_z", phase: str = "contact"):
-        """Eq. 21: peak |load| / v_i [N s/m, N m s/m]."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return self.peak(load, phase) / self.contact_velocity
-
-    def first_peak(self, load: str = "F_z"):
-        """Initial peak |load|: largest from first contact to the second contact episode."""
-        return np.asarray(self.contact_first)[..., self._col(load)]
-
-    def normalised_first_peak(self, load: str = "F_z"):
-        """Eq. 21: initial peak / v_i."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return self.first_peak(load) / self.contact_velocity
-
-    def __getitem__(self, i: int) -> CaptureResult:
-        if self.squeezed:
-            if i in (0, -1):
-                return self
-            raise IndexError(i)
-        n = len(self)
-        i = int(i)
-        if i < 0:
-            i += n
-        if not 0 <= i < n:
-            raise IndexError(f"case {i} out of range for {n} cases")
-        return _take(self, i)
-
-    def to_pandas(self):
-        """One row per case."""
-        import pandas as pd
-
-        a = lambda x: np.atleast_1d(np.asarray(x))  # noqa: E731
-        cols = {
-            "captured": a(self.captured),
-            "outcome": a(self.outcome),
-            "n_contacts": a(self.n_contacts),
-            "peak_contact_force": a(self.peak_contact_force),
-            "latch_time": a(self.latch_time),
-            "v_i": a(self.contact_velocity),
-            "max_penetration": a(self.max_penetration),
-            "max_simultaneous": a(self.max_simultaneous),
-            "rebound": a(self.rebound),
-        }
-        cp = np.atleast_2d(self.contact_peak)
-        cf = np.atleast_2d(self.contact_first)
-        v = a(self.contact_velocity)
-        for j, L in enumerate(_LOADS):
-            cols[f"peak_{L}"] = cp[:, j]
-            cols[f"first_{L}"] = cf[:, j]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                cols[f"peak_{L}_hat"] = cp[:, j] / v
-                cols[f"first_{L}_hat"] = cf[:, j] / v
-        return pd.DataFrame(cols)
-
-
-def _slice_dc(obj, idx, n):
-    """Slice every array field with a leading axis of length n."""
-    ch = {}
-    for f in fields(obj):
-        v = getattr(obj, f.name)
-        if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == n:
-            ch[f.name] = v[idx]
-    return replace(obj, **ch)
-
-
-def _take(res: CaptureResult, i: int) -> CaptureResult:
-    n = len(res)
-    pos = np.flatnonzero(res.captured_index == i)
-    lc = lm = pl = None
-    if pos.size:
-        m = len(res.captured_index)
-        j = int(pos[0])
-        lc = Conditions(*(getattr(res.latch_conditions, f.name)[j] for f in fields(Conditions)))
-        lm = MassProperties(
-            res.latch_mass.mass[j],
-            res.latch_mass.inertia_cm[j],
-            res.latch_mass.cm[j],
-            res.latch_mass.name,
-        )
-        if res.post_latch is not None:
-            pl = _slice_dc(res.post_latch, slice(j, j + 1), m)
-    d = {}
-    for f in fields(res):
-        v = getattr(res, f.name)
-        if f.name in ("latch_conditions", "latch_mass", "post_latch"):
-            continue
-        if f.name == "histories":
-            d[f.name] = None if v is None else v._take(slice(i, i + 1))
-        elif f.name == "captured_index":
-            d[f.name] = np.array([0]) if pos.size else np.array([], int)
-        elif isinstance(v, np.ndarray) and v.ndim and v.shape[0] == n:
-            d[f.name] = v[i]
-    return CaptureResult(latch_conditions=lc, latch_mass=lm, post_latch=pl, squeezed=True, **d)
-
-
-# ----------------------------------------------------------------------------
 # assembly
 
 
@@ -717,40 +450,40 @@ def _assemble(joint, mass, approach, iface, *, thrust, t_max, loss_factor, dampi
         raise ContactParameterError("batch sizes", sizes, f"each 1 or {N}")
     b = lambda a: np.broadcast_to(a, (N,) + a.shape[1:])  # noqa: E731
     k6, c6, mc, Ic, cm = b(k6), b(c6), b(mc), b(Ic), b(cm)
-    P = np.empty((N, K.NP))
-    P[:, K.P_RM] = iface.mouth_radius
-    P[:, K.P_ZM] = iface.mouth_z
-    P[:, K.P_RR] = iface.receptacle_radius
-    P[:, K.P_ZB] = iface.throat_z
-    P[:, K.P_ZE] = iface.bottom_z
-    P[:, K.P_RT] = iface.tip_radius
-    P[:, K.P_LS] = iface.shaft_length
-    P[:, K.P_TIPZ] = iface.tip_offset
-    P[:, K.P_CX] = cm[:, 0]
-    P[:, K.P_CZ] = cm[:, 2]
-    P[:, K.P_MC] = mc
-    P[:, K.P_IC] = Ic[:, 1, 1]
-    P[:, K.P_MD] = iface.drogue_mass
-    P[:, K.P_ID] = iface.drogue_inertia
-    P[:, K.P_KX], P[:, K.P_KZ], P[:, K.P_KT] = k6[:, 0], k6[:, 2], k6[:, 4]
-    P[:, K.P_DX], P[:, K.P_DZ], P[:, K.P_DT] = c6[:, 0], c6[:, 2], c6[:, 4]
-    P[:, K.P_KC] = iface.contact_stiffness
-    P[:, K.P_NC] = iface.contact_exponent
-    P[:, K.P_E] = iface.restitution
-    P[:, K.P_MU] = iface.friction
-    P[:, K.P_VEPS] = iface.friction_velocity
-    P[:, K.P_THRUST] = float(thrust)
-    P[:, K.P_ZLATCH] = iface.bottom_z - iface.tip_radius + iface.latch_penetration
-    P[:, K.P_RLATCH] = iface.latch_radius if np.isfinite(iface.latch_radius) else 1e300
-    P[:, K.P_ZBACK] = iface.mouth_z - iface.backout_distance
-    P[:, K.P_VINMIN] = iface.min_approach_velocity
-    P[:, K.P_TMAX] = float(t_max)
+    P = np.empty((N, L.NP))
+    P[:, L.P_RM] = iface.mouth_radius
+    P[:, L.P_ZM] = iface.mouth_z
+    P[:, L.P_RR] = iface.receptacle_radius
+    P[:, L.P_ZB] = iface.throat_z
+    P[:, L.P_ZE] = iface.bottom_z
+    P[:, L.P_RT] = iface.tip_radius
+    P[:, L.P_LS] = iface.shaft_length
+    P[:, L.P_TIPZ] = iface.tip_offset
+    P[:, L.P_CX] = cm[:, 0]
+    P[:, L.P_CZ] = cm[:, 2]
+    P[:, L.P_MC] = mc
+    P[:, L.P_IC] = Ic[:, 1, 1]
+    P[:, L.P_MD] = iface.drogue_mass
+    P[:, L.P_ID] = iface.drogue_inertia
+    P[:, L.P_KX], P[:, L.P_KZ], P[:, L.P_KT] = k6[:, 0], k6[:, 2], k6[:, 4]
+    P[:, L.P_DX], P[:, L.P_DZ], P[:, L.P_DT] = c6[:, 0], c6[:, 2], c6[:, 4]
+    P[:, L.P_KC] = iface.contact_stiffness
+    P[:, L.P_NC] = iface.contact_exponent
+    P[:, L.P_E] = iface.restitution
+    P[:, L.P_MU] = iface.friction
+    P[:, L.P_VEPS] = iface.friction_velocity
+    P[:, L.P_THRUST] = float(thrust)
+    P[:, L.P_ZLATCH] = iface.bottom_z - iface.tip_radius + iface.latch_penetration
+    P[:, L.P_RLATCH] = iface.latch_radius if np.isfinite(iface.latch_radius) else 1e300
+    P[:, L.P_ZBACK] = iface.mouth_z - iface.backout_distance
+    P[:, L.P_VINMIN] = iface.min_approach_velocity
+    P[:, L.P_TMAX] = float(t_max)
     a = iface.half_angle
-    P[:, K.P_UX], P[:, K.P_UZ] = -np.sin(a), np.cos(a)
-    P[:, K.P_L0] = (iface.mouth_radius - iface.receptacle_radius) / np.sin(a)
-    P[:, K.P_LR] = iface.receptacle_depth
-    P[:, K.P_IW2] = 1.0 / iface.shaft_length**2
-    P[:, K.P_STOP2] = 0.0
+    P[:, L.P_UX], P[:, L.P_UZ] = -np.sin(a), np.cos(a)
+    P[:, L.P_L0] = (iface.mouth_radius - iface.receptacle_radius) / np.sin(a)
+    P[:, L.P_LR] = iface.receptacle_depth
+    P[:, L.P_IW2] = 1.0 / iface.shaft_length**2
+    P[:, L.P_STOP2] = 0.0
     ap = approach.arrays(N)
     vx = np.ascontiguousarray(ap["lateral_velocity"], float)
     vz = np.ascontiguousarray(ap["axial_velocity"], float)
@@ -767,7 +500,7 @@ def _assemble(joint, mass, approach, iface, *, thrust, t_max, loss_factor, dampi
         iface.start_gap,
         pose,
     )
-    y0 = np.zeros((N, K.NS))
+    y0 = np.zeros((N, L.NS))
     y0[:, :3] = pose[:, :3]
     # chaser CM velocity from the tip velocity and the rate: v_cm = v_tip - w x r
     phi = pose[:, 2]
@@ -797,7 +530,7 @@ def error_scale(rtol: float) -> np.ndarray:
     micrometres on coordinates of tenths of a metre): rtol times 0.1 mm and
     1 mrad; velocities mixed: rtol times (1 cm/s or 0.1 rad/s + |v|).
     """
-    sc = np.empty((K.NS, 2))
+    sc = np.empty((L.NS, 2))
     sc[[0, 1, 3, 4], 0] = rtol * 1e-4
     sc[[2, 5], 0] = rtol * 1e-3
     sc[:6, 1] = 0.0
@@ -815,7 +548,7 @@ def _latch_state(asm: _Assembly, yend: np.ndarray, idx: np.ndarray, thrust: floa
     """
     P = asm.params[idx]
     y = yend[idx]
-    mc, md, Id = P[:, K.P_MC], P[:, K.P_MD], P[:, K.P_ID]
+    mc, md, Id = P[:, L.P_MC], P[:, L.P_MD], P[:, L.P_ID]
     M = mc + md
     rc = np.stack([y[:, 0] - y[:, 3], y[:, 1] - y[:, 4]], 1)  # chaser CM from CJ (x, z)
     rel = (mc[:, None] * rc) / M[:, None]  # combined CM from CJ
@@ -943,12 +676,12 @@ def capture(
     )
     N = asm.n
     if stop_at_second_contact:
-        asm.params[:, K.P_STOP2] = 1.0
+        asm.params[:, L.P_STOP2] = 1.0
     T = int(np.floor(t_max / history_dt)) + 1 if histories else 0
-    hist = np.empty((N, K.NH, T))
-    out = np.zeros((N, K.NO))
-    yend = np.zeros((N, K.NS))
-    vin = np.zeros((N, K.NF))
+    hist = np.empty((N, L.NH, T))
+    out = np.zeros((N, L.NO))
+    yend = np.zeros((N, L.NS))
+    vin = np.zeros((N, L.NF))
     K.run_cases(
         asm.params,
         asm.y0,
@@ -961,10 +694,10 @@ def capture(
         yend,
         vin,
     )
-    code = out[:, K.O_OUTCOME].astype(int)
-    captured = code == K.CAPTURED
-    t_first = np.where(out[:, K.O_TFIRST] >= 0, out[:, K.O_TFIRST], np.nan)
-    latch_time = np.where(captured, out[:, K.O_TEND] - t_first, np.nan)
+    code = out[:, L.O_OUTCOME].astype(int)
+    captured = code == L.CAPTURED
+    t_first = np.where(out[:, L.O_TFIRST] >= 0, out[:, L.O_TFIRST], np.nan)
+    latch_time = np.where(captured, out[:, L.O_TEND] - t_first, np.nan)
     idx = np.flatnonzero(captured)
     lc = lm = pl = None
     if idx.size:
@@ -981,22 +714,22 @@ def capture(
     res = CaptureResult(
         captured=captured,
         outcome=np.array([OUTCOMES[c] for c in code]),
-        n_contacts=out[:, K.O_NCONT].astype(int),
-        peak_contact_force=out[:, K.O_PEAKFN],
+        n_contacts=out[:, L.O_NCONT].astype(int),
+        peak_contact_force=out[:, L.O_PEAKFN],
         latch_time=latch_time,
         latch_conditions=lc,
         latch_mass=lm,
         post_latch=pl,
-        contact_velocity=out[:, K.O_VI],
+        contact_velocity=out[:, L.O_VI],
         first_contact_time=t_first,
-        max_penetration=out[:, K.O_PEN],
-        max_simultaneous=out[:, K.O_NSIM].astype(int),
-        min_closing_speed=np.where(out[:, K.O_VZMIN] < 1e299, out[:, K.O_VZMIN], np.nan),
-        contact_peak=out[:, [K.O_PFX, K.O_PFZ, K.O_PTY]],
-        contact_first=out[:, [K.O_FFX, K.O_FFZ, K.O_FTY]],
-        end_time=out[:, K.O_TEND],
+        max_penetration=out[:, L.O_PEN],
+        max_simultaneous=out[:, L.O_NSIM].astype(int),
+        min_closing_speed=np.where(out[:, L.O_VZMIN] < 1e299, out[:, L.O_VZMIN], np.nan),
+        contact_peak=out[:, [L.O_PFX, L.O_PFZ, L.O_PTY]],
+        contact_first=out[:, [L.O_FFX, L.O_FFZ, L.O_FTY]],
+        end_time=out[:, L.O_TEND],
         end_state=yend,
-        n_steps=out[:, K.O_NSTEP].astype(int),
+        n_steps=out[:, L.O_NSTEP].astype(int),
         captured_index=idx,
         histories=ContactHistory(np.arange(T) * history_dt, hist) if histories else None,
     )
