@@ -6,7 +6,8 @@ planar (x, z, theta) phase from first contact to hard docking is integrated
 for N cases at once (:mod:`model._contact_kernel`); at latch the chaser and
 the drogue become one body whose state is handed to the existing post-latch
 solution :func:`model.simulate` (``fidelity="rigid-body"``), so one call runs
-approach -> contact -> latch -> ringing.
+approach -> contact -> latch -> ringing. The result types are in
+:mod:`model.contact_results` (re-exported here).
 
 Frames and signs (Sec. 2): z is the drogue (docking) axis, pointing from the
 chaser into the target; x lateral; theta a rotation about y. The chaser
