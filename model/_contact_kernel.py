@@ -297,65 +297,47 @@ def _maximise(W, p, S, hh, kind, s, f0, f1):
     """Largest value of quantity ``kind`` (:func:`_value_at`) on the step just
     taken, from a first guess s of its interior maximum and its values f0, f1 at
     the step's ends: two rounds of a parabola through s and s +- d (d = 0.05,
-    then 0.005 of the step) and its vertex."""
+    then 0.005 of the step) and its vertex. (One call of :func:`_value_at` in
+    the code: the compilation stays short.)"""
     best = f0 if f0 > f1 else f1
     d = 0.05
-    for _r in range(2):
-        sa = s - d if s - d > 0.0 else 0.0
-        sb = s + d if s + d < 1.0 else 1.0
-        fa = f0 if sa == 0.0 else _value_at(W, p, S, hh, sa, kind)
-        fm = _value_at(W, p, S, hh, s, kind)
-        fb = f1 if sb == 1.0 else _value_at(W, p, S, hh, sb, kind)
-        best = max(best, fa, fm, fb)
-        a, b = sa - s, sb - s
-        da, db = fa - fm, fb - fm
-        den = a * b * (a - b)
-        if den == 0.0:
-            break
-        alpha = (da * b - db * a) / den
-        beta = (db * a * a - da * b * b) / den
-        if alpha < 0.0:
-            x = -beta / (2.0 * alpha)
-            x = a if x < a else (b if x > b else x)
-        else:  # not concave: toward the larger side
-            x = a if fa > fb else b
-        s = s + x
-        fv = _value_at(W, p, S, hh, s, kind)
-        if fv > best:
-            best = fv
-        d *= 0.1
-    return best
-
-
-@njit(cache=True, _nrt=False)
-def _max_penetration(W, p, S, hh, j, s, e0, e1):
-    """Largest penetration of feature j on the step just taken, its rate e0 > 0 at
-    the start and e1 < 0 at the end, from a first guess s: the root of its rate
-    on the continuous extension by Illinois steps inside the bracket, to 1e-4 of
-    the step (the penetration is flat there: its error is of the order of that
-    squared)."""
-    lo, hi, flo, fhi = 0.0, 1.0, e0, e1
-    best = 0.0
-    side = 0
-    for _n in range(8):
-        v = _value_at(W, p, S, hh, s, 3 + NF + j)
-        if v > best:
-            best = v
-        r = S[S_HIST + S_PD + j]
-        if r > 0.0:
-            lo, flo = s, r
-            if side == 1:
-                fhi *= 0.5
-            side = 1
+    sa = sb = fa = fm = fb = 0.0
+    for k in range(8):
+        m = k % 4  # 0, 1, 2: s - d, s, s + d; 3: the vertex
+        if m < 3:
+            u = s + (m - 1) * d
+            u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
         else:
-            hi, fhi = s, r
-            if side == -1:
-                flo *= 0.5
-            side = -1
-        sn = lo + (hi - lo) * flo / (flo - fhi)
-        if abs(sn - s) < 1e-4:
-            break
-        s = sn
+            a, b = sa - s, sb - s
+            da, db = fa - fm, fb - fm
+            den = a * b * (a - b)
+            if den == 0.0:
+                break
+            alpha = (da * b - db * a) / den
+            beta = (db * a * a - da * b * b) / den
+            if alpha < 0.0:
+                x = -beta / (2.0 * alpha)
+                x = a if x < a else (b if x > b else x)
+            else:  # not concave: toward the larger side
+                x = a if fa > fb else b
+            u = s + x
+        if u == 0.0:
+            f = f0
+        elif u == 1.0:
+            f = f1
+        else:
+            f = _value_at(W, p, S, hh, u, kind)
+        if f > best:
+            best = f
+        if m == 0:
+            sa, fa = u, f
+        elif m == 1:
+            fm = f
+        elif m == 2:
+            sb, fb = u, f
+        else:
+            s = u
+            d *= 0.1
     return best
 
 
@@ -415,69 +397,87 @@ def _step_peaks(W, p, S, hh, free, pk, isfirst, ring):
     (:func:`_ringing_max`). The loads are not looked at in free flight when
     ``ring`` is False (the bound of the ringing from its energy is below the
     peaks)."""
-    for i in range(3 if ring else 0):
-        ki, ci = p[P_KX + i], p[P_DX + i]
-        L0 = ki * W[R_Y, 3 + i] + ci * W[R_Y, 9 + i]
-        L1 = ki * W[R_YNEW, 3 + i] + ci * W[R_YNEW, 9 + i]
-        d0 = hh * (ki * W[R_F0, 3 + i] + ci * W[R_F0, 9 + i])
-        d1 = hh * (ki * W[R_FNEW, 3 + i] + ci * W[R_FNEW, 9 + i])
-        tgt = 0.95 * pk[5 + i if isfirst else i]
-        # first a bound of the cubic Hermite (|h10|, |h11| <= 4 / 27; mostly below
-        # the peak, a branch that is well predicted), then |L| falling at the end
-        if max(abs(L0), abs(L1)) + 0.15 * (abs(d0) + abs(d1)) < tgt or not d1 * L1 < 0.0:
-            continue
-        s, v = _cubic_max(L0, L1, d0, d1)
-        if s < 0.0 or v < tgt:
-            continue
-        if free:
-            mi = p[P_ID] if i == 2 else p[P_MD]
-            v = _ringing_max(W[R_Y, 3 + i], W[R_Y, 9 + i], ki, ci, mi, s * hh, hh)
-        else:
-            v = _maximise(W, p, S, hh, i, s, abs(L0), abs(L1))
-        _raise(pk, i, v, isfirst)
-    if free:
-        return
     kc, nc = p[P_KC], p[P_NC]
-    for j in range(NF):
-        if not S[S_ACT + j] > 0.0:
-            continue
-        x0, x1 = -S[S_BEG + S_GAP + j], -S[S_MAIN + S_GAP + j]  # penetrations
-        e0, e1 = S[S_BEG + S_PD + j], S[S_MAIN + S_PD + j]  # their rates
-        if e0 > 0.0 and e1 < 0.0:
-            s, v = _cubic_max(x0, x1, e0 * hh, e1 * hh)
-            if s < 0.0:
-                s, v = 0.5, max(x0, x1)
-            if v >= 0.9 * pk[9 if isfirst else 4]:
-                v = _max_penetration(W, p, S, hh, j, s, e0, e1)
-                _raise(pk, 4, v, isfirst)
-        # normal force F = k_c x^n (1 + hc x'): its rate at the ends with x'' from
-        # the cubic Hermite of x
-        # (F' = k_c x^(n-1) (n x' (1 + hc x') + x hc x''))
-        hc = S[S_HC + j]
-        D = x1 - x0
-        r0, r1 = e0 > 0.0, e1 < 0.0  # rising at the start, falling at the end
-        q0 = q1 = 0.0
-        h2 = hh * hh
-        if x0 > 0.0:  # q0 = hh^2 F'(0) / (k_c x^(n-1))
-            q0 = nc * e0 * (1.0 + hc * e0) * h2 + x0 * hc * (6.0 * D - hh * (4.0 * e0 + 2.0 * e1))
-            r0 = q0 > 0.0
-        if x1 > 0.0:
-            q1 = nc * e1 * (1.0 + hc * e1) * h2 + x1 * hc * (-6.0 * D + hh * (2.0 * e0 + 4.0 * e1))
-            r1 = q1 < 0.0
-        if not (r0 and r1):
-            continue
-        F0, F1 = S[S_BEG + S_FN + j], S[S_MAIN + S_FN + j]
-        g0 = q0 / hh * kc * (math.sqrt(x0) if nc == 1.5 else x0 ** (nc - 1.0)) if x0 > 0.0 else 0.0
-        g1 = q1 / hh * kc * (math.sqrt(x1) if nc == 1.5 else x1 ** (nc - 1.0)) if x1 > 0.0 else 0.0
-        s, v = _cubic_max(F0, F1, g0, g1)
-        if x0 > 0.0 and x1 > 0.0 and max(v, F0, F1) < 0.9 * pk[8 if isfirst else 3]:
-            continue  # in contact over the whole step, far below the peak
-        if s < 0.0:
-            s, v = _cubic_max(x0, x1, e0 * hh, e1 * hh)
-            if s < 0.0:
-                s = 0.5
-        v = _maximise(W, p, S, hh, 3 + j, s, F0, F1)
-        _raise(pk, 3, v, isfirst)
+    for q in range(3 + 2 * NF):  # the loads, the penetrations, the normal forces
+        if q < 3:  # joint load |k q + c q'| of DoF q
+            if not ring:
+                continue
+            ki, ci = p[P_KX + q], p[P_DX + q]
+            L0 = ki * W[R_Y, 3 + q] + ci * W[R_Y, 9 + q]
+            L1 = ki * W[R_YNEW, 3 + q] + ci * W[R_YNEW, 9 + q]
+            d0 = hh * (ki * W[R_F0, 3 + q] + ci * W[R_F0, 9 + q])
+            d1 = hh * (ki * W[R_FNEW, 3 + q] + ci * W[R_FNEW, 9 + q])
+            tgt = 0.95 * pk[5 + q if isfirst else q]
+            # first a bound of the cubic Hermite (|h10|, |h11| <= 4 / 27; mostly
+            # below the peak, a branch that is well predicted), then |L| falling
+            if max(abs(L0), abs(L1)) + 0.15 * (abs(d0) + abs(d1)) < tgt or not d1 * L1 < 0.0:
+                continue
+            s, v = _cubic_max(L0, L1, d0, d1)
+            if s < 0.0 or v < tgt:
+                continue
+            if free:
+                mi = p[P_ID] if q == 2 else p[P_MD]
+                v = _ringing_max(W[R_Y, 3 + q], W[R_Y, 9 + q], ki, ci, mi, s * hh, hh)
+                _raise(pk, q, v, isfirst)
+                continue
+            kind, slot, f0, f1 = q, q, abs(L0), abs(L1)
+        else:
+            j = (q - 3) % NF
+            if free or not S[S_ACT + j] > 0.0:
+                continue
+            x0, x1 = -S[S_BEG + S_GAP + j], -S[S_MAIN + S_GAP + j]  # penetrations
+            e0, e1 = S[S_BEG + S_PD + j], S[S_MAIN + S_PD + j]  # their rates
+            if q < 3 + NF:  # penetration: its rate turns from positive to negative
+                if not (e0 > 0.0 and e1 < 0.0):
+                    continue
+                s, v = _cubic_max(x0, x1, e0 * hh, e1 * hh)
+                if s < 0.0:
+                    s, v = 0.5, max(x0, x1)
+                if v < 0.9 * pk[9 if isfirst else 4]:
+                    continue
+                kind, slot, f0, f1 = 3 + NF + j, 4, x0, x1
+            else:
+                # normal force F = k_c x^n (1 + hc x'), F' = k_c x^(n-1) (n x' (1 +
+                # hc x') + x hc x''): its rate at the ends, x'' from the cubic
+                # Hermite of x
+                hc = S[S_HC + j]
+                D = x1 - x0
+                r0, r1 = e0 > 0.0, e1 < 0.0  # rising at the start, falling at the end
+                q0 = q1 = 0.0
+                h2 = hh * hh
+                if x0 > 0.0:  # q0 = hh^2 F'(0) / (k_c x^(n-1))
+                    q0 = nc * e0 * (1.0 + hc * e0) * h2 + x0 * hc * (
+                        6.0 * D - hh * (4.0 * e0 + 2.0 * e1)
+                    )
+                    r0 = q0 > 0.0
+                if x1 > 0.0:
+                    q1 = nc * e1 * (1.0 + hc * e1) * h2 + x1 * hc * (
+                        -6.0 * D + hh * (2.0 * e0 + 4.0 * e1)
+                    )
+                    r1 = q1 < 0.0
+                if not (r0 and r1):
+                    continue
+                F0, F1 = S[S_BEG + S_FN + j], S[S_MAIN + S_FN + j]
+                g0 = (
+                    q0 / hh * kc * (math.sqrt(x0) if nc == 1.5 else x0 ** (nc - 1.0))
+                    if x0 > 0.0
+                    else 0.0
+                )
+                g1 = (
+                    q1 / hh * kc * (math.sqrt(x1) if nc == 1.5 else x1 ** (nc - 1.0))
+                    if x1 > 0.0
+                    else 0.0
+                )
+                s, v = _cubic_max(F0, F1, g0, g1)
+                if x0 > 0.0 and x1 > 0.0 and max(v, F0, F1) < 0.9 * pk[8 if isfirst else 3]:
+                    continue  # in contact over the whole step, far below the peak
+                if s < 0.0:
+                    s, v = _cubic_max(x0, x1, e0 * hh, e1 * hh)
+                    if s < 0.0:
+                        s = 0.5
+                kind, slot, f0, f1 = 3 + j, 3, F0, F1
+        v = _maximise(W, p, S, hh, kind, s, f0, f1)
+        _raise(pk, slot, v, isfirst)
 
 
 @njit(cache=True, _nrt=False)

@@ -101,9 +101,13 @@ def _ringing_max(q0, v0, k, c, m, tau, hh):
     """|k q + c q'| at its critical point near tau in (0, hh) of the exact free
     motion of a damped oscillator from (q0, v0) (:func:`_ringing`): Newton steps on
     the load's rate (the load rings like q: L'' = -(c L' + k L) / m)."""
-    for _n in range(6):
-        q, v = _ringing(q0, v0, k, c, m, tau)
+    done = False
+    L = 0.0
+    for n in range(8):
+        q, v = _ringing(q0, v0, k, c, m, tau)  # one call in the code: a short compilation
         L = k * q + c * v
+        if done or n == 7:
+            break
         a = -L / m
         L1 = k * v + c * a
         L2 = -(c * L1 + k * L) / m
@@ -111,7 +115,5 @@ def _ringing_max(q0, v0, k, c, m, tau, hh):
             break
         dt = L1 / L2
         tau = min(hh, max(0.0, tau - dt))
-        if abs(dt) <= 1e-9 * hh:
-            break
-    q, v = _ringing(q0, v0, k, c, m, tau)
-    return abs(k * q + c * v)
+        done = abs(dt) <= 1e-9 * hh
+    return abs(L)
