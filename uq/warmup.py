@@ -126,6 +126,9 @@ GROUPS = {
     "paper": ((_sdof.paper_stats,), _warm_paper),
 }
 
+#: the groups the helper of a run may take (the main process compiles the others itself)
+RUN_GROUPS = ("small", "contact", "bootstrap")
+
 #: the groups a helper process takes in :func:`compile_all` (about half the compile time)
 SECOND = ("contact", "paper")
 
@@ -186,7 +189,7 @@ class Warmup:
         self.proc.stdout.close()
 
 
-def start(groups=tuple(GROUPS)) -> Warmup | None:
+def start(groups=RUN_GROUPS) -> Warmup | None:
     """Start the helper for those of ``groups`` (the run's needs, :data:`GROUPS` order)
     whose kernels are not cached; None if none is needed."""
     if os.environ.get("CJW_NO_WARMUP"):
