@@ -15,8 +15,11 @@ from tests.conftest import STUDIES
 TRIAL = np.array([89.795561e-3, 30.457189e-3, 17.822949e-3, 1.671968e-3, 65.217088, 0.014551e-2])
 #: The lab optimum from that trial: every free parameter on a Table 1 bound (d_e 90 mm,
 #: d_i 30, b 13.5, t 1.5, H 53, eps_r 0), no constraint active; the objective measured
-#: (2026-12-15) from 30 starts within 1e-6 of the trial, all alike to 1e-9.
-LAB_OPTIMUM = 0.329326
+#: (2026-12-15) from 30 starts within 1e-6 of the trial, all alike to 1e-9: 0.3293146 since
+#: the contact kernel locates its peaks between the steps (commit 6355ff3; 0.3293264 with the
+#: peaks sampled at the step ends: the contact-phase T^_yi of this design and of the baseline
+#: each moved by 4e-4 relative).
+LAB_OPTIMUM = 0.3293146
 
 
 @pytest.fixture(scope="module")
