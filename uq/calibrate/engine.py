@@ -685,10 +685,27 @@ class Problem:
 
             return fun, jac
 
+        def gram(J):
+            # J^T J from the block structure: the initial conditions of run i move only
+            # run i's rows (and no prior row): 7-8 times fewer products than J.T @ J
+            H = np.zeros((J.shape[1], J.shape[1]))
+            Jg = J[:, :ng]
+            H[:ng, :ng] = Jg.T @ Jg
+            for i in range(R):
+                a, b = bounds_rows[i], bounds_rows[i + 1]
+                c = slice(ng + 6 * i, ng + 6 * (i + 1))
+                Ji = J[a:b, c]
+                H[c, c] = Ji.T @ Ji
+                H[:ng, c] = Jg[a:b].T @ Ji
+                H[c, :ng] = H[:ng, c].T
+            return H
+
         sub = substeps_at(xf)
         for _attempt in range(2):
             fun, jac = make(sub)
-            res = levenberg_marquardt(fun, xf, lof, hif, jac=jac, ftol=tol, max_iter=max_nfev)
+            res = levenberg_marquardt(
+                fun, xf, lof, hif, jac=jac, ftol=tol, max_iter=max_nfev, gram=gram
+            )
             sub2 = substeps_at(res.x)
             if sub2 <= sub:
                 break

@@ -40,7 +40,9 @@ def forward_jacobian(fun, x, f0, hi, rel=1e-6):
     return J
 
 
-def levenberg_marquardt(fun, x0, lo, hi, jac=None, ftol=1e-9, xtol=1e-8, max_iter=50, atol=0.01):
+def levenberg_marquardt(
+    fun, x0, lo, hi, jac=None, ftol=1e-9, xtol=1e-8, max_iter=50, atol=0.01, gram=None
+):
     """Minimise ``||fun(x)||^2`` over ``lo <= x <= hi``.
 
     Parameters
@@ -53,6 +55,9 @@ def levenberg_marquardt(fun, x0, lo, hi, jac=None, ftol=1e-9, xtol=1e-8, max_ite
     ftol, atol : float
         Converged when an accepted step lowers the sum of squares by less than
         ``max(ftol * S, atol)`` (the likelihood's chi^2 is needed to ~0.01).
+    gram : callable, optional
+        ``gram(J)`` returning ``J^T J`` (e.g. from the Jacobian's block structure);
+        ``J.T @ J`` when omitted.
     """
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     x = np.clip(np.asarray(x0, float), lo, hi)
@@ -65,7 +70,7 @@ def levenberg_marquardt(fun, x0, lo, hi, jac=None, ftol=1e-9, xtol=1e-8, max_ite
     for _ in range(max_iter):
         J = jac(x, f) if jac is not None else forward_jacobian(fun, x, f, hi)
         njev += 1
-        H = J.T @ J
+        H = J.T @ J if gram is None else gram(J)
         g = J.T @ f
         d = np.maximum(np.diag(H), 1e-300)
         improved = False
