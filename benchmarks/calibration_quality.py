@@ -48,10 +48,6 @@ LIB = {
     "friction": "coulomb_friction",
     "channel_gain_mismatch": "channel_gain_mismatch",
 }
-#: library effects that only modify the case's effect (the static peak of the Coulomb
-#: friction: its level times 1 + s / (1 + (v / v_s)^2)); kept beside it they are part of
-#: the case's law, not another claim (elsewhere they count as claims)
-PART_OF = {"coulomb_friction": {"stribeck_peak"}}
 OUTSIDE = {
     "support_mode_near_tilt": {"support_mode": {"ratio_to_tilt": 1.15, "zeta": 0.03}},
     "mains_pickup": {"mains_pickup": {"amplitude": 0.01}},
@@ -153,8 +149,7 @@ def summarise(label, kind, rows, lib_effect=None):
     n = len(rows)
     any_claim = sum(bool(r["found"]) for r in rows) / n
     det = sum(lib_effect in r["found"] for r in rows) / n if lib_effect else None
-    own = {lib_effect} | PART_OF.get(lib_effect, set())
-    other = sum(bool(r["found"] - own) for r in rows) / n
+    other = sum(bool(r["found"] - {lib_effect}) for r in rows) / n
     unexpl = sum(r["unexplained"] for r in rows) / n
     improved = all(r["improved"] for r in rows)
     cov: dict[str, list[bool]] = {}

@@ -14,9 +14,6 @@ profiles linear parameters out), and whether a study can apply it and how.
 ``bias_load``              constant F_z, T_y on the chaser after latch
 ``cubic_stiffness``        k q (1 + beta (q / q_ref)^2), q_ref 1 mm / 1 deg
 ``coulomb_friction``       dry friction F_c tanh(q' / v_eps) in z and theta
-``stribeck_peak``          the dry friction's static peak, on top of the Coulomb
-                           level: F_c (1 + s / (1 + (q' / v_s)^2)) tanh(q' / v_eps)
-                           (Lorentzian Stribeck curve, Hess and Soom 1990)
 ``channel_gain_mismatch``  channel 0 reads (1 + g) times its load
 =========================  ==================================================
 """
@@ -65,10 +62,6 @@ class Param:
         Start of the search (None: the null value plus a small step).
     step : float
         A typical small change, for finite differences and screening.
-    tested : bool
-        Whether an interval excluding its null counts as evidence for the
-        effect (False for a shape parameter that is void at the effect's
-        null, e.g. the velocity scale of a static friction peak of height 0).
     """
 
     name: str
@@ -77,7 +70,6 @@ class Param:
     bounds: tuple[float, float]
     start: float | None
     step: float
-    tested: bool = True
 
 
 @dataclass(frozen=True)
@@ -99,9 +91,6 @@ class Effect:
     starts : tuple of dict
         Alternative starts of its parameters (the fit keeps the best); e.g. both
         signs of a CM shift, which the load cells alone cannot tell apart.
-    requires : str or None
-        An effect that must be in the model before this one is a candidate (the
-        static peak modifies the Coulomb friction's level).
     """
 
     name: str
@@ -111,7 +100,6 @@ class Effect:
     how: str
     description: str
     starts: tuple[dict, ...] = ()
-    requires: str | None = None
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -172,21 +160,6 @@ EFFECTS: dict[str, Effect] = {
             False,
             "nonlinear: the exact linear model cannot represent it",
             "dry friction F_c tanh(q' / v_eps) in z and theta",
-        ),
-        Effect(
-            "stribeck_peak",
-            (
-                Param("s_static", "-", 0.0, (0.0, 3.0), 0.3, 0.05),
-                Param("v_s", "m/s", 0.0, (2e-4, 5e-2), 1e-3, 1e-4, tested=False),
-                Param("w_s", "rad/s", 0.0, (2e-3, 0.5), 1e-2, 1e-3, tested=False),
-            ),
-            False,
-            False,
-            "nonlinear: the exact linear model cannot represent it",
-            "static peak of the dry friction: F_c (1 + s / (1 + (q' / v_s)^2)) tanh(q' / "
-            "v_eps), the breakaway level (1 + s) F_c falling to F_c over v_s (z) and w_s "
-            "(theta), Lorentzian Stribeck curve (Hess and Soom 1990)",
-            requires="coulomb_friction",
         ),
         Effect(
             "channel_gain_mismatch",

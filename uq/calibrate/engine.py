@@ -39,7 +39,7 @@ import model
 from ..errors import CalibrationDataError
 from .campaign import Campaign
 from .effects import EFFECTS, SCALES, null_value
-from .forward import choose_substeps, integrate_many_peak, propagate_linear, transition_matrix
+from .forward import choose_substeps, integrate_many, propagate_linear, transition_matrix
 from .noise import ARNoise, camera_sigma, fit_ar
 from .solver import levenberg_marquardt
 
@@ -504,21 +504,10 @@ class Problem:
         v0s = np.ascontiguousarray(ic[:, 3:])
         return Ms, ks, cs, bs, fcs, fs, q0s, v0s
 
-    @staticmethod
-    def peak(p: dict, R: int) -> tuple[np.ndarray, np.ndarray]:
-        """Static friction peak: ratio and velocity scale per run and DoF, (R, 3) each."""
-        s = float(p.get("s_static", 0.0))
-        fs = np.tile([0.0, s, s], (R, 1))
-        vs = np.tile([1.0, p.get("v_s", 1.0), p.get("w_s", 1.0)], (R, 1))
-        return fs, vs
-
     def nl_simulate(self, p, ic, bias, substeps):
         """Loads (R, Tmax, 3) and deflections of every run (compiled RK4)."""
-        Ms, ks, cs, bs, fcs, fs, q0s, v0s = self._nl_arrays(p, ic, bias)
-        ps, vs = self.peak(p, len(self.runs))
-        return integrate_many_peak(
-            Ms, ks, cs, bs, fcs, ps, vs, fs, q0s, v0s, self._tpad, self._lens, substeps
-        )
+        arrs = self._nl_arrays(p, ic, bias)
+        return integrate_many(*arrs, self._tpad, self._lens, substeps)
 
     def nl_residual(self, p, ic, bias, substeps, detail=False):
         loads, defl = self.nl_simulate(p, ic, bias, substeps)
@@ -658,8 +647,7 @@ class Problem:
         def substeps_at(xx):
             p, ic = unpack(xx)
             arrs = self._nl_arrays(p, ic, bias)
-            ps, vs = self.peak(p, R)
-            n, _ = choose_substeps(*arrs, self._tpad[:, : int(self._lens.min())], fs=ps, vs=vs)
+            n, _ = choose_substeps(*arrs, self._tpad[:, : int(self._lens.min())])
             return n
 
         sizes = [len(self._data[i]) for i in range(R)]
@@ -798,10 +786,8 @@ class Problem:
         p0 = dict(fit.p)
         cols = []
         for q in EFFECTS[effect].params:
-            if q.name in p0:
-                continue
-            # a shape parameter is void at the effect's null: held at its start
-            p0[q.name] = null_value(q, self.eta) if q.tested else self.start(q.name)
+            nv = null_value(q, self.eta) if q.name not in p0 else p0[q.name]
+            p0[q.name] = nv
         r0 = self.nl_residual(p0, fit.ics, bias, 2)
         for q in EFFECTS[effect].params:
             h = q.step

@@ -27,8 +27,6 @@ from .effects import Q_REF, V_EPS
 __all__ = [
     "integrate",
     "integrate_many",
-    "integrate_peak",
-    "integrate_many_peak",
     "choose_substeps",
     "propagate_linear",
     "transition_matrix",
@@ -38,25 +36,15 @@ __all__ = [
 
 
 @njit(cache=True, inline="always")
-def _acc(q0, q1, q2, v0, v1, v2, Minv, k, c, beta, fc, fs, vs, f):
-    """Accelerations and joint loads of the 3 planar DoFs (x, z, theta).
-
-    Dry friction ``fc (1 + fs / (1 + (v / vs)^2)) tanh(v / V_EPS)``: the Coulomb level
-    ``fc`` with a static peak ``(1 + fs) fc`` that falls off over the velocity ``vs``
-    (the Lorentzian Stribeck curve of Hess and Soom; ``fs = 0``: Coulomb friction).
-    """
+def _acc(q0, q1, q2, v0, v1, v2, Minv, k, c, beta, fc, f):
+    """Accelerations and joint loads of the 3 planar DoFs (x, z, theta)."""
     q = (q0, q1, q2)
     v = (v0, v1, v2)
     l0 = l1 = l2 = 0.0
     for j in range(3):
         r = q[j] / Q_REF[j]
         el = k[j] * q[j] * (1.0 + beta[j] * r * r)
-        fr = 0.0
-        if fc[j] != 0.0:
-            fr = fc[j] * math.tanh(v[j] / V_EPS[j])
-            if fs[j] != 0.0:
-                u = v[j] / vs[j]
-                fr *= 1.0 + fs[j] / (1.0 + u * u)
+        fr = fc[j] * math.tanh(v[j] / V_EPS[j]) if fc[j] != 0.0 else 0.0
         lj = el + c[j] * v[j] + fr
         if j == 0:
             l0 = lj
@@ -79,25 +67,19 @@ def integrate(M, k, c, beta, fc, f, q0, v0, t, substeps):
     stiffness, damping, cubic coefficient, Coulomb level, constant load;
     q0, v0 initial deflection and velocity.
     """
-    return integrate_peak(M, k, c, beta, fc, np.zeros(3), np.ones(3), f, q0, v0, t, substeps)
-
-
-@njit(cache=True)
-def integrate_peak(M, k, c, beta, fc, fs, vs, f, q0, v0, t, substeps):
-    """:func:`integrate` with the friction's static peak: ratio ``fs`` and velocity ``vs`` (3,)."""
     Minv = np.linalg.inv(M)
     T = t.shape[0]
     loads = np.empty((T, 3))
     defl = np.empty((T, 3))
     x0, x1, x2 = q0[0], q0[1], q0[2]
     u0, u1, u2 = v0[0], v0[1], v0[2]
-    r = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, fs, vs, f)
+    r = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, f)
     loads[0, 0], loads[0, 1], loads[0, 2] = r[3], r[4], r[5]
     defl[0, 0], defl[0, 1], defl[0, 2] = x0, x1, x2
     for i in range(1, T):
         h = (t[i] - t[i - 1]) / substeps
         for _ in range(substeps):
-            a = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, fs, vs, f)
+            a = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, f)
             b = _acc(
                 x0 + 0.5 * h * u0,
                 x1 + 0.5 * h * u1,
@@ -110,8 +92,6 @@ def integrate_peak(M, k, c, beta, fc, fs, vs, f, q0, v0, t, substeps):
                 c,
                 beta,
                 fc,
-                fs,
-                vs,
                 f,
             )
             cc = _acc(
@@ -126,8 +106,6 @@ def integrate_peak(M, k, c, beta, fc, fs, vs, f, q0, v0, t, substeps):
                 c,
                 beta,
                 fc,
-                fs,
-                vs,
                 f,
             )
             d = _acc(
@@ -142,8 +120,6 @@ def integrate_peak(M, k, c, beta, fc, fs, vs, f, q0, v0, t, substeps):
                 c,
                 beta,
                 fc,
-                fs,
-                vs,
                 f,
             )
             # velocities at the stages: v1 = u, v2 = u + h/2 a, v3 = u + h/2 b, v4 = u + h c
@@ -153,7 +129,7 @@ def integrate_peak(M, k, c, beta, fc, fs, vs, f, q0, v0, t, substeps):
             u0 += h / 6.0 * (a[0] + 2.0 * b[0] + 2.0 * cc[0] + d[0])
             u1 += h / 6.0 * (a[1] + 2.0 * b[1] + 2.0 * cc[1] + d[1])
             u2 += h / 6.0 * (a[2] + 2.0 * b[2] + 2.0 * cc[2] + d[2])
-        r = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, fs, vs, f)
+        r = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, f)
         loads[i, 0], loads[i, 1], loads[i, 2] = r[3], r[4], r[5]
         defl[i, 0], defl[i, 1], defl[i, 2] = x0, x1, x2
     return loads, defl
@@ -161,15 +137,6 @@ def integrate_peak(M, k, c, beta, fc, fs, vs, f, q0, v0, t, substeps):
 
 @njit(cache=True)
 def integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, substeps):
-    """:func:`integrate` for J cases at once (see :func:`integrate_many_peak`)."""
-    J = M.shape[0]
-    return integrate_many_peak(
-        M, k, c, beta, fc, np.zeros((J, 3)), np.ones((J, 3)), f, q0, v0, t, lens, substeps
-    )
-
-
-@njit(cache=True)
-def integrate_many_peak(M, k, c, beta, fc, fs, vs, f, q0, v0, t, lens, substeps):
     """:func:`integrate` for J cases at once (compiled; serial, the cores are shared).
 
     All inputs have a leading case axis (J, ...); ``t`` is (J, Tmax) and
@@ -183,22 +150,21 @@ def integrate_many_peak(M, k, c, beta, fc, fs, vs, f, q0, v0, t, lens, substeps)
     dfl = np.zeros((J, Tm, 3))
     for j in range(J):
         n = lens[j]
-        loads, defl = integrate_peak(
-            M[j], k[j], c[j], beta[j], fc[j], fs[j], vs[j], f[j], q0[j], v0[j], t[j, :n], substeps
+        loads, defl = integrate(
+            M[j], k[j], c[j], beta[j], fc[j], f[j], q0[j], v0[j], t[j, :n], substeps
         )
         out[j, :n] = loads
         dfl[j, :n] = defl
     return out, dfl
 
 
-def choose_substeps(M, k, c, beta, fc, f, q0, v0, t, tol=1e-4, max_substeps=256, fs=None, vs=None):
+def choose_substeps(M, k, c, beta, fc, f, q0, v0, t, tol=1e-4, max_substeps=256):
     """Smallest power-of-two substep count whose RK4 loads meet ``tol``.
 
     The error of the solution with ``n`` substeps is estimated by step
     doubling, ``|L_n - L_2n| * 16 / 15`` relative to ``max |L_2n|`` (RK4 is
     fourth order). Inputs as for :func:`integrate_many` (a leading case
-    axis); the worst case decides. ``fs``, ``vs`` (J, 3): the friction's static peak
-    (:func:`integrate_many_peak`; None: Coulomb friction).
+    axis); the worst case decides.
 
     Returns
     -------
@@ -207,12 +173,10 @@ def choose_substeps(M, k, c, beta, fc, f, q0, v0, t, tol=1e-4, max_substeps=256,
         The estimated relative error at ``n``.
     """
     lens = np.array([t.shape[1]] * M.shape[0], np.int64)
-    if fs is None:
-        fs, vs = np.zeros((M.shape[0], 3)), np.ones((M.shape[0], 3))
     n = 1
-    L1 = integrate_many_peak(M, k, c, beta, fc, fs, vs, f, q0, v0, t, lens, n)[0]
+    L1 = integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, n)[0]
     while True:
-        L2 = integrate_many_peak(M, k, c, beta, fc, fs, vs, f, q0, v0, t, lens, 2 * n)[0]
+        L2 = integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, 2 * n)[0]
         scale = np.abs(L2).max(axis=(1, 2)) + 1e-300
         err = float(np.max(np.abs(L1 - L2).max(axis=(1, 2)) / scale) * 16.0 / 15.0)
         if (err < tol and np.all(np.isfinite(L1))) or 2 * n >= max_substeps:

@@ -62,7 +62,7 @@ def identified(P: Problem, fit: Fit, effect: str) -> tuple[bool, list[dict]]:
             va, sa = alt[q.name][:2]
             # (value, se[, (lo, hi)]): the hull of several other solutions' intervals
             alt_iv = list(alt[q.name][2]) if len(alt[q.name]) > 2 else [va - _Z * sa, va + _Z * sa]
-        sig = bool(q.tested and np.isfinite(se) and se > 0 and (lo > nv or hi < nv))
+        sig = bool(np.isfinite(se) and se > 0 and (lo > nv or hi < nv))
         if alt_iv is not None:
             sig = sig and (alt_iv[0] > nv or alt_iv[1] < nv)
         any_sig |= sig
@@ -238,9 +238,7 @@ def select(
         starts: dict[str, tuple[dict, ...]] = {}
         dof = max(1, current.n - current.n_params)
         s2 = max(1.0, current.chi2 / dof)
-        # an effect that modifies another (the friction's static peak) waits for it
-        ready = [e for e in cands if EFFECTS[e].requires in (None, *chosen)]
-        for e in ready:
+        for e in list(cands):
             try:
                 scores[e] = P.score(current, e)
                 # the score is local: effects far from linear in their parameter (the CM
@@ -257,7 +255,7 @@ def select(
                             warm[e] = fq.p
             except (np.linalg.LinAlgError, FloatingPointError, ValueError):
                 scores[e] = np.inf
-        ranked = sorted(ready, key=lambda e: -scores[e])
+        ranked = sorted(cands, key=lambda e: -scores[e])
         n_fit = 0
         for i_e, e in enumerate(ranked):
             step(
