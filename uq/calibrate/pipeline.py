@@ -143,14 +143,20 @@ def calibrate(
             confounded = confounded + [c for c in sel_n["confounded"] if c not in confounded]
             notes += [n for n in sel_n["notes"] if n not in notes]
             stopped = stopped or sel_n["stopped"]
-            P.nuisance = None  # the diagnostics are those of the library model alone
-            final = P.fit(tuple(chosen), start={**sel_n["final"].p, "ics": sel_n["final"].ics})
-            diag_after = residual_diagnostics(P, final)
-    P.nuisance = None
+            # the reported parameters and intervals are those with the component outside
+            # the library profiled out (as in the selection); the diagnostics are those of
+            # the library model alone, refitted without it
+            nuisance = P.nuisance
+            P.nuisance = None
+            lib = P.fit(tuple(chosen), start={**sel_n["final"].p, "ics": sel_n["final"].ics})
+            diag_after = residual_diagnostics(P, lib)
+            P.nuisance = nuisance
+            final = sel_n["final"]
     white = is_white(diag_after)
     gross = float(np.mean([diag_after[c]["chi2_per_sample"] for c in ("F_ch0", "F_ch1")]))
     withheld = []
     if chosen and gross > GROSS_MISFIT:
+        P.nuisance = None
         withheld = list(chosen)
         notes.append(
             f"the residual stays {gross:.0f} times the noise variance with the library's effects "
@@ -194,6 +200,7 @@ def calibrate(
                 "the declared parameters are kept"
             )
             final = declared
+            P.nuisance = None  # the declared fit has no nuisance component
             diag_after = residual_diagnostics(P, final)
     for e in chosen:
         if EFFECTS[e].starts and not withheld:
@@ -235,6 +242,7 @@ def calibrate(
                 },
             }
         )
+    P.nuisance = None
     if not is_white(residual_diagnostics(P, updated)) or chosen:
         fits_noise = False
     else:
