@@ -6,7 +6,9 @@ campaign is calibrated once after a warm-up that compiles the kernels; the
 column ``declared fit s`` is the cheapest step alone (the declared model's
 fit), for scale. Target: < 30 s per campaign.
 
-Usage: ``python benchmarks/bench_calibrate.py [--cases clean,friction,...]``.
+Usage: ``python benchmarks/bench_calibrate.py [--cases clean,friction,...]``;
+``--normal-equations friction:coulomb_friction`` times one nonlinear fit with the block
+normal equations against ``J.T @ J`` (alternated in one process).
 """
 
 from __future__ import annotations
@@ -54,7 +56,16 @@ def main(argv=None) -> None:
         help="instead: time one 2-run bench campaign per comma-listed record length after "
         "latch (s, 1 kHz), and a 20-minute record's refusal (docs/calibration.md)",
     )
+    ap.add_argument(
+        "--normal-equations",
+        default="",
+        metavar="CASE:EFFECT",
+        help="instead: one nonlinear fit of EFFECT on the six-run CASE campaign with the "
+        "block J^T J and with J.T @ J, alternated three times in this process (CPU, wall)",
+    )
     args = ap.parse_args(argv)
+    if args.normal_equations:
+        return normal_equations(*args.normal_equations.split(":"))
     if args.long:
         return long_records([float(v) for v in args.long.split(",")])
     cases = args.cases.split(",") if args.cases else CASES
@@ -85,6 +96,44 @@ def main(argv=None) -> None:
             if r["unexplained"]:
                 found += f"; unexplained ({r['signature']['spectral_peak_Hz']:.1f} Hz)"
             print(f"{label:34s} {t_base:14.2f} {dt:12.1f}  {found}", flush=True)
+
+
+def normal_equations(case: str, effect: str, repeats: int = 3) -> None:
+    """One nonlinear fit with the block normal equations and with ``J.T @ J``, alternated."""
+    import numpy as np
+
+    import uq.calibrate.engine as engine
+    import uq.calibrate.solver as solver
+
+    lm = solver.levenberg_marquardt
+    block = {"on": True}
+
+    def patched(*a, gram=None, **kw):
+        return lm(*a, gram=gram if block["on"] else None, **kw)
+
+    engine.levenberg_marquardt = patched
+    with tempfile.TemporaryDirectory() as tmp:
+        gen.CASES[case](tmp, seed=1, runs=6, duration=3.0)
+        P = Problem(load_campaign(tmp))
+        up = P.fit(())
+        start = {**up.p, "ics": up.ics}
+        P.fit((effect,), start=start, max_nfev=1)  # compile
+        rows = {True: [], False: []}
+        for _ in range(repeats):
+            for on in (False, True):
+                block["on"] = on
+                load = open("/proc/loadavg").read().split()[0]
+                c0, w0 = time.process_time(), time.perf_counter()
+                f = P.fit((effect,), start=start)
+                rows[on].append(
+                    (time.process_time() - c0, time.perf_counter() - w0, f.chi2, f.nfev, load)
+                )
+        engine.levenberg_marquardt = lm
+    for on in (False, True):
+        print(f"{'block J^T J' if on else 'J.T @ J':12s}", end="")
+        for cpu, wall, _chi2, _nfev, load in rows[on]:
+            print(f"  cpu {cpu:.2f} s wall {wall:.2f} s (load {load})", end="")
+        print(f"  chi2 {np.mean([r[2] for r in rows[on]]):.6f} nfev {rows[on][0][3]}")
 
 
 def _peak_rss_mb() -> float:
