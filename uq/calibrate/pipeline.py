@@ -121,8 +121,10 @@ def calibrate(
         f0 = d[ch]["spectral_peak_Hz"]
         line = d[ch]["spectral_peak_ratio"] >= PEAK_RATIO and 0 < f0 < 0.45 * camp.load_rate
         drift = any(d[c]["trend_p_value"] <= TREND_P for c in ("F_ch0", "F_ch1"))
+        line_basis = None
         if line:
             ln = fit_line_nuisance(P, final, f0)
+            line_basis = P.nuisance
             excluded.append(ln)
             say(
                 f"  residual keeps a damped line at {ln['frequency_Hz']:.2f} Hz "
@@ -143,15 +145,20 @@ def calibrate(
             confounded = confounded + [c for c in sel_n["confounded"] if c not in confounded]
             notes += [n for n in sel_n["notes"] if n not in notes]
             stopped = stopped or sel_n["stopped"]
-            # the reported parameters and intervals are those with the component outside
-            # the library profiled out (as in the selection); the diagnostics are those of
-            # the library model alone, refitted without it
-            nuisance = P.nuisance
+            # the reported parameters and intervals are those with a line outside the
+            # library profiled out (as in the selection); not with the drift's post-latch
+            # offsets, which remove the pre-latch zero a bias load is measured against
+            # (kept, a bias load beside a drift is undetermined: F_z 0.17 +- 550 N on the
+            # friction bench campaign). The diagnostics are those of the library model
+            # alone, refitted without either.
+            start = {**sel_n["final"].p, "ics": sel_n["final"].ics}
             P.nuisance = None
-            lib = P.fit(tuple(chosen), start={**sel_n["final"].p, "ics": sel_n["final"].ics})
+            lib = P.fit(tuple(chosen), start=start)
             diag_after = residual_diagnostics(P, lib)
-            P.nuisance = nuisance
-            final = sel_n["final"]
+            final = lib
+            if line_basis is not None:
+                P.nuisance = line_basis
+                final = sel_n["final"] if not drift else P.fit(tuple(chosen), start=start)
     white = is_white(diag_after)
     gross = float(np.mean([diag_after[c]["chi2_per_sample"] for c in ("F_ch0", "F_ch1")]))
     withheld = []
