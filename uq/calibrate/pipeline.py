@@ -46,6 +46,9 @@ from .selection import evidence, explore_solutions, identified, select
 
 __all__ = ["calibrate"]
 
+#: Frequency match (Hz, beyond the pre-latch periodogram's resolution) of a residual line
+#: and a line of the pre-latch record: the same pick-up.
+PRE_LINE_HZ = 2.0
 #: Load-cell residual variance (over the noise's) above which, with the library's effects
 #: in, no effect is claimed: the library then lacks what the data carry.
 GROSS_MISFIT = 10.0
@@ -124,7 +127,15 @@ def calibrate(
         line_basis = None
         if line:
             ln = fit_line_nuisance(P, final, f0)
-            line_basis = P.nuisance
+            # a line also in the pre-latch noise record is pick-up added to the
+            # measurement, which the nuisance component models; a line only after latch is
+            # of the dynamics (a support mode couples with the joint's modes, which an
+            # added oscillation does not represent)
+            tol = float(camp.load_rate) / min(len(rd.pre0) for rd in P.runs) + PRE_LINE_HZ
+            if any(
+                abs(p["frequency_Hz"] - ln["frequency_Hz"]) <= tol for p in noise_record_lines(P)
+            ):
+                line_basis = P.nuisance
             excluded.append(ln)
             say(
                 f"  residual keeps a damped line at {ln['frequency_Hz']:.2f} Hz "
@@ -145,8 +156,9 @@ def calibrate(
             confounded = confounded + [c for c in sel_n["confounded"] if c not in confounded]
             notes += [n for n in sel_n["notes"] if n not in notes]
             stopped = stopped or sel_n["stopped"]
-            # the reported parameters and intervals are those with a line outside the
-            # library profiled out (as in the selection); not with the drift's post-latch
+            # the reported parameters and intervals are those with a line of pick-up (in the
+            # pre-latch record too) profiled out, as in the selection; not with the drift's
+            # post-latch
             # offsets, which remove the pre-latch zero a bias load is measured against
             # (kept, a bias load beside a drift is undetermined: F_z 0.17 +- 550 N on the
             # friction bench campaign). The diagnostics are those of the library model
