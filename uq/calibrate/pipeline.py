@@ -158,11 +158,10 @@ def calibrate(
             stopped = stopped or sel_n["stopped"]
             # the reported parameters and intervals are those with a line of pick-up (in the
             # pre-latch record too) profiled out, as in the selection; not with the drift's
-            # post-latch
-            # offsets, which remove the pre-latch zero a bias load is measured against
-            # (kept, a bias load beside a drift is undetermined: F_z 0.17 +- 550 N on the
-            # friction bench campaign). The diagnostics are those of the library model
-            # alone, refitted without either.
+            # post-latch offsets, which remove the pre-latch zero a bias load is measured
+            # against (kept, a bias load beside a drift is undetermined: F_z 0.17 +- 550 N
+            # on the friction bench campaign). The diagnostics are those of the library
+            # model alone, refitted without either.
             start = {**sel_n["final"].p, "ics": sel_n["final"].ics}
             P.nuisance = None
             lib = P.fit(tuple(chosen), start=start)
