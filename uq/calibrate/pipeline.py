@@ -46,6 +46,9 @@ from .selection import evidence, explore_solutions, identified, select
 
 __all__ = ["calibrate"]
 
+#: Frequency match (Hz, beyond the pre-latch periodogram's resolution) of a residual line
+#: and a line of the pre-latch record: the same pick-up.
+PRE_LINE_HZ = 2.0
 #: Load-cell residual variance (over the noise's) above which, with the library's effects
 #: in, no effect is claimed: the library then lacks what the data carry.
 GROSS_MISFIT = 10.0
@@ -121,8 +124,18 @@ def calibrate(
         f0 = d[ch]["spectral_peak_Hz"]
         line = d[ch]["spectral_peak_ratio"] >= PEAK_RATIO and 0 < f0 < 0.45 * camp.load_rate
         drift = any(d[c]["trend_p_value"] <= TREND_P for c in ("F_ch0", "F_ch1"))
+        line_basis = None
         if line:
             ln = fit_line_nuisance(P, final, f0)
+            # a line also in the pre-latch noise record is pick-up added to the
+            # measurement, which the nuisance component models; a line only after latch is
+            # of the dynamics (a support mode couples with the joint's modes, which an
+            # added oscillation does not represent)
+            tol = float(camp.load_rate) / min(len(rd.pre0) for rd in P.runs) + PRE_LINE_HZ
+            if any(
+                abs(p["frequency_Hz"] - ln["frequency_Hz"]) <= tol for p in noise_record_lines(P)
+            ):
+                line_basis = P.nuisance
             excluded.append(ln)
             say(
                 f"  residual keeps a damped line at {ln['frequency_Hz']:.2f} Hz "
@@ -143,14 +156,25 @@ def calibrate(
             confounded = confounded + [c for c in sel_n["confounded"] if c not in confounded]
             notes += [n for n in sel_n["notes"] if n not in notes]
             stopped = stopped or sel_n["stopped"]
-            P.nuisance = None  # the diagnostics are those of the library model alone
-            final = P.fit(tuple(chosen), start={**sel_n["final"].p, "ics": sel_n["final"].ics})
-            diag_after = residual_diagnostics(P, final)
-    P.nuisance = None
+            # the reported parameters and intervals are those with a line of pick-up (in the
+            # pre-latch record too) profiled out, as in the selection; not with the drift's
+            # post-latch offsets, which remove the pre-latch zero a bias load is measured
+            # against (kept, a bias load beside a drift is undetermined: F_z 0.17 +- 550 N
+            # on the friction bench campaign). The diagnostics are those of the library
+            # model alone, refitted without either.
+            start = {**sel_n["final"].p, "ics": sel_n["final"].ics}
+            P.nuisance = None
+            lib = P.fit(tuple(chosen), start=start)
+            diag_after = residual_diagnostics(P, lib)
+            final = lib
+            if line_basis is not None:
+                P.nuisance = line_basis
+                final = sel_n["final"] if not drift else P.fit(tuple(chosen), start=start)
     white = is_white(diag_after)
     gross = float(np.mean([diag_after[c]["chi2_per_sample"] for c in ("F_ch0", "F_ch1")]))
     withheld = []
     if chosen and gross > GROSS_MISFIT:
+        P.nuisance = None
         withheld = list(chosen)
         notes.append(
             f"the residual stays {gross:.0f} times the noise variance with the library's effects "
@@ -194,6 +218,7 @@ def calibrate(
                 "the declared parameters are kept"
             )
             final = declared
+            P.nuisance = None  # the declared fit has no nuisance component
             diag_after = residual_diagnostics(P, final)
     for e in chosen:
         if EFFECTS[e].starts and not withheld:
@@ -235,6 +260,7 @@ def calibrate(
                 },
             }
         )
+    P.nuisance = None
     if not is_white(residual_diagnostics(P, updated)) or chosen:
         fits_noise = False
     else:
