@@ -132,6 +132,31 @@ def _sort3(v):
             v[0], v[1] = v[1], v[0]
 
 
+@njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
+def _aberth_correction(cf, deg, z, k):
+    """Aberth-Ehrlich correction of root z[k] of sum cf[i] s^i against the others:
+    (True, 0) when the polynomial vanishes there exactly, else (False, step) with the
+    refined root z[k] - step. Reciprocals are taken as conj(w) / |w|^2."""
+    zk = z[k]
+    p = complex(cf[deg], 0.0)
+    dp = 0j
+    for i in range(deg - 1, -1, -1):
+        dp = dp * zk + p
+        p = p * zk + cf[i]
+    if p == 0:
+        return True, 0j
+    ratio = p / dp
+    sr = 0.0
+    si = 0.0
+    for m in range(deg):
+        if m != k:
+            w = zk - z[m]
+            q = 1.0 / (w.real * w.real + w.imag * w.imag)
+            sr += w.real * q
+            si -= w.imag * q
+    return False, ratio / (1.0 - ratio * complex(sr, si))
+
+
 @njit(**HELPER_NOREF)
 def _aberth(cf, deg, z):
     """Refine the deg roots z of sum cf[i] s^i in place (Aberth-Ehrlich).
@@ -146,23 +171,9 @@ def _aberth(cf, deg, z):
         worst = 0.0
         for k in range(deg):
             zk = z[k]
-            p = complex(cf[deg], 0.0)
-            dp = 0j
-            for i in range(deg - 1, -1, -1):
-                dp = dp * zk + p
-                p = p * zk + cf[i]
-            if p == 0:
+            at_root, step = _aberth_correction(cf, deg, z, k)
+            if at_root:
                 continue
-            ratio = p / dp
-            sr = 0.0
-            si = 0.0
-            for m in range(deg):
-                if m != k:
-                    w = zk - z[m]
-                    q = 1.0 / (w.real * w.real + w.imag * w.imag)
-                    sr += w.real * q
-                    si -= w.imag * q
-            step = ratio / (1.0 - ratio * complex(sr, si))
             zn = zk - step
             z[k] = zn
             a2 = zn.real * zn.real + zn.imag * zn.imag
@@ -192,23 +203,9 @@ def _aberth_pairs(cf, deg, z):
         for kp in range(npair):
             k = 2 * kp
             zk = z[k]
-            p = complex(cf[deg], 0.0)
-            dp = 0j
-            for i in range(deg - 1, -1, -1):
-                dp = dp * zk + p
-                p = p * zk + cf[i]
-            if p == 0:
+            at_root, step = _aberth_correction(cf, deg, z, k)
+            if at_root:
                 continue
-            ratio = p / dp
-            sr = 0.0
-            si = 0.0
-            for m in range(deg):
-                if m != k:
-                    w = zk - z[m]
-                    q = 1.0 / (w.real * w.real + w.imag * w.imag)
-                    sr += w.real * q
-                    si -= w.imag * q
-            step = ratio / (1.0 - ratio * complex(sr, si))
             zn = zk - step
             a2 = zn.real * zn.real + zn.imag * zn.imag
             if zn.imag * zn.imag <= 1e-6 * a2:
