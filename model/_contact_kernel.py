@@ -160,41 +160,61 @@ from ._free_flight import (
 
 __all__ = ["run_cases", "place"]
 
-# Dormand-Prince 5(4) tableau
-_C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
-_A21 = 1 / 5
-_A31, _A32 = 3 / 40, 9 / 40
-_A41, _A42, _A43 = 44 / 45, -56 / 15, 32 / 9
-_A51, _A52, _A53, _A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
-_A61, _A62, _A63, _A64, _A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
-_B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
-_E1, _E3, _E4, _E5, _E6, _E7 = (
-    71 / 57600,
-    -71 / 16695,
-    71 / 1920,
-    -17253 / 339200,
-    22 / 525,
-    -1 / 40,
+# Tsitouras 5(4) tableau (Ch. Tsitouras, Comput. Math. Appl. 62 (2011) 770-775;
+# the decimals as published, FSAL: the last row is the solution's weights)
+_A21 = 0.161
+_A31, _A32 = -0.008480655492356989, 0.335480655492357
+_A41, _A42, _A43 = 2.8971530571054935, -6.359448489975075, 4.3622954328695815
+_A51, _A52, _A53, _A54 = (
+    5.325864828439257,
+    -11.748883564062828,
+    7.4955393428898365,
+    -0.09249506636175525,
 )
-# its continuous extension (Hairer, Norsett & Wanner's DOPRI5, order 4)
-_D1, _D3, _D4, _D5, _D6, _D7 = (
-    -12715105075 / 11282082432,
-    87487479700 / 32700410799,
-    -10690763975 / 1880347072,
-    701980252875 / 199316789632,
-    -1453857185 / 822651844,
-    69997945 / 29380423,
+_A61, _A62, _A63, _A64, _A65 = (
+    5.86145544294642,
+    -12.92096931784711,
+    8.159367898576159,
+    -0.071584973281401,
+    -0.028269050394068383,
 )
+_B1, _B2, _B3, _B4, _B5, _B6 = (
+    0.09646076681806523,
+    0.01,
+    0.4798896504144996,
+    1.379008574103742,
+    -3.290069515436081,
+    2.324710524099774,
+)
+# the error estimate: the solution's weights less the embedded order-4 ones
+_E1, _E2, _E3, _E4, _E5, _E6, _E7 = (
+    -0.00178001105222577714,
+    -0.0008164344596567469,
+    0.007880878010261995,
+    -0.1447110071732629,
+    0.5823571654525552,
+    -0.45808210592918697,
+    1.0 / 66.0,
+)
+# its continuous extension (order 4): stage i's weight at s in [0, 1] is
+# s (R_i1 + s (R_i2 + s (R_i3 + s R_i4))), R_i1 = 1 for i = 1, else 0
+_R12, _R13, _R14 = -2.763706197274826, 2.9132554618219126, -1.0530884977290216
+_R22, _R23, _R24 = 0.13169999999999998, -0.2234, 0.1017
+_R32, _R33, _R34 = 3.9302962368947516, -5.941033872131505, 2.490627285651253
+_R42, _R43, _R44 = -12.411077166933676, 30.33818863028232, -16.548102889244902
+_R52, _R53, _R54 = 37.50931341651104, -88.1789048947664, 47.37952196281928
+_R62, _R63, _R64 = -27.896526289197286, 65.09189467479366, -34.87065786149661
+_R72, _R73, _R74 = 1.5, -4.0, 2.5
 
 
 @njit(cache=True, _nrt=False)
-def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
-    """One Dormand-Prince step of h from the state in row ry of W and its
+def _rk_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
+    """One Tsitouras 5(4) step of h from the state in row ry of W and its
     derivative in row rf; the new state goes to row ro, its derivative to
     row rfo (rhs outputs to the S_MAIN block of S), the stages to rows
-    R_K2..R_K6 with row rs as scratch. Returns the scaled RMS error norm
-    (Hairer, Norsett & Wanner's DOPRI5 norm); ``sc`` holds per-component
-    (absolute scale, relative factor)."""
+    R_K2..R_K6 with row rs as scratch. Returns the scaled RMS error norm of
+    the embedded order-4 solution; ``sc`` holds per-component (absolute
+    scale, relative factor)."""
     for i in range(NS):
         W[rs, i] = W[ry, i] + h * _A21 * W[rf, i]
     rhs(W, rs, np.int64(R_K2), p, S, np.int64(S_MAIN), np.bool_(False))
@@ -221,6 +241,7 @@ def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
     for i in range(NS):
         W[ro, i] = W[ry, i] + h * (
             _B1 * W[rf, i]
+            + _B2 * W[R_K2, i]
             + _B3 * W[R_K3, i]
             + _B4 * W[R_K4, i]
             + _B5 * W[R_K5, i]
@@ -231,6 +252,7 @@ def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
     for i in range(NS):
         ei = h * (
             _E1 * W[rf, i]
+            + _E2 * W[R_K2, i]
             + _E3 * W[R_K3, i]
             + _E4 * W[R_K4, i]
             + _E5 * W[R_K5, i]
@@ -246,33 +268,43 @@ def _dp_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
 @njit(cache=True, _nrt=False)
 def _step(W, ro, rfo, rs, h, p, S, sc, free):
     """A step of h from rows R_Y / R_F0 of W into rows ro / rfo: exact
-    (:func:`_free_flight`, error 0) when ``free``, else Dormand-Prince."""
+    (:func:`_free_flight`, error 0) when ``free``, else Tsitouras 5(4)."""
     if free:
         _free_flight(W, np.int64(R_Y), ro, h, p)
         rhs(W, ro, rfo, p, S, np.int64(S_MAIN), np.bool_(True))
         return 0.0
-    return _dp_step(W, np.int64(R_Y), np.int64(R_F0), ro, rfo, rs, h, p, S, sc)
+    return _rk_step(W, np.int64(R_Y), np.int64(R_F0), ro, rfo, rs, h, p, S, sc)
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _dense1(W, hh, s, i):
-    """Component i of the state at s in [0, 1] of the Dormand-Prince step of hh
-    just taken (rows R_Y, R_F0, the stages R_K3..R_K6, R_YNEW, R_FNEW of W): the
-    method's continuous extension of order 4 (Hairer, Norsett & Wanner, DOPRI5)."""
-    y0 = W[R_Y, i]
-    r2 = W[R_YNEW, i] - y0
-    r3 = hh * W[R_F0, i] - r2
-    r4 = r2 - hh * W[R_FNEW, i] - r3
-    r5 = hh * (
-        _D1 * W[R_F0, i]
-        + _D3 * W[R_K3, i]
-        + _D4 * W[R_K4, i]
-        + _D5 * W[R_K5, i]
-        + _D6 * W[R_K6, i]
-        + _D7 * W[R_FNEW, i]
+def _dense_weights(s):
+    """The stage weights b_1..b_7 at s in [0, 1] of the Tsitouras continuous
+    extension (order 4)."""
+    return (
+        s * (1.0 + s * (_R12 + s * (_R13 + s * _R14))),
+        s * s * (_R22 + s * (_R23 + s * _R24)),
+        s * s * (_R32 + s * (_R33 + s * _R34)),
+        s * s * (_R42 + s * (_R43 + s * _R44)),
+        s * s * (_R52 + s * (_R53 + s * _R54)),
+        s * s * (_R62 + s * (_R63 + s * _R64)),
+        s * s * (_R72 + s * (_R73 + s * _R74)),
     )
-    s1 = 1.0 - s
-    return y0 + s * (r2 + s1 * (r3 + s * (r4 + s1 * r5)))
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _dense1(W, hh, b, i):
+    """Component i of the state inside the Tsitouras step of hh just taken
+    (rows R_Y, R_F0, the stages R_K2..R_K6, R_FNEW of W), at the point whose
+    stage weights (:func:`_dense_weights`) are b."""
+    return W[R_Y, i] + hh * (
+        b[0] * W[R_F0, i]
+        + b[1] * W[R_K2, i]
+        + b[2] * W[R_K3, i]
+        + b[3] * W[R_K4, i]
+        + b[4] * W[R_K5, i]
+        + b[5] * W[R_K6, i]
+        + b[6] * W[R_FNEW, i]
+    )
 
 
 @njit(cache=True, _nrt=False)
@@ -281,11 +313,12 @@ def _value_at(W, p, S, hh, s, kind):
     taken, on its continuous extension: 0..2 the joint load |k q + c q'| of DoF
     x, z, theta; 3 + j the normal force of contact feature j, 3 + NF + j its
     penetration (the contact law as in the step)."""
+    b = _dense_weights(s)
     if kind < 3:
-        q, v = _dense1(W, hh, s, 3 + kind), _dense1(W, hh, s, 9 + kind)
+        q, v = _dense1(W, hh, b, 3 + kind), _dense1(W, hh, b, 9 + kind)
         return abs(p[P_KX + kind] * q + p[P_DX + kind] * v)
     for i in range(NS):
-        W[R_YI, i] = _dense1(W, hh, s, i)
+        W[R_YI, i] = _dense1(W, hh, b, i)
     rhs(W, np.int64(R_YI), np.int64(R_DYI), p, S, np.int64(S_HIST), np.bool_(False))
     if kind < 3 + NF:
         return S[S_HIST + S_FN + kind - 3]
