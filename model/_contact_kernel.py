@@ -8,9 +8,12 @@ The bodies, the geometry and the contact law are in :mod:`model._contact_law`
 (``rhs``), the exact free flight in :mod:`model._free_flight`, the array
 layouts in :mod:`model._contact_layout` (re-exported here).
 
-Integration: while a contact is on, Dormand-Prince 5(4) with step-size
-control (RMS norm), FSAL. In free flight (no contact on) the motion is
-linear and is stepped exactly instead (:func:`_free_flight`): the chaser
+Integration: while a contact is on, Tsitouras' 5(4) pair (Ch. Tsitouras,
+Comput. Math. Appl. 62 (2011) 770-775: seven stages, FSAL, smaller error
+coefficients than Dormand-Prince's) with a PI step-size controller (RMS
+norm; Gustafsson's, beta = 0.04, in Hairer, Norsett & Wanner's form). In
+free flight (no contact on) the motion is linear and is stepped exactly
+instead (:func:`_free_flight`): the chaser
 turns at its constant rate and moves under the thrust along its turning axis
 (closed-form integrals), each drogue DoF rings on its joint spring and damper
 (exact damped-oscillator solution). Free-flight steps are ``h_max`` long;
@@ -20,13 +23,13 @@ decays), so the peak trackers resolve it; and, while the smallest gap could
 close within the step (it can shrink by at most twice the drogue's amplitude
 bound plus the probe's travel), no longer than it takes to close the rest
 and at least one radian of that mode, so that brief contacts are still seen
-by the gap checks at the step ends. The Dormand-Prince step proposal is kept
+by the gap checks at the step ends. The Runge-Kutta step proposal is kept
 for the next contact. (Measured: the contact phase itself is accuracy-limited at
 rtol 1e-6 -- its step count scales as rtol^(-1/5) -- while the explicit steps
 of the free flight were held near the stability bound of the damped drogue
 modes, some 500-600 rad/s on the joint alone.) Contact onset, separation and
 the latch are located by re-stepping from the start of the step (exactly or
-with Dormand-Prince, as the step was taken) on the earliest event function:
+with Runge-Kutta, as the step was taken) on the earliest event function:
 first guess the root of each event's cubic Hermite on the step (gaps and
 penetration rates at both ends), then Newton steps with the event's rate at
 the trial end (a secant for the latch) inside an Illinois bracket, to a gap
@@ -36,13 +39,13 @@ and end inside one step is caught from the minimum of the cubic Hermite of
 its gap. Each contact episode after the first starts with the step that
 suited the last onset, when it is shorter than the kept proposal.
 Histories are interpolated on a uniform grid by cubic Hermite interpolation
-of the Dormand-Prince steps and evaluated exactly in free flight.
+of the Runge-Kutta steps and evaluated exactly in free flight.
 
 Peaks after first contact (the normal force, the penetration, the joint loads
 F_x, F_z, T_y, overall and in the first contact episode) are the larger of the
 values at the step ends and the maxima inside the steps, looked for only in a
 step that shows one (:func:`_step_peaks`: a rate that changes sign across it) and
-located there on the Dormand-Prince continuous extension (order 4) by two rounds
+located there on the pair's continuous extension (order 4) by two rounds
 of parabolic interpolation, or exactly on the free motion by Newton steps. (At
 the step ends alone the peak force was off by a median 1e-3 relative at rtol
 1e-6, the penetration of a grazing contact by up to all of it.)
@@ -205,6 +208,10 @@ _R42, _R43, _R44 = -12.411077166933676, 30.33818863028232, -16.548102889244902
 _R52, _R53, _R54 = 37.50931341651104, -88.1789048947664, 47.37952196281928
 _R62, _R63, _R64 = -27.896526289197286, 65.09189467479366, -34.87065786149661
 _R72, _R73, _R74 = 1.5, -4.0, 2.5
+# PI step-size control (Gustafsson; Hairer, Norsett & Wanner's DOPRI5 form):
+# h_new = 0.9 h err^(-alpha) err_old^beta, alpha = 1/5 - 3/4 beta
+_PI_B = 0.04
+_PI_A = 0.2 - 0.75 * _PI_B
 
 
 @njit(cache=True, _nrt=False)
@@ -309,7 +316,7 @@ def _dense1(W, hh, b, i):
 
 @njit(cache=True, _nrt=False)
 def _value_at(W, p, S, hh, s, kind):
-    """Tracked quantity ``kind`` at s in [0, 1] of the Dormand-Prince step just
+    """Tracked quantity ``kind`` at s in [0, 1] of the Runge-Kutta step just
     taken, on its continuous extension: 0..2 the joint load |k q + c q'| of DoF
     x, z, theta; 3 + j the normal force of contact feature j, 3 + NF + j its
     penetration (the contact law as in the step)."""
@@ -671,6 +678,7 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
     tmax = p[P_TMAX]
     h = min(1e-4, h_max)
     h_on = h  # first step of a contact episode
+    errold = 1.0
     onset_step = False
     rhs(W, np.int64(R_Y), np.int64(R_F0), p, S, np.int64(S_MAIN), np.bool_(True))
     _events(S, ev0)
@@ -741,7 +749,7 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
         fresh = False
         if t >= tmax:
             break
-        # ---- one step: exact while no contact is on (free flight), else Dormand-Prince
+        # ---- one step: exact while no contact is on (free flight), else Tsitouras 5(4)
         free = n_act == 0
         if free:
             # the free-flight step: h_max, or, after first contact while the
@@ -799,9 +807,10 @@ def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, v
             continue
         nstep += 1
         if free:
-            hnext = h  # the Dormand-Prince proposal waits for the next contact
+            hnext = h  # the Runge-Kutta proposal waits for the next contact
         else:
-            fac = 0.9 * err ** (-0.2) if err > 0.0 else 5.0
+            fac = 0.9 * err ** (-_PI_A) * errold**_PI_B if err > 0.0 else 5.0
+            errold = max(err, 1e-4)
             hnext = min(h_max, hh * min(5.0, max(0.2, fac)))
             if onset_step:
                 # the first step of a contact episode: the next episode starts
