@@ -4,7 +4,7 @@ In one run, on the same random approach states (bench spread: |x| <= 20 mm,
 |theta| <= 5 deg, 5-40 mm/s closing, small lateral and angular rates), the
 rigid joint of Table 3, the bench interface and the 76 mN fans:
 
-1. the compiled path (numba, prange over cases, Dormand-Prince 5(4) at rtol
+1. the compiled path (numba, prange over cases, Tsitouras 5(4) at rtol
    1e-6 while a contact is on, exact steps in free flight) on N cases with a
    1 s contact window (t_max = 1 s from the start pose, which is 0.1 mm
    before first contact), post-latch ringing off, by the wall clock (best of

@@ -542,3 +542,40 @@ def test_kernel_tanh_and_rotated_sincos_match_libm():
         c, s = K._sincos_near(v, S)
         assert abs(c - math.cos(v)) <= 4e-16 and abs(s - math.sin(v)) <= 4e-16, v
     assert abs(S[K.S_REF] - a[-1]) < 0.01
+
+
+def test_tsitouras_tableau_and_continuous_extension_orders():
+    """The contact integrator's Tsitouras 5(4) coefficients as typed: the
+    stage times are the row sums, the solution meets the order-5 conditions
+    (quadrature to c^4 and the four trees of orders 3-4 with A), the embedded
+    solution the order-4 quadrature conditions, and the continuous extension
+    (used by the peak search) the order-4 quadrature conditions at every s and
+    the solution's weights at s = 1."""
+    from model import _contact_kernel as K
+
+    A = np.zeros((7, 7))
+    A[1, 0] = K._A21
+    A[2, :2] = K._A31, K._A32
+    A[3, :3] = K._A41, K._A42, K._A43
+    A[4, :4] = K._A51, K._A52, K._A53, K._A54
+    A[5, :5] = K._A61, K._A62, K._A63, K._A64, K._A65
+    b = np.array([K._B1, K._B2, K._B3, K._B4, K._B5, K._B6, 0.0])
+    A[6] = b  # FSAL
+    c = A.sum(1)
+    np.testing.assert_allclose(c, [0, 0.161, 0.327, 0.9, 0.9800255409045097, 1, 1], atol=1e-14)
+    for q in range(5):
+        assert abs(b @ c**q - 1 / (q + 1)) < 1e-13, q
+    Ac = A @ c
+    for val, ref in ((b @ Ac, 1 / 6), (b @ (c * Ac), 1 / 8), (b @ A @ c**2, 1 / 12)):
+        assert abs(val - ref) < 1e-13
+    assert abs(b @ A @ Ac - 1 / 24) < 1e-13
+    e = np.array([K._E1, K._E2, K._E3, K._E4, K._E5, K._E6, K._E7])
+    bhat = b - e
+    for q in range(4):
+        assert abs(bhat @ c**q - 1 / (q + 1)) < 1e-13, q
+    assert abs(bhat @ c**4 - 1 / 5) > 1e-4  # a genuine order-4 estimate
+    for s in np.linspace(0.0, 1.0, 11):
+        w = np.array(K._dense_weights.py_func(s))
+        for q in range(4):
+            assert abs(w @ c**q - s ** (q + 1) / (q + 1)) < 1e-13, (s, q)
+    np.testing.assert_allclose(K._dense_weights.py_func(1.0), b, atol=1e-13)
