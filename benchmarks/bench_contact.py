@@ -14,8 +14,9 @@ rigid joint of Table 3, the bench interface and the 76 mN fans:
    at the compiled path's (rtol 1e-6), giving the speed-ups.
 
 Targets: >= 1e4 cases/s and >= 100x. Usage:
-``python benchmarks/bench_contact.py [--quick] [--cases N]``. Wall-clock
-timings on this machine are disturbed by other processes on the shared
+``python benchmarks/bench_contact.py [--quick] [--cases N] [--rtol R]`` (``--rtol``:
+the compiled path's tolerance, default that of :func:`model.capture`, 1e-6).
+Wall-clock timings on this machine are disturbed by other processes on the shared
 cores (the load average is printed), hence also the CPU-clock figures;
 numba compilation happens in a warm-up call and is excluded.
 """
@@ -53,17 +54,19 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 000 cases, 2 reference cases")
     ap.add_argument("--cases", type=int, default=None)
+    ap.add_argument("--rtol", type=float, default=1e-6, help="compiled path's tolerance")
     args = ap.parse_args()
     n = args.cases or (2000 if args.quick else 20000)
     n_ref = 2 if args.quick else 5
     rng = np.random.default_rng(2026)
     a = approaches(n, rng)
     opts = dict(thrust=0.076, t_max=1.0)
-    model.capture("rigid", None, model.Approach(0.01, 0.0), **opts)  # compile / warm up
+    copts = dict(opts, rtol=args.rtol)
+    model.capture("rigid", None, model.Approach(0.01, 0.0), **copts)  # compile / warm up
     best, cpu = np.inf, np.nan
     for _ in range(3):
         t0, c0 = time.perf_counter(), time.process_time()
-        res = model.capture("rigid", None, a, post_latch=False, **opts)
+        res = model.capture("rigid", None, a, post_latch=False, **copts)
         wall = time.perf_counter() - t0
         if wall < best:
             best, cpu = wall, time.process_time() - c0
@@ -75,12 +78,13 @@ def main() -> None:
     cpu1 = np.inf
     for _ in range(3):
         c0 = time.process_time()
-        model.capture("rigid", None, a, post_latch=False, **opts)
+        model.capture("rigid", None, a, post_latch=False, **copts)
         cpu1 = min(cpu1, time.process_time() - c0)
     numba.set_num_threads(nthreads)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
     print(
-        f"compiled contact path: {n} cases in {best:.3f} s -> {rate:,.0f} cases/s "
+        f"compiled contact path (rtol {args.rtol:g}): {n} cases in {best:.3f} s -> "
+        f"{rate:,.0f} cases/s "
         f"(target >= 10,000 cases/s); mean {res.n_steps.mean():.0f} steps/case, "
         f"{100 * res.captured.mean():.0f} % latched within 1 s"
     )
