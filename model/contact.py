@@ -633,7 +633,7 @@ def capture(
     t_max : float
         Time-out of the contact phase, from the start pose [s].
     rtol : float
-        Error tolerance of the Dormand-Prince 5(4) integrator; the absolute
+        Error tolerance of the Tsitouras 5(4) integrator; the absolute
         parts follow from it (:func:`error_scale`).
     max_step : float
         Largest step [s].
