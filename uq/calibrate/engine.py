@@ -41,6 +41,12 @@ from .campaign import Campaign
 from .effects import EFFECTS, SCALES, null_value
 from .forward import choose_substeps, integrate_many, propagate_linear, transition_matrix
 from .noise import ARNoise, camera_sigma, fit_ar
+from .sensitivity import (
+    propagate_sensitivities,
+    state_matrix,
+    state_matrix_derivative,
+    transition_derivative,
+)
 from .solver import levenberg_marquardt
 
 __all__ = ["Problem", "Fit", "RunData", "IC_UNITS", "CHANNELS"]
@@ -60,6 +66,12 @@ _SCALE_UNIT = 0.01  # internal unit of the log scales
 #: intervals of the scales it trades off against (k_theta through the tilt mode's lateral
 #: motion) instead of biasing them while held at the estimate.
 PRIOR_SIGMA = {"k_x": 0.15, "c_x": 0.3}
+
+
+#: Jacobian of the linear (variable projection) fits: "exact" (:meth:`Problem.linear_jacobian`,
+#: the state's sensitivities) or "forward" (forward differences, one residual per parameter;
+#: kept for the comparison in ``benchmarks/bench_calibrate.py --linear-jacobian``).
+LINEAR_JACOBIAN = "exact"
 
 
 @dataclass
@@ -153,6 +165,21 @@ class Fit:
     @property
     def bic(self) -> float:
         return self.chi2 + self.n_params * np.log(self.n)
+
+
+@dataclass
+class _VP:
+    """One variable-projection solve (:meth:`Problem._solve_vp`)."""
+
+    p: dict
+    effects: tuple[str, ...]
+    r: np.ndarray
+    coef: np.ndarray
+    blocks: list
+    raw: list
+    phys: list  # per run (M, k, c, Phi)
+    G: np.ndarray  # the scaled Gram matrix of the linear parameters' columns
+    d: np.ndarray  # its scaling
 
 
 def _design_groups(designs: list[np.ndarray]) -> list[int]:
@@ -442,7 +469,10 @@ class Problem:
 
     # ------------------------------------------------------------ linear model
     def _linear_basis(self, rd: RunData, p: dict, bias: bool):
-        """Responses (T, ...) to unit initial conditions (and unit bias loads)."""
+        """Responses (T, ...) to unit initial conditions (and unit bias loads).
+
+        Returns ``ch0, ch1, q`` and the run's ``(M, k, c, Phi)`` (for the Jacobian).
+        """
         M, k, c, _, _ = self.physics(rd, p)
         # the mechanical block of the exact transition (the constant-load states are not
         # propagated: a load from rest is its static deflection minus the free response
@@ -462,33 +492,122 @@ class Problem:
         Fz = k[1] * st[:, 1] + c[1] * st[:, 4]
         Ty = k[2] * st[:, 2] + c[2] * st[:, 5]
         ch0, ch1 = self.channels(Fz, Ty, p)
-        return ch0, ch1, q, None
+        return ch0, ch1, q, (M, k, c, Phi)
 
-    def linear_solve(self, p: dict, effects: tuple[str, ...], detail: bool = False):
-        """Variable projection: residual with the linear parameters solved."""
+    def _solve_vp(self, p: dict, effects: tuple[str, ...]) -> _VP:
+        """Variable projection at ``p``: the linear parameters solved, and what the
+        Jacobian needs (:meth:`linear_jacobian`)."""
         bias = "bias_load" in effects
         R = len(self.runs)
         nb = 6
         ncols = nb * R + (2 if bias else 0)
         G = np.zeros((ncols, ncols))
         hv = np.zeros(ncols)
-        blocks, raw = [], []
+        blocks, raw, phys = [], [], []
         for i, rd in enumerate(self.runs):
-            ch0, ch1, q, loads = self._linear_basis(rd, p, bias)
+            ch0, ch1, q, ph = self._linear_basis(rd, p, bias)
             A = self._proj(self._to_space(rd, ch0, ch1, q), i)
             y = self._proj(self._data[i], i)
             cols = list(range(i * nb, (i + 1) * nb)) + ([ncols - 2, ncols - 1] if bias else [])
             G[np.ix_(cols, cols)] += A.T @ A
             hv[cols] += A.T @ y
             blocks.append((A, y, cols))
-            if detail:
-                raw.append((ch0, ch1, q, loads))
+            raw.append((ch0, ch1, q, None))
+            phys.append(ph)
         d = np.sqrt(np.maximum(np.diag(G), 1e-300))
-        coef = np.linalg.lstsq(G / np.outer(d, d), hv / d, rcond=1e-12)[0] / d
+        Gs = G / np.outer(d, d)
+        coef = np.linalg.lstsq(Gs, hv / d, rcond=1e-12)[0] / d
         r = np.concatenate([y - A @ coef[cols] for A, y, cols in blocks])
+        return _VP(dict(p), tuple(effects), r, coef, blocks, raw, phys, Gs, d)
+
+    def linear_solve(self, p: dict, effects: tuple[str, ...], detail: bool = False):
+        """Variable projection: residual with the linear parameters solved."""
+        vp = self._solve_vp(p, effects)
         if not detail:
-            return r
-        return r, coef, blocks, raw
+            return vp.r
+        return vp.r, vp.coef, vp.blocks, vp.raw
+
+    def linear_jacobian(self, vp: _VP, names: list[str]) -> np.ndarray:
+        """Jacobian (rows of the data residual, one column per name) of the variable
+        projection at ``vp`` (:meth:`_solve_vp`), exact.
+
+        The derivative of the prediction with the linear parameters held (the state's
+        sensitivities are linear recursions, :mod:`.sensitivity`; the k, c and mass
+        matrix derivatives of :meth:`physics` by central differences, exact for its
+        polynomial and smooth forms to ~1e-10), projected off the span of the linear
+        parameters' columns (Kaufman's form of the variable projection Jacobian). It
+        differs from the full derivative of the projected residual by a term in that
+        span: the gradient ``J^T r`` is the same (``r`` is orthogonal to the span), and
+        so is the covariance of ``[J, -A]`` (a change of variables within it).
+        """
+        p, effects = vp.p, vp.effects
+        bias = "bias_load" in effects
+        m = len(names)
+        ncols = vp.coef.size
+        rows = []
+        for i, rd in enumerate(self.runs):
+            M, k, c, Phi = vp.phys[i]
+            T = len(rd.t)
+            x0 = vp.coef[6 * i : 6 * i + 6] * IC_UNITS
+            Fb, Tb = (float(vp.coef[-2]), float(vp.coef[-1]) * 0.01) if bias else (0.0, 0.0)
+            ys = np.zeros(6)
+            ys[1], ys[2] = Fb / k[1], Tb / k[2]
+            phys_j = [j for j, n in enumerate(names) if n != "g"]
+            A6 = state_matrix(M, k, c)
+            dPhi = np.zeros((len(phys_j), 6, 6))
+            dys = np.zeros((len(phys_j), 6))
+            dk = np.zeros((len(phys_j), 3))
+            dc = np.zeros((len(phys_j), 3))
+            for jj, j in enumerate(phys_j):
+                n = names[j]
+                hs = 1e-3 * self.unit(n)
+                Mp, kp, cp, _, _ = self.physics(rd, {**p, n: p[n] + hs})
+                Mm, km, cm, _, _ = self.physics(rd, {**p, n: p[n] - hs})
+                dM, dk[jj], dc[jj] = (
+                    (Mp - Mm) / (2 * hs),
+                    (kp - km) / (2 * hs),
+                    (cp - cm) / (2 * hs),
+                )
+                if not (dM.any() or dk[jj].any() or dc[jj].any()):
+                    continue  # a scale of another design group
+                dA = state_matrix_derivative(M, k, c, dM, dk[jj], dc[jj])
+                dPhi[jj] = transition_derivative(A6, dA, self.h)
+                dys[jj, 1] = -Fb * dk[jj, 1] / k[1] ** 2
+                dys[jj, 2] = -Tb * dk[jj, 2] / k[2] ** 2
+            z, dz = propagate_sensitivities(Phi, dPhi, x0 - ys, -dys, T)
+            st = z + ys  # (T, 6)
+            dst = dz + dys[None]  # (T, m', 6)
+            dFz = (
+                dk[:, 1] * st[:, 1:2]
+                + k[1] * dst[:, :, 1]
+                + dc[:, 1] * st[:, 4:5]
+                + c[1] * dst[:, :, 4]
+            )
+            dTy = (
+                dk[:, 2] * st[:, 2:3]
+                + k[2] * dst[:, :, 2]
+                + dc[:, 2] * st[:, 5:6]
+                + c[2] * dst[:, :, 5]
+            )
+            d0, d1 = self.channels(dFz, dTy, p)
+            ch0 = np.zeros((T, m))
+            ch1 = np.zeros((T, m))
+            q = np.zeros((T, 3, m))
+            ch0[:, phys_j], ch1[:, phys_j] = d0, d1
+            q[:, :, phys_j] = np.transpose(dst[:, :, 0:3], (0, 2, 1))
+            if "g" in names:  # channel 0's gain: d ch0 / dg = its load
+                Fz = k[1] * st[:, 1] + c[1] * st[:, 4]
+                Ty = k[2] * st[:, 2] + c[2] * st[:, 5]
+                ch0[:, names.index("g")] = 0.5 * Fz + Ty / self.b
+            rows.append(-self._proj(self._to_space(rd, ch0, ch1, q), i))
+        # Kaufman: project the columns off the span of the linear parameters' columns
+        AtJ = np.zeros((ncols, m))
+        for (A, _, cols), Ji in zip(vp.blocks, rows, strict=True):
+            AtJ[cols] += A.T @ Ji
+        cj = np.linalg.lstsq(vp.G, AtJ / vp.d[:, None], rcond=1e-12)[0] / vp.d[:, None]
+        return np.concatenate(
+            [Ji - A @ cj[cols] for (A, _, cols), Ji in zip(vp.blocks, rows, strict=True)]
+        )
 
     # ------------------------------------------------------------ nonlinear model
     def _nl_arrays(self, p: dict, ic: np.ndarray, bias: bool):
@@ -563,19 +682,35 @@ class Problem:
         x0, lo, hi, u = self._x0(names, start)
 
         pidx, pw = self._prior(names)
+        Jprior = np.zeros((len(pidx), len(names)))
+        Jprior[np.arange(len(pidx)), pidx] = pw  # d(prior row)/d(parameter), physical units
+        last: dict = {}
 
         def fun(x):
-            r = self.linear_solve(dict(zip(names, x * u, strict=True)), effects)
+            vp = self._solve_vp(dict(zip(names, x * u, strict=True)), effects)
+            last["x"], last["vp"] = x.copy(), vp
+            r = vp.r
             return np.r_[r, x[pidx] * u[pidx] * pw] if len(pidx) else r
 
+        def jac(x, f):
+            if "x" not in last or not np.array_equal(last["x"], x):
+                fun(x)
+            return np.vstack([self.linear_jacobian(last["vp"], names), Jprior]) * u[None, :]
+
         nfev = 0
+        exact = LINEAR_JACOBIAN == "exact"
         if names:
-            res = levenberg_marquardt(fun, x0, lo, hi, ftol=tol, max_iter=max_nfev)
+            res = levenberg_marquardt(
+                fun, x0, lo, hi, jac=jac if exact else None, ftol=tol, max_iter=max_nfev
+            )
             x, J, nfev = res.x, res.jac / u[None, :], res.nfev
         else:
             x, J = x0, np.zeros((self.n, 0))
         p = dict(zip(names, x * u, strict=True))
-        r, coef, blocks, raw = self.linear_solve(p, effects, detail=True)
+        vp = self._solve_vp(p, effects)
+        r, coef, blocks, raw = vp.r, vp.coef, vp.blocks, vp.raw
+        if names and exact:  # the Jacobian at the solution (cheap when exact)
+            J = np.vstack([self.linear_jacobian(vp, names), Jprior])
         r_data = r
         if len(pidx):
             r = np.r_[r, x[pidx] * u[pidx] * pw]

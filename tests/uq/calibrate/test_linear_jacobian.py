@@ -1,0 +1,77 @@
+"""The exact Jacobian of the linear (variable projection) fits against finite differences."""
+
+import numpy as np
+import pytest
+
+import uq.calibrate.engine as engine
+from optimise.campaign import load_campaign
+from tests.generators import independent_bench as gen
+from uq.calibrate.engine import Problem
+
+EFFECT_SETS = [
+    (),
+    ("cm_offset_coupling",),
+    ("cm_offset_coupling", "bias_load", "channel_gain_mismatch", "frequency_dependent_loss"),
+]
+
+
+@pytest.fixture(scope="module")
+def problem(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("fdl")
+    # two designs x several masses: two design groups, so a scale moves only its own runs
+    gen.CASES["frequency_dependent_loss"](folder, seed=1, runs=4, duration=0.6)
+    return Problem(load_campaign(folder))
+
+
+def _point(P, names):
+    rng = np.random.default_rng(0)
+    p = {n: P.start(n) for n in names}
+    for n in names:
+        if n.startswith("log_"):
+            p[n] = float(rng.normal(0.0, 0.05))
+    p.update({k: v for k, v in (("delta_cm_z", -0.03), ("eta_10", 0.25), ("g", 0.02)) if k in p})
+    return p
+
+
+@pytest.mark.parametrize("effects", EFFECT_SETS)
+def test_exact_jacobian_is_the_projected_derivative(problem, effects):
+    """Kaufman's Jacobian equals the central-difference derivative of the projected
+    residual projected off the linear parameters' span, and gives the same gradient."""
+    P = problem
+    names = P.outer_names(effects, True)
+    p = _point(P, names)
+    vp = P._solve_vp(p, effects)
+    Ja = P.linear_jacobian(vp, names)
+    Jf = np.empty_like(Ja)
+    for j, n in enumerate(names):
+        h = 1e-3 * P.unit(n)
+        rp = P.linear_solve({**p, n: p[n] + h}, effects)
+        rm = P.linear_solve({**p, n: p[n] - h}, effects)
+        Jf[:, j] = (rp - rm) / (2 * h)
+    A = np.zeros((len(vp.r), vp.coef.size))
+    row = 0
+    for Ab, y, cols in vp.blocks:
+        A[row : row + len(y), cols] = Ab
+        row += len(y)
+    Q = np.linalg.qr(A)[0]
+    Jfp = Jf - Q @ (Q.T @ Jf)
+    scale = np.abs(Jfp).max(axis=0)
+    assert np.all(scale > 0)
+    assert np.all(np.abs(Ja - Jfp).max(axis=0) <= 1e-4 * scale)
+    g_a, g_f = Ja.T @ vp.r, Jf.T @ vp.r
+    assert np.abs(g_a - g_f).max() <= 1e-5 * np.abs(g_f).max()
+
+
+def test_exact_and_forward_difference_fits_agree(problem, monkeypatch):
+    """The same optimum (to the LM's tolerance: chi2 within 0.05, values within 0.2
+    standard errors) and, at one point, the same covariance."""
+    P = problem
+    eff = ("bias_load",)
+    exact = P.fit(eff)
+    monkeypatch.setattr(engine, "LINEAR_JACOBIAN", "forward")
+    fwd = P.fit(eff)
+    here = P.fit(eff, start=exact.p, max_nfev=1)  # forward differences at the exact optimum
+    se_f = np.sqrt(np.diag(fwd.cov))
+    assert abs(exact.chi2 - fwd.chi2) <= 0.05
+    assert np.all(np.abs(exact.values - fwd.values) <= 0.2 * se_f)
+    assert np.allclose(np.sqrt(np.diag(here.cov)), np.sqrt(np.diag(exact.cov)), rtol=2e-3)
