@@ -39,10 +39,11 @@ import model
 from ..errors import CalibrationDataError
 from .campaign import Campaign
 from .effects import EFFECTS, SCALES, null_value
-from .forward import choose_substeps, integrate_many, propagate_linear, transition_matrix
+from .forward import choose_substeps, integrate_many, transition_matrix
 from .noise import ARNoise, camera_sigma, fit_ar
 from .sensitivity import (
-    propagate_sensitivities,
+    propagate_states,
+    sensitivity_outputs,
     state_matrix,
     state_matrix_derivative,
     transition_derivative,
@@ -478,7 +479,7 @@ class Problem:
         # propagated: a load from rest is its static deflection minus the free response
         # from that deflection, which the unit initial conditions already span)
         Phi = np.ascontiguousarray(transition_matrix(M, k, c, self.h)[:6, :6])
-        st = propagate_linear(Phi, np.diag(IC_UNITS), len(rd.t))  # (T, 6, 6)
+        st = propagate_states(Phi, np.diag(IC_UNITS), len(rd.t))  # (T, 6, 6)
         if bias:
             cols = []
             for j, mag in ((1, 1.0), (2, 0.01)):  # unit F_z [N], T_y [0.01 N m]
@@ -574,30 +575,18 @@ class Problem:
                 dPhi[jj] = transition_derivative(A6, dA, self.h)
                 dys[jj, 1] = -Fb * dk[jj, 1] / k[1] ** 2
                 dys[jj, 2] = -Tb * dk[jj, 2] / k[2] ** 2
-            z, dz = propagate_sensitivities(Phi, dPhi, x0 - ys, -dys, T)
-            st = z + ys  # (T, 6)
-            dst = dz + dys[None]  # (T, m', 6)
-            dFz = (
-                dk[:, 1] * st[:, 1:2]
-                + k[1] * dst[:, :, 1]
-                + dc[:, 1] * st[:, 4:5]
-                + c[1] * dst[:, :, 4]
-            )
-            dTy = (
-                dk[:, 2] * st[:, 2:3]
-                + k[2] * dst[:, :, 2]
-                + dc[:, 2] * st[:, 5:6]
-                + c[2] * dst[:, :, 5]
+            Fz, Ty, q0, dFz, dTy, dq = sensitivity_outputs(
+                Phi, dPhi, x0 - ys, -dys, ys, dys, k, c, dk, dc, T
             )
             d0, d1 = self.channels(dFz, dTy, p)
-            ch0 = np.zeros((T, m))
-            ch1 = np.zeros((T, m))
-            q = np.zeros((T, 3, m))
-            ch0[:, phys_j], ch1[:, phys_j] = d0, d1
-            q[:, :, phys_j] = np.transpose(dst[:, :, 0:3], (0, 2, 1))
+            if len(phys_j) == m:
+                ch0, ch1, q = d0, d1, dq
+            else:
+                ch0 = np.zeros((T, m))
+                ch1 = np.zeros((T, m))
+                q = np.zeros((T, 3, m))
+                ch0[:, phys_j], ch1[:, phys_j], q[:, :, phys_j] = d0, d1, dq
             if "g" in names:  # channel 0's gain: d ch0 / dg = its load
-                Fz = k[1] * st[:, 1] + c[1] * st[:, 4]
-                Ty = k[2] * st[:, 2] + c[2] * st[:, 5]
                 ch0[:, names.index("g")] = 0.5 * Fz + Ty / self.b
             rows.append(-self._proj(self._to_space(rd, ch0, ch1, q), i))
         # Kaufman: project the columns off the span of the linear parameters' columns

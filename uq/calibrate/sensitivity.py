@@ -11,8 +11,9 @@ linear recursion,
 
 with ``dPhi`` the Frechet derivative of the matrix exponential along
 ``dA h``: the upper right block of ``exp([[A h, dA h], [0, A h]])`` (Van
-Loan's block-triangular identity). :func:`propagate_sensitivities` runs the
-state and every parameter's derivative together in one compiled loop: the
+Loan's block-triangular identity). :func:`sensitivity_outputs` runs the
+state and every parameter's derivative together in one compiled loop and
+returns the loads and deflections the residual is made of: the
 Jacobian of the variable projection then costs about one more evaluation of
 the residual, where forward differences cost one per parameter (and carry a
 truncation error of their step).
@@ -29,7 +30,8 @@ __all__ = [
     "state_matrix",
     "state_matrix_derivative",
     "transition_derivative",
-    "propagate_sensitivities",
+    "propagate_states",
+    "sensitivity_outputs",
 ]
 
 
@@ -64,29 +66,74 @@ def transition_derivative(A: np.ndarray, dA: np.ndarray, h: float) -> np.ndarray
 
 
 @njit(cache=True)
-def propagate_sensitivities(Phi, dPhi, z0, dz0, T):
-    """The state (T, 6) from ``z0`` and its derivatives (T, m, 6) from ``dz0`` (m, 6).
+def propagate_states(Phi, S0, T):
+    """States (T, 6, m) from the initial states S0 (6, m) by the transition Phi (6, 6).
 
-    ``z_{n+1} = Phi z_n`` and ``dz_{n+1} = Phi dz_n + dPhi[p] z_n`` for each of
-    the ``m`` directions ``p`` (``dPhi`` is (m, 6, 6)).
+    :func:`.forward.propagate_linear` with the loops ordered so that the innermost
+    runs over the contiguous column axis (vectorised by the compiler).
+    """
+    n, m = S0.shape
+    out = np.zeros((T, n, m))
+    out[0] = S0
+    for i in range(1, T):
+        for a in range(n):
+            for j in range(n):
+                f = Phi[a, j]
+                for b in range(m):
+                    out[i, a, b] += f * out[i - 1, j, b]
+    return out
+
+
+@njit(cache=True)
+def sensitivity_outputs(Phi, dPhi, z0, dz0, ys, dys, k, c, dk, dc, T):
+    """Loads and deflections of the free response and their derivatives, in one pass.
+
+    The state is ``s_n = ys + z_n`` with ``z_{n+1} = Phi z_n`` (``ys`` the static
+    deflection of a bias load), its derivative along direction ``p``
+    ``ds_n = dys[p] + dz_n[p]`` with ``dz_{n+1} = Phi dz_n + dPhi[p] z_n``. Returns
+    ``Fz, Ty`` (T,) (``k_j q_j + c_j v_j`` of z and theta), ``q`` (T, 3), and their
+    derivatives ``dFz, dTy`` (T, m) and ``dq`` (T, 3, m), with ``dk, dc`` (m, 3).
     """
     m = dPhi.shape[0]
-    z = np.empty((T, 6))
-    dz = np.empty((T, m, 6))
-    for a in range(6):
-        z[0, a] = z0[a]
-        for p in range(m):
-            dz[0, p, a] = dz0[p, a]
-    for i in range(1, T):
-        for a in range(6):
-            s = 0.0
-            for j in range(6):
-                s += Phi[a, j] * z[i - 1, j]
-            z[i, a] = s
-        for p in range(m):
+    Fz = np.empty(T)
+    Ty = np.empty(T)
+    q = np.empty((T, 3))
+    dFz = np.empty((T, m))
+    dTy = np.empty((T, m))
+    dq = np.empty((T, 3, m))
+    z = z0.copy()
+    zn = np.empty(6)
+    dz = dz0.copy()
+    dzn = np.empty((m, 6))
+    for i in range(T):
+        if i > 0:
             for a in range(6):
                 s = 0.0
                 for j in range(6):
-                    s += Phi[a, j] * dz[i - 1, p, j] + dPhi[p, a, j] * z[i - 1, j]
-                dz[i, p, a] = s
-    return z, dz
+                    s += Phi[a, j] * z[j]
+                zn[a] = s
+            for p in range(m):
+                for a in range(6):
+                    s = 0.0
+                    for j in range(6):
+                        s += Phi[a, j] * dz[p, j] + dPhi[p, a, j] * z[j]
+                    dzn[p, a] = s
+            z[:] = zn
+            dz[:, :] = dzn
+        s1, s2, s4, s5 = ys[1] + z[1], ys[2] + z[2], ys[4] + z[4], ys[5] + z[5]
+        Fz[i] = k[1] * s1 + c[1] * s4
+        Ty[i] = k[2] * s2 + c[2] * s5
+        q[i, 0] = ys[0] + z[0]
+        q[i, 1] = s1
+        q[i, 2] = s2
+        for p in range(m):
+            d1 = dys[p, 1] + dz[p, 1]
+            d2 = dys[p, 2] + dz[p, 2]
+            d4 = dys[p, 4] + dz[p, 4]
+            d5 = dys[p, 5] + dz[p, 5]
+            dFz[i, p] = dk[p, 1] * s1 + k[1] * d1 + dc[p, 1] * s4 + c[1] * d4
+            dTy[i, p] = dk[p, 2] * s2 + k[2] * d2 + dc[p, 2] * s5 + c[2] * d5
+            dq[i, 0, p] = dys[p, 0] + dz[p, 0]
+            dq[i, 1, p] = d1
+            dq[i, 2, p] = d2
+    return Fz, Ty, q, dFz, dTy, dq
