@@ -696,7 +696,10 @@ class Problem:
         else:
             x, J = x0, np.zeros((self.n, 0))
         p = dict(zip(names, x * u, strict=True))
-        vp = self._solve_vp(p, effects)
+        if names and "x" in last and np.array_equal(last["x"], x):
+            vp = last["vp"]  # the LM's last evaluation is its solution
+        else:
+            vp = self._solve_vp(p, effects)
         r, coef, blocks, raw = vp.r, vp.coef, vp.blocks, vp.raw
         if names and exact:  # the Jacobian at the solution (cheap when exact)
             J = np.vstack([self.linear_jacobian(vp, names), Jprior])
@@ -716,8 +719,20 @@ class Problem:
             A = np.vstack([A, np.zeros((len(pidx), ncols))])
         bunits = np.array([1.0, 0.01]) if bias else np.zeros(0)
         Jf = np.hstack([J, -A])
-        cov_all = self._cov(Jf, r)
+        # its Gram matrix from the blocks (the linear parameters' columns of run i are
+        # nonzero in run i's rows only; their Gram matrix is the solve's)
         nout = len(names)
+        H = np.empty((nout + ncols, nout + ncols))
+        H[:nout, :nout] = J.T @ J
+        JtA = np.zeros((nout, ncols))
+        row = 0
+        for Ab, y, cols in blocks:
+            JtA[:, cols] += J[row : row + len(y)].T @ Ab
+            row += len(y)
+        H[:nout, nout:] = -JtA
+        H[nout:, :nout] = -JtA.T
+        H[nout:, nout:] = vp.G * np.outer(vp.d, vp.d)
+        cov_all = self._cov(Jf, r, gram=H)
         keep = list(range(nout)) + (list(range(nout + ncols - 2, nout + ncols)) if bias else [])
         cov = cov_all[np.ix_(keep, keep)]
         if bias:
@@ -861,10 +876,10 @@ class Problem:
         self._fill(fit, r_data, raw, None)
         return fit
 
-    def _cov(self, J, r):
+    def _cov(self, J, r, gram=None):
         dof = max(1, len(r) - J.shape[1])
         s2 = max(1.0, float(r @ r) / dof)  # inflate when the model does not fit to noise
-        JtJ = J.T @ J
+        JtJ = J.T @ J if gram is None else gram
         d = np.sqrt(np.maximum(np.diag(JtJ), 1e-300))
         C = np.linalg.pinv(JtJ / np.outer(d, d), rcond=1e-12) / np.outer(d, d)
         return C * s2

@@ -75,3 +75,14 @@ def test_exact_and_forward_difference_fits_agree(problem, monkeypatch):
     assert abs(exact.chi2 - fwd.chi2) <= 0.05
     assert np.all(np.abs(exact.values - fwd.values) <= 0.2 * se_f)
     assert np.allclose(np.sqrt(np.diag(here.cov)), np.sqrt(np.diag(exact.cov)), rtol=2e-3)
+
+
+def test_block_gram_covariance_equals_the_dense_one(problem):
+    """The covariance from the Jacobian's block Gram matrix equals ``_cov`` of the dense one."""
+    P = problem
+    fit = P.fit(("cm_offset_coupling", "bias_load"))
+    dense = P._cov(fit.jac, fit.resid)[np.ix_(fit.jac_cols, fit.jac_cols)]
+    dense = dense * np.outer(fit.jac_units, fit.jac_units)
+    sd = np.sqrt(np.diag(dense))
+    assert np.allclose(np.sqrt(np.diag(fit.cov)), sd, rtol=1e-8, atol=0)
+    assert np.allclose(fit.cov / np.outer(sd, sd), dense / np.outer(sd, sd), rtol=0, atol=1e-8)
