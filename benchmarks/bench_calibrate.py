@@ -8,7 +8,11 @@ fit), for scale. Target: < 30 s per campaign.
 
 Usage: ``python benchmarks/bench_calibrate.py [--cases clean,friction,...]``;
 ``--normal-equations friction:coulomb_friction`` times one nonlinear fit with the block
-normal equations against ``J.T @ J`` (alternated in one process).
+normal equations against ``J.T @ J`` (alternated in one process);
+``--linear-jacobian both`` calibrates each campaign with the linear fits' exact Jacobian
+and with forward differences (``uq.calibrate.engine.LINEAR_JACOBIAN``), alternated in one
+process, ``--repeat`` times. Every row prints wall and CPU seconds (``time.process_time``)
+and the load average at its start.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import uq.calibrate.engine as engine  # noqa: E402
 from optimise.bench import generate as bench_generate  # noqa: E402
 from optimise.campaign import load_campaign  # noqa: E402
 from tests.generators import independent_bench as gen  # noqa: E402
@@ -63,6 +68,13 @@ def main(argv=None) -> None:
         help="instead: one nonlinear fit of EFFECT on the six-run CASE campaign with the "
         "block J^T J and with J.T @ J, alternated three times in this process (CPU, wall)",
     )
+    ap.add_argument(
+        "--linear-jacobian",
+        default="exact",
+        choices=("exact", "forward", "both"),
+        help="the linear fits' Jacobian: exact, forward differences, or both alternated",
+    )
+    ap.add_argument("--repeat", type=int, default=1, help="calibrations per campaign and mode")
     args = ap.parse_args(argv)
     if args.normal_equations:
         return normal_equations(*args.normal_equations.split(":"))
@@ -74,9 +86,10 @@ def main(argv=None) -> None:
         gen.CASES["friction"](warm, seed=0, runs=2, duration=0.5)
         calibrate(load_campaign(warm), progress=None)  # compile the kernels
         print(
-            f"{'campaign (6 runs x 3 s, 1 kHz)':34s} {'declared fit s':>14s} "
-            f"{'calibrate s':>12s}  found"
+            f"{'campaign (6 runs x 3 s, 1 kHz)':34s} {'jacobian':>8s} {'declared fit s':>14s} "
+            f"{'calibrate s':>12s} {'cpu s':>7s} {'load':>5s}  found"
         )
+        modes = ("exact", "forward") if args.linear_jacobian == "both" else (args.linear_jacobian,)
         rows = [(c, "generator") for c in cases] + [("bench: bias_load", "bench")]
         for label, src in rows:
             folder = Path(tmp) / label.replace(":", "").replace(" ", "_").replace("+", "_")
@@ -85,17 +98,26 @@ def main(argv=None) -> None:
             else:
                 bench_generate(folder, ["bias_load"], n_runs=6, duration=3.0, seed=1)
             camp = load_campaign(folder)
-            t0 = time.perf_counter()
-            Problem(camp).fit((), update=False)
-            t_base = time.perf_counter() - t0
-            t0 = time.perf_counter()
-            res = calibrate(camp, progress=None)
-            dt = time.perf_counter() - t0
-            r = res.to_dict()
-            found = ", ".join(e["name"] for e in r["effects"]) or "none"
-            if r["unexplained"]:
-                found += f"; unexplained ({r['signature']['spectral_peak_Hz']:.1f} Hz)"
-            print(f"{label:34s} {t_base:14.2f} {dt:12.1f}  {found}", flush=True)
+            for _ in range(args.repeat):
+                for mode in modes:
+                    engine.LINEAR_JACOBIAN = mode
+                    t0 = time.perf_counter()
+                    Problem(camp).fit((), update=False)
+                    t_base = time.perf_counter() - t0
+                    load = open("/proc/loadavg").read().split()[0]
+                    c0, t0 = time.process_time(), time.perf_counter()
+                    res = calibrate(camp, progress=None)
+                    dt, dc = time.perf_counter() - t0, time.process_time() - c0
+                    r = res.to_dict()
+                    found = ", ".join(e["name"] for e in r["effects"]) or "none"
+                    if r["unexplained"]:
+                        found += f"; unexplained ({r['signature']['spectral_peak_Hz']:.1f} Hz)"
+                    print(
+                        f"{label:34s} {mode:>8s} {t_base:14.2f} {dt:12.1f} {dc:7.1f} {load:>5s}  "
+                        f"{found}",
+                        flush=True,
+                    )
+        engine.LINEAR_JACOBIAN = "exact"
 
 
 def normal_equations(case: str, effect: str, repeats: int = 3) -> None:
