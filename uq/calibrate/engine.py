@@ -42,7 +42,8 @@ from .effects import EFFECTS, SCALES, null_value
 from .forward import choose_substeps, integrate_many, transition_matrix
 from .noise import ARNoise, camera_sigma, fit_ar
 from .sensitivity import (
-    propagate_states,
+    assemble_rows,
+    basis_channels,
     sensitivity_outputs,
     state_matrix,
     state_matrix_derivative,
@@ -298,6 +299,7 @@ class Problem:
         self._data = [self._data_vector(rd) for rd in self.runs]
         self._Qzero = [self._zero_basis(rd) for rd in self.runs]
         self._Q = self._Qzero
+        self._yproj, self._yproj_for = None, None
 
     # ------------------------------------------------------------ names, bounds
     def scale_names(self) -> list[str]:
@@ -420,6 +422,34 @@ class Problem:
                 parts.append(a.whiten(pre[0] if a is a0 else pre[1], axis=0))
         return np.concatenate(parts, axis=0)
 
+    def _rows(self, rd: RunData, ch0, ch1, q) -> np.ndarray:
+        """:meth:`_to_space` of model columns (``ch0``, ``ch1`` (T, m), ``q`` (T, 3, m); the
+        pre-latch rows zero), compiled (:func:`.sensitivity.assemble_rows`)."""
+        a0, a1 = self.noise
+        return assemble_rows(
+            np.ascontiguousarray(ch0),
+            np.ascontiguousarray(ch1),
+            np.ascontiguousarray(q),
+            a0.a,
+            a0.sigma,
+            a1.a,
+            a1.sigma,
+            rd.frames[0],
+            rd.frames[1],
+            rd.frames[2],
+            self.pose_sigma,
+            len(rd.pre0) - a0.order,
+            len(rd.pre1) - a1.order,
+        )
+
+    def _data_projected(self, i: int) -> np.ndarray:
+        """The data vector of run ``i`` projected off the zero (and nuisance) columns
+        (cached per projection basis)."""
+        if self._yproj_for is not self._Q:
+            self._yproj = [self._proj(self._data[j], j) for j in range(len(self.runs))]
+            self._yproj_for = self._Q
+        return self._yproj[i]
+
     def _data_vector(self, rd: RunData) -> np.ndarray:
         T = len(rd.t)
         q = np.zeros((T, 3))
@@ -479,20 +509,18 @@ class Problem:
         # propagated: a load from rest is its static deflection minus the free response
         # from that deflection, which the unit initial conditions already span)
         Phi = np.ascontiguousarray(transition_matrix(M, k, c, self.h)[:6, :6])
-        st = propagate_states(Phi, np.diag(IC_UNITS), len(rd.t))  # (T, 6, 6)
-        if bias:
-            cols = []
-            for j, mag in ((1, 1.0), (2, 0.01)):  # unit F_z [N], T_y [0.01 N m]
-                y0 = np.zeros(6)
-                y0[j] = mag / k[j]
-                resp = -(st @ (y0 / IC_UNITS))
-                resp[:, j] += y0[j]
-                cols.append(resp)
-            st = np.concatenate([st, np.stack(cols, axis=2)], axis=2)  # (T, 6, 8)
-        q = st[:, 0:3]
-        Fz = k[1] * st[:, 1] + c[1] * st[:, 4]
-        Ty = k[2] * st[:, 2] + c[2] * st[:, 5]
-        ch0, ch1 = self.channels(Fz, Ty, p)
+        m = 8 if bias else 6
+        S0 = np.zeros((6, m))
+        S0[:, :6] = np.diag(IC_UNITS)
+        Y = np.zeros((6, m))
+        sgn = np.ones(m)
+        if bias:  # unit F_z [N], T_y [0.01 N m]: static deflection minus the free response
+            S0[1, 6] = Y[1, 6] = 1.0 / k[1]
+            S0[2, 7] = Y[2, 7] = 0.01 / k[2]
+            sgn[6:] = -1.0
+        ch0, ch1, q = basis_channels(
+            Phi, S0, Y, sgn, k, c, float(p.get("g", 0.0)), self.b, len(rd.t)
+        )
         return ch0, ch1, q, (M, k, c, Phi)
 
     def _solve_vp(self, p: dict, effects: tuple[str, ...]) -> _VP:
@@ -507,8 +535,8 @@ class Problem:
         blocks, raw, phys = [], [], []
         for i, rd in enumerate(self.runs):
             ch0, ch1, q, ph = self._linear_basis(rd, p, bias)
-            A = self._proj(self._to_space(rd, ch0, ch1, q), i)
-            y = self._proj(self._data[i], i)
+            A = self._proj(self._rows(rd, ch0, ch1, q), i)
+            y = self._data_projected(i)
             cols = list(range(i * nb, (i + 1) * nb)) + ([ncols - 2, ncols - 1] if bias else [])
             G[np.ix_(cols, cols)] += A.T @ A
             hv[cols] += A.T @ y
@@ -588,7 +616,7 @@ class Problem:
                 ch0[:, phys_j], ch1[:, phys_j], q[:, :, phys_j] = d0, d1, dq
             if "g" in names:  # channel 0's gain: d ch0 / dg = its load
                 ch0[:, names.index("g")] = 0.5 * Fz + Ty / self.b
-            rows.append(-self._proj(self._to_space(rd, ch0, ch1, q), i))
+            rows.append(-self._proj(self._rows(rd, ch0, ch1, q), i))
         # Kaufman: project the columns off the span of the linear parameters' columns
         AtJ = np.zeros((ncols, m))
         for (A, _, cols), Ji in zip(vp.blocks, rows, strict=True):

@@ -32,6 +32,8 @@ __all__ = [
     "transition_derivative",
     "propagate_states",
     "sensitivity_outputs",
+    "basis_channels",
+    "assemble_rows",
 ]
 
 
@@ -137,3 +139,90 @@ def sensitivity_outputs(Phi, dPhi, z0, dz0, ys, dys, k, c, dk, dc, T):
             dq[i, 1, p] = d1
             dq[i, 2, p] = d2
     return Fz, Ty, q, dFz, dTy, dq
+
+
+@njit(cache=True)
+def basis_channels(Phi, S0, Y, sgn, k, c, g, b, T):
+    """Load-cell channels (T, m) and deflections (T, 3, m) of the linear basis, in one pass.
+
+    Column ``j`` is the state ``Y[:, j] + sgn[j] Phi^n S0[:, j]`` (a unit initial
+    condition: ``Y = 0``, ``sgn = 1``; a unit bias load: its static deflection ``Y`` minus
+    the free response from it, ``sgn = -1``); the joint loads ``F_z = k_z q_z + c_z v_z``,
+    ``T_y = k_theta q_theta + c_theta v_theta`` become the channels of Eq. 20,
+    ``ch0 = (F_z / 2 + T_y / b) (1 + g)``, ``ch1 = F_z / 2 - T_y / b``.
+    """
+    m = S0.shape[1]
+    ch0 = np.empty((T, m))
+    ch1 = np.empty((T, m))
+    q = np.empty((T, 3, m))
+    s = S0.copy()
+    sn = np.empty((6, m))
+    for i in range(T):
+        if i > 0:
+            for a in range(6):
+                for jj in range(m):
+                    sn[a, jj] = 0.0
+                for j in range(6):
+                    f = Phi[a, j]
+                    for jj in range(m):
+                        sn[a, jj] += f * s[j, jj]
+            s[:, :] = sn
+        for jj in range(m):
+            q0 = Y[0, jj] + sgn[jj] * s[0, jj]
+            q1 = Y[1, jj] + sgn[jj] * s[1, jj]
+            q2 = Y[2, jj] + sgn[jj] * s[2, jj]
+            v1 = Y[4, jj] + sgn[jj] * s[4, jj]
+            v2 = Y[5, jj] + sgn[jj] * s[5, jj]
+            Fz = k[1] * q1 + c[1] * v1
+            Ty = k[2] * q2 + c[2] * v2
+            ch0[i, jj] = (0.5 * Fz + Ty / b) * (1.0 + g)
+            ch1[i, jj] = 0.5 * Fz - Ty / b
+            q[i, 0, jj] = q0
+            q[i, 1, jj] = q1
+            q[i, 2, jj] = q2
+    return ch0, ch1, q
+
+
+@njit(cache=True)
+def assemble_rows(ch0, ch1, q, a0, s0, a1, s1, fx, fz, fth, psig, npre0, npre1):
+    """The residual-space rows of predictions (what ``Problem._to_space`` stacks).
+
+    The whitened load-cell channels (the AR filters ``a0``, ``a1``, first ``p`` samples
+    dropped, over the innovations' sigma), the camera channels at their frames (``fx``,
+    ``fz``, ``fth``) demeaned and over their sigma, and zeros for the pre-latch rows
+    (``npre0``, ``npre1`` of them: the model predicts no load there).
+    """
+    T, m = ch0.shape
+    p0 = a0.shape[0] - 1
+    p1 = a1.shape[0] - 1
+    n = (T - p0) + (T - p1) + fx.shape[0] + fz.shape[0] + fth.shape[0] + npre0 + npre1
+    out = np.zeros((n, m))
+    row = 0
+    for t in range(p0, T):
+        for jj in range(m):
+            e = 0.0
+            for j in range(p0 + 1):
+                e += a0[j] * ch0[t - j, jj]
+            out[row, jj] = e / s0
+        row += 1
+    for t in range(p1, T):
+        for jj in range(m):
+            e = 0.0
+            for j in range(p1 + 1):
+                e += a1[j] * ch1[t - j, jj]
+            out[row, jj] = e / s1
+        row += 1
+    for ax in range(3):
+        fr = fx if ax == 0 else (fz if ax == 1 else fth)
+        nf = fr.shape[0]
+        if nf == 0:
+            continue
+        for jj in range(m):
+            mu = 0.0
+            for i in range(nf):
+                mu += q[fr[i], ax, jj]
+            mu /= nf
+            for i in range(nf):
+                out[row + i, jj] = (q[fr[i], ax, jj] - mu) / psig[ax]
+        row += nf
+    return out
