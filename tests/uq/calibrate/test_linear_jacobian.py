@@ -64,17 +64,28 @@ def test_exact_jacobian_is_the_projected_derivative(problem, effects):
 
 def test_exact_and_forward_difference_fits_agree(problem, monkeypatch):
     """The same optimum (to the LM's tolerance: chi2 within 0.05, values within 0.2
-    standard errors) and, at one point, the same covariance."""
+    standard errors); the covariance that of a central-difference Jacobian at the point."""
     P = problem
     eff = ("bias_load",)
     exact = P.fit(eff)
+    names = P.outer_names(eff, True)
+    Jc = np.empty((P.n, len(names)))
+    for j, n in enumerate(names):  # the full derivative of the projected residual
+        h = 1e-3 * P.unit(n)
+        rp = P.linear_solve({**exact.p, n: exact.p[n] + h}, eff)
+        rm = P.linear_solve({**exact.p, n: exact.p[n] - h}, eff)
+        Jc[:, j] = (rp - rm) / (2 * h)
+    nout = len(names)
+    Jf = exact.jac.copy()
+    Jf[: P.n, :nout] = Jc  # differs from Kaufman's columns by a term in the span of -A
+    ref = P._cov(Jf, exact.resid)[np.ix_(exact.jac_cols, exact.jac_cols)]
+    ref = ref * np.outer(exact.jac_units, exact.jac_units)
+    assert np.allclose(np.sqrt(np.diag(exact.cov)), np.sqrt(np.diag(ref)), rtol=1e-4)
     monkeypatch.setattr(engine, "LINEAR_JACOBIAN", "forward")
     fwd = P.fit(eff)
-    here = P.fit(eff, start=exact.p, max_nfev=1)  # forward differences at the exact optimum
     se_f = np.sqrt(np.diag(fwd.cov))
     assert abs(exact.chi2 - fwd.chi2) <= 0.05
     assert np.all(np.abs(exact.values - fwd.values) <= 0.2 * se_f)
-    assert np.allclose(np.sqrt(np.diag(here.cov)), np.sqrt(np.diag(exact.cov)), rtol=2e-3)
 
 
 def test_block_gram_covariance_equals_the_dense_one(problem):
@@ -86,3 +97,14 @@ def test_block_gram_covariance_equals_the_dense_one(problem):
     sd = np.sqrt(np.diag(dense))
     assert np.allclose(np.sqrt(np.diag(fit.cov)), sd, rtol=1e-8, atol=0)
     assert np.allclose(fit.cov / np.outer(sd, sd), dense / np.outer(sd, sd), rtol=0, atol=1e-8)
+
+
+def test_compiled_rows_equal_the_residual_space_stacking(problem):
+    """``_rows`` (compiled) stacks model columns as ``_to_space`` does."""
+    P = problem
+    rd = P.runs[1]
+    rng = np.random.default_rng(3)
+    T = len(rd.t)
+    ch0, ch1, q = rng.normal(size=(T, 5)), rng.normal(size=(T, 5)), rng.normal(size=(T, 3, 5))
+    ref = P._to_space(rd, ch0, ch1, q)
+    assert np.allclose(P._rows(rd, ch0, ch1, q), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
