@@ -39,8 +39,16 @@ import model
 from ..errors import CalibrationDataError
 from .campaign import Campaign
 from .effects import EFFECTS, SCALES, null_value
-from .forward import choose_substeps, integrate_many, propagate_linear, transition_matrix
+from .forward import choose_substeps, integrate_many, transition_matrix
 from .noise import ARNoise, camera_sigma, fit_ar
+from .sensitivity import (
+    assemble_rows,
+    basis_channels,
+    sensitivity_outputs,
+    state_matrix,
+    state_matrix_derivative,
+    transition_derivative,
+)
 from .solver import levenberg_marquardt
 
 __all__ = ["Problem", "Fit", "RunData", "IC_UNITS", "CHANNELS"]
@@ -60,6 +68,12 @@ _SCALE_UNIT = 0.01  # internal unit of the log scales
 #: intervals of the scales it trades off against (k_theta through the tilt mode's lateral
 #: motion) instead of biasing them while held at the estimate.
 PRIOR_SIGMA = {"k_x": 0.15, "c_x": 0.3}
+
+
+#: Jacobian of the linear (variable projection) fits: "exact" (:meth:`Problem.linear_jacobian`,
+#: the state's sensitivities) or "forward" (forward differences, one residual per parameter;
+#: kept for the comparison in ``benchmarks/bench_calibrate.py --linear-jacobian``).
+LINEAR_JACOBIAN = "exact"
 
 
 @dataclass
@@ -153,6 +167,21 @@ class Fit:
     @property
     def bic(self) -> float:
         return self.chi2 + self.n_params * np.log(self.n)
+
+
+@dataclass
+class _VP:
+    """One variable-projection solve (:meth:`Problem._solve_vp`)."""
+
+    p: dict
+    effects: tuple[str, ...]
+    r: np.ndarray
+    coef: np.ndarray
+    blocks: list
+    raw: list
+    phys: list  # per run (M, k, c, Phi)
+    G: np.ndarray  # the scaled Gram matrix of the linear parameters' columns
+    d: np.ndarray  # its scaling
 
 
 def _design_groups(designs: list[np.ndarray]) -> list[int]:
@@ -270,6 +299,7 @@ class Problem:
         self._data = [self._data_vector(rd) for rd in self.runs]
         self._Qzero = [self._zero_basis(rd) for rd in self.runs]
         self._Q = self._Qzero
+        self._yproj, self._yproj_for = None, None
 
     # ------------------------------------------------------------ names, bounds
     def scale_names(self) -> list[str]:
@@ -392,6 +422,34 @@ class Problem:
                 parts.append(a.whiten(pre[0] if a is a0 else pre[1], axis=0))
         return np.concatenate(parts, axis=0)
 
+    def _rows(self, rd: RunData, ch0, ch1, q) -> np.ndarray:
+        """:meth:`_to_space` of model columns (``ch0``, ``ch1`` (T, m), ``q`` (T, 3, m); the
+        pre-latch rows zero), compiled (:func:`.sensitivity.assemble_rows`)."""
+        a0, a1 = self.noise
+        return assemble_rows(
+            np.ascontiguousarray(ch0),
+            np.ascontiguousarray(ch1),
+            np.ascontiguousarray(q),
+            a0.a,
+            a0.sigma,
+            a1.a,
+            a1.sigma,
+            rd.frames[0],
+            rd.frames[1],
+            rd.frames[2],
+            self.pose_sigma,
+            len(rd.pre0) - a0.order,
+            len(rd.pre1) - a1.order,
+        )
+
+    def _data_projected(self, i: int) -> np.ndarray:
+        """The data vector of run ``i`` projected off the zero (and nuisance) columns
+        (cached per projection basis)."""
+        if self._yproj_for is not self._Q:
+            self._yproj = [self._proj(self._data[j], j) for j in range(len(self.runs))]
+            self._yproj_for = self._Q
+        return self._yproj[i]
+
     def _data_vector(self, rd: RunData) -> np.ndarray:
         T = len(rd.t)
         q = np.zeros((T, 3))
@@ -442,53 +500,131 @@ class Problem:
 
     # ------------------------------------------------------------ linear model
     def _linear_basis(self, rd: RunData, p: dict, bias: bool):
-        """Responses (T, ...) to unit initial conditions (and unit bias loads)."""
+        """Responses (T, ...) to unit initial conditions (and unit bias loads).
+
+        Returns ``ch0, ch1, q`` and the run's ``(M, k, c, Phi)`` (for the Jacobian).
+        """
         M, k, c, _, _ = self.physics(rd, p)
         # the mechanical block of the exact transition (the constant-load states are not
         # propagated: a load from rest is its static deflection minus the free response
         # from that deflection, which the unit initial conditions already span)
         Phi = np.ascontiguousarray(transition_matrix(M, k, c, self.h)[:6, :6])
-        st = propagate_linear(Phi, np.diag(IC_UNITS), len(rd.t))  # (T, 6, 6)
-        if bias:
-            cols = []
-            for j, mag in ((1, 1.0), (2, 0.01)):  # unit F_z [N], T_y [0.01 N m]
-                y0 = np.zeros(6)
-                y0[j] = mag / k[j]
-                resp = -(st @ (y0 / IC_UNITS))
-                resp[:, j] += y0[j]
-                cols.append(resp)
-            st = np.concatenate([st, np.stack(cols, axis=2)], axis=2)  # (T, 6, 8)
-        q = st[:, 0:3]
-        Fz = k[1] * st[:, 1] + c[1] * st[:, 4]
-        Ty = k[2] * st[:, 2] + c[2] * st[:, 5]
-        ch0, ch1 = self.channels(Fz, Ty, p)
-        return ch0, ch1, q, None
+        m = 8 if bias else 6
+        S0 = np.zeros((6, m))
+        S0[:, :6] = np.diag(IC_UNITS)
+        Y = np.zeros((6, m))
+        sgn = np.ones(m)
+        if bias:  # unit F_z [N], T_y [0.01 N m]: static deflection minus the free response
+            S0[1, 6] = Y[1, 6] = 1.0 / k[1]
+            S0[2, 7] = Y[2, 7] = 0.01 / k[2]
+            sgn[6:] = -1.0
+        ch0, ch1, q = basis_channels(
+            Phi, S0, Y, sgn, k, c, float(p.get("g", 0.0)), self.b, len(rd.t)
+        )
+        return ch0, ch1, q, (M, k, c, Phi)
 
-    def linear_solve(self, p: dict, effects: tuple[str, ...], detail: bool = False):
-        """Variable projection: residual with the linear parameters solved."""
+    def _solve_vp(self, p: dict, effects: tuple[str, ...]) -> _VP:
+        """Variable projection at ``p``: the linear parameters solved, and what the
+        Jacobian needs (:meth:`linear_jacobian`)."""
         bias = "bias_load" in effects
         R = len(self.runs)
         nb = 6
         ncols = nb * R + (2 if bias else 0)
         G = np.zeros((ncols, ncols))
         hv = np.zeros(ncols)
-        blocks, raw = [], []
+        blocks, raw, phys = [], [], []
         for i, rd in enumerate(self.runs):
-            ch0, ch1, q, loads = self._linear_basis(rd, p, bias)
-            A = self._proj(self._to_space(rd, ch0, ch1, q), i)
-            y = self._proj(self._data[i], i)
+            ch0, ch1, q, ph = self._linear_basis(rd, p, bias)
+            A = self._proj(self._rows(rd, ch0, ch1, q), i)
+            y = self._data_projected(i)
             cols = list(range(i * nb, (i + 1) * nb)) + ([ncols - 2, ncols - 1] if bias else [])
             G[np.ix_(cols, cols)] += A.T @ A
             hv[cols] += A.T @ y
             blocks.append((A, y, cols))
-            if detail:
-                raw.append((ch0, ch1, q, loads))
+            raw.append((ch0, ch1, q, None))
+            phys.append(ph)
         d = np.sqrt(np.maximum(np.diag(G), 1e-300))
-        coef = np.linalg.lstsq(G / np.outer(d, d), hv / d, rcond=1e-12)[0] / d
+        Gs = G / np.outer(d, d)
+        coef = np.linalg.lstsq(Gs, hv / d, rcond=1e-12)[0] / d
         r = np.concatenate([y - A @ coef[cols] for A, y, cols in blocks])
+        return _VP(dict(p), tuple(effects), r, coef, blocks, raw, phys, Gs, d)
+
+    def linear_solve(self, p: dict, effects: tuple[str, ...], detail: bool = False):
+        """Variable projection: residual with the linear parameters solved."""
+        vp = self._solve_vp(p, effects)
         if not detail:
-            return r
-        return r, coef, blocks, raw
+            return vp.r
+        return vp.r, vp.coef, vp.blocks, vp.raw
+
+    def linear_jacobian(self, vp: _VP, names: list[str]) -> np.ndarray:
+        """Jacobian (rows of the data residual, one column per name) of the variable
+        projection at ``vp`` (:meth:`_solve_vp`), exact.
+
+        The derivative of the prediction with the linear parameters held (the state's
+        sensitivities are linear recursions, :mod:`.sensitivity`; the k, c and mass
+        matrix derivatives of :meth:`physics` by central differences, exact for its
+        polynomial and smooth forms to ~1e-10), projected off the span of the linear
+        parameters' columns (Kaufman's form of the variable projection Jacobian). It
+        differs from the full derivative of the projected residual by a term in that
+        span: the gradient ``J^T r`` is the same (``r`` is orthogonal to the span), and
+        so is the covariance of ``[J, -A]`` (a change of variables within it).
+        """
+        p, effects = vp.p, vp.effects
+        bias = "bias_load" in effects
+        m = len(names)
+        ncols = vp.coef.size
+        rows = []
+        for i, rd in enumerate(self.runs):
+            M, k, c, Phi = vp.phys[i]
+            T = len(rd.t)
+            x0 = vp.coef[6 * i : 6 * i + 6] * IC_UNITS
+            Fb, Tb = (float(vp.coef[-2]), float(vp.coef[-1]) * 0.01) if bias else (0.0, 0.0)
+            ys = np.zeros(6)
+            ys[1], ys[2] = Fb / k[1], Tb / k[2]
+            phys_j = [j for j, n in enumerate(names) if n != "g"]
+            A6 = state_matrix(M, k, c)
+            dPhi = np.zeros((len(phys_j), 6, 6))
+            dys = np.zeros((len(phys_j), 6))
+            dk = np.zeros((len(phys_j), 3))
+            dc = np.zeros((len(phys_j), 3))
+            for jj, j in enumerate(phys_j):
+                n = names[j]
+                hs = 1e-3 * self.unit(n)
+                Mp, kp, cp, _, _ = self.physics(rd, {**p, n: p[n] + hs})
+                Mm, km, cm, _, _ = self.physics(rd, {**p, n: p[n] - hs})
+                dM, dk[jj], dc[jj] = (
+                    (Mp - Mm) / (2 * hs),
+                    (kp - km) / (2 * hs),
+                    (cp - cm) / (2 * hs),
+                )
+                if not (dM.any() or dk[jj].any() or dc[jj].any()):
+                    continue  # a scale of another design group
+                dA = state_matrix_derivative(M, k, c, dM, dk[jj], dc[jj])
+                dPhi[jj] = transition_derivative(A6, dA, self.h)
+                dys[jj, 1] = -Fb * dk[jj, 1] / k[1] ** 2
+                dys[jj, 2] = -Tb * dk[jj, 2] / k[2] ** 2
+            Fz, Ty, q0, dFz, dTy, dq = sensitivity_outputs(
+                Phi, dPhi, x0 - ys, -dys, ys, dys, k, c, dk, dc, T
+            )
+            d0, d1 = self.channels(dFz, dTy, p)
+            if len(phys_j) == m:
+                ch0, ch1, q = d0, d1, dq
+            else:
+                ch0 = np.zeros((T, m))
+                ch1 = np.zeros((T, m))
+                q = np.zeros((T, 3, m))
+                ch0[:, phys_j], ch1[:, phys_j], q[:, :, phys_j] = d0, d1, dq
+            if "g" in names:  # channel 0's gain: d ch0 / dg = its load
+                ch0[:, names.index("g")] = 0.5 * Fz + Ty / self.b
+            rows.append(-self._proj(self._rows(rd, ch0, ch1, q), i))
+        # Kaufman: project the columns off the span of the linear parameters' columns
+        AtJ = np.zeros((ncols, m))
+        for (A, _, cols), Ji in zip(vp.blocks, rows, strict=True):
+            AtJ[cols] += A.T @ Ji
+        cj = np.linalg.lstsq(vp.G, AtJ / vp.d[:, None], rcond=1e-12)[0] / vp.d[:, None]
+        return np.concatenate(
+            [Ji - A @ cj[cols] for (A, _, cols), Ji in zip(vp.blocks, rows, strict=True)]
+        )
 
     # ------------------------------------------------------------ nonlinear model
     def _nl_arrays(self, p: dict, ic: np.ndarray, bias: bool):
@@ -563,19 +699,38 @@ class Problem:
         x0, lo, hi, u = self._x0(names, start)
 
         pidx, pw = self._prior(names)
+        Jprior = np.zeros((len(pidx), len(names)))
+        Jprior[np.arange(len(pidx)), pidx] = pw  # d(prior row)/d(parameter), physical units
+        last: dict = {}
 
         def fun(x):
-            r = self.linear_solve(dict(zip(names, x * u, strict=True)), effects)
+            vp = self._solve_vp(dict(zip(names, x * u, strict=True)), effects)
+            last["x"], last["vp"] = x.copy(), vp
+            r = vp.r
             return np.r_[r, x[pidx] * u[pidx] * pw] if len(pidx) else r
 
+        def jac(x, f):
+            if "x" not in last or not np.array_equal(last["x"], x):
+                fun(x)
+            return np.vstack([self.linear_jacobian(last["vp"], names), Jprior]) * u[None, :]
+
         nfev = 0
+        exact = LINEAR_JACOBIAN == "exact"
         if names:
-            res = levenberg_marquardt(fun, x0, lo, hi, ftol=tol, max_iter=max_nfev)
+            res = levenberg_marquardt(
+                fun, x0, lo, hi, jac=jac if exact else None, ftol=tol, max_iter=max_nfev
+            )
             x, J, nfev = res.x, res.jac / u[None, :], res.nfev
         else:
             x, J = x0, np.zeros((self.n, 0))
         p = dict(zip(names, x * u, strict=True))
-        r, coef, blocks, raw = self.linear_solve(p, effects, detail=True)
+        if names and "x" in last and np.array_equal(last["x"], x):
+            vp = last["vp"]  # the LM's last evaluation is its solution
+        else:
+            vp = self._solve_vp(p, effects)
+        r, coef, blocks, raw = vp.r, vp.coef, vp.blocks, vp.raw
+        if names and exact:  # the Jacobian at the solution (cheap when exact)
+            J = np.vstack([self.linear_jacobian(vp, names), Jprior])
         r_data = r
         if len(pidx):
             r = np.r_[r, x[pidx] * u[pidx] * pw]
@@ -592,8 +747,20 @@ class Problem:
             A = np.vstack([A, np.zeros((len(pidx), ncols))])
         bunits = np.array([1.0, 0.01]) if bias else np.zeros(0)
         Jf = np.hstack([J, -A])
-        cov_all = self._cov(Jf, r)
+        # its Gram matrix from the blocks (the linear parameters' columns of run i are
+        # nonzero in run i's rows only; their Gram matrix is the solve's)
         nout = len(names)
+        H = np.empty((nout + ncols, nout + ncols))
+        H[:nout, :nout] = J.T @ J
+        JtA = np.zeros((nout, ncols))
+        row = 0
+        for Ab, y, cols in blocks:
+            JtA[:, cols] += J[row : row + len(y)].T @ Ab
+            row += len(y)
+        H[:nout, nout:] = -JtA
+        H[nout:, :nout] = -JtA.T
+        H[nout:, nout:] = vp.G * np.outer(vp.d, vp.d)
+        cov_all = self._cov(Jf, r, gram=H)
         keep = list(range(nout)) + (list(range(nout + ncols - 2, nout + ncols)) if bias else [])
         cov = cov_all[np.ix_(keep, keep)]
         if bias:
@@ -737,10 +904,10 @@ class Problem:
         self._fill(fit, r_data, raw, None)
         return fit
 
-    def _cov(self, J, r):
+    def _cov(self, J, r, gram=None):
         dof = max(1, len(r) - J.shape[1])
         s2 = max(1.0, float(r @ r) / dof)  # inflate when the model does not fit to noise
-        JtJ = J.T @ J
+        JtJ = J.T @ J if gram is None else gram
         d = np.sqrt(np.maximum(np.diag(JtJ), 1e-300))
         C = np.linalg.pinv(JtJ / np.outer(d, d), rcond=1e-12) / np.outer(d, d)
         return C * s2
