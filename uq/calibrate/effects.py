@@ -13,7 +13,10 @@ profiles linear parameters out), and whether a study can apply it and how.
                            is kept, so the mass matrix stays positive definite
 ``bias_load``              constant F_z, T_y on the chaser after latch
 ``cubic_stiffness``        k q (1 + beta (q / q_ref)^2), q_ref 1 mm / 1 deg
-``coulomb_friction``       dry friction F_c tanh(q' / v_eps) in z and theta
+``coulomb_friction``       dry friction with a static peak in z and theta,
+                           F_c (1 + s / (1 + (q' / v_s)^2)) tanh(q' / v_eps)
+                           (Lorentzian Stribeck curve, Hess and Soom 1990;
+                           v_eps fitted: the creep velocity when sticking)
 ``channel_gain_mismatch``  channel 0 reads (1 + g) times its load
 =========================  ==================================================
 """
@@ -33,6 +36,7 @@ __all__ = [
     "DECLARED_ETA",
     "Q_REF",
     "V_EPS",
+    "FIT_V_EPS",
     "parameter_owner",
 ]
 
@@ -41,8 +45,12 @@ DECLARED_ETA = "declared loss factor"
 
 #: Reference amplitudes of the cubic stiffness terms (x, z [m], theta [rad]).
 Q_REF = np.array([1e-3, 1e-3, np.deg2rad(1.0)])
-#: Velocity scale of the smoothed Coulomb friction [m/s, m/s, rad/s].
+#: Velocity scale of the smoothed dry friction's sign [m/s, m/s, rad/s] of the virtual
+#: bench (:func:`.forward.integrate`); the fit's is a parameter of the friction
+#: (``v_eps``, ``w_eps``).
 V_EPS = np.array([5e-4, 5e-4, 1e-2])
+#: The fit's [m/s, m/s, rad/s].
+FIT_V_EPS = np.array([5e-5, 5e-5, 5e-4])
 
 
 @dataclass(frozen=True)
@@ -62,6 +70,10 @@ class Param:
         Start of the search (None: the null value plus a small step).
     step : float
         A typical small change, for finite differences and screening.
+    tested : bool
+        Whether an interval excluding its null counts as evidence for the effect
+        (False for a shape parameter that is void at the effect's null, e.g. the
+        velocity scale of a friction peak).
     """
 
     name: str
@@ -70,6 +82,7 @@ class Param:
     bounds: tuple[float, float]
     start: float | None
     step: float
+    tested: bool = True
 
 
 @dataclass(frozen=True)
@@ -155,11 +168,18 @@ EFFECTS: dict[str, Effect] = {
             (
                 Param("F_c", "N", 0.0, (0.0, 0.3), 0.005, 0.005),
                 Param("T_c", "N m", 0.0, (0.0, 0.01), 0.0002, 2e-4),
+                Param("s_static", "-", 0.0, (-0.9, 3.0), 0.3, 0.05),
+                Param("v_s", "m/s", 0.0, (2e-4, 5e-2), 5e-3, 1e-4, tested=False),
+                Param("w_s", "rad/s", 0.0, (2e-3, 0.5), 5e-2, 1e-3, tested=False),
             ),
             False,
             False,
             "nonlinear: the exact linear model cannot represent it",
-            "dry friction F_c tanh(q' / v_eps) in z and theta",
+            "dry friction F_c (1 + s / (1 + (q' / v_s)^2)) tanh(q' / v_eps) in z and theta "
+            "(T_c, w_s and w_eps for theta): the Coulomb level F_c under a static peak "
+            "(1 + s) F_c that falls off over v_s (the Lorentzian Stribeck curve of Hess and "
+            "Soom 1990; s = 0: Coulomb friction), its sign smoothed over v_eps (the creep "
+            "velocity of a sticking contact)",
         ),
         Effect(
             "channel_gain_mismatch",

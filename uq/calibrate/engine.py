@@ -38,8 +38,13 @@ import model
 
 from ..errors import CalibrationDataError
 from .campaign import Campaign
-from .effects import EFFECTS, SCALES, null_value
-from .forward import choose_substeps, integrate_many, propagate_linear, transition_matrix
+from .effects import EFFECTS, FIT_V_EPS, SCALES, null_value
+from .forward import (
+    choose_substeps,
+    integrate_many_stribeck,
+    propagate_linear,
+    transition_matrix,
+)
 from .noise import ARNoise, camera_sigma, fit_ar
 from .solver import levenberg_marquardt
 
@@ -60,6 +65,10 @@ _SCALE_UNIT = 0.01  # internal unit of the log scales
 #: intervals of the scales it trades off against (k_theta through the tilt mode's lateral
 #: motion) instead of biasing them while held at the estimate.
 PRIOR_SIGMA = {"k_x": 0.15, "c_x": 0.3}
+#: Levenberg-Marquardt iterations from each start of a new dry friction, and the most
+#: iterations of the best start's continuation (:meth:`Problem._fit_nonlinear`).
+FRICTION_PROBE = 5
+FRICTION_ITER = 30
 
 
 @dataclass
@@ -349,6 +358,26 @@ class Problem:
         return M, k, c, beta, fc
 
     @staticmethod
+    def friction_peak(p: dict, R: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Static friction peak and sign width per run and DoF, (R, 3) each.
+
+        The peak's ratio and velocity scale, and the velocity over which the friction's
+        sign is smoothed (:data:`.effects.V_EPS` where the fit has no width).
+        """
+        s = float(p.get("s_static", 0.0))
+        fs = np.tile([0.0, s, s], (R, 1))
+        vs = np.tile([1.0, p.get("v_s", 1.0) or 1.0, p.get("w_s", 1.0) or 1.0], (R, 1))
+        ve = np.tile(
+            [
+                FIT_V_EPS[0],
+                p.get("v_eps", 0.0) or FIT_V_EPS[1],
+                p.get("w_eps", 0.0) or FIT_V_EPS[2],
+            ],
+            (R, 1),
+        )
+        return fs, vs, ve
+
+    @staticmethod
     def mass_matrix(rd: RunData, shift: float = 0.0) -> np.ndarray:
         """Rigid-body mass matrix (x, z, theta) about CJ with the CM moved by ``shift`` along z.
 
@@ -504,13 +533,37 @@ class Problem:
         v0s = np.ascontiguousarray(ic[:, 3:])
         return Ms, ks, cs, bs, fcs, fs, q0s, v0s
 
-    def nl_simulate(self, p, ic, bias, substeps):
-        """Loads (R, Tmax, 3) and deflections of every run (compiled RK4)."""
-        arrs = self._nl_arrays(p, ic, bias)
-        return integrate_many(*arrs, self._tpad, self._lens, substeps)
+    def nl_simulate(self, p, ic, bias, substeps, pattern=None):
+        """Loads (R, Tmax, 3) and deflections of every run (compiled RK4).
 
-    def nl_residual(self, p, ic, bias, substeps, detail=False):
-        loads, defl = self.nl_simulate(p, ic, bias, substeps)
+        ``pattern`` (R, Tmax) int: substeps per sample (zeros are chosen where the
+        friction switches and written, positive counts used as given:
+        :func:`.forward.integrate_stribeck`); None: chosen afresh.
+        """
+        Ms, ks, cs, bs, fcs, fs, q0s, v0s = self._nl_arrays(p, ic, bias)
+        ps, vs, ve = self.friction_peak(p, len(self.runs))
+        if pattern is None:
+            pattern = np.zeros(self._tpad.shape, np.int64)
+        return integrate_many_stribeck(
+            Ms,
+            ks,
+            cs,
+            bs,
+            fcs,
+            ps,
+            vs,
+            ve,
+            fs,
+            q0s,
+            v0s,
+            self._tpad,
+            self._lens,
+            substeps,
+            pattern,
+        )
+
+    def nl_residual(self, p, ic, bias, substeps, detail=False, pattern=None):
+        loads, defl = self.nl_simulate(p, ic, bias, substeps, pattern)
         out, raw = [], []
         for i, rd in enumerate(self.runs):
             T = len(rd.t)
@@ -647,7 +700,10 @@ class Problem:
         def substeps_at(xx):
             p, ic = unpack(xx)
             arrs = self._nl_arrays(p, ic, bias)
-            n, _ = choose_substeps(*arrs, self._tpad[:, : int(self._lens.min())])
+            ps, vs, ve = self.friction_peak(p, R)
+            n, _ = choose_substeps(
+                *arrs, self._tpad[:, : int(self._lens.min())], fs=ps, vs=vs, ve=ve
+            )
             return n
 
         sizes = [len(self._data[i]) for i in range(R)]
@@ -659,25 +715,42 @@ class Problem:
             return xx[pidx] * u[pidx] * pw
 
         def make(sub):
-            def fun(xx):
+            patterns: dict[bytes, np.ndarray] = {}  # substeps per sample at recent points
+
+            def fun(xx, pattern=None):
                 p, ic = unpack(xx)
-                r = self.nl_residual(p, ic, bias, sub)
+                pat = np.zeros(self._tpad.shape, np.int64) if pattern is None else pattern
+                r = self.nl_residual(p, ic, bias, sub, pattern=pat)
+                if pattern is None:
+                    if len(patterns) > 8:
+                        patterns.pop(next(iter(patterns)))
+                    patterns[xx.tobytes()] = pat
                 return np.r_[r, prior_rows(xx)] if len(pidx) else r
 
             def jac(xx, f0):
-                # forward differences; the initial conditions of all runs at once
+                # forward differences; the initial conditions of all runs at once; every
+                # perturbed point integrated with the substeps per sample of ``xx`` (a
+                # refinement switching between the points would be a jump, not a slope)
+                pat = patterns.get(xx.tobytes())
+                if pat is None:
+                    pat = np.zeros(self._tpad.shape, np.int64)
+                    f0 = fun(xx, pat)
+
+                def fp(x1):
+                    return fun(x1, pat.copy())
+
                 J = np.zeros((len(f0), len(xx)))
                 for j in range(ng):
                     h = 1e-6 * max(1.0, abs(xx[j]))
                     x1 = xx.copy()
                     x1[j] = min(xx[j] + h, hif[j]) if xx[j] + h <= hif[j] else xx[j] - h
-                    J[:, j] = (fun(x1) - f0) / (x1[j] - xx[j])
+                    J[:, j] = (fp(x1) - f0) / (x1[j] - xx[j])
                 for j in range(6):
                     x1 = xx.copy()
                     idx = ng + 6 * np.arange(R) + j
                     hs = 1e-6 * np.maximum(1.0, np.abs(xx[idx]))
                     x1[idx] += hs
-                    d = fun(x1) - f0
+                    d = fp(x1) - f0
                     for i in range(R):
                         a, b = bounds_rows[i], bounds_rows[i + 1]
                         J[a:b, idx[i]] = d[a:b] / hs[i]
@@ -701,6 +774,9 @@ class Problem:
             return H
 
         sub = substeps_at(xf)
+        if "coulomb_friction" in effects and "F_c" not in start:
+            xf = self._friction_start(names, xf, u, ng, st, ic0)
+            max_nfev = max(max_nfev, FRICTION_ITER)
         for _attempt in range(2):
             fun, jac = make(sub)
             res = levenberg_marquardt(
@@ -736,6 +812,41 @@ class Problem:
         fit.p = dict(p)
         self._fill(fit, r_data, raw, None)
         return fit
+
+    def _friction_start(self, names, xf, u, ng, st, ic0):
+        """Start of a new dry friction from the damping the current model holds in excess.
+
+        The current (friction-free) model carries the friction's decay as viscous damping
+        above Eq. 8; a dry friction ``F`` dissipates ``4 F A`` per cycle of amplitude ``A``,
+        a viscous ``c`` dissipates ``pi c w A^2``: ``F = pi w A (c - c_8) / 4`` (equivalent
+        linearisation at the runs' mean amplitude, half the initial one), and the damping
+        scales start at Eq. 8. Started from the current scales instead, the fit stays in a
+        local minimum (a low Coulomb level under a broad peak, k_z at the friction-free
+        value) in about half the campaigns of the independent generator at 10x.
+        """
+        x = xf.copy()
+        p = {n: float(v) for n, v in zip(names, x[:ng] * u, strict=True)}
+        p0 = {
+            n: (0.0 if n.startswith("log_c_z") or n.startswith("log_c_theta") else v)
+            for n, v in p.items()
+        }
+        lev = np.zeros(3)
+        for i, rd in enumerate(self.runs):
+            M, k, c, _, _ = self.physics(rd, p)
+            _, _, c8, _, _ = self.physics(rd, p0)
+            w = np.sqrt(k / np.diagonal(M))
+            amp = np.abs(ic0[i, :3]) + np.abs(ic0[i, 3:]) / w
+            lev += np.pi * w * 0.5 * amp * np.maximum(c - c8, 0.0) / 4.0 / len(self.runs)
+        s0 = float(p.get("s_static", self.start("s_static")))
+        for j, nm in enumerate(names):
+            if nm in ("F_c", "T_c"):
+                lo, hi = self.bounds(nm)
+                v = lev[1 if nm == "F_c" else 2] / (1.0 + 0.5 * s0)
+                if v > 0:
+                    x[j] = np.clip(v, lo + 1e-3 * (hi - lo), hi - 1e-3 * (hi - lo)) / u[j]
+            elif nm.startswith("log_c_z") or nm.startswith("log_c_theta"):
+                x[j] = 0.0
+        return x
 
     def _cov(self, J, r):
         dof = max(1, len(r) - J.shape[1])

@@ -24,9 +24,17 @@ from numba import njit
 
 from .effects import Q_REF, V_EPS
 
+#: Local error tolerance of a refined sample (:func:`integrate_stribeck`).
+LOCAL_TOL = 1e-6
+#: Change of a friction force over one sample, relative to its level, above which the
+#: sample's substeps are refined (a velocity reversal or the static peak's steep part).
+SWITCH_FRACTION = 3e-3
+
 __all__ = [
     "integrate",
     "integrate_many",
+    "integrate_stribeck",
+    "integrate_many_stribeck",
     "choose_substeps",
     "propagate_linear",
     "transition_matrix",
@@ -36,15 +44,25 @@ __all__ = [
 
 
 @njit(cache=True, inline="always")
-def _acc(q0, q1, q2, v0, v1, v2, Minv, k, c, beta, fc, f):
-    """Accelerations and joint loads of the 3 planar DoFs (x, z, theta)."""
+def _acc(q0, q1, q2, v0, v1, v2, Minv, k, c, beta, fc, fs, vs, ve, f):
+    """Accelerations and joint loads of the 3 planar DoFs (x, z, theta).
+
+    Dry friction ``fc (1 + fs / (1 + (v / vs)^2)) tanh(v / ve)``: the Coulomb level
+    ``fc`` under a static peak ``(1 + fs) fc`` that falls off over the velocity ``vs``
+    (the Lorentzian Stribeck curve of Hess and Soom; ``fs = 0``: Coulomb friction).
+    """
     q = (q0, q1, q2)
     v = (v0, v1, v2)
     l0 = l1 = l2 = 0.0
     for j in range(3):
         r = q[j] / Q_REF[j]
         el = k[j] * q[j] * (1.0 + beta[j] * r * r)
-        fr = fc[j] * math.tanh(v[j] / V_EPS[j]) if fc[j] != 0.0 else 0.0
+        fr = 0.0
+        if fc[j] != 0.0:
+            fr = fc[j] * math.tanh(v[j] / ve[j])
+            if fs[j] != 0.0:
+                u = v[j] / vs[j]
+                fr *= 1.0 + fs[j] / (1.0 + u * u)
         lj = el + c[j] * v[j] + fr
         if j == 0:
             l0 = lj
@@ -59,89 +77,189 @@ def _acc(q0, q1, q2, v0, v1, v2, Minv, k, c, beta, fc, f):
     return a0, a1, a2, l0, l1, l2
 
 
-@njit(cache=True)
-def integrate(M, k, c, beta, fc, f, q0, v0, t, substeps):
-    """Joint loads (T, 3) and deflections (T, 3) at times ``t`` (t[0] = 0).
+@njit(cache=True, inline="always")
+def _rk4(x0, x1, x2, u0, u1, u2, h, n, Minv, k, c, beta, fc, fs, vs, ve, f):
+    """``n`` classical RK4 steps of size ``h`` from the state (x, u); the new state."""
+    for _ in range(n):
+        a = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, fs, vs, ve, f)
+        b = _acc(
+            x0 + 0.5 * h * u0,
+            x1 + 0.5 * h * u1,
+            x2 + 0.5 * h * u2,
+            u0 + 0.5 * h * a[0],
+            u1 + 0.5 * h * a[1],
+            u2 + 0.5 * h * a[2],
+            Minv,
+            k,
+            c,
+            beta,
+            fc,
+            fs,
+            vs,
+            ve,
+            f,
+        )
+        cc = _acc(
+            x0 + 0.5 * h * (u0 + 0.5 * h * a[0]),
+            x1 + 0.5 * h * (u1 + 0.5 * h * a[1]),
+            x2 + 0.5 * h * (u2 + 0.5 * h * a[2]),
+            u0 + 0.5 * h * b[0],
+            u1 + 0.5 * h * b[1],
+            u2 + 0.5 * h * b[2],
+            Minv,
+            k,
+            c,
+            beta,
+            fc,
+            fs,
+            vs,
+            ve,
+            f,
+        )
+        d = _acc(
+            x0 + h * (u0 + 0.5 * h * b[0]),
+            x1 + h * (u1 + 0.5 * h * b[1]),
+            x2 + h * (u2 + 0.5 * h * b[2]),
+            u0 + h * cc[0],
+            u1 + h * cc[1],
+            u2 + h * cc[2],
+            Minv,
+            k,
+            c,
+            beta,
+            fc,
+            fs,
+            vs,
+            ve,
+            f,
+        )
+        # velocities at the stages: v1 = u, v2 = u + h/2 a, v3 = u + h/2 b, v4 = u + h c
+        x0 += h / 6.0 * (6.0 * u0 + h * (a[0] + b[0] + cc[0]))
+        x1 += h / 6.0 * (6.0 * u1 + h * (a[1] + b[1] + cc[1]))
+        x2 += h / 6.0 * (6.0 * u2 + h * (a[2] + b[2] + cc[2]))
+        u0 += h / 6.0 * (a[0] + 2.0 * b[0] + 2.0 * cc[0] + d[0])
+        u1 += h / 6.0 * (a[1] + 2.0 * b[1] + 2.0 * cc[1] + d[1])
+        u2 += h / 6.0 * (a[2] + 2.0 * b[2] + 2.0 * cc[2] + d[2])
+    return x0, x1, x2, u0, u1, u2
 
-    M (3, 3) mass matrix about CJ for (x, z, theta); k, c, beta, fc, f (3,)
-    stiffness, damping, cubic coefficient, Coulomb level, constant load;
-    q0, v0 initial deflection and velocity.
+
+@njit(cache=True)
+def integrate_stribeck(
+    M, k, c, beta, fc, fs, vs, ve, f, q0, v0, t, substeps, pattern, tol=LOCAL_TOL, max_level=10
+):
+    """Joint loads (T, 3) and deflections (T, 3) at times ``t`` (t[0] = 0), friction peak.
+
+    As :func:`integrate`, with the friction's static peak (ratio ``fs`` and velocity
+    scale ``vs``, (3,)), its sign's regularisation width ``ve`` (3,), and the number of
+    RK4 substeps chosen per sample where the friction switches. Each sample is stepped
+    with ``substeps`` substeps; where a friction force changes over it by more than
+    ``SWITCH_FRACTION`` of its level (a velocity reversal, or the peak's steep part),
+    the count is doubled until the end states of ``n`` and ``2 n`` substeps differ by
+    less than ``tol`` in the local error norm ``max_j (|dq_j| + |dv_j| / w_j) / A_j``
+    (``w_j`` the DoF's undamped frequency, ``A_j`` the amplitude of the initial state),
+    up to ``2**max_level`` times ``substeps``. ``pattern`` (T,) int: the substep count
+    of each sample; where it is positive on entry it is used as given (a frozen pattern,
+    so that finite differences of the parameters see a smooth function), where it is 0
+    it is chosen and written.
     """
     Minv = np.linalg.inv(M)
     T = t.shape[0]
     loads = np.empty((T, 3))
     defl = np.empty((T, 3))
+    w = np.empty(3)
+    A = np.empty(3)
+    for j in range(3):
+        w[j] = math.sqrt(max(k[j], 1e-300) / max(M[j, j], 1e-300))
+        A[j] = abs(q0[j]) + abs(v0[j]) / w[j] + 1e-12 * Q_REF[j]
+    fric = fc[1] != 0.0 or fc[2] != 0.0 or fc[0] != 0.0
     x0, x1, x2 = q0[0], q0[1], q0[2]
     u0, u1, u2 = v0[0], v0[1], v0[2]
-    r = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, f)
+    r = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, fs, vs, ve, f)
     loads[0, 0], loads[0, 1], loads[0, 2] = r[3], r[4], r[5]
     defl[0, 0], defl[0, 1], defl[0, 2] = x0, x1, x2
     for i in range(1, T):
-        h = (t[i] - t[i - 1]) / substeps
-        for _ in range(substeps):
-            a = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, f)
-            b = _acc(
-                x0 + 0.5 * h * u0,
-                x1 + 0.5 * h * u1,
-                x2 + 0.5 * h * u2,
-                u0 + 0.5 * h * a[0],
-                u1 + 0.5 * h * a[1],
-                u2 + 0.5 * h * a[2],
-                Minv,
-                k,
-                c,
-                beta,
-                fc,
-                f,
-            )
-            cc = _acc(
-                x0 + 0.5 * h * (u0 + 0.5 * h * a[0]),
-                x1 + 0.5 * h * (u1 + 0.5 * h * a[1]),
-                x2 + 0.5 * h * (u2 + 0.5 * h * a[2]),
-                u0 + 0.5 * h * b[0],
-                u1 + 0.5 * h * b[1],
-                u2 + 0.5 * h * b[2],
-                Minv,
-                k,
-                c,
-                beta,
-                fc,
-                f,
-            )
-            d = _acc(
-                x0 + h * (u0 + 0.5 * h * b[0]),
-                x1 + h * (u1 + 0.5 * h * b[1]),
-                x2 + h * (u2 + 0.5 * h * b[2]),
-                u0 + h * cc[0],
-                u1 + h * cc[1],
-                u2 + h * cc[2],
-                Minv,
-                k,
-                c,
-                beta,
-                fc,
-                f,
-            )
-            # velocities at the stages: v1 = u, v2 = u + h/2 a, v3 = u + h/2 b, v4 = u + h c
-            x0 += h / 6.0 * (6.0 * u0 + h * (a[0] + b[0] + cc[0]))
-            x1 += h / 6.0 * (6.0 * u1 + h * (a[1] + b[1] + cc[1]))
-            x2 += h / 6.0 * (6.0 * u2 + h * (a[2] + b[2] + cc[2]))
-            u0 += h / 6.0 * (a[0] + 2.0 * b[0] + 2.0 * cc[0] + d[0])
-            u1 += h / 6.0 * (a[1] + 2.0 * b[1] + 2.0 * cc[1] + d[1])
-            u2 += h / 6.0 * (a[2] + 2.0 * b[2] + 2.0 * cc[2] + d[2])
-        r = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, f)
+        dt = t[i] - t[i - 1]
+        n = pattern[i]
+        if n > 0:
+            s = _rk4(x0, x1, x2, u0, u1, u2, dt / n, n, Minv, k, c, beta, fc, fs, vs, ve, f)
+        else:
+            n = substeps
+            s = _rk4(x0, x1, x2, u0, u1, u2, dt / n, n, Minv, k, c, beta, fc, fs, vs, ve, f)
+            if fric:
+                # friction at both ends of the sample: a switch inside it?
+                sw = False
+                for j in range(3):
+                    if fc[j] != 0.0:
+                        vj0 = (u0, u1, u2)[j]
+                        vj1 = (s[3], s[4], s[5])[j]
+                        g0 = math.tanh(vj0 / ve[j])
+                        g1 = math.tanh(vj1 / ve[j])
+                        if fs[j] != 0.0:
+                            g0 *= 1.0 + fs[j] / (1.0 + (vj0 / vs[j]) ** 2)
+                            g1 *= 1.0 + fs[j] / (1.0 + (vj1 / vs[j]) ** 2)
+                        if abs(g1 - g0) > SWITCH_FRACTION * (1.0 + abs(fs[j])):
+                            sw = True
+                if sw:
+                    for _lev in range(max_level):
+                        s2 = _rk4(
+                            x0,
+                            x1,
+                            x2,
+                            u0,
+                            u1,
+                            u2,
+                            dt / (2 * n),
+                            2 * n,
+                            Minv,
+                            k,
+                            c,
+                            beta,
+                            fc,
+                            fs,
+                            vs,
+                            ve,
+                            f,
+                        )
+                        e = 0.0
+                        for j in range(3):
+                            ej = (abs(s2[j] - s[j]) + abs(s2[3 + j] - s[3 + j]) / w[j]) / A[j]
+                            e = max(e, ej)
+                        s = s2
+                        n *= 2
+                        if e < tol:
+                            break
+            pattern[i] = n
+        x0, x1, x2, u0, u1, u2 = s
+        r = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, fs, vs, ve, f)
         loads[i, 0], loads[i, 1], loads[i, 2] = r[3], r[4], r[5]
         defl[i, 0], defl[i, 1], defl[i, 2] = x0, x1, x2
     return loads, defl
 
 
 @njit(cache=True)
-def integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, substeps):
-    """:func:`integrate` for J cases at once (compiled; serial, the cores are shared).
+def integrate(M, k, c, beta, fc, f, q0, v0, t, substeps):
+    """Joint loads (T, 3) and deflections (T, 3) at times ``t`` (t[0] = 0).
 
-    All inputs have a leading case axis (J, ...); ``t`` is (J, Tmax) and
-    ``lens`` (J,) the number of valid samples of each case. Returns the
-    joint loads and the deflections, each (J, Tmax, 3); samples past
+    M (3, 3) mass matrix about CJ for (x, z, theta); k, c, beta, fc, f (3,)
+    stiffness, damping, cubic coefficient, Coulomb level, constant load;
+    q0, v0 initial deflection and velocity; ``substeps`` RK4 substeps per sample,
+    refined where the friction switches (:func:`integrate_stribeck`: no peak, the sign
+    regularised over :data:`V_EPS`).
+    """
+    pattern = np.zeros(t.shape[0], np.int64)
+    return integrate_stribeck(
+        M, k, c, beta, fc, np.zeros(3), np.ones(3), V_EPS, f, q0, v0, t, substeps, pattern
+    )
+
+
+@njit(cache=True)
+def integrate_many_stribeck(M, k, c, beta, fc, fs, vs, ve, f, q0, v0, t, lens, substeps, pattern):
+    """:func:`integrate_stribeck` for J cases at once (compiled; serial, the cores are shared).
+
+    All inputs have a leading case axis (J, ...); ``t`` and ``pattern`` are (J, Tmax)
+    and ``lens`` (J,) the number of valid samples of each case (``pattern`` as in
+    :func:`integrate_stribeck`: zeros are chosen and written, positive counts used).
+    Returns the joint loads and the deflections, each (J, Tmax, 3); samples past
     ``lens`` are zero.
     """
     J = M.shape[0]
@@ -150,21 +268,66 @@ def integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, substeps):
     dfl = np.zeros((J, Tm, 3))
     for j in range(J):
         n = lens[j]
-        loads, defl = integrate(
-            M[j], k[j], c[j], beta[j], fc[j], f[j], q0[j], v0[j], t[j, :n], substeps
+        pj = pattern[j, :n].copy()
+        loads, defl = integrate_stribeck(
+            M[j],
+            k[j],
+            c[j],
+            beta[j],
+            fc[j],
+            fs[j],
+            vs[j],
+            ve[j],
+            f[j],
+            q0[j],
+            v0[j],
+            t[j, :n],
+            substeps,
+            pj,
         )
+        pattern[j, :n] = pj
         out[j, :n] = loads
         dfl[j, :n] = defl
     return out, dfl
 
 
-def choose_substeps(M, k, c, beta, fc, f, q0, v0, t, tol=1e-4, max_substeps=256):
-    """Smallest power-of-two substep count whose RK4 loads meet ``tol``.
+@njit(cache=True)
+def integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, substeps):
+    """:func:`integrate` for J cases at once (see :func:`integrate_many_stribeck`)."""
+    J = M.shape[0]
+    pattern = np.zeros(t.shape, np.int64)
+    ve = np.empty((J, 3))
+    for j in range(J):
+        ve[j] = V_EPS
+    return integrate_many_stribeck(
+        M,
+        k,
+        c,
+        beta,
+        fc,
+        np.zeros((J, 3)),
+        np.ones((J, 3)),
+        f,
+        q0,
+        v0,
+        t,
+        lens,
+        substeps,
+        pattern,
+    )
+
+
+def choose_substeps(
+    M, k, c, beta, fc, f, q0, v0, t, tol=1e-4, max_substeps=256, fs=None, vs=None, ve=None
+):
+    """Smallest power-of-two base substep count whose RK4 loads meet ``tol``.
 
     The error of the solution with ``n`` substeps is estimated by step
     doubling, ``|L_n - L_2n| * 16 / 15`` relative to ``max |L_2n|`` (RK4 is
-    fourth order). Inputs as for :func:`integrate_many` (a leading case
-    axis); the worst case decides.
+    fourth order), each with its own refinement where the friction switches
+    (:func:`integrate_stribeck`). Inputs as for :func:`integrate_many` (a leading
+    case axis), and the friction peak ``fs``, ``vs`` (J, 3) (None: no peak); the
+    worst case decides; ``ve`` (J, 3) the sign's regularisation (None: :data:`V_EPS`).
 
     Returns
     -------
@@ -172,11 +335,20 @@ def choose_substeps(M, k, c, beta, fc, f, q0, v0, t, tol=1e-4, max_substeps=256)
     err : float
         The estimated relative error at ``n``.
     """
-    lens = np.array([t.shape[1]] * M.shape[0], np.int64)
+    J = M.shape[0]
+    fs = np.zeros((J, 3)) if fs is None else np.ascontiguousarray(fs, dtype=float)
+    vs = np.ones((J, 3)) if vs is None else np.ascontiguousarray(vs, dtype=float)
+    ve = np.tile(V_EPS, (J, 1)) if ve is None else np.ascontiguousarray(ve, dtype=float)
+    lens = np.array([t.shape[1]] * J, np.int64)
+
+    def run(n):
+        pat = np.zeros(t.shape, np.int64)
+        return integrate_many_stribeck(M, k, c, beta, fc, fs, vs, ve, f, q0, v0, t, lens, n, pat)[0]
+
     n = 1
-    L1 = integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, n)[0]
+    L1 = run(n)
     while True:
-        L2 = integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, 2 * n)[0]
+        L2 = run(2 * n)
         scale = np.abs(L2).max(axis=(1, 2)) + 1e-300
         err = float(np.max(np.abs(L1 - L2).max(axis=(1, 2)) / scale) * 16.0 / 15.0)
         if (err < tol and np.all(np.isfinite(L1))) or 2 * n >= max_substeps:
