@@ -65,7 +65,7 @@ def identified(P: Problem, fit: Fit, effect: str) -> tuple[bool, list[dict]]:
         sig = bool(np.isfinite(se) and se > 0 and (lo > nv or hi < nv))
         if alt_iv is not None:
             sig = sig and (alt_iv[0] > nv or alt_iv[1] < nv)
-        any_sig |= sig
+        any_sig |= sig and q.tested  # a shape parameter (tested=False) is no evidence
         row = {
             "name": q.name,
             "value": v,
