@@ -307,6 +307,7 @@ def integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, substeps):
         fc,
         np.zeros((J, 3)),
         np.ones((J, 3)),
+        ve,
         f,
         q0,
         v0,
