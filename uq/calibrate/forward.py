@@ -44,6 +44,13 @@ __all__ = [
 
 
 @njit(cache=True, inline="always")
+def _peak(u):
+    """Shape of the static peak over the velocity ratio ``u = v / v_s``: the Lorentzian
+    ``1 / (1 + u^2)`` (1 at rest; Hess and Soom 1990)."""
+    return 1.0 / (1.0 + u * u)
+
+
+@njit(cache=True, inline="always")
 def _acc(q0, q1, q2, v0, v1, v2, Minv, k, c, beta, fc, fs, vs, ve, f):
     """Accelerations and joint loads of the 3 planar DoFs (x, z, theta).
 
@@ -62,7 +69,7 @@ def _acc(q0, q1, q2, v0, v1, v2, Minv, k, c, beta, fc, fs, vs, ve, f):
             fr = fc[j] * math.tanh(v[j] / ve[j])
             if fs[j] != 0.0:
                 u = v[j] / vs[j]
-                fr *= 1.0 + fs[j] / (1.0 + u * u)
+                fr *= 1.0 + fs[j] * _peak(u)
         lj = el + c[j] * v[j] + fr
         if j == 0:
             l0 = lj
@@ -195,8 +202,8 @@ def integrate_stribeck(
                         g0 = math.tanh(vj0 / ve[j])
                         g1 = math.tanh(vj1 / ve[j])
                         if fs[j] != 0.0:
-                            g0 *= 1.0 + fs[j] / (1.0 + (vj0 / vs[j]) ** 2)
-                            g1 *= 1.0 + fs[j] / (1.0 + (vj1 / vs[j]) ** 2)
+                            g0 *= 1.0 + fs[j] * _peak(vj0 / vs[j])
+                            g1 *= 1.0 + fs[j] * _peak(vj1 / vs[j])
                         if abs(g1 - g0) > SWITCH_FRACTION * (1.0 + abs(fs[j])):
                             sw = True
                 if sw:
