@@ -65,10 +65,13 @@ _SCALE_UNIT = 0.01  # internal unit of the log scales
 #: intervals of the scales it trades off against (k_theta through the tilt mode's lateral
 #: motion) instead of biasing them while held at the estimate.
 PRIOR_SIGMA = {"k_x": 0.15, "c_x": 0.3}
-#: Levenberg-Marquardt iterations from each start of a new dry friction, and the most
-#: iterations of the best start's continuation (:meth:`Problem._fit_nonlinear`).
-FRICTION_PROBE = 5
+#: The most Levenberg-Marquardt iterations of a new dry friction's fit from each start.
 FRICTION_ITER = 30
+#: Starting velocity scales of a new friction's static peak (z in m/s, theta in rad/s);
+#: with several, each is fitted and the best kept. A second start at 1 mm/s and 10 mrad/s
+#: doubled the cost and changed the solution in 1 of 3 campaigns tried (friction at 10x,
+#: seed 103: chi2 per sample 1.21 -> 1.12, k_theta still 5.7 standard errors off).
+FRICTION_SHAPE_STARTS = ({"v_s": 5e-3, "w_s": 5e-2},)
 
 
 @dataclass
@@ -774,14 +777,37 @@ class Problem:
             return H
 
         sub = substeps_at(xf)
+        xstarts = [xf]
         if "coulomb_friction" in effects and "F_c" not in start:
-            xf = self._friction_start(names, xf, u, ng, st, ic0)
+            # a new dry friction: from the current model's excess damping, and from each of
+            # the peak's starting velocity scales (the best solution kept)
+            x1 = self._friction_start(names, xf, u, ng, st, ic0)
+            xstarts = []
+            for shape in FRICTION_SHAPE_STARTS:
+                x2 = x1.copy()
+                for nm, v in shape.items():
+                    if nm in names:
+                        j = names.index(nm)
+                        x2[j] = np.clip(v / u[j], lof[j], hif[j])
+                xstarts.append(x2)
             max_nfev = max(max_nfev, FRICTION_ITER)
+        best = None
+        for xs in xstarts:
+            fun, jac = make(sub)
+            r1 = levenberg_marquardt(
+                fun, xs, lof, hif, jac=jac, ftol=tol, max_iter=max_nfev, gram=gram
+            )
+            if best is None or float(r1.fun @ r1.fun) < float(best.fun @ best.fun):
+                best = r1
+        xf = best.x
         for _attempt in range(2):
             fun, jac = make(sub)
-            res = levenberg_marquardt(
-                fun, xf, lof, hif, jac=jac, ftol=tol, max_iter=max_nfev, gram=gram
-            )
+            if _attempt == 0:
+                res = best
+            else:
+                res = levenberg_marquardt(
+                    fun, xf, lof, hif, jac=jac, ftol=tol, max_iter=max_nfev, gram=gram
+                )
             sub2 = substeps_at(res.x)
             if sub2 <= sub:
                 break
