@@ -178,11 +178,13 @@ def stribeck(tmp_path_factory):
 
 
 def test_stribeck_friction_is_coulomb_without_spurious_cubic(stribeck):
-    """Issue (e): dry friction with a static peak: Coulomb friction, no cubic stiffness."""
+    """Issue (e): dry friction with a static peak: the dry friction (with its peak) and no
+    other effect (before the peak, a CM shift and a bias load were kept beside it), the
+    residual explained."""
     _, r, _ = stribeck
     found = {e["name"] for e in r["effects"]}
-    assert "cubic_stiffness" not in found
-    assert "coulomb_friction" in found
+    assert found == {"coulomb_friction"}, found
+    assert r["unexplained"] is False
     assert _not_worse(r)
 
 
