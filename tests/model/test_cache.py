@@ -50,3 +50,43 @@ def test_cold_compiled_and_cached_kernels_agree_bit_for_bit(tmp_path):
     digests = [run_code(_SCRIPT, numba_cache=cache).strip() for _ in range(2)]
     assert any(cache.rglob("*.nbi")), "nothing was cached"
     assert digests[0] == digests[1]
+
+
+def test_refresh_drops_a_folders_cache_when_a_listed_source_changes(tmp_path):
+    from model import refresh_kernel_cache
+
+    (tmp_path / "kern.py").write_text("A = 1\n")
+    (tmp_path / "other.txt").write_text("not hashed\n")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    stale = cache / "kern.f-1.py311.nbi"
+    stale.write_bytes(b"x")
+    assert refresh_kernel_cache(tmp_path, ("*.py",)) is True  # no stamp yet
+    assert not stale.exists()
+    stale.write_bytes(b"x")
+    assert refresh_kernel_cache(tmp_path, ("*.py",)) is False  # unchanged: kept
+    assert stale.exists()
+    (tmp_path / "other.txt").write_text("changed\n")
+    assert refresh_kernel_cache(tmp_path, ("*.py",)) is False  # not a listed source
+    (tmp_path / "kern.py").write_text("A = 2\n")
+    assert refresh_kernel_cache(tmp_path, ("*.py",)) is True
+    assert not stale.exists()
+
+
+def test_calibration_kernel_sources_cover_what_the_kernels_read():
+    """Every uq/calibrate module with a kernel, and every sibling it imports, is hashed."""
+    import re
+    from pathlib import Path
+
+    from uq.calibrate import _cache
+
+    folder = Path(_cache.__file__).parent
+    kernels = {f.name for f in folder.glob("*.py") if "@njit" in f.read_text()}
+    assert kernels, "no kernel found"
+    needed = set(kernels)
+    for name in kernels:
+        needed |= {
+            m + ".py"
+            for m in re.findall(r"^from \.(\w+) import", (folder / name).read_text(), re.M)
+        }
+    assert needed <= set(_cache.SOURCES)

@@ -12,6 +12,7 @@ calibration record as model changes). Files are read and written by the
 application (``python -m optimise calibrate``).
 """
 
+from . import _cache  # noqa: F401  (first: drops stale numba caches, uq/calibrate/_cache.py)
 from .apply import APPLIED, NOT_APPLIED, CalibratedModel
 from .campaign import Campaign, Run
 from .effects import EFFECTS, SCALES
