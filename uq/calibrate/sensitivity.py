@@ -183,6 +183,22 @@ def basis_channels(Phi, S0, Y, sgn, k, c, g, b, T):
     return ch0, ch1, q
 
 
+@njit(cache=True, inline="always")
+def _whiten_into(out, row, ch, a, s):
+    """Rows ``row...`` of ``out``: channel ``ch`` (T, m) through the AR filter ``a`` over ``s``,
+    its first ``len(a) - 1`` samples dropped; the next free row."""
+    T, m = ch.shape
+    p = a.shape[0] - 1
+    for t in range(p, T):
+        for jj in range(m):
+            e = 0.0
+            for j in range(p + 1):
+                e += a[j] * ch[t - j, jj]
+            out[row, jj] = e / s
+        row += 1
+    return row
+
+
 @njit(cache=True)
 def assemble_rows(ch0, ch1, q, a0, s0, a1, s1, fx, fz, fth, psig, npre0, npre1):
     """The residual-space rows of predictions (what ``Problem._to_space`` stacks).
@@ -197,21 +213,8 @@ def assemble_rows(ch0, ch1, q, a0, s0, a1, s1, fx, fz, fth, psig, npre0, npre1):
     p1 = a1.shape[0] - 1
     n = (T - p0) + (T - p1) + fx.shape[0] + fz.shape[0] + fth.shape[0] + npre0 + npre1
     out = np.zeros((n, m))
-    row = 0
-    for t in range(p0, T):
-        for jj in range(m):
-            e = 0.0
-            for j in range(p0 + 1):
-                e += a0[j] * ch0[t - j, jj]
-            out[row, jj] = e / s0
-        row += 1
-    for t in range(p1, T):
-        for jj in range(m):
-            e = 0.0
-            for j in range(p1 + 1):
-                e += a1[j] * ch1[t - j, jj]
-            out[row, jj] = e / s1
-        row += 1
+    row = _whiten_into(out, 0, ch0, a0, s0)
+    row = _whiten_into(out, row, ch1, a1, s1)
     for ax in range(3):
         fr = fx if ax == 0 else (fz if ax == 1 else fth)
         nf = fr.shape[0]
