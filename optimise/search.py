@@ -41,7 +41,16 @@ from uq.progress import step
 from .interrupt import check as check_interrupt
 from .optimality import optimality_check
 from .polish import POLISH_RESTARTS, polish, project
-from .storage import LIVE, claim, drop_duplicates, fail_unclaimed, is_shared, shared_final
+from .storage import (
+    LIVE,
+    claim,
+    drop_duplicates,
+    fail_unclaimed,
+    is_shared,
+    mark_claimed,
+    prune_surplus_waiting,
+    shared_final,
+)
 
 log = logging.getLogger(__name__)
 
@@ -412,6 +421,7 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
                 warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
                 optuna.storages.fail_stale_trials(ost)
                 fail_unclaimed(ost, storage.get_heartbeat_stale_trial_callback())
+            prune_surplus_waiting(ost, n_trials)
         live = ost.get_trials(deepcopy=False, states=LIVE)
         n_done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in live)
         if n_done >= n_trials:
@@ -429,7 +439,7 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
                 trials.append(ost.ask())
             if shared:  # at once: a worker killed from here on leaves a stale, retried trial
                 storage.record_heartbeat(trials[-1]._trial_id)
-                trials[-1].set_user_attr("claimed", True)
+                mark_claimed(trials[-1])
         if shared:
             trials = claim(ost, drop_duplicates(ost, trials), n_trials)
             if not trials:

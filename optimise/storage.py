@@ -88,7 +88,7 @@ def fail_unclaimed(ost, retry) -> None:
     """
     now = datetime.datetime.now()
     for t in ost.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
-        if "claimed" in t.user_attrs or t.datetime_start is None:
+        if is_claimed(t) or t.datetime_start is None:
             continue
         if (now - t.datetime_start).total_seconds() > UNCLAIMED_AGE:
             try:
@@ -96,6 +96,53 @@ def fail_unclaimed(ost, retry) -> None:
                     retry(ost, ost._storage.get_trial(t._trial_id))
             except optuna.exceptions.UpdateFinishedTrialError:
                 pass  # another worker got there first
+
+
+def mark_claimed(trial) -> None:
+    """Mark an asked trial as claimed by this worker (its heartbeat is already recorded).
+
+    The mark is the trial's own number: Optuna's retry of a failed trial copies its user
+    attributes into the new WAITING trial, so a plain flag would mark the copy claimed
+    before any worker has popped it, and a worker killed between that pop and its first
+    heartbeat would leave a RUNNING trial no check ever fails.
+    """
+    trial.set_user_attr("claimed", int(trial.number))
+
+
+def is_claimed(t) -> bool:
+    """True if ``t`` (a frozen trial) carries its own claim mark (see `mark_claimed`)."""
+    mark = t.user_attrs.get("claimed")
+    return isinstance(mark, int) and not isinstance(mark, bool) and mark == t.number
+
+
+def prune_surplus_waiting(ost, n_trials: int) -> int:
+    """Prune, as surplus and unevaluated, the WAITING trials the budget no longer needs.
+
+    A worker that fails a dead worker's stale trials enqueues their retries one by one
+    after failing them all; another worker polling in between sees the budget short and
+    asks a new trial, which takes the failed trial's place. The retry then waits beyond
+    the budget (``claim``'s rule: the first ``n_trials`` live trials by number), and once
+    the budget is complete no worker asks again, so it would stay WAITING for good. Each
+    such trial is taken atomically (WAITING to RUNNING, as Optuna's own pop does, so two
+    workers never both take it) and pruned. Returns the number pruned.
+    """
+    live = ost.get_trials(deepcopy=False, states=LIVE)
+    done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in live) >= n_trials
+    allowed = set(sorted(t.number for t in live)[:n_trials])
+    n = 0
+    for t in live:
+        if t.state != optuna.trial.TrialState.WAITING or (t.number in allowed and not done):
+            continue
+        st = ost._storage
+        try:
+            if not st.set_trial_state_values(t._trial_id, optuna.trial.TrialState.RUNNING):
+                continue  # another worker popped it first
+            st.set_trial_user_attr(t._trial_id, "surplus", True)
+            st.set_trial_state_values(t._trial_id, optuna.trial.TrialState.PRUNED)
+            n += 1
+        except optuna.exceptions.UpdateFinishedTrialError:
+            continue
+    return n
 
 
 def claim(ost, trials, n_trials):
