@@ -32,7 +32,7 @@ from .errors import InputFileError, StudyError
 from .output import write_atomic, write_json
 from .problem import Problem
 from .search import SearchResult, StorageMismatchError, optimise
-from .storage import is_shared, make_storage
+from .storage import GRACE_PERIOD, is_shared, make_storage, trials_in_flight
 from .study import Study
 
 __all__ = [
@@ -210,6 +210,18 @@ def _check_storage(study: Study, out: Path, fresh: bool, url: str | None = None)
         exists = True
     storage = make_storage(url)
     if fresh and is_shared(storage):
+        busy = trials_in_flight(storage, study.name)
+        if busy:
+            shown = sqlalchemy.engine.make_url(url).render_as_string(hide_password=True)
+            raise InputFileError(
+                shown,
+                f"study {study.name!r}",
+                f"{busy} trial(s) in flight",
+                "--fresh would discard the trials of a worker that is running this study "
+                "now; start further workers without --fresh, or stop the running ones "
+                f"first (a dead worker's trials count for {GRACE_PERIOD} s after its "
+                "last heartbeat)",
+            )
         for s in optuna.get_all_study_summaries(storage):
             if (
                 s.study_name == study.name

@@ -98,6 +98,32 @@ def fail_unclaimed(ost, retry) -> None:
                 pass  # another worker got there first
 
 
+def trials_in_flight(storage, name: str) -> int:
+    """RUNNING trials of study ``name`` that a live worker holds.
+
+    A trial counts while its heartbeat is within the grace period; one without a claim
+    (a worker inside ``ask``) counts for :data:`UNCLAIMED_AGE` seconds after its start.
+    Zero for a SQLite storage (one worker per folder) or a study not in the storage.
+    """
+    if not is_shared(storage):
+        return 0
+    try:
+        st = optuna.load_study(study_name=name, storage=storage)
+    except KeyError:
+        return 0
+    stale = set(storage._get_stale_trial_ids(st._study_id))
+    now = datetime.datetime.now()
+    n = 0
+    for t in st.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        if t._trial_id in stale:
+            continue
+        if not is_claimed(t) and t.datetime_start is not None:
+            if (now - t.datetime_start).total_seconds() > UNCLAIMED_AGE:
+                continue
+        n += 1
+    return n
+
+
 def mark_claimed(trial) -> None:
     """Mark an asked trial as claimed by this worker (its heartbeat is already recorded).
 

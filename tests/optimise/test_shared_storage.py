@@ -23,6 +23,7 @@ import optuna
 import pytest
 import yaml
 
+from optimise.storage import make_storage, mark_claimed
 from tests.conftest import ROOT, run_cli, study_dict
 
 BUDGET = 48
@@ -163,3 +164,21 @@ def test_a_killed_worker_leaves_a_study_the_others_finish(tmp_path, database):
     assert "RUNNING" not in states and "WAITING" not in states
     a, b = (json.loads((o / "summary.json").read_text()) for o in outs[1:])
     assert a["optimum"]["design_si"] == b["optimum"]["design_si"]
+
+
+@pytest.mark.filterwarnings("ignore:Heartbeat of storage")
+def test_fresh_is_refused_while_another_worker_holds_trials(tmp_path, database):
+    # a worker in flight: one RUNNING trial with a live heartbeat in the shared study
+    storage = make_storage(database)
+    st = optuna.create_study(storage=storage, study_name="lab")
+    t = st.ask()
+    storage.record_heartbeat(t._trial_id)
+    mark_claimed(t)
+    study = _study_file(tmp_path)
+    p = run_cli("run", study, "--storage", database, "--fresh", "--out", tmp_path / "w", *COMMON)
+    assert p.returncode == 2, p.stderr
+    assert "1 trial(s) in flight" in p.stderr and "--fresh" in p.stderr
+    assert "Traceback" not in p.stderr and "cjw@127.0.0.1" in p.stderr
+    # nothing was discarded
+    again = optuna.load_study(study_name="lab", storage=storage)
+    assert [x.state.name for x in again.get_trials()] == ["RUNNING"]
