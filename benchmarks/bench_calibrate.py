@@ -10,7 +10,7 @@ Usage: ``python benchmarks/bench_calibrate.py [--cases clean,friction,...]``;
 ``--normal-equations friction:coulomb_friction`` times one nonlinear fit with the block
 normal equations against ``J.T @ J`` (alternated in one process);
 ``--linear-jacobian both`` calibrates each campaign with the linear fits' exact Jacobian
-and with forward differences (``uq.calibrate.engine.LINEAR_JACOBIAN``), alternated in one
+and with forward differences (``uq.calibrate.vpfit.LINEAR_JACOBIAN``), alternated in one
 process, ``--repeat`` times. Every row prints wall and CPU seconds (``time.process_time``)
 and the load average at its start.
 """
@@ -26,7 +26,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import uq.calibrate.engine as engine  # noqa: E402
+import numpy as np  # noqa: E402
+
+import uq.calibrate.nlfit as nlfit  # noqa: E402
+import uq.calibrate.solver as solver  # noqa: E402
+import uq.calibrate.vpfit as vpfit  # noqa: E402
 from optimise.bench import generate as bench_generate  # noqa: E402
 from optimise.campaign import load_campaign  # noqa: E402
 from tests.generators import independent_bench as gen  # noqa: E402
@@ -100,7 +104,7 @@ def main(argv=None) -> None:
             camp = load_campaign(folder)
             for _ in range(args.repeat):
                 for mode in modes:
-                    engine.LINEAR_JACOBIAN = mode
+                    vpfit.LINEAR_JACOBIAN = mode
                     t0 = time.perf_counter()
                     Problem(camp).fit((), update=False)
                     t_base = time.perf_counter() - t0
@@ -117,23 +121,18 @@ def main(argv=None) -> None:
                         f"{found}",
                         flush=True,
                     )
-        engine.LINEAR_JACOBIAN = "exact"
+        vpfit.LINEAR_JACOBIAN = "exact"
 
 
 def normal_equations(case: str, effect: str, repeats: int = 3) -> None:
     """One nonlinear fit with the block normal equations and with ``J.T @ J``, alternated."""
-    import numpy as np
-
-    import uq.calibrate.engine as engine
-    import uq.calibrate.solver as solver
-
     lm = solver.levenberg_marquardt
     block = {"on": True}
 
     def patched(*a, gram=None, **kw):
         return lm(*a, gram=gram if block["on"] else None, **kw)
 
-    engine.levenberg_marquardt = patched
+    nlfit.levenberg_marquardt = patched
     with tempfile.TemporaryDirectory() as tmp:
         gen.CASES[case](tmp, seed=1, runs=6, duration=3.0)
         P = Problem(load_campaign(tmp))
@@ -150,7 +149,7 @@ def normal_equations(case: str, effect: str, repeats: int = 3) -> None:
                 rows[on].append(
                     (time.process_time() - c0, time.perf_counter() - w0, f.chi2, f.nfev, load)
                 )
-        engine.levenberg_marquardt = lm
+        nlfit.levenberg_marquardt = lm
     for on in (False, True):
         print(f"{'block J^T J' if on else 'J.T @ J':12s}", end="")
         for cpu, wall, _chi2, _nfev, load in rows[on]:

@@ -1,6 +1,6 @@
 """Residual diagnostics: whiteness against the noise model, spectra, lines.
 
-Everything here works on fitted :class:`~.engine.Fit` objects of a
+Everything here works on fitted :class:`~.fitresult.Fit` objects of a
 :class:`~.engine.Problem` and returns plain data (floats, lists), so the
 report only renders.
 
@@ -23,7 +23,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal, stats
 
-from .engine import Fit, Problem
+from .engine import Problem
+from .fitresult import Fit
 
 __all__ = [
     "residual_diagnostics",
@@ -157,7 +158,7 @@ def set_drift_nuisance(P: Problem, extra: list | None = None) -> dict:
     basis = []
     a0, a1 = P.noise
     for i, rd in enumerate(P.runs):
-        n = len(P._data[i])
+        n = len(P.data[i])
         B0, B1 = _ramp_cols(P, rd, a0), _ramp_cols(P, rd, a1)
         Bf = np.zeros((n, 4))
         Bf[: len(B0), :2] = B0
@@ -250,7 +251,7 @@ def fit_line_nuisance(P: Problem, fit: Fit, f0: float, span: float = 1.5) -> dic
     basis = []
     for i, rd in enumerate(P.runs):
         B0, B1 = cols(rd, f, zeta)
-        n = len(P._data[i])
+        n = len(P.data[i])
         n0, n1 = len(B0), len(B1)
         Bf = np.zeros((n, 4))
         Bf[:n0, :2] = B0

@@ -1,6 +1,6 @@
 """Model-discrepancy inflation of the fitted parameters' intervals.
 
-The covariance of a fit (:class:`.engine.Fit`) holds when the model is right
+The covariance of a fit (:class:`.fitresult.Fit`) holds when the model is right
 and the whitened residual is noise. A real bench is never exactly the model:
 a loss factor that follows another law than the fitted one, a hardening of
 another form, a friction with a static peak. Then the estimates of the k and
@@ -36,7 +36,8 @@ import dataclasses
 
 import numpy as np
 
-from .engine import Fit, Problem
+from .engine import Problem
+from .fitresult import Fit
 
 __all__ = ["segment_labels", "heterogeneity", "inflate"]
 

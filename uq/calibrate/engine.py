@@ -1,4 +1,4 @@
-"""The fit: prewhitened least squares over every measured channel, variable projection.
+"""The fitting problem: a campaign's data, the residual space and the parameter space.
 
 :class:`Problem` holds a campaign prepared for fitting: per run the
 post-latch load-cell channels (tared by the pre-latch mean), the camera
@@ -10,15 +10,23 @@ two load-cell channels (innovations of the AR noise model, unit variance)
 and the camera residuals of x, z, theta divided by their noise levels (NaN
 frames skipped, a constant pose offset per run and channel profiled out).
 Its squared norm is -2 log L up to a constant; :meth:`Problem.fit`
-minimises it with a bounded Levenberg-Marquardt (:mod:`.solver`):
+minimises it with a bounded Levenberg-Marquardt (:mod:`.solver`), by one of
+two algorithms, one module each:
 
-* linear hypotheses: the response is linear in the initial conditions of
-  each run (and in a bias load), which are solved exactly by linear least
-  squares inside the nonlinear fit (variable projection); the forward model
-  is the exact discrete-time solution.
-* nonlinear hypotheses: the initial conditions become outer parameters
-  (started from the linear fit); the forward model is RK4 with substeps
-  from a measured error bound.
+* linear hypotheses (:mod:`.vpfit`): the response is linear in the initial
+  conditions of each run (and in a bias load), which are solved exactly by
+  linear least squares inside the nonlinear fit (variable projection); the
+  forward model is the exact discrete-time solution.
+* nonlinear hypotheses (:mod:`.nlfit`): the initial conditions become outer
+  parameters (started from the linear fit); the forward model is RK4 with
+  substeps from a measured error bound.
+
+This module keeps what both share: the data of each run, the residual space
+(:meth:`Problem.rows`, :meth:`Problem.project`), the parameters' names,
+bounds, units and priors, the physics of a parameter point
+(:meth:`Problem.physics`), the nonlinear forward model, the covariance, the
+per-run predictions (:meth:`Problem.fill`) and the score test of a candidate
+effect (:meth:`Problem.score`). The fitted result is :class:`.fitresult.Fit`.
 
 The parameter update is a log-scale factor on each of k_x, k_z, k_theta,
 c_x, c_z, c_theta per design group (runs with the same joint design share
@@ -30,37 +38,27 @@ so the mass matrix stays positive definite for every parameter value.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 import model
 
 from ..errors import CalibrationDataError
+from . import nlfit, vpfit
 from .campaign import Campaign
 from .effects import EFFECTS, FIT_V_EPS, SCALES, null_value
+from .fitresult import IC_UNITS, Fit
 from .forward import (
-    choose_substeps,
     integrate_many_stribeck,
-    transition_matrix,
 )
 from .noise import ARNoise, camera_sigma, fit_ar
 from .sensitivity import (
     assemble_rows,
-    basis_channels,
-    sensitivity_outputs,
-    state_matrix,
-    state_matrix_derivative,
-    transition_derivative,
 )
-from .solver import levenberg_marquardt
 
-__all__ = ["Problem", "Fit", "RunData", "IC_UNITS", "CHANNELS"]
+__all__ = ["Problem", "RunData"]
 
-#: Units of the initial conditions (x0, z0, th0, vx0, vz0, vth0) inside the fit.
-IC_UNITS = np.array([1e-4, 1e-4, 1e-3, 1e-3, 1e-2, 1e-1])
-#: Measured channels of the likelihood.
-CHANNELS = ("F_ch0", "F_ch1", "x", "z", "theta")
 _POSE_FLOOR = (1e-6, 1e-6, 1e-5)
 _LOG_BOUND = np.log(2.0)  # scales within [0.5, 2] of the estimate
 _SCALE_UNIT = 0.01  # internal unit of the log scales
@@ -72,19 +70,6 @@ _SCALE_UNIT = 0.01  # internal unit of the log scales
 #: intervals of the scales it trades off against (k_theta through the tilt mode's lateral
 #: motion) instead of biasing them while held at the estimate.
 PRIOR_SIGMA = {"k_x": 0.15, "c_x": 0.3}
-#: The most Levenberg-Marquardt iterations of a new dry friction's fit from each start.
-FRICTION_ITER = 30
-#: Starting velocity scales of a new friction's static peak (z in m/s, theta in rad/s);
-#: with several, each is fitted and the best kept. A second start at 1 mm/s and 10 mrad/s
-#: doubled the cost and changed the solution in 1 of 3 campaigns tried (friction at 10x,
-#: seed 103: chi2 per sample 1.21 -> 1.12, k_theta still 5.7 standard errors off).
-FRICTION_SHAPE_STARTS = ({"v_s": 5e-3, "w_s": 5e-2},)
-
-
-#: Jacobian of the linear (variable projection) fits: "exact" (:meth:`Problem.linear_jacobian`,
-#: the state's sensitivities) or "forward" (forward differences, one residual per parameter;
-#: kept for the comparison in ``benchmarks/bench_calibrate.py --linear-jacobian``).
-LINEAR_JACOBIAN = "exact"
 
 
 @dataclass
@@ -115,84 +100,6 @@ class RunData:
 
     def f_n(self, k_scale=(1.0, 1.0, 1.0)) -> np.ndarray:
         return np.sqrt(self.k_est * np.asarray(k_scale) / self.mj) / (2 * np.pi)
-
-
-@dataclass
-class Fit:
-    """A fitted hypothesis.
-
-    Attributes
-    ----------
-    effects : tuple of str
-    names : list of str
-        Reported parameters (log-scales as ``log_<scale>[group]``, effect
-        parameters by name).
-    values, cov : ndarray
-        Their values and covariance (inflated by the residual variance
-        ratio when above one).
-    chi2 : float
-        Squared norm of the whitened residual (-2 log L + const).
-    n, n_params : int
-        Number of residual terms and of fitted parameters (all of them).
-    p : dict
-        Parameter values by internal name (for restarts).
-    ics : ndarray
-        (R, 6) initial conditions (x0, z0, th0, vx0, vz0, vth0).
-    pred : list of dict
-        Per run: predicted ``F_z``, ``T_y`` (N, N m) and pose at the frames.
-    wres : list of dict
-        Per run and channel: whitened residual (unit variance under the
-        noise model).
-    substeps : int
-        RK4 substeps (0 for the exact linear solution).
-    """
-
-    effects: tuple[str, ...]
-    names: list[str]
-    values: np.ndarray
-    cov: np.ndarray
-    chi2: float
-    n: int
-    n_params: int
-    p: dict
-    ics: np.ndarray
-    pred: list[dict] = field(default_factory=list)
-    wres: list[dict] = field(default_factory=list)
-    substeps: int = 0
-    nfev: int = 0
-    jac: np.ndarray | None = field(default=None, repr=False)  # residual Jacobian (all params)
-    #: column of ``jac`` of each reported parameter (``names``)
-    jac_cols: list[int] | None = field(default=None, repr=False)
-    #: the residual at the fit (rows of ``jac``)
-    resid: np.ndarray | None = field(default=None, repr=False)
-    #: unit of each reported parameter's ``jac`` column (``cov = units C units``; None: 1)
-    jac_units: np.ndarray | None = field(default=None, repr=False)
-
-    def se(self, name: str) -> float:
-        j = self.names.index(name)
-        return float(np.sqrt(max(self.cov[j, j], 0.0)))
-
-    def value(self, name: str) -> float:
-        return float(self.values[self.names.index(name)])
-
-    @property
-    def bic(self) -> float:
-        return self.chi2 + self.n_params * np.log(self.n)
-
-
-@dataclass
-class _VP:
-    """One variable-projection solve (:meth:`Problem._solve_vp`)."""
-
-    p: dict
-    effects: tuple[str, ...]
-    r: np.ndarray
-    coef: np.ndarray
-    blocks: list
-    raw: list
-    phys: list  # per run (M, k, c, Phi)
-    G: np.ndarray  # the scaled Gram matrix of the linear parameters' columns
-    d: np.ndarray  # its scaling
 
 
 def _design_groups(designs: list[np.ndarray]) -> list[int]:
@@ -303,11 +210,11 @@ class Problem:
         #: bounds of a fit narrower than the parameter's (one sign of a CM shift at a time)
         self.search_bounds: dict[str, tuple[float, float]] = {}
         self._nuisance: list[np.ndarray] | None = None  # per run orthonormal residual columns
-        self._lens = np.array([len(rd.t) for rd in self.runs], np.int64)
-        self._tpad = np.zeros((len(self.runs), int(self._lens.max())))
+        self.lens = np.array([len(rd.t) for rd in self.runs], np.int64)
+        self.tpad = np.zeros((len(self.runs), int(self.lens.max())))
         for i, rd in enumerate(self.runs):
-            self._tpad[i, : len(rd.t)] = rd.t
-        self._data = [self._data_vector(rd) for rd in self.runs]
+            self.tpad[i, : len(rd.t)] = rd.t
+        self.data = [self._data_vector(rd) for rd in self.runs]
         self._Qzero = [self._zero_basis(rd) for rd in self.runs]
         self._Q = self._Qzero
         self._yproj, self._yproj_for = None, None
@@ -336,7 +243,7 @@ class Problem:
             return None
         return PRIOR_SIGMA.get(name[4:].split("[", 1)[0])
 
-    def _prior(self, names: list[str]):
+    def priors(self, names: list[str]):
         """``(index, 1/sigma)`` of the outer parameters with a prior, as arrays."""
         idx = [j for j, n in enumerate(names) if self.prior_sigma(n) is not None]
         w = np.array([1.0 / self.prior_sigma(names[j]) for j in idx])
@@ -453,7 +360,7 @@ class Problem:
                 parts.append(a.whiten(pre[0] if a is a0 else pre[1], axis=0))
         return np.concatenate(parts, axis=0)
 
-    def _rows(self, rd: RunData, ch0, ch1, q) -> np.ndarray:
+    def rows(self, rd: RunData, ch0, ch1, q) -> np.ndarray:
         """:meth:`_to_space` of model columns (``ch0``, ``ch1`` (T, m), ``q`` (T, 3, m); the
         pre-latch rows zero), compiled (:func:`.sensitivity.assemble_rows`)."""
         a0, a1 = self.noise
@@ -473,11 +380,11 @@ class Problem:
             len(rd.pre1) - a1.order,
         )
 
-    def _data_projected(self, i: int) -> np.ndarray:
+    def data_projected(self, i: int) -> np.ndarray:
         """The data vector of run ``i`` projected off the zero (and nuisance) columns
         (cached per projection basis)."""
         if self._yproj_for is not self._Q:
-            self._yproj = [self._proj(self._data[j], j) for j in range(len(self.runs))]
+            self._yproj = [self.project(self.data[j], j) for j in range(len(self.runs))]
             self._yproj_for = self._Q
         return self._yproj[i]
 
@@ -514,7 +421,7 @@ class Problem:
                 np.linalg.qr(np.hstack([Z, B]))[0] for Z, B in zip(self._Qzero, cols, strict=True)
             ]
 
-    def _proj(self, a: np.ndarray, i: int) -> np.ndarray:
+    def project(self, a: np.ndarray, i: int) -> np.ndarray:
         Q = self._Q[i]
         return a - Q @ (Q.T @ a)
 
@@ -530,135 +437,15 @@ class Problem:
         return out
 
     # ------------------------------------------------------------ linear model
-    def _linear_basis(self, rd: RunData, p: dict, bias: bool):
-        """Responses (T, ...) to unit initial conditions (and unit bias loads).
-
-        Returns ``ch0, ch1, q`` and the run's ``(M, k, c, Phi)`` (for the Jacobian).
-        """
-        M, k, c, _, _ = self.physics(rd, p)
-        # the mechanical block of the exact transition (the constant-load states are not
-        # propagated: a load from rest is its static deflection minus the free response
-        # from that deflection, which the unit initial conditions already span)
-        Phi = np.ascontiguousarray(transition_matrix(M, k, c, self.h)[:6, :6])
-        m = 8 if bias else 6
-        S0 = np.zeros((6, m))
-        S0[:, :6] = np.diag(IC_UNITS)
-        Y = np.zeros((6, m))
-        sgn = np.ones(m)
-        if bias:  # unit F_z [N], T_y [0.01 N m]: static deflection minus the free response
-            S0[1, 6] = Y[1, 6] = 1.0 / k[1]
-            S0[2, 7] = Y[2, 7] = 0.01 / k[2]
-            sgn[6:] = -1.0
-        ch0, ch1, q = basis_channels(
-            Phi, S0, Y, sgn, k, c, float(p.get("g", 0.0)), self.b, len(rd.t)
-        )
-        return ch0, ch1, q, (M, k, c, Phi)
-
-    def _solve_vp(self, p: dict, effects: tuple[str, ...]) -> _VP:
-        """Variable projection at ``p``: the linear parameters solved, and what the
-        Jacobian needs (:meth:`linear_jacobian`)."""
-        bias = "bias_load" in effects
-        R = len(self.runs)
-        nb = 6
-        ncols = nb * R + (2 if bias else 0)
-        G = np.zeros((ncols, ncols))
-        hv = np.zeros(ncols)
-        blocks, raw, phys = [], [], []
-        for i, rd in enumerate(self.runs):
-            ch0, ch1, q, ph = self._linear_basis(rd, p, bias)
-            A = self._proj(self._rows(rd, ch0, ch1, q), i)
-            y = self._data_projected(i)
-            cols = list(range(i * nb, (i + 1) * nb)) + ([ncols - 2, ncols - 1] if bias else [])
-            G[np.ix_(cols, cols)] += A.T @ A
-            hv[cols] += A.T @ y
-            blocks.append((A, y, cols))
-            raw.append((ch0, ch1, q, None))
-            phys.append(ph)
-        d = np.sqrt(np.maximum(np.diag(G), 1e-300))
-        Gs = G / np.outer(d, d)
-        coef = np.linalg.lstsq(Gs, hv / d, rcond=1e-12)[0] / d
-        r = np.concatenate([y - A @ coef[cols] for A, y, cols in blocks])
-        return _VP(dict(p), tuple(effects), r, coef, blocks, raw, phys, Gs, d)
-
     def linear_solve(self, p: dict, effects: tuple[str, ...], detail: bool = False):
         """Variable projection: residual with the linear parameters solved."""
-        vp = self._solve_vp(p, effects)
+        vp = vpfit.solve_vp(self, p, effects)
         if not detail:
             return vp.r
         return vp.r, vp.coef, vp.blocks, vp.raw
 
-    def linear_jacobian(self, vp: _VP, names: list[str]) -> np.ndarray:
-        """Jacobian (rows of the data residual, one column per name) of the variable
-        projection at ``vp`` (:meth:`_solve_vp`), exact.
-
-        The derivative of the prediction with the linear parameters held (the state's
-        sensitivities are linear recursions, :mod:`.sensitivity`; the k, c and mass
-        matrix derivatives of :meth:`physics` by central differences, exact for its
-        polynomial and smooth forms to ~1e-10), projected off the span of the linear
-        parameters' columns (Kaufman's form of the variable projection Jacobian). It
-        differs from the full derivative of the projected residual by a term in that
-        span: the gradient ``J^T r`` is the same (``r`` is orthogonal to the span), and
-        so is the covariance of ``[J, -A]`` (a change of variables within it).
-        """
-        p, effects = vp.p, vp.effects
-        bias = "bias_load" in effects
-        m = len(names)
-        ncols = vp.coef.size
-        rows = []
-        for i, rd in enumerate(self.runs):
-            M, k, c, Phi = vp.phys[i]
-            T = len(rd.t)
-            x0 = vp.coef[6 * i : 6 * i + 6] * IC_UNITS
-            Fb, Tb = (float(vp.coef[-2]), float(vp.coef[-1]) * 0.01) if bias else (0.0, 0.0)
-            ys = np.zeros(6)
-            ys[1], ys[2] = Fb / k[1], Tb / k[2]
-            phys_j = [j for j, n in enumerate(names) if n != "g"]
-            A6 = state_matrix(M, k, c)
-            dPhi = np.zeros((len(phys_j), 6, 6))
-            dys = np.zeros((len(phys_j), 6))
-            dk = np.zeros((len(phys_j), 3))
-            dc = np.zeros((len(phys_j), 3))
-            for jj, j in enumerate(phys_j):
-                n = names[j]
-                hs = 1e-3 * self.unit(n)
-                Mp, kp, cp, _, _ = self.physics(rd, {**p, n: p[n] + hs})
-                Mm, km, cm, _, _ = self.physics(rd, {**p, n: p[n] - hs})
-                dM, dk[jj], dc[jj] = (
-                    (Mp - Mm) / (2 * hs),
-                    (kp - km) / (2 * hs),
-                    (cp - cm) / (2 * hs),
-                )
-                if not (dM.any() or dk[jj].any() or dc[jj].any()):
-                    continue  # a scale of another design group
-                dA = state_matrix_derivative(M, k, c, dM, dk[jj], dc[jj])
-                dPhi[jj] = transition_derivative(A6, dA, self.h)
-                dys[jj, 1] = -Fb * dk[jj, 1] / k[1] ** 2
-                dys[jj, 2] = -Tb * dk[jj, 2] / k[2] ** 2
-            Fz, Ty, q0, dFz, dTy, dq = sensitivity_outputs(
-                Phi, dPhi, x0 - ys, -dys, ys, dys, k, c, dk, dc, T
-            )
-            d0, d1 = self.channels(dFz, dTy, p)
-            if len(phys_j) == m:
-                ch0, ch1, q = d0, d1, dq
-            else:
-                ch0 = np.zeros((T, m))
-                ch1 = np.zeros((T, m))
-                q = np.zeros((T, 3, m))
-                ch0[:, phys_j], ch1[:, phys_j], q[:, :, phys_j] = d0, d1, dq
-            if "g" in names:  # channel 0's gain: d ch0 / dg = its load
-                ch0[:, names.index("g")] = 0.5 * Fz + Ty / self.b
-            rows.append(-self._proj(self._rows(rd, ch0, ch1, q), i))
-        # Kaufman: project the columns off the span of the linear parameters' columns
-        AtJ = np.zeros((ncols, m))
-        for (A, _, cols), Ji in zip(vp.blocks, rows, strict=True):
-            AtJ[cols] += A.T @ Ji
-        cj = np.linalg.lstsq(vp.G, AtJ / vp.d[:, None], rcond=1e-12)[0] / vp.d[:, None]
-        return np.concatenate(
-            [Ji - A @ cj[cols] for (A, _, cols), Ji in zip(vp.blocks, rows, strict=True)]
-        )
-
     # ------------------------------------------------------------ nonlinear model
-    def _nl_arrays(self, p: dict, ic: np.ndarray, bias: bool):
+    def nl_arrays(self, p: dict, ic: np.ndarray, bias: bool):
         R = len(self.runs)
         Ms = np.empty((R, 3, 3))
         ks, cs, bs, fcs = (np.empty((R, 3)) for _ in range(4))
@@ -678,10 +465,10 @@ class Problem:
         friction switches and written, positive counts used as given:
         :func:`.forward.integrate_stribeck`); None: chosen afresh.
         """
-        Ms, ks, cs, bs, fcs, fs, q0s, v0s = self._nl_arrays(p, ic, bias)
+        Ms, ks, cs, bs, fcs, fs, q0s, v0s = self.nl_arrays(p, ic, bias)
         ps, vs, ve = self.friction_peak(p, len(self.runs))
         if pattern is None:
-            pattern = np.zeros(self._tpad.shape, np.int64)
+            pattern = np.zeros(self.tpad.shape, np.int64)
         return integrate_many_stribeck(
             Ms,
             ks,
@@ -694,8 +481,8 @@ class Problem:
             fs,
             q0s,
             v0s,
-            self._tpad,
-            self._lens,
+            self.tpad,
+            self.lens,
             substeps,
             pattern,
         )
@@ -708,7 +495,7 @@ class Problem:
             L, Q = loads[i, :T], defl[i, :T]
             ch0, ch1 = self.channels(L[:, 1], L[:, 2], p)
             pred = self._to_space(rd, ch0, ch1, Q)
-            out.append(self._proj(self._data[i] - pred, i))
+            out.append(self.project(self.data[i] - pred, i))
             if detail:
                 raw.append((ch0, ch1, Q, L))
         r = np.concatenate(out)
@@ -733,10 +520,10 @@ class Problem:
         effects = tuple(effects)
         linear = all(EFFECTS[e].linear for e in effects)
         if linear:
-            return self._fit_linear(effects, start or {}, update, max_nfev or 30, tol)
-        return self._fit_nonlinear(effects, start or {}, update, max_nfev or 15, tol)
+            return vpfit.fit_linear(self, effects, start or {}, update, max_nfev or 30, tol)
+        return nlfit.fit_nonlinear(self, effects, start or {}, update, max_nfev or 15, tol)
 
-    def _x0(self, names, start):
+    def start_vector(self, names, start):
         x0, lo, hi, u = [], [], [], []
         for n in names:
             b = self.search_bounds.get(n) or self.bounds(n)
@@ -749,298 +536,7 @@ class Problem:
             u.append(un)
         return np.array(x0), np.array(lo), np.array(hi), np.array(u)
 
-    def _fit_linear(self, effects, start, update, max_nfev, tol) -> Fit:
-        names = self.outer_names(effects, True, update)
-        x0, lo, hi, u = self._x0(names, start)
-
-        pidx, pw = self._prior(names)
-        Jprior = np.zeros((len(pidx), len(names)))
-        Jprior[np.arange(len(pidx)), pidx] = pw  # d(prior row)/d(parameter), physical units
-        last: dict = {}
-
-        def fun(x):
-            vp = self._solve_vp(dict(zip(names, x * u, strict=True)), effects)
-            last["x"], last["vp"] = x.copy(), vp
-            r = vp.r
-            return np.r_[r, x[pidx] * u[pidx] * pw] if len(pidx) else r
-
-        def jac(x, f):
-            if "x" not in last or not np.array_equal(last["x"], x):
-                fun(x)
-            return np.vstack([self.linear_jacobian(last["vp"], names), Jprior]) * u[None, :]
-
-        nfev = 0
-        exact = LINEAR_JACOBIAN == "exact"
-        if names:
-            res = levenberg_marquardt(
-                fun, x0, lo, hi, jac=jac if exact else None, ftol=tol, max_iter=max_nfev
-            )
-            x, J, nfev = res.x, res.jac / u[None, :], res.nfev
-        else:
-            x, J = x0, np.zeros((self.n, 0))
-        p = dict(zip(names, x * u, strict=True))
-        if names and "x" in last and np.array_equal(last["x"], x):
-            vp = last["vp"]  # the LM's last evaluation is its solution
-        else:
-            vp = self._solve_vp(p, effects)
-        r, coef, blocks, raw = vp.r, vp.coef, vp.blocks, vp.raw
-        if names and exact:  # the Jacobian at the solution (cheap when exact)
-            J = np.vstack([self.linear_jacobian(vp, names), Jprior])
-        r_data = r
-        if len(pidx):
-            r = np.r_[r, x[pidx] * u[pidx] * pw]
-        bias = "bias_load" in effects
-        R = len(self.runs)
-        # covariance of outer and linear parameters together (dense Jacobian)
-        ncols = coef.size
-        A = np.zeros((len(r_data), ncols))
-        row = 0
-        for Ab, y, cols in blocks:
-            A[row : row + len(y), cols] = Ab
-            row += len(y)
-        if len(pidx):  # the prior rows do not depend on the linear parameters
-            A = np.vstack([A, np.zeros((len(pidx), ncols))])
-        bunits = np.array([1.0, 0.01]) if bias else np.zeros(0)
-        Jf = np.hstack([J, -A])
-        # its Gram matrix from the blocks (the linear parameters' columns of run i are
-        # nonzero in run i's rows only; their Gram matrix is the solve's)
-        nout = len(names)
-        H = np.empty((nout + ncols, nout + ncols))
-        H[:nout, :nout] = J.T @ J
-        JtA = np.zeros((nout, ncols))
-        row = 0
-        for Ab, y, cols in blocks:
-            JtA[:, cols] += J[row : row + len(y)].T @ Ab
-            row += len(y)
-        H[:nout, nout:] = -JtA
-        H[nout:, :nout] = -JtA.T
-        H[nout:, nout:] = vp.G * np.outer(vp.d, vp.d)
-        cov_all = self._cov(Jf, r, gram=H)
-        keep = list(range(nout)) + (list(range(nout + ncols - 2, nout + ncols)) if bias else [])
-        cov = cov_all[np.ix_(keep, keep)]
-        if bias:
-            cov[nout:, :] *= bunits[:, None]
-            cov[:, nout:] *= bunits[None, :]
-            p["F_z"], p["T_y"] = float(coef[-2]), float(coef[-1] * 0.01)
-        all_names = names + (["F_z", "T_y"] if bias else [])
-        vals = np.array([p[n] for n in all_names])
-        ics = coef[: 6 * R].reshape(R, 6) * IC_UNITS
-        fit = Fit(
-            effects,
-            all_names,
-            vals,
-            cov,
-            float(r @ r),
-            self.n,
-            nout + ncols + self.n_fixed,
-            p,
-            ics,
-            nfev=nfev,
-            jac=Jf,
-            jac_cols=keep,
-            resid=r,
-            jac_units=np.r_[np.ones(nout), bunits],
-        )
-        self._fill(fit, r_data, raw, coef if False else None)
-        return fit
-
-    def _fit_nonlinear(self, effects, start, update, max_nfev, tol) -> Fit:
-        lin = tuple(e for e in effects if EFFECTS[e].linear)
-        if "ics" in start:
-            st, ic0 = start, np.asarray(start["ics"], float)
-        else:
-            base = self.fit(lin, start, update=update)
-            st, ic0 = {**start, **base.p}, base.ics
-        names = self.outer_names(effects, False, update)
-        x0, lo, hi, u = self._x0(names, st)
-        R = len(self.runs)
-        units = np.tile(IC_UNITS, R)
-        xf = np.r_[x0, ic0.ravel() / units]
-        uf = np.r_[u, units]
-        lof = np.r_[lo, np.full(6 * R, -np.inf)]
-        hif = np.r_[hi, np.full(6 * R, np.inf)]
-        ng = len(names)
-        bias = "bias_load" in effects
-
-        def unpack(xx):
-            p = dict(zip(names, xx[:ng] * u, strict=True))
-            return p, (xx[ng:] * units).reshape(R, 6)
-
-        def substeps_at(xx):
-            p, ic = unpack(xx)
-            arrs = self._nl_arrays(p, ic, bias)
-            ps, vs, ve = self.friction_peak(p, R)
-            n, _ = choose_substeps(
-                *arrs, self._tpad[:, : int(self._lens.min())], fs=ps, vs=vs, ve=ve
-            )
-            return n
-
-        sizes = [len(self._data[i]) for i in range(R)]
-        bounds_rows = np.cumsum([0] + sizes)
-
-        pidx, pw = self._prior(names)
-
-        def prior_rows(xx):
-            return xx[pidx] * u[pidx] * pw
-
-        def make(sub):
-            patterns: dict[bytes, np.ndarray] = {}  # substeps per sample at recent points
-
-            def fun(xx, pattern=None):
-                p, ic = unpack(xx)
-                pat = np.zeros(self._tpad.shape, np.int64) if pattern is None else pattern
-                r = self.nl_residual(p, ic, bias, sub, pattern=pat)
-                if pattern is None:
-                    if len(patterns) > 8:
-                        patterns.pop(next(iter(patterns)))
-                    patterns[xx.tobytes()] = pat
-                return np.r_[r, prior_rows(xx)] if len(pidx) else r
-
-            def jac(xx, f0):
-                # forward differences; the initial conditions of all runs at once; every
-                # perturbed point integrated with the substeps per sample of ``xx`` (a
-                # refinement switching between the points would be a jump, not a slope)
-                pat = patterns.get(xx.tobytes())
-                if pat is None:
-                    pat = np.zeros(self._tpad.shape, np.int64)
-                    f0 = fun(xx, pat)
-
-                def fp(x1):
-                    return fun(x1, pat.copy())
-
-                J = np.zeros((len(f0), len(xx)))
-                for j in range(ng):
-                    h = 1e-6 * max(1.0, abs(xx[j]))
-                    x1 = xx.copy()
-                    x1[j] = min(xx[j] + h, hif[j]) if xx[j] + h <= hif[j] else xx[j] - h
-                    J[:, j] = (fp(x1) - f0) / (x1[j] - xx[j])
-                for j in range(6):
-                    x1 = xx.copy()
-                    idx = ng + 6 * np.arange(R) + j
-                    hs = 1e-6 * np.maximum(1.0, np.abs(xx[idx]))
-                    x1[idx] += hs
-                    d = fp(x1) - f0
-                    for i in range(R):
-                        a, b = bounds_rows[i], bounds_rows[i + 1]
-                        J[a:b, idx[i]] = d[a:b] / hs[i]
-                return J
-
-            return fun, jac
-
-        def gram(J):
-            # J^T J from the block structure: the initial conditions of run i move only
-            # run i's rows (and no prior row): 7-8 times fewer products than J.T @ J
-            H = np.zeros((J.shape[1], J.shape[1]))
-            Jg = J[:, :ng]
-            H[:ng, :ng] = Jg.T @ Jg
-            for i in range(R):
-                a, b = bounds_rows[i], bounds_rows[i + 1]
-                c = slice(ng + 6 * i, ng + 6 * (i + 1))
-                Ji = J[a:b, c]
-                H[c, c] = Ji.T @ Ji
-                H[:ng, c] = Jg[a:b].T @ Ji
-                H[c, :ng] = H[:ng, c].T
-            return H
-
-        sub = substeps_at(xf)
-        xstarts = [xf]
-        if "coulomb_friction" in effects and "F_c" not in start:
-            # a new dry friction: from the current model's excess damping, and from each of
-            # the peak's starting velocity scales (the best solution kept)
-            x1 = self._friction_start(names, xf, u, ng, st, ic0)
-            xstarts = []
-            for shape in FRICTION_SHAPE_STARTS:
-                x2 = x1.copy()
-                for nm, v in shape.items():
-                    if nm in names:
-                        j = names.index(nm)
-                        x2[j] = np.clip(v / u[j], lof[j], hif[j])
-                xstarts.append(x2)
-            max_nfev = max(max_nfev, FRICTION_ITER)
-        best = None
-        for xs in xstarts:
-            fun, jac = make(sub)
-            r1 = levenberg_marquardt(
-                fun, xs, lof, hif, jac=jac, ftol=tol, max_iter=max_nfev, gram=gram
-            )
-            if best is None or float(r1.fun @ r1.fun) < float(best.fun @ best.fun):
-                best = r1
-        xf = best.x
-        for _attempt in range(2):
-            fun, jac = make(sub)
-            if _attempt == 0:
-                res = best
-            else:
-                res = levenberg_marquardt(
-                    fun, xf, lof, hif, jac=jac, ftol=tol, max_iter=max_nfev, gram=gram
-                )
-            sub2 = substeps_at(res.x)
-            if sub2 <= sub:
-                break
-            sub, xf = sub2, res.x
-        p, ic = unpack(res.x)
-        r, raw = self.nl_residual(p, ic, bias, sub, detail=True)
-        r_data = r
-        if len(pidx):
-            r = np.r_[r, prior_rows(res.x)]
-        J = np.asarray(res.jac) / uf[None, :]
-        cov = self._cov(J, r)[:ng, :ng]
-        fit = Fit(
-            effects,
-            names,
-            np.array([p[n] for n in names]),
-            cov,
-            float(r @ r),
-            self.n,
-            len(xf) + self.n_fixed,
-            p,
-            ic,
-            substeps=sub,
-            nfev=int(res.nfev),
-            jac=J,
-            jac_cols=list(range(len(names))),
-            resid=r,
-        )
-        fit.p = dict(p)
-        self._fill(fit, r_data, raw, None)
-        return fit
-
-    def _friction_start(self, names, xf, u, ng, st, ic0):
-        """Start of a new dry friction from the damping the current model holds in excess.
-
-        The current (friction-free) model carries the friction's decay as viscous damping
-        above Eq. 8; a dry friction ``F`` dissipates ``4 F A`` per cycle of amplitude ``A``,
-        a viscous ``c`` dissipates ``pi c w A^2``: ``F = pi w A (c - c_8) / 4`` (equivalent
-        linearisation at the runs' mean amplitude, half the initial one), and the damping
-        scales start at Eq. 8. Started from the current scales instead, the fit stays in a
-        local minimum (a low Coulomb level under a broad peak, k_z at the friction-free
-        value) in about half the campaigns of the independent generator at 10x.
-        """
-        x = xf.copy()
-        p = {n: float(v) for n, v in zip(names, x[:ng] * u, strict=True)}
-        p0 = {
-            n: (0.0 if n.startswith("log_c_z") or n.startswith("log_c_theta") else v)
-            for n, v in p.items()
-        }
-        lev = np.zeros(3)
-        for i, rd in enumerate(self.runs):
-            M, k, c, _, _ = self.physics(rd, p)
-            _, _, c8, _, _ = self.physics(rd, p0)
-            w = np.sqrt(k / np.diagonal(M))
-            amp = np.abs(ic0[i, :3]) + np.abs(ic0[i, 3:]) / w
-            lev += np.pi * w * 0.5 * amp * np.maximum(c - c8, 0.0) / 4.0 / len(self.runs)
-        s0 = float(p.get("s_static", self.start("s_static")))
-        for j, nm in enumerate(names):
-            if nm in ("F_c", "T_c"):
-                lo, hi = self.bounds(nm)
-                v = lev[1 if nm == "F_c" else 2] / (1.0 + 0.5 * s0)
-                if v > 0:
-                    x[j] = np.clip(v, lo + 1e-3 * (hi - lo), hi - 1e-3 * (hi - lo)) / u[j]
-            elif nm.startswith("log_c_z") or nm.startswith("log_c_theta"):
-                x[j] = 0.0
-        return x
-
-    def _cov(self, J, r, gram=None):
+    def covariance(self, J, r, gram=None):
         dof = max(1, len(r) - J.shape[1])
         s2 = max(1.0, float(r @ r) / dof)  # inflate when the model does not fit to noise
         JtJ = J.T @ J if gram is None else gram
@@ -1048,12 +544,12 @@ class Problem:
         C = np.linalg.pinv(JtJ / np.outer(d, d), rcond=1e-12) / np.outer(d, d)
         return C * s2
 
-    def _fill(self, fit: Fit, r: np.ndarray, raw, _):
+    def fill(self, fit: Fit, r: np.ndarray, raw, _):
         """Per-run predictions (physical units) and whitened residuals."""
         row = 0
         fit.pred, fit.wres = [], []
         for i, rd in enumerate(self.runs):
-            n = len(self._data[i])
+            n = len(self.data[i])
             fit.wres.append(self._split(rd, r[row : row + n]))
             row += n
             ch0, ch1, q, loads = raw[i]

@@ -38,7 +38,8 @@ from .diagnostics import (
 )
 from .discrepancy import inflate
 from .effects import EFFECTS
-from .engine import Fit, Problem
+from .engine import Problem
+from .fitresult import Fit
 from .record import CalibrationResult, _plain, scale_entries
 from .sandwich import residual_spectrum_covariance
 from .screening import screen

@@ -44,7 +44,8 @@ import dataclasses
 
 import numpy as np
 
-from .engine import Fit, Problem
+from .engine import Problem
+from .fitresult import Fit
 
 __all__ = ["MAX_LAG", "row_blocks", "residual_spectrum_covariance"]
 
@@ -131,7 +132,7 @@ def residual_spectrum_covariance(P: Problem, fit: Fit, max_lag: int = MAX_LAG) -
     Qrows: list[tuple[np.ndarray, np.ndarray]] = []
     row = 0
     for i in range(len(P.runs)):
-        m = len(P._data[i])
+        m = len(P.data[i])
         Qrows.append((np.arange(row, row + m), P._Q[i]))
         row += m
     Qfull = np.zeros((n_data, sum(q.shape[1] for _, q in Qrows)))

@@ -15,7 +15,8 @@ import cvxpy as cp
 import numpy as np
 
 from .effects import EFFECTS, null_value, parameter_owner
-from .engine import Fit, Problem
+from .engine import Problem
+from .fitresult import Fit
 
 __all__ = ["screen"]
 

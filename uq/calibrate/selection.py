@@ -40,7 +40,8 @@ import numpy as np
 
 from ..progress import step
 from .effects import EFFECTS, null_value
-from .engine import Fit, Problem
+from .engine import Problem
+from .fitresult import Fit
 
 __all__ = ["select", "evidence", "identified", "explore_solutions"]
 

@@ -3,10 +3,11 @@
 import numpy as np
 import pytest
 
-import uq.calibrate.engine as engine
+import uq.calibrate.vpfit as vpfit
 from optimise.campaign import load_campaign
 from tests.generators import independent_bench as gen
 from uq.calibrate.engine import Problem
+from uq.calibrate.vpfit import linear_jacobian, solve_vp
 
 EFFECT_SETS = [
     (),
@@ -40,8 +41,8 @@ def test_exact_jacobian_is_the_projected_derivative(problem, effects):
     P = problem
     names = P.outer_names(effects, True)
     p = _point(P, names)
-    vp = P._solve_vp(p, effects)
-    Ja = P.linear_jacobian(vp, names)
+    vp = solve_vp(P, p, effects)
+    Ja = linear_jacobian(P, vp, names)
     Jf = np.empty_like(Ja)
     for j, n in enumerate(names):
         h = 1e-3 * P.unit(n)
@@ -78,10 +79,10 @@ def test_exact_and_forward_difference_fits_agree(problem, monkeypatch):
     nout = len(names)
     Jf = exact.jac.copy()
     Jf[: P.n, :nout] = Jc  # differs from Kaufman's columns by a term in the span of -A
-    ref = P._cov(Jf, exact.resid)[np.ix_(exact.jac_cols, exact.jac_cols)]
+    ref = P.covariance(Jf, exact.resid)[np.ix_(exact.jac_cols, exact.jac_cols)]
     ref = ref * np.outer(exact.jac_units, exact.jac_units)
     assert np.allclose(np.sqrt(np.diag(exact.cov)), np.sqrt(np.diag(ref)), rtol=1e-4)
-    monkeypatch.setattr(engine, "LINEAR_JACOBIAN", "forward")
+    monkeypatch.setattr(vpfit, "LINEAR_JACOBIAN", "forward")
     fwd = P.fit(eff)
     se_f = np.sqrt(np.diag(fwd.cov))
     assert abs(exact.chi2 - fwd.chi2) <= 0.05
@@ -89,10 +90,10 @@ def test_exact_and_forward_difference_fits_agree(problem, monkeypatch):
 
 
 def test_block_gram_covariance_equals_the_dense_one(problem):
-    """The covariance from the Jacobian's block Gram matrix equals ``_cov`` of the dense one."""
+    """The covariance from the block Gram matrix equals ``covariance`` of the dense one."""
     P = problem
     fit = P.fit(("cm_offset_coupling", "bias_load"))
-    dense = P._cov(fit.jac, fit.resid)[np.ix_(fit.jac_cols, fit.jac_cols)]
+    dense = P.covariance(fit.jac, fit.resid)[np.ix_(fit.jac_cols, fit.jac_cols)]
     dense = dense * np.outer(fit.jac_units, fit.jac_units)
     sd = np.sqrt(np.diag(dense))
     assert np.allclose(np.sqrt(np.diag(fit.cov)), sd, rtol=1e-8, atol=0)
@@ -100,11 +101,11 @@ def test_block_gram_covariance_equals_the_dense_one(problem):
 
 
 def test_compiled_rows_equal_the_residual_space_stacking(problem):
-    """``_rows`` (compiled) stacks model columns as ``_to_space`` does."""
+    """``rows`` (compiled) stacks model columns as ``_to_space`` does."""
     P = problem
     rd = P.runs[1]
     rng = np.random.default_rng(3)
     T = len(rd.t)
     ch0, ch1, q = rng.normal(size=(T, 5)), rng.normal(size=(T, 5)), rng.normal(size=(T, 3, 5))
     ref = P._to_space(rd, ch0, ch1, q)
-    assert np.allclose(P._rows(rd, ch0, ch1, q), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    assert np.allclose(P.rows(rd, ch0, ch1, q), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
