@@ -160,6 +160,7 @@ from ._free_flight import (
     _free_flight,
     _ringing_max,
 )
+from ._jit import NOREF
 
 __all__ = ["run_cases", "place"]
 
@@ -214,7 +215,7 @@ _PI_B = 0.04
 _PI_A = 0.2 - 0.75 * _PI_B
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NOREF)
 def _rk_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
     """One Tsitouras 5(4) step of h from the state in row ry of W and its
     derivative in row rf; the new state goes to row ro, its derivative to
@@ -272,7 +273,7 @@ def _rk_step(W, ry, rf, ro, rfo, rs, h, p, S, sc):
     return math.sqrt(err / NS)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NOREF)
 def _step(W, ro, rfo, rs, h, p, S, sc, free):
     """A step of h from rows R_Y / R_F0 of W into rows ro / rfo: exact
     (:func:`_free_flight`, error 0) when ``free``, else Tsitouras 5(4)."""
@@ -283,7 +284,7 @@ def _step(W, ro, rfo, rs, h, p, S, sc, free):
     return _rk_step(W, np.int64(R_Y), np.int64(R_F0), ro, rfo, rs, h, p, S, sc)
 
 
-@njit(cache=True, _nrt=False, inline="always")
+@njit(cache=True, inline="always", **NOREF)
 def _dense_weights(s):
     """The stage weights b_1..b_7 at s in [0, 1] of the Tsitouras continuous
     extension (order 4)."""
@@ -298,7 +299,7 @@ def _dense_weights(s):
     )
 
 
-@njit(cache=True, _nrt=False, inline="always")
+@njit(cache=True, inline="always", **NOREF)
 def _dense1(W, hh, b, i):
     """Component i of the state inside the Tsitouras step of hh just taken
     (rows R_Y, R_F0, the stages R_K2..R_K6, R_FNEW of W), at the point whose
@@ -314,7 +315,7 @@ def _dense1(W, hh, b, i):
     )
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NOREF)
 def _value_at(W, p, S, hh, s, kind):
     """Tracked quantity ``kind`` at s in [0, 1] of the Runge-Kutta step just
     taken, on its continuous extension: 0..2 the joint load |k q + c q'| of DoF
@@ -332,7 +333,7 @@ def _value_at(W, p, S, hh, s, kind):
     return -S[S_HIST + S_GAP + kind - 3 - NF]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NOREF)
 def _maximise(W, p, S, hh, kind, s, f0, f1):
     """Largest value of quantity ``kind`` (:func:`_value_at`) on the step just
     taken, from a first guess s of its interior maximum and its values f0, f1 at
@@ -381,7 +382,7 @@ def _maximise(W, p, S, hh, kind, s, f0, f1):
     return best
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NOREF)
 def _cubic_max(v0, v1, d0, d1):
     """Interior critical point s in (0, 1) of the cubic Hermite through (v0, d0),
     (v1, d1) (values, derivatives times the step) where its |value| is largest,
@@ -410,7 +411,7 @@ def _cubic_max(v0, v1, d0, d1):
     return sb, vb
 
 
-@njit(cache=True, _nrt=False, inline="always")
+@njit(cache=True, inline="always", **NOREF)
 def _raise(pk, k, v, isfirst):
     """pk[k] = max(pk[k], v), and pk[5 + k] too when ``isfirst``."""
     if v > pk[k]:
@@ -419,7 +420,7 @@ def _raise(pk, k, v, isfirst):
         pk[5 + k] = v
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NOREF)
 def _step_peaks(W, p, S, hh, free, pk, isfirst, ring):
     """Raise the peak trackers pk[:5] (F_x, F_z, T_y, normal force, penetration),
     and pk[5:] (the same in the first contact episode) when ``isfirst``, by the
@@ -520,7 +521,7 @@ def _step_peaks(W, p, S, hh, free, pk, isfirst, ring):
         _raise(pk, slot, v, isfirst)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NOREF)
 def _events(S, ev):
     """Event functions, positive once triggered, from the gaps rhs left in the
     S_MAIN block of S: onset (penetration of an inactive feature), separation
@@ -531,7 +532,7 @@ def _events(S, ev):
     ev[NF] = S[S_MAIN + S_GAP + NF]
 
 
-@njit(cache=True, _nrt=False, inline="always")
+@njit(cache=True, inline="always", **NOREF)
 def _leading(ev0, ev1):
     """The largest event value in ``ev1`` among the events not triggered at the step's
     start (``ev0 <= 0``), and its index."""
@@ -544,7 +545,7 @@ def _leading(ev0, ev1):
     return g, kk
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NOREF)
 def _locate(W, p, S, sc, ev0, ev1, pd0, h_hi, hh, free, gtol):
     """Locate the earliest event in the step of h_hi from row R_Y of W (its
     events ev0, pd0 at the start, ev1 and the rates in S at the end): the

@@ -23,6 +23,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ._jit import NOREF
+
 __all__ = ["modal_stats", "envelope_time", "FASTMATH", "FASTMATH_MODAL", "HELPER", "HELPER_MODAL"]
 
 #: LLVM fast-math flags of the kernels: fused multiply-add ("contract"), reciprocal
@@ -46,11 +48,12 @@ FASTMATH_MODAL = {"arcp", "nsz"}
 HELPER = {"cache": True, "fastmath": FASTMATH, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 HELPER_MODAL = dict(HELPER, fastmath=FASTMATH_MODAL)  #: HELPER for the block / modal kernels
 #: HELPER_MODAL for helpers that allocate nothing, compiled without numba's reference
-#: counting (``_nrt=False``). With it, every call took and dropped a reference on each array
-#: argument on entry and exit (an atomic add / subtract per array, NRT_incref / NRT_decref):
-#: a quarter of the off-axis path's CPU time in perf samples. The caller keeps its arrays
-#: alive for the call, so the references are not needed; such a helper must not allocate.
-HELPER_NOREF = dict(HELPER_MODAL, _nrt=False)
+#: counting (:data:`._jit.NOREF`). With it, every call took and dropped a reference on each
+#: array argument on entry and exit (an atomic add / subtract per array, NRT_incref /
+#: NRT_decref): a quarter of the off-axis path's CPU time in perf samples. The caller keeps
+#: its arrays alive for the call, so the references are not needed; such a helper must not
+#: allocate.
+HELPER_NOREF = dict(HELPER_MODAL, **NOREF)
 
 
 @njit(cache=True, fastmath=FASTMATH_MODAL, inline="always")
