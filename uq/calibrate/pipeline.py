@@ -43,7 +43,7 @@ from .fitresult import Fit
 from .record import CalibrationResult, _plain, scale_entries
 from .sandwich import residual_spectrum_covariance
 from .screening import screen
-from .selection import evidence, explore_solutions, identified, select
+from .selection import at_bounds, evidence, explore_solutions, identified, select
 
 __all__ = ["calibrate"]
 
@@ -209,7 +209,21 @@ def calibrate(
     unexplained = (not white) or bool(lines_pre)
     if unexplained and not chosen and final is not declared:
         eb, ea = nrms(P, declared), nrms(P, final)
-        if any(ea[c] > eb[c] for c in eb):
+        pinned = sorted(n for n in at_bounds(P, final) if n.startswith("log_"))
+        if pinned:
+            # a scale at its bound (0.5x or 2x the estimate) is the update absorbing what
+            # the library lacks (a support mode near a joint mode pulled k_theta and
+            # c_theta to 0.5x with intervals of +-5 % that missed the truth): not a
+            # measurement of the joint
+            notes.append(
+                "the residual is unexplained and the parameter update drives "
+                f"{', '.join(n[4:] for n in pinned)} to the bound of its range (0.5x-2x the "
+                "estimate): the declared parameters are kept"
+            )
+            final = declared
+            P.nuisance = None
+            diag_after = residual_diagnostics(P, final)
+        elif any(ea[c] > eb[c] for c in eb):
             # the likelihood weighs every channel (camera included); with a residual the
             # library does not explain, an update that worsens a load channel's error is
             # the model bent to absorb the unexplained part: keep the declared parameters

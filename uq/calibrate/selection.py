@@ -43,7 +43,7 @@ from .effects import EFFECTS, null_value
 from .engine import Problem
 from .fitresult import Fit
 
-__all__ = ["select", "evidence", "identified", "explore_solutions"]
+__all__ = ["select", "evidence", "identified", "explore_solutions", "at_bounds"]
 
 _Z = 1.959963984540054
 #: delta BIC beyond the margin at which the likelihood ratio alone rejects the null
@@ -100,7 +100,8 @@ def evidence(small: Fit, big: Fit) -> dict:
     }
 
 
-def _at_bounds(P: Problem, fit: Fit) -> set[str]:
+def at_bounds(P: Problem, fit: Fit) -> set[str]:
+    """Parameters of ``fit`` within 1e-3 of their range from a bound."""
     out = set()
     for n in fit.names:
         try:
@@ -127,7 +128,7 @@ def _newly_at_bounds(P: Problem, current: Fit, cand: Fit) -> list[str]:
     # cells see them only through the coupling, and their bound says nothing about the
     # candidate
     watched = {n for n in current.names if P.prior_sigma(n) is None} | own
-    return sorted((_at_bounds(P, cand) & watched) - _at_bounds(P, current))
+    return sorted((at_bounds(P, cand) & watched) - at_bounds(P, current))
 
 
 #: multiples of an effect's alternative start profiled before its fits

@@ -165,6 +165,26 @@ def test_support_mode_near_tilt_is_unexplained(outside):
     assert _not_worse(r)
 
 
+def test_a_scale_pulled_to_its_bound_by_an_unexplained_mode_is_not_reported(tmp_path):
+    """The support mode of benchmarks/calibration_quality.py (15 % above the tilt mode,
+    zeta 0.03), seed 112: the update pulled k_theta and c_theta to 0.5x (their bound) with
+    intervals of +-5 % that missed the truth (0.835, 1.0); the declared model is kept."""
+    truth = gen.generate(
+        tmp_path,
+        {"support_mode": {"ratio_to_tilt": 1.15, "zeta": 0.03}},
+        seed=112,
+        runs=3,
+        duration=2.0,
+    )
+    r = calibrate(load_campaign(tmp_path), progress=None).to_dict()
+    assert r["unexplained"] is True and r["effects"] == []
+    assert any("to the bound of its range" in n for n in r["notes"]), r["notes"]
+    for name in SCALES:
+        val, ent = _scale_truth(r, truth, name)
+        assert not ent["identified"] or _covers(ent, val), (name, val, ent)
+    assert _not_worse(r)
+
+
 def test_mains_pickup_is_unexplained(outside):
     _, r, _ = outside["mains"]
     assert r["unexplained"] is True
