@@ -112,11 +112,14 @@ def run_case(label, effects, kw, seeds, lib_effect=None, time_budget=None):
             dt = time.perf_counter() - t0
         r = res.to_dict()
         found = {e["name"] for e in r["effects"]}
-        cover = {}
+        cover, width = {}, {}
         for (s, g), (val, ent) in _scale_truth(r, truth).items():
             if ent["identified"] and not (lib_effect == "frequency_dependent_loss" and s[0] == "c"):
                 lo, hi = ent["interval"]
                 cover[f"{s}[{g}]"] = bool(lo <= val <= hi)
+                # the width over the primary law form's alone (uq.calibrate.modelform)
+                lo1, hi1 = ent.get("single_form_interval", ent["interval"])
+                width[f"{s}[{g}]"] = math.log(hi / lo) / math.log(hi1 / lo1)
         if lib_effect in found:
             e = next(e for e in r["effects"] if e["name"] == lib_effect)
             tp = _truth_effect_params(next(iter(effects)) if effects else "", truth)
@@ -133,6 +136,7 @@ def run_case(label, effects, kw, seeds, lib_effect=None, time_budget=None):
                 "unexplained": bool(r["unexplained"]),
                 "improved": all(ea[c] <= eb[c] + 1e-12 for c in eb),
                 "cover": cover,
+                "width_ratio": width,
                 "seconds": dt,
             }
         )
@@ -157,6 +161,8 @@ def summarise(label, kind, rows, lib_effect=None):
         for k, v in r["cover"].items():
             cov.setdefault(k, []).append(v)
     worst = min(((sum(v) / len(v), k, len(v)) for k, v in cov.items()), default=None)
+    ratios = [w for r in rows for w in r.get("width_ratio", {}).values()]
+    c_theta = [w for r in rows for k, w in r.get("width_ratio", {}).items() if "c_theta" in k]
     return {
         "case": label,
         "kind": kind,
@@ -169,6 +175,9 @@ def summarise(label, kind, rows, lib_effect=None):
         "coverage_min": worst,
         "coverage": {k: sum(v) / len(v) for k, v in cov.items()},
         "median_s": float(np.median([r["seconds"] for r in rows])),
+        "width_ratio_median": float(np.median(ratios)) if ratios else None,
+        "width_ratio_max": float(np.max(ratios)) if ratios else None,
+        "width_ratio_c_theta_median": float(np.median(c_theta)) if c_theta else None,
     }
 
 
@@ -251,6 +260,17 @@ def main(argv=None) -> None:
         f"{seeds[0]}-{seeds[-1]}"
     )
     print(table(summ))
+    print()
+    print(
+        "interval width over the single law form's (log width ratio, every identified scale "
+        "and seed; 1 = no model-form widening):"
+    )
+    for s in summ:
+        if s["width_ratio_median"] is not None:
+            print(
+                f"  {s['case']}: median {s['width_ratio_median']:.3f}, max "
+                f"{s['width_ratio_max']:.3f}, c_theta median {s['width_ratio_c_theta_median']:.3f}"
+            )
 
 
 if __name__ == "__main__":

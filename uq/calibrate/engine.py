@@ -50,7 +50,7 @@ from .campaign import Campaign
 from .effects import EFFECTS, FIT_V_EPS, SCALES, null_value
 from .fitresult import IC_UNITS, Fit
 from .forward import (
-    integrate_many_stribeck,
+    integrate_many_form,
 )
 from .noise import ARNoise, camera_sigma, fit_ar
 from .sensitivity import (
@@ -209,6 +209,14 @@ class Problem:
         self.alternative_scales: dict[str, dict | list[dict]] = {}
         #: bounds of a fit narrower than the parameter's (one sign of a CM shift at a time)
         self.search_bounds: dict[str, tuple[float, float]] = {}
+        #: law-form alternative of the nonlinear fits (:mod:`.modelform`): fixed constants
+        #: (``peak_exponent`` of the friction peak; default 2, the fit's Lorentzian) and
+        #: free parameters beyond the library's (the quintic ``gamma_z``, ``gamma_theta``)
+        self.law_form: dict[str, float] = {}
+        self.form_params: tuple = ()
+        #: per kept nonlinear effect, the log scales ``{name: (value, se)}`` of each law form
+        #: the data do not reject (:func:`.modelform.apply_forms`); the intervals reach them
+        self.model_form_scales: dict[str, list[dict]] = {}
         self._nuisance: list[np.ndarray] | None = None  # per run orthonormal residual columns
         self.lens = np.array([len(rd.t) for rd in self.runs], np.int64)
         self.tpad = np.zeros((len(self.runs), int(self.lens.max())))
@@ -234,7 +242,15 @@ class Problem:
             if linear and e == "bias_load":
                 continue  # solved by the inner linear least squares
             names += list(EFFECTS[e].param_names)
+        if not linear:
+            names += [q.name for q in self.form_params]
         return names
+
+    def _param(self, name: str):
+        for q in [*(q for e in EFFECTS.values() for q in e.params), *self.form_params]:
+            if q.name == name:
+                return q
+        raise KeyError(name)
 
     @staticmethod
     def prior_sigma(name: str) -> float | None:
@@ -252,31 +268,20 @@ class Problem:
     def bounds(self, name: str) -> tuple[float, float]:
         if name.startswith("log_"):
             return (-_LOG_BOUND, _LOG_BOUND)
-        for e in EFFECTS.values():
-            for q in e.params:
-                if q.name == name:
-                    return q.bounds
-        raise KeyError(name)
+        return self._param(name).bounds
 
     def unit(self, name: str) -> float:
         if name.startswith("log_"):
             return _SCALE_UNIT
-        for e in EFFECTS.values():
-            for q in e.params:
-                if q.name == name:
-                    return q.step
-        raise KeyError(name)
+        return self._param(name).step
 
     def start(self, name: str) -> float:
         if name.startswith("log_"):
             return 0.0
-        for e in EFFECTS.values():
-            for q in e.params:
-                if q.name == name:
-                    if q.start is not None:
-                        return q.start
-                    return null_value(q, self.eta) + 2 * q.step
-        raise KeyError(name)
+        q = self._param(name)
+        if q.start is not None:
+            return q.start
+        return null_value(q, self.eta) + 2 * q.step
 
     # ------------------------------------------------------------ physics
     def physics(self, rd: RunData, p: dict):
@@ -315,6 +320,16 @@ class Problem:
             (R, 1),
         )
         return fs, vs, ve
+
+    def law_arrays(self, p: dict, R: int) -> tuple[np.ndarray, np.ndarray]:
+        """Quintic coefficients and friction-peak exponents per run and DoF, (R, 3) each.
+
+        Zero and 2 (the fit's cubic and Lorentzian laws) unless a law-form alternative
+        (:attr:`law_form`, :attr:`form_params`) sets them.
+        """
+        gam = np.tile([0.0, p.get("gamma_z", 0.0), p.get("gamma_theta", 0.0)], (R, 1))
+        pe = np.full((R, 3), float(self.law_form.get("peak_exponent", 2.0)))
+        return gam, pe
 
     @staticmethod
     def mass_matrix(rd: RunData, shift: float = 0.0) -> np.ndarray:
@@ -467,16 +482,19 @@ class Problem:
         """
         Ms, ks, cs, bs, fcs, fs, q0s, v0s = self.nl_arrays(p, ic, bias)
         ps, vs, ve = self.friction_peak(p, len(self.runs))
+        gam, pe = self.law_arrays(p, len(self.runs))
         if pattern is None:
             pattern = np.zeros(self.tpad.shape, np.int64)
-        return integrate_many_stribeck(
+        return integrate_many_form(
             Ms,
             ks,
             cs,
             bs,
+            gam,
             fcs,
             ps,
             vs,
+            pe,
             ve,
             fs,
             q0s,

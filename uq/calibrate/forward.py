@@ -35,6 +35,8 @@ __all__ = [
     "integrate_many",
     "integrate_stribeck",
     "integrate_many_stribeck",
+    "integrate_form",
+    "integrate_many_form",
     "choose_substeps",
     "propagate_linear",
     "transition_matrix",
@@ -44,32 +46,41 @@ __all__ = [
 
 
 @njit(cache=True, inline="always")
-def _peak(u):
-    """Shape of the static peak over the velocity ratio ``u = v / v_s``: the Lorentzian
-    ``1 / (1 + u^2)`` (1 at rest; Hess and Soom 1990)."""
-    return 1.0 / (1.0 + u * u)
+def _peak(u, pe):
+    """Shape of the static peak over the velocity ratio ``u = v / v_s``: ``1 / (1 + |u|^pe)``
+    (1 at rest); ``pe = 2`` the Lorentzian of Hess and Soom 1990, the fit's law; other
+    exponents are the model-form alternatives of :mod:`.modelform`."""
+    if pe == 2.0:
+        return 1.0 / (1.0 + u * u)
+    if pe == 4.0:
+        u2 = u * u
+        return 1.0 / (1.0 + u2 * u2)
+    return 1.0 / (1.0 + abs(u) ** pe)
 
 
 @njit(cache=True, inline="always")
-def _acc(q0, q1, q2, v0, v1, v2, Minv, k, c, beta, fc, fs, vs, ve, f):
+def _acc(q0, q1, q2, v0, v1, v2, Minv, k, c, beta, gam, fc, fs, vs, pe, ve, f):
     """Accelerations and joint loads of the 3 planar DoFs (x, z, theta).
 
-    Dry friction ``fc (1 + fs / (1 + (v / vs)^2)) tanh(v / ve)``: the Coulomb level
-    ``fc`` under a static peak ``(1 + fs) fc`` that falls off over the velocity ``vs``
-    (the Lorentzian Stribeck curve of Hess and Soom; ``fs = 0``: Coulomb friction).
+    Elastic load ``k q (1 + beta r^2 + gam r^4)``, ``r = q / Q_REF`` (``gam = 0``: the
+    fit's cubic law). Dry friction ``fc (1 + fs / (1 + |v / vs|^pe)) tanh(v / ve)``: the
+    Coulomb level ``fc`` under a static peak ``(1 + fs) fc`` that falls off over the
+    velocity ``vs`` (``pe = 2``: the Lorentzian Stribeck curve of Hess and Soom; ``fs =
+    0``: Coulomb friction).
     """
     q = (q0, q1, q2)
     v = (v0, v1, v2)
     l0 = l1 = l2 = 0.0
     for j in range(3):
         r = q[j] / Q_REF[j]
-        el = k[j] * q[j] * (1.0 + beta[j] * r * r)
+        r2 = r * r
+        el = k[j] * q[j] * (1.0 + beta[j] * r2 + gam[j] * r2 * r2)
         fr = 0.0
         if fc[j] != 0.0:
             fr = fc[j] * math.tanh(v[j] / ve[j])
             if fs[j] != 0.0:
                 u = v[j] / vs[j]
-                fr *= 1.0 + fs[j] * _peak(u)
+                fr *= 1.0 + fs[j] * _peak(u, pe[j])
         lj = el + c[j] * v[j] + fr
         if j == 0:
             l0 = lj
@@ -85,10 +96,10 @@ def _acc(q0, q1, q2, v0, v1, v2, Minv, k, c, beta, fc, fs, vs, ve, f):
 
 
 @njit(cache=True, inline="always")
-def _rk4(x0, x1, x2, u0, u1, u2, h, n, Minv, k, c, beta, fc, fs, vs, ve, f):
+def _rk4(x0, x1, x2, u0, u1, u2, h, n, Minv, k, c, beta, gam, fc, fs, vs, pe, ve, f):
     """``n`` classical RK4 steps of size ``h`` from the state (x, u); the new state."""
     for _ in range(n):
-        a = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, fs, vs, ve, f)
+        a = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, gam, fc, fs, vs, pe, ve, f)
         b = _acc(
             x0 + 0.5 * h * u0,
             x1 + 0.5 * h * u1,
@@ -100,9 +111,11 @@ def _rk4(x0, x1, x2, u0, u1, u2, h, n, Minv, k, c, beta, fc, fs, vs, ve, f):
             k,
             c,
             beta,
+            gam,
             fc,
             fs,
             vs,
+            pe,
             ve,
             f,
         )
@@ -117,9 +130,11 @@ def _rk4(x0, x1, x2, u0, u1, u2, h, n, Minv, k, c, beta, fc, fs, vs, ve, f):
             k,
             c,
             beta,
+            gam,
             fc,
             fs,
             vs,
+            pe,
             ve,
             f,
         )
@@ -134,9 +149,11 @@ def _rk4(x0, x1, x2, u0, u1, u2, h, n, Minv, k, c, beta, fc, fs, vs, ve, f):
             k,
             c,
             beta,
+            gam,
             fc,
             fs,
             vs,
+            pe,
             ve,
             f,
         )
@@ -154,7 +171,55 @@ def _rk4(x0, x1, x2, u0, u1, u2, h, n, Minv, k, c, beta, fc, fs, vs, ve, f):
 def integrate_stribeck(
     M, k, c, beta, fc, fs, vs, ve, f, q0, v0, t, substeps, pattern, tol=LOCAL_TOL, max_level=10
 ):
+    """:func:`integrate_form` with the fit's laws: cubic hardening, Lorentzian peak."""
+    return integrate_form(
+        M,
+        k,
+        c,
+        beta,
+        np.zeros(3),
+        fc,
+        fs,
+        vs,
+        np.full(3, 2.0),
+        ve,
+        f,
+        q0,
+        v0,
+        t,
+        substeps,
+        pattern,
+        tol,
+        max_level,
+    )
+
+
+@njit(cache=True)
+def integrate_form(
+    M,
+    k,
+    c,
+    beta,
+    gam,
+    fc,
+    fs,
+    vs,
+    pe,
+    ve,
+    f,
+    q0,
+    v0,
+    t,
+    substeps,
+    pattern,
+    tol=LOCAL_TOL,
+    max_level=10,
+):
     """Joint loads (T, 3) and deflections (T, 3) at times ``t`` (t[0] = 0), friction peak.
+
+    ``gam`` (3,) the quintic coefficient of the elastic law and ``pe`` (3,) the exponent of
+    the friction peak's shape (:func:`_acc`; 0 and 2 are the fit's laws, other values the
+    model-form alternatives of :mod:`.modelform`).
 
     As :func:`integrate`, with the friction's static peak (ratio ``fs`` and velocity
     scale ``vs``, (3,)), its sign's regularisation width ``ve`` (3,), and the number of
@@ -181,17 +246,21 @@ def integrate_stribeck(
     fric = fc[1] != 0.0 or fc[2] != 0.0 or fc[0] != 0.0
     x0, x1, x2 = q0[0], q0[1], q0[2]
     u0, u1, u2 = v0[0], v0[1], v0[2]
-    r = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, fs, vs, ve, f)
+    r = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, gam, fc, fs, vs, pe, ve, f)
     loads[0, 0], loads[0, 1], loads[0, 2] = r[3], r[4], r[5]
     defl[0, 0], defl[0, 1], defl[0, 2] = x0, x1, x2
     for i in range(1, T):
         dt = t[i] - t[i - 1]
         n = pattern[i]
         if n > 0:
-            s = _rk4(x0, x1, x2, u0, u1, u2, dt / n, n, Minv, k, c, beta, fc, fs, vs, ve, f)
+            s = _rk4(
+                x0, x1, x2, u0, u1, u2, dt / n, n, Minv, k, c, beta, gam, fc, fs, vs, pe, ve, f
+            )
         else:
             n = substeps
-            s = _rk4(x0, x1, x2, u0, u1, u2, dt / n, n, Minv, k, c, beta, fc, fs, vs, ve, f)
+            s = _rk4(
+                x0, x1, x2, u0, u1, u2, dt / n, n, Minv, k, c, beta, gam, fc, fs, vs, pe, ve, f
+            )
             if fric:
                 # friction at both ends of the sample: a switch inside it?
                 sw = False
@@ -202,8 +271,8 @@ def integrate_stribeck(
                         g0 = math.tanh(vj0 / ve[j])
                         g1 = math.tanh(vj1 / ve[j])
                         if fs[j] != 0.0:
-                            g0 *= 1.0 + fs[j] * _peak(vj0 / vs[j])
-                            g1 *= 1.0 + fs[j] * _peak(vj1 / vs[j])
+                            g0 *= 1.0 + fs[j] * _peak(vj0 / vs[j], pe[j])
+                            g1 *= 1.0 + fs[j] * _peak(vj1 / vs[j], pe[j])
                         if abs(g1 - g0) > SWITCH_FRACTION * (1.0 + abs(fs[j])):
                             sw = True
                 if sw:
@@ -221,9 +290,11 @@ def integrate_stribeck(
                             k,
                             c,
                             beta,
+                            gam,
                             fc,
                             fs,
                             vs,
+                            pe,
                             ve,
                             f,
                         )
@@ -237,7 +308,7 @@ def integrate_stribeck(
                             break
             pattern[i] = n
         x0, x1, x2, u0, u1, u2 = s
-        r = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, fc, fs, vs, ve, f)
+        r = _acc(x0, x1, x2, u0, u1, u2, Minv, k, c, beta, gam, fc, fs, vs, pe, ve, f)
         loads[i, 0], loads[i, 1], loads[i, 2] = r[3], r[4], r[5]
         defl[i, 0], defl[i, 1], defl[i, 2] = x0, x1, x2
     return loads, defl
@@ -261,7 +332,34 @@ def integrate(M, k, c, beta, fc, f, q0, v0, t, substeps):
 
 @njit(cache=True)
 def integrate_many_stribeck(M, k, c, beta, fc, fs, vs, ve, f, q0, v0, t, lens, substeps, pattern):
-    """:func:`integrate_stribeck` for J cases at once (compiled; serial, the cores are shared).
+    """:func:`integrate_many_form` with the fit's laws (cubic hardening, Lorentzian peak)."""
+    J = M.shape[0]
+    return integrate_many_form(
+        M,
+        k,
+        c,
+        beta,
+        np.zeros((J, 3)),
+        fc,
+        fs,
+        vs,
+        np.full((J, 3), 2.0),
+        ve,
+        f,
+        q0,
+        v0,
+        t,
+        lens,
+        substeps,
+        pattern,
+    )
+
+
+@njit(cache=True)
+def integrate_many_form(
+    M, k, c, beta, gam, fc, fs, vs, pe, ve, f, q0, v0, t, lens, substeps, pattern
+):
+    """:func:`integrate_form` for J cases at once (compiled; serial, the cores are shared).
 
     All inputs have a leading case axis (J, ...); ``t`` and ``pattern`` are (J, Tmax)
     and ``lens`` (J,) the number of valid samples of each case (``pattern`` as in
@@ -276,14 +374,16 @@ def integrate_many_stribeck(M, k, c, beta, fc, fs, vs, ve, f, q0, v0, t, lens, s
     for j in range(J):
         n = lens[j]
         pj = pattern[j, :n].copy()
-        loads, defl = integrate_stribeck(
+        loads, defl = integrate_form(
             M[j],
             k[j],
             c[j],
             beta[j],
+            gam[j],
             fc[j],
             fs[j],
             vs[j],
+            pe[j],
             ve[j],
             f[j],
             q0[j],
@@ -326,7 +426,22 @@ def integrate_many(M, k, c, beta, fc, f, q0, v0, t, lens, substeps):
 
 
 def choose_substeps(
-    M, k, c, beta, fc, f, q0, v0, t, tol=1e-4, max_substeps=256, fs=None, vs=None, ve=None
+    M,
+    k,
+    c,
+    beta,
+    fc,
+    f,
+    q0,
+    v0,
+    t,
+    tol=1e-4,
+    max_substeps=256,
+    fs=None,
+    vs=None,
+    ve=None,
+    gam=None,
+    pe=None,
 ):
     """Smallest power-of-two base substep count whose RK4 loads meet ``tol``.
 
@@ -335,7 +450,9 @@ def choose_substeps(
     fourth order), each with its own refinement where the friction switches
     (:func:`integrate_stribeck`). Inputs as for :func:`integrate_many` (a leading
     case axis), and the friction peak ``fs``, ``vs`` (J, 3) (None: no peak); the
-    worst case decides; ``ve`` (J, 3) the sign's regularisation (None: :data:`V_EPS`).
+    worst case decides; ``ve`` (J, 3) the sign's regularisation (None: :data:`V_EPS`);
+    ``gam``, ``pe`` (J, 3) the law-form constants of :func:`integrate_form` (None: the
+    fit's laws).
 
     Returns
     -------
@@ -347,11 +464,15 @@ def choose_substeps(
     fs = np.zeros((J, 3)) if fs is None else np.ascontiguousarray(fs, dtype=float)
     vs = np.ones((J, 3)) if vs is None else np.ascontiguousarray(vs, dtype=float)
     ve = np.tile(V_EPS, (J, 1)) if ve is None else np.ascontiguousarray(ve, dtype=float)
+    gam = np.zeros((J, 3)) if gam is None else np.ascontiguousarray(gam, dtype=float)
+    pe = np.full((J, 3), 2.0) if pe is None else np.ascontiguousarray(pe, dtype=float)
     lens = np.array([t.shape[1]] * J, np.int64)
 
     def run(n):
         pat = np.zeros(t.shape, np.int64)
-        return integrate_many_stribeck(M, k, c, beta, fc, fs, vs, ve, f, q0, v0, t, lens, n, pat)[0]
+        return integrate_many_form(
+            M, k, c, beta, gam, fc, fs, vs, pe, ve, f, q0, v0, t, lens, n, pat
+        )[0]
 
     n = 1
     L1 = run(n)

@@ -67,7 +67,10 @@ def fit_nonlinear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
         p, ic = unpack(xx)
         arrs = P.nl_arrays(p, ic, bias)
         ps, vs, ve = P.friction_peak(p, R)
-        n, _ = choose_substeps(*arrs, P.tpad[:, : int(P.lens.min())], fs=ps, vs=vs, ve=ve)
+        gam, pe = P.law_arrays(p, R)
+        n, _ = choose_substeps(
+            *arrs, P.tpad[:, : int(P.lens.min())], fs=ps, vs=vs, ve=ve, gam=gam, pe=pe
+        )
         return n
 
     sizes = [len(P.data[i]) for i in range(R)]

@@ -40,6 +40,7 @@ from .discrepancy import inflate
 from .effects import EFFECTS
 from .engine import Problem
 from .fitresult import Fit
+from .modelform import apply_forms, fit_forms
 from .record import CalibrationResult, _plain, scale_entries
 from .sandwich import residual_spectrum_covariance
 from .screening import screen
@@ -238,6 +239,8 @@ def calibrate(
     for e in chosen:
         if EFFECTS[e].starts and not withheld:
             final = explore_solutions(P, final, e, updated.p, say)
+    forms = {} if withheld else fit_forms(P, final, chosen, say=say, deadline=deadline)
+    raw = final
     final, noise_check = residual_spectrum_covariance(P, final)
     ratio = np.array(
         [
@@ -247,6 +250,7 @@ def calibrate(
         float,
     )
     final, discrepancy = inflate(P, final, final.resid, ratio if noise_check else None)
+    model_form = apply_forms(P, raw, final, forms)
     effects = []
     err_final = nrms(P, final)
     for e in chosen:
@@ -337,6 +341,15 @@ def calibrate(
             "per segment); per parameter the Birge ratio Q / (B - 1) of Cochran's Q; its "
             "standard error is multiplied by sqrt(max(1, ratio / s2))",
             "parameters": discrepancy,
+        },
+        "model_form": {
+            "method": "each kept nonlinear effect refitted with alternative law forms "
+            "(uq.calibrate.modelform.FORMS), warm-started from the final fit; a form is kept "
+            "unless Vuong's test (squared whitened residuals, long-run variance by a Parzen "
+            "window) prefers the best form to it at 5 % (z > 1.96) or a parameter sits at a "
+            "bound; the k and c scale intervals reach the kept forms' intervals (per design: "
+            "single_form_interval, model_form_interval)",
+            "effects": model_form,
         },
         "selection": {
             "criterion": "likelihood ratio of each effect's own term on the refitted nested "

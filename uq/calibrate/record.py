@@ -79,11 +79,26 @@ def scale_entries(P, fit, identified_limit: float = 0.25) -> dict:
                             if reach > se or "alternative_scale" not in ent:
                                 ent["alternative_scale"] = float(np.exp(ua))
                             se = max(se, reach)
+                # law forms of a kept nonlinear effect the data do not reject
+                # (:mod:`.modelform`): the interval reaches their intervals too
+                forms = [a for e in fit.effects for a in P.model_form_scales.get(e, [])]
+                forms = [a[name] for a in forms if name in a and np.isfinite(a[name][1])]
+                if forms:
+                    lo = min([u - Z95 * se] + [ua - Z95 * sa for ua, sa in forms])
+                    hi = max([u + Z95 * se] + [ua + Z95 * sa for ua, sa in forms])
+                    ent["single_form_interval"] = [
+                        float(np.exp(u - Z95 * se)),
+                        float(np.exp(u + Z95 * se)),
+                    ]
+                    ent["model_form_interval"] = [float(np.exp(lo)), float(np.exp(hi))]
+                    se = max(se, (u - lo) / Z95, (hi - u) / Z95)
                 ent.update(
                     scale=float(np.exp(u)),
                     interval=[float(np.exp(u - Z95 * se)), float(np.exp(u + Z95 * se))],
                     log_sigma=float(se),
                 )
+                if forms:  # the hull itself (log_sigma reaches its farther end)
+                    ent["interval"] = list(ent["model_form_interval"])
                 logs.append(u)
                 ws.append(1.0 / se**2)
             else:
