@@ -50,6 +50,11 @@ def scale_entries(P, fit, identified_limit: float = 0.25) -> dict:
     half the prior's sigma; otherwise the estimate is held (scale 1).
     The campaign value pools the design groups by inverse variance of the
     log scale, with the spread between designs added to its variance.
+    Where a kept nonlinear effect has law forms the data do not reject
+    (``P.model_form_scales``, :mod:`.modelform`), a design's interval is the
+    hull of the primary's and those forms' intervals (``model_form_interval``;
+    the primary's alone as ``single_form_interval``), and its ``log_sigma``
+    reaches the hull's farther end.
     """
     out = {}
     for s in SCALES:
