@@ -112,7 +112,7 @@ def run_case(label, effects, kw, seeds, lib_effect=None, time_budget=None):
             dt = time.perf_counter() - t0
         r = res.to_dict()
         found = {e["name"] for e in r["effects"]}
-        cover, width = {}, {}
+        cover, width, single = {}, {}, {}
         for (s, g), (val, ent) in _scale_truth(r, truth).items():
             if ent["identified"] and not (lib_effect == "frequency_dependent_loss" and s[0] == "c"):
                 lo, hi = ent["interval"]
@@ -120,6 +120,7 @@ def run_case(label, effects, kw, seeds, lib_effect=None, time_budget=None):
                 # the width over the primary law form's alone (uq.calibrate.modelform)
                 lo1, hi1 = ent.get("single_form_interval", ent["interval"])
                 width[f"{s}[{g}]"] = math.log(hi / lo) / math.log(hi1 / lo1)
+                single[f"{s}[{g}]"] = bool(lo1 <= val <= hi1)
         if lib_effect in found:
             e = next(e for e in r["effects"] if e["name"] == lib_effect)
             tp = _truth_effect_params(next(iter(effects)) if effects else "", truth)
@@ -137,6 +138,7 @@ def run_case(label, effects, kw, seeds, lib_effect=None, time_budget=None):
                 "improved": all(ea[c] <= eb[c] + 1e-12 for c in eb),
                 "cover": cover,
                 "width_ratio": width,
+                "cover_single": single,
                 "seconds": dt,
             }
         )
@@ -174,6 +176,12 @@ def summarise(label, kind, rows, lib_effect=None):
         "error_not_worse_all": improved,
         "coverage_min": worst,
         "coverage": {k: sum(v) / len(v) for k, v in cov.items()},
+        "coverage_single_form": {
+            k: sum(r["cover_single"][k] for r in rows if k in r.get("cover_single", {}))
+            / max(1, sum(k in r.get("cover_single", {}) for r in rows))
+            for k in cov
+            if any(k in r.get("cover_single", {}) for r in rows)
+        },
         "median_s": float(np.median([r["seconds"] for r in rows])),
         "width_ratio_median": float(np.median(ratios)) if ratios else None,
         "width_ratio_max": float(np.max(ratios)) if ratios else None,
@@ -271,6 +279,17 @@ def main(argv=None) -> None:
                 f"  {s['case']}: median {s['width_ratio_median']:.3f}, max "
                 f"{s['width_ratio_max']:.3f}, c_theta median {s['width_ratio_c_theta_median']:.3f}"
             )
+    print()
+    print("coverage per parameter, reported interval (single law form's interval):")
+    for s in summ:
+        one = s["coverage_single_form"]
+        print(
+            f"  {s['case']}: "
+            + ", ".join(
+                f"{k} {100 * v:.0f} %" + (f" ({100 * one[k]:.0f} %)" if k in one else "")
+                for k, v in sorted(s["coverage"].items())
+            )
+        )
 
 
 if __name__ == "__main__":
