@@ -275,9 +275,11 @@ def main(argv=None) -> None:
     )
     for s in summ:
         if s["width_ratio_median"] is not None:
+            ct = s["width_ratio_c_theta_median"]
             print(
                 f"  {s['case']}: median {s['width_ratio_median']:.3f}, max "
-                f"{s['width_ratio_max']:.3f}, c_theta median {s['width_ratio_c_theta_median']:.3f}"
+                f"{s['width_ratio_max']:.3f}"
+                + (f", c_theta median {ct:.3f}" if ct is not None else "")
             )
     print()
     print("coverage per parameter, reported interval (single law form's interval):")
