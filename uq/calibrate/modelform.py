@@ -60,6 +60,7 @@ from .effects import Param
 from .engine import Problem
 from .fitresult import Fit
 from .sandwich import MAX_LAG, row_blocks
+from .selection import at_bounds
 
 __all__ = ["LawForm", "FORMS", "fit_forms", "apply_forms"]
 
@@ -136,18 +137,10 @@ def vuong_z(P: Problem, r_form: np.ndarray, r_best: np.ndarray, max_lag: int = M
 
 
 def _at_bound(P: Problem, fit: Fit) -> list[str]:
-    out = []
-    for n in fit.names:
-        if n.startswith("log_k_x") or n.startswith("log_c_x"):
-            continue  # under their prior: nuisance (as in the selection)
-        try:
-            lo, hi = P.bounds(n)
-        except KeyError:
-            continue
-        v = fit.value(n)
-        if min(v - lo, hi - v) < 1e-3 * (hi - lo):
-            out.append(n)
-    return out
+    """Parameters of ``fit`` at a bound (:func:`.selection.at_bounds`), but the lateral
+    scales, which sit under their prior as nuisance (as in the selection)."""
+    pinned = at_bounds(P, fit)
+    return [n for n in fit.names if n in pinned and not n.startswith(("log_k_x", "log_c_x"))]
 
 
 def fit_forms(
