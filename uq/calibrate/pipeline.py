@@ -208,6 +208,11 @@ def calibrate(
             f"({ln['ratio']:.0f}x its neighbourhood): deterministic pick-up, not noise"
         )
     unexplained = (not white) or bool(lines_pre)
+    # the residual the signature describes: the best library model's, also where the
+    # declared parameters are kept below (its misfit is then the declared model's too,
+    # which would hide the frequency of what the library lacks: a 23 Hz test-stand mode
+    # reported at the joint's 3.9 Hz)
+    diag_signature, signature_of = diag_after, "reported model"
     if unexplained and not chosen and final is not declared:
         eb, ea = nrms(P, declared), nrms(P, final)
         pinned = sorted(n for n in at_bounds(P, final) if n.startswith("log_"))
@@ -223,6 +228,7 @@ def calibrate(
             )
             final = declared
             P.nuisance = None
+            signature_of = "updated model (the declared parameters are reported)"
             diag_after = residual_diagnostics(P, final)
         elif any(ea[c] > eb[c] for c in eb):
             # the likelihood weighs every channel (camera included); with a residual the
@@ -235,6 +241,7 @@ def calibrate(
             )
             final = declared
             P.nuisance = None  # the declared fit has no nuisance component
+            signature_of = "updated model (the declared parameters are reported)"
             diag_after = residual_diagnostics(P, final)
     for e in chosen:
         if EFFECTS[e].starts and not withheld:
@@ -384,7 +391,7 @@ def calibrate(
         )
     if unexplained:
         if not white:
-            rec["signature"] = signature(diag_after)
+            rec["signature"] = {**signature(diag_signature), "residual_of": signature_of}
         else:
             ln = lines_pre[0]
             rec["signature"] = {

@@ -179,6 +179,8 @@ def test_a_scale_pulled_to_its_bound_by_an_unexplained_mode_is_not_reported(tmp_
     r = calibrate(load_campaign(tmp_path), progress=None).to_dict()
     assert r["unexplained"] is True and r["effects"] == []
     assert any("to the bound of its range" in n for n in r["notes"]), r["notes"]
+    # the signature stays that of the updated model's residual: what the library lacks
+    assert r["signature"]["residual_of"].startswith("updated model")
     for name in SCALES:
         val, ent = _scale_truth(r, truth, name)
         assert not ent["identified"] or _covers(ent, val), (name, val, ent)
