@@ -5,17 +5,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-import model
+from tests.uq.calibrate.conftest import bench_system
 from uq.calibrate.effects import EFFECTS, FIT_V_EPS, Q_REF
 from uq.calibrate.forward import choose_substeps, integrate_many_stribeck
-
-
-def _system():
-    mp = model.MassProperties.bench_mockup()
-    M = mp.mass_matrix()[np.ix_([0, 2, 4], [0, 2, 4])]
-    k = model.stiffness(model.JointDesign.prototype()).as_array()[0][[0, 2, 4]]
-    c = 0.15 * np.sqrt(k * np.diagonal(M))
-    return M, k, c
 
 
 def _friction(v, fc, fs, vs, ve):
@@ -68,7 +60,7 @@ def test_refined_rk4_meets_its_tolerance(name):
     """The loads are within 1e-4 of solve_ivp (DOP853, rtol 1e-11) with the base substep
     count choose_substeps measures and the refinement where the friction switches; the
     refinement costs fewer RK4 steps than the uniform count that meets the same bound."""
-    M, k, c = _system()
+    M, k, c = bench_system()
     fc, fs, vs = _case(name)
     ve = FIT_V_EPS.copy()
     t = np.arange(1500) / 1000.0
@@ -103,7 +95,7 @@ def test_refined_rk4_meets_its_tolerance(name):
 
 def test_zero_peak_is_coulomb():
     """With a ratio of 0 the law is the Coulomb friction (the peak's scale is void)."""
-    M, k, c = _system()
+    M, k, c = bench_system()
     fc = np.array([0.0, 0.05, 0.002])
     t = np.arange(800) / 1000.0
     q0, v0 = np.array([0.0, 1e-4, 1e-3]), np.array([0.003, 0.012, 0.3])

@@ -7,22 +7,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-import model
 from optimise.campaign import load_campaign
 from tests.generators import independent_bench as gen
+from tests.uq.calibrate.conftest import bench_system
 from uq.calibrate import calibrate
 from uq.calibrate.effects import FIT_V_EPS, Q_REF
 from uq.calibrate.engine import Problem
 from uq.calibrate.forward import choose_substeps, integrate_many_form, integrate_many_stribeck
 from uq.calibrate.modelform import vuong_z
-
-
-def _system():
-    mp = model.MassProperties.bench_mockup()
-    M = mp.mass_matrix()[np.ix_([0, 2, 4], [0, 2, 4])]
-    k = model.stiffness(model.JointDesign.prototype()).as_array()[0][[0, 2, 4]]
-    c = 0.15 * np.sqrt(k * np.diagonal(M))
-    return M, k, c
 
 
 def _loads_ref(M, k, c, beta, gam, fc, fs, vs, pe, ve, q0, v0, t):
@@ -46,7 +38,7 @@ def test_alternative_laws_against_solve_ivp():
     """The quintic term and the peak exponent 4 in the compiled RK4 (with the substeps
     choose_substeps measures) are within 1e-4 of solve_ivp; at gamma 0 and exponent 2 the
     kernel is the fit's (bit-identical to integrate_many_stribeck)."""
-    M, k, c = _system()
+    M, k, c = bench_system()
     t = np.arange(1200) / 1000.0
     q0, v0 = np.array([2e-4, 1e-3, 1.5e-2]), np.array([0.006, 0.016, 0.45])
     beta, gam = np.array([0.0, 0.8, 0.6]), np.array([0.0, 0.5, -0.2])
