@@ -45,6 +45,7 @@ from .record import CalibrationResult, _plain, scale_entries
 from .sandwich import residual_spectrum_covariance
 from .screening import screen
 from .selection import at_bounds, evidence, explore_solutions, identified, select
+from .valley import hop
 
 __all__ = ["calibrate"]
 
@@ -114,7 +115,18 @@ def calibrate(
         f"update {updated.chi2 / updated.n:.3g} (1 = fits to the noise model)"
     )
     sel = select(P, updated, margin, say, deadline)
-    final: Fit = sel["final"]
+    valley: dict | None = None
+
+    def _hop(f: Fit) -> Fit:
+        # a nonlinear fit stops in one of the wells of its rugged lateral-tilt valley:
+        # restarts along it (:mod:`.valley`)
+        nonlocal valley
+        f, rec = hop(P, f, say, deadline)
+        if rec is not None:
+            valley = rec
+        return f
+
+    final: Fit = _hop(sel["final"])
     chosen: list[str] = sel["chosen"]
     steps, confounded, notes = sel["steps"], sel["confounded"], list(sel["notes"])
     stopped = sel["stopped"]
@@ -166,12 +178,13 @@ def calibrate(
             # model alone, refitted without either.
             start = {**sel_n["final"].p, "ics": sel_n["final"].ics}
             P.nuisance = None
-            lib = P.fit(tuple(chosen), start=start)
+            lib = _hop(P.fit(tuple(chosen), start=start))
             diag_after = residual_diagnostics(P, lib)
             final = lib
             if line_basis is not None:
                 P.nuisance = line_basis
-                final = sel_n["final"] if not drift else P.fit(tuple(chosen), start=start)
+                start = {**lib.p, "ics": lib.ics}
+                final = _hop(sel_n["final"] if not drift else P.fit(tuple(chosen), start=start))
     white = is_white(diag_after)
     gross = float(np.mean([diag_after[c]["chi2_per_sample"] for c in ("F_ch0", "F_ch1")]))
     withheld = []
@@ -357,6 +370,13 @@ def calibrate(
             "bound; the k and c scale intervals reach the kept forms' intervals (per design: "
             "single_form_interval, model_form_interval)",
             "effects": model_form,
+        },
+        "valley_restarts": {
+            "method": "a fit with a nonlinear effect refitted from starts displaced along the "
+            "lateral-tilt valley (log k_x by each step, log k_theta by the valley's slope), the "
+            "best kept, repeated while a round lowers chi2 by more than 1 (uq.calibrate.valley)",
+            **(valley or {"applied": False}),
+            **({"applied": True} if valley else {}),
         },
         "selection": {
             "criterion": "likelihood ratio of each effect's own term on the refitted nested "
