@@ -18,7 +18,13 @@ truth, where that fit has -0.3 and +0.5; a refit from its own values did not mov
 each of :data:`STEPS` for every design group, ``log k_theta`` by the valley's slope
 from the fit's own covariance times the same step), keeps the best solution, and
 repeats from it while a round lowers chi2 by more than :data:`MIN_GAIN`, up to
-:data:`ROUNDS` rounds. A linear (variable-projection) fit is not rugged and is left as
+:data:`ROUNDS` rounds. Only a fit that does not reach the noise is restarted (a load
+channel's whitened residual variance per sample at or above ``1 +``
+:data:`.diagnostics.CHI2_TOL`, the residual analysis' threshold): a fit in a well
+leaves the misfit of its misaligned steps (seed 108: 1.46 and 1.34), and a fit at the
+noise has no well left to leave worth the four refits (on the six-run friction bench
+campaign they doubled the time of ``calibrate``, 17 to 34 s, to return to the same
+solution). A linear (variable-projection) fit is not rugged and is left as
 it is (the restarts of a CM shift's fit return to its basin: :func:`.selection.explore_solutions`
 handles that effect's own ambiguity).
 """
@@ -29,11 +35,12 @@ import time
 
 import numpy as np
 
+from .diagnostics import CHI2_TOL
 from .effects import EFFECTS
 from .engine import Problem
 from .fitresult import Fit
 
-__all__ = ["STEPS", "ROUNDS", "MIN_GAIN", "valley_slope", "hop"]
+__all__ = ["STEPS", "ROUNDS", "MIN_GAIN", "load_variance", "valley_slope", "hop"]
 
 #: Displacements of ``log k_x`` of the restarts (``log k_theta`` moves along the valley).
 STEPS = (-0.10, -0.05, 0.05, 0.10)
@@ -41,6 +48,17 @@ STEPS = (-0.10, -0.05, 0.05, 0.10)
 ROUNDS = 3
 #: A round that lowers chi2 by less than this ends the search (chi2 units).
 MIN_GAIN = 1.0
+
+
+def load_variance(fit: Fit) -> dict[str, float]:
+    """Whitened residual variance per sample of each load-cell channel (1 at the noise)."""
+    out = {}
+    for ch in ("F_ch0", "F_ch1"):
+        r = [np.asarray(w[ch]) for w in fit.wres if len(w.get(ch, ()))]
+        n = sum(len(v) for v in r)
+        if n:
+            out[ch] = float(sum(float(v @ v) for v in r) / n)
+    return out
 
 
 def valley_slope(fit: Fit, x_name: str, t_name: str) -> float:
@@ -65,8 +83,9 @@ def hop(P: Problem, fit: Fit, say=None, deadline: float | None = None) -> tuple[
     ----------
     P : Problem
     fit : Fit
-        A converged fit; nothing is done unless it holds a nonlinear effect and fits
-        ``log k_x`` and ``log k_theta``.
+        A converged fit; nothing is done unless it holds a nonlinear effect, fits
+        ``log k_x`` and ``log k_theta`` and leaves a load channel's residual above the
+        noise (:func:`load_variance`).
     say : callable, optional
         Progress lines.
     deadline : float, optional
@@ -83,6 +102,9 @@ def hop(P: Problem, fit: Fit, say=None, deadline: float | None = None) -> tuple[
     """
     if all(EFFECTS[e].linear for e in fit.effects):
         return fit, None
+    misfit = load_variance(fit)
+    if max(misfit.values(), default=0.0) < 1.0 + CHI2_TOL:
+        return fit, None
     pairs = []
     for n in fit.names:
         if n.startswith("log_k_x"):
@@ -92,7 +114,12 @@ def hop(P: Problem, fit: Fit, say=None, deadline: float | None = None) -> tuple[
     if not pairs:
         return fit, None
     best, chi0 = fit, fit.chi2
-    rec: dict = {"steps_log_k_x": list(STEPS), "rounds": [], "stopped": None}
+    rec: dict = {
+        "load_variance_per_sample": misfit,
+        "steps_log_k_x": list(STEPS),
+        "rounds": [],
+        "stopped": None,
+    }
     for _round in range(ROUNDS):
         slopes = {x: valley_slope(best, x, t) for x, t in pairs}
         trial = []

@@ -9,7 +9,7 @@ from optimise.campaign import load_campaign
 from tests.generators import independent_bench as gen
 from uq.calibrate import calibrate
 from uq.calibrate.engine import Problem
-from uq.calibrate.valley import hop, valley_slope
+from uq.calibrate.valley import hop, load_variance, valley_slope
 
 from .test_independent import _covers, _not_worse, _scale_truth
 
@@ -51,3 +51,30 @@ def test_friction_fit_leaves_the_well_it_stopped_in(tmp_path):
         val, ent = _scale_truth(r, truth, name)
         assert ent["identified"] and _covers(ent, val), (name, val, ent)
     assert _not_worse(r)
+
+
+def test_a_nonlinear_fit_at_the_noise_is_not_restarted():
+    """The restarts are for a fit stopped in a well, which leaves the misfit of its
+    misaligned friction steps; one whose load residual is at the noise level (whitened
+    variance per sample below 1.12) is returned as it is, without a refit."""
+
+    class Refit(Exception):
+        pass
+
+    class P:
+        def fit(self, *a, **k):
+            raise Refit
+
+    rng = np.random.default_rng(0)
+    F = dataclasses.make_dataclass("F", ["effects", "names", "wres", "cov", "p", "ics", "chi2"])
+    white = [{"F_ch0": rng.standard_normal(2000), "F_ch1": rng.standard_normal(2000)}]
+    names = ["log_k_x[0]", "log_k_theta[0]"]
+    fit = F(("coulomb_friction",), names, white, np.eye(2), dict.fromkeys(names, 0.0), None, 1.0)
+    assert max(load_variance(fit).values()) < 1.12
+    out, rec = hop(P(), fit)
+    assert out is fit and rec is None
+    # the same fit with a misfit in one channel is refitted from the starts
+    white[0]["F_ch1"] = 1.3 * white[0]["F_ch1"]
+    assert load_variance(fit)["F_ch1"] > 1.12
+    with pytest.raises(Refit):
+        hop(P(), fit)
