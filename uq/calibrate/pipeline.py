@@ -183,7 +183,6 @@ def calibrate(
             final = lib
             if line_basis is not None:
                 P.nuisance = line_basis
-                start = {**lib.p, "ics": lib.ics}
                 final = _hop(sel_n["final"] if not drift else P.fit(tuple(chosen), start=start))
     white = is_white(diag_after)
     gross = float(np.mean([diag_after[c]["chi2_per_sample"] for c in ("F_ch0", "F_ch1")]))

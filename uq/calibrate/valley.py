@@ -23,7 +23,7 @@ channel's whitened residual variance per sample at or above ``1 +``
 :data:`.diagnostics.CHI2_TOL`, the residual analysis' threshold): a fit in a well
 leaves the misfit of its misaligned steps (seed 108: 1.46 and 1.34), and a fit at the
 noise has no well left to leave worth the four refits (on the six-run friction bench
-campaign they doubled the time of ``calibrate``, 17 to 34 s, to return to the same
+campaign they made ``calibrate`` take 32-33 s instead of 22 s, to return to the same
 solution). A linear (variable-projection) fit is not rugged and is left as
 it is (the restarts of a CM shift's fit return to its basin: :func:`.selection.explore_solutions`
 handles that effect's own ambiguity).
