@@ -371,11 +371,12 @@ def calibrate(
             "effects": model_form,
         },
         "valley_restarts": {
-            "method": "a fit with a nonlinear effect refitted from starts displaced along the "
+            "method": "a fit with a nonlinear effect whose load residual stays above the noise "
+            "(whitened variance per sample >= 1.12) refitted from starts displaced along the "
             "lateral-tilt valley (log k_x by each step, log k_theta by the valley's slope), the "
             "best kept, repeated while a round lowers chi2 by more than 1 (uq.calibrate.valley)",
-            **(valley or {"applied": False}),
-            **({"applied": True} if valley else {}),
+            "applied": valley is not None,
+            **(valley or {}),
         },
         "selection": {
             "criterion": "likelihood ratio of each effect's own term on the refitted nested "
