@@ -207,6 +207,10 @@ class Problem:
         #: per such effect, the log scales ``{name: (value, se)}`` of the other solution
         #: (or a list of them, one per other solution)
         self.alternative_scales: dict[str, dict | list[dict]] = {}
+        #: per effect, the profile likelihood of its parameter (:mod:`.profile`): the record
+        #: and, per point of the path inside the region, ``{log scale: (value, width)}``
+        self.profiles: dict[str, dict] = {}
+        self.profile_scales: dict[str, list[dict]] = {}
         #: bounds of a fit narrower than the parameter's (one sign of a CM shift at a time)
         self.search_bounds: dict[str, tuple[float, float]] = {}
         #: law-form alternative of the nonlinear fits (:mod:`.modelform`): fixed constants

@@ -44,7 +44,7 @@ from .modelform import apply_forms, fit_forms
 from .record import CalibrationResult, _plain, scale_entries
 from .sandwich import residual_spectrum_covariance
 from .screening import screen
-from .selection import at_bounds, evidence, explore_solutions, identified, select
+from .selection import LR_REGION, at_bounds, evidence, explore_solutions, identified, select
 from .valley import hop
 
 __all__ = ["calibrate"]
@@ -377,6 +377,15 @@ def calibrate(
             "best kept, repeated while a round lowers chi2 by more than 1 (uq.calibrate.valley)",
             "applied": valley is not None,
             **(valley or {}),
+        },
+        "profile_likelihood": {
+            "method": "a kept sign-ambiguous effect's parameter (the CM shift) held at values "
+            "stepping away from the best solution on each side within its sign, every other "
+            "parameter refitted from the previous value, until the likelihood ratio reaches "
+            f"{LR_REGION:g} (uq.calibrate.profile); the parameter's interval is the hull of "
+            "its Wald and profile intervals, each scale's reaches value +- sqrt(threshold - "
+            "LR) * se(scale | parameter held) along the path (profile_interval)",
+            "effects": {e: P.profiles[e] for e in chosen if e in P.profiles},
         },
         "selection": {
             "criterion": "likelihood ratio of each effect's own term on the refitted nested "

@@ -54,7 +54,9 @@ def scale_entries(P, fit, identified_limit: float = 0.25) -> dict:
     (``P.model_form_scales``, :mod:`.modelform`), a design's interval is the
     hull of the primary's and those forms' intervals (``model_form_interval``;
     the primary's alone as ``single_form_interval``), and its ``log_sigma``
-    reaches the hull's farther end.
+    reaches the hull's farther end. Where a kept effect's parameter was profiled
+    (``P.profile_scales``, :mod:`.profile`), the interval also reaches the scale's
+    profile region (``profile_interval``).
     """
     out = {}
     for s in SCALES:
@@ -84,26 +86,31 @@ def scale_entries(P, fit, identified_limit: float = 0.25) -> dict:
                             if reach > se or "alternative_scale" not in ent:
                                 ent["alternative_scale"] = float(np.exp(ua))
                             se = max(se, reach)
+                lo, hi = u - Z95 * se, u + Z95 * se
                 # law forms of a kept nonlinear effect the data do not reject
                 # (:mod:`.modelform`): the interval reaches their intervals too
                 forms = [a for e in fit.effects for a in P.model_form_scales.get(e, [])]
                 forms = [a[name] for a in forms if name in a and np.isfinite(a[name][1])]
                 if forms:
-                    lo = min([u - Z95 * se] + [ua - Z95 * sa for ua, sa in forms])
-                    hi = max([u + Z95 * se] + [ua + Z95 * sa for ua, sa in forms])
-                    ent["single_form_interval"] = [
-                        float(np.exp(u - Z95 * se)),
-                        float(np.exp(u + Z95 * se)),
-                    ]
+                    ent["single_form_interval"] = [float(np.exp(lo)), float(np.exp(hi))]
+                    lo = min([lo] + [ua - Z95 * sa for ua, sa in forms])
+                    hi = max([hi] + [ua + Z95 * sa for ua, sa in forms])
                     ent["model_form_interval"] = [float(np.exp(lo)), float(np.exp(hi))]
-                    se = max(se, (u - lo) / Z95, (hi - u) / Z95)
+                # the profile region along a kept effect's parameter (:mod:`.profile`)
+                region = [a for e in fit.effects for a in P.profile_scales.get(e, [])]
+                region = [a[name] for a in region if name in a and np.isfinite(a[name][1])]
+                if region:
+                    plo = min(ua - Z95 * sa for ua, sa in region)
+                    phi = max(ua + Z95 * sa for ua, sa in region)
+                    ent["profile_interval"] = [float(np.exp(plo)), float(np.exp(phi))]
+                    lo, hi = min(lo, plo), max(hi, phi)
+                # the hull (log_sigma reaches its farther end)
+                se = max(se, (u - lo) / Z95, (hi - u) / Z95)
                 ent.update(
                     scale=float(np.exp(u)),
-                    interval=[float(np.exp(u - Z95 * se)), float(np.exp(u + Z95 * se))],
+                    interval=[float(np.exp(lo)), float(np.exp(hi))],
                     log_sigma=float(se),
                 )
-                if forms:  # the hull itself (log_sigma reaches its farther end)
-                    ent["interval"] = list(ent["model_form_interval"])
                 logs.append(u)
                 ws.append(1.0 / se**2)
             else:

@@ -39,6 +39,7 @@ import time
 import numpy as np
 
 from ..progress import step
+from . import profile
 from .effects import EFFECTS, null_value
 from .engine import Problem
 from .fitresult import Fit
@@ -63,6 +64,12 @@ def identified(P: Problem, fit: Fit, effect: str) -> tuple[bool, list[dict]]:
             va, sa = alt[q.name][:2]
             # (value, se[, (lo, hi)]): the hull of several other solutions' intervals
             alt_iv = list(alt[q.name][2]) if len(alt[q.name]) > 2 else [va - _Z * sa, va + _Z * sa]
+        prof = P.profiles.get(effect)
+        wald = [lo, hi]
+        if prof is not None and prof["parameter"] == q.name:
+            # the profile-likelihood interval (a likelihood far from quadratic): the
+            # reported interval is its hull with the Wald interval
+            lo, hi = min(lo, prof["interval"][0]), max(hi, prof["interval"][1])
         sig = bool(np.isfinite(se) and se > 0 and (lo > nv or hi < nv))
         if alt_iv is not None:
             sig = sig and (alt_iv[0] > nv or alt_iv[1] < nv)
@@ -75,6 +82,9 @@ def identified(P: Problem, fit: Fit, effect: str) -> tuple[bool, list[dict]]:
             "null": nv,
             "excludes_null": sig,
         }
+        if prof is not None and prof["parameter"] == q.name:
+            row["wald_interval"] = wald
+            row["profile_interval"] = list(prof["interval"])
         if alt_iv is not None:
             row["alternative_solution"] = alt[q.name][0]
             row["alternative_interval"] = alt_iv
@@ -462,7 +472,10 @@ def explore_solutions(P: Problem, fit: Fit, effect: str, base: dict | None = Non
     :data:`LR_REGION` (about the 95 % point of chi2_1: the data do not reject it)
     and that lies outside the best's interval is reported: the effect parameter's
     ``alternative_interval`` is the hull of their 95 % intervals, and the scale
-    intervals reach theirs (``record.scale_entries``).
+    intervals reach theirs (``record.scale_entries``). The best solution's profile
+    likelihood along the parameter (:func:`.profile.trace`) adds the solutions between
+    the basins: the parameter's reported interval is the hull of its Wald and
+    profile-likelihood intervals, and each scale's reaches its profile region.
     """
     starts = [{k: v * m for k, v in alt.items()} for alt in EFFECTS[effect].starts for m in EXPLORE]
     bases = [fit.p] if base is None else [fit.p, {**fit.p, **base}]
@@ -481,6 +494,22 @@ def explore_solutions(P: Problem, fit: Fit, effect: str, base: dict | None = Non
         if f is not None and np.isfinite(f.chi2):
             sols.append(f)
     best = min(sols, key=lambda f: f.chi2)
+    # the profile likelihood along the effect's parameter from the best solution: the
+    # solutions the refits above do not reach (they fall back into a basin) but the data
+    # do not reject (:mod:`.profile`)
+    P.profiles.pop(effect, None)
+    P.profile_scales.pop(effect, None)
+    traced, prof, region = profile.trace(P, best, effect, LR_REGION)
+    if traced is not best:
+        sols.append(traced)
+        best = traced
+    P.profiles[effect], P.profile_scales[effect] = prof, region
+    if say:
+        lo, hi = prof["interval"]
+        say(
+            f"  {effect}: profile likelihood of {prof['parameter']} over {len(prof['path'])} "
+            f"held values: [{lo:.4g}, {hi:.4g}] at a likelihood ratio of {LR_REGION:g}"
+        )
     q = EFFECTS[effect].params[0].name
     s2 = max(1.0, best.chi2 / max(1, best.n - best.n_params))
     vb, sb = best.value(q), best.se(q)
