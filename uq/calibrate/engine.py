@@ -211,6 +211,9 @@ class Problem:
         #: and, per point of the path inside the region, ``{log scale: (value, width)}``
         self.profiles: dict[str, dict] = {}
         self.profile_scales: dict[str, list[dict]] = {}
+        #: parameters held at a value, out of the fitted ones (a linear fit only: the path
+        #: of :func:`.profile.trace`)
+        self.held: dict[str, float] = {}
         #: bounds of a fit narrower than the parameter's (one sign of a CM shift at a time)
         self.search_bounds: dict[str, tuple[float, float]] = {}
         #: law-form alternative of the nonlinear fits (:mod:`.modelform`): fixed constants
@@ -245,7 +248,7 @@ class Problem:
         for e in effects:
             if linear and e == "bias_load":
                 continue  # solved by the inner linear least squares
-            names += list(EFFECTS[e].param_names)
+            names += [n for n in EFFECTS[e].param_names if n not in self.held]
         if not linear:
             names += [q.name for q in self.form_params]
         return names
@@ -541,6 +544,8 @@ class Problem:
         """
         effects = tuple(effects)
         linear = all(EFFECTS[e].linear for e in effects)
+        if self.held and not linear:
+            raise ValueError(f"held parameters {sorted(self.held)} need a linear fit")
         if linear:
             return vpfit.fit_linear(self, effects, start or {}, update, max_nfev or 30, tol)
         return nlfit.fit_nonlinear(self, effects, start or {}, update, max_nfev or 15, tol)

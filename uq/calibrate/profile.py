@@ -48,8 +48,11 @@ def conditional_se(fit: Fit, held: str) -> dict[str, float]:
     """Standard error of each log scale of ``fit`` with ``held`` fixed.
 
     The Schur complement of ``held``'s entry in the fit's covariance:
-    ``var(u | q) = C_uu - C_uq^2 / C_qq``.
+    ``var(u | q) = C_uu - C_uq^2 / C_qq``; a fit with ``held`` out of its parameters
+    has that covariance already.
     """
+    if held not in fit.names:
+        return {n: fit.se(n) for n in fit.names if n.startswith("log_")}
     j = fit.names.index(held)
     cqq = float(fit.cov[j, j])
     out = {}
@@ -64,16 +67,14 @@ def conditional_se(fit: Fit, held: str) -> dict[str, float]:
 
 
 def _held_fit(P: Problem, fit: Fit, name: str, value: float, start: Fit) -> Fit | None:
-    lo, hi = P.bounds(name)
-    eps = 1e-7 * (hi - lo)
-    P.search_bounds = {name: (value - eps, value + eps)}
+    P.held = {name: value}  # out of the fitted parameters (its covariance is conditional)
     try:
         with np.errstate(all="ignore"):
-            f = P.fit(fit.effects, {**start.p, "ics": start.ics, name: value})
+            f = P.fit(fit.effects, {**start.p, "ics": start.ics})
     except _ERRORS:
         f = None
     finally:
-        P.search_bounds = {}
+        P.held = {}
     return f if f is not None and np.isfinite(f.chi2) else None
 
 

@@ -197,8 +197,10 @@ def fit_linear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
     Jprior[np.arange(len(pidx)), pidx] = pw  # d(prior row)/d(parameter), physical units
     last: dict = {}
 
+    held = dict(P.held)  # parameters held at a value (a profile likelihood's path)
+
     def fun(x):
-        vp = solve_vp(P, dict(zip(names, x * u, strict=True)), effects)
+        vp = solve_vp(P, {**held, **dict(zip(names, x * u, strict=True))}, effects)
         last["x"], last["vp"] = x.copy(), vp
         r = vp.r
         return np.r_[r, x[pidx] * u[pidx] * pw] if len(pidx) else r
@@ -217,7 +219,7 @@ def fit_linear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
         x, J, nfev = res.x, res.jac / u[None, :], res.nfev
     else:
         x, J = x0, np.zeros((P.n, 0))
-    p = dict(zip(names, x * u, strict=True))
+    p = {**held, **dict(zip(names, x * u, strict=True))}
     if names and "x" in last and np.array_equal(last["x"], x):
         vp = last["vp"]  # the LM's last evaluation is its solution
     else:

@@ -21,27 +21,29 @@ NAMES = ["log_k_x[0]", "log_k_theta[0]", "delta_cm_z"]
 
 
 def _quadratic_problem(C, x0, chi0=100.0, n=10_000):
-    """A problem whose chi2 is exactly quadratic, chi0 + (x - x0)' C^-1 (x - x0), with the
-    shift held by ``search_bounds`` as the real problem's fits do."""
+    """A problem whose chi2 is exactly quadratic, chi0 + (x - x0)' C^-1 (x - x0); a held
+    shift (``held``) is out of the fitted parameters, as in the real problem's fits."""
     H = np.linalg.inv(C)
     calls = []
 
     class P:
         search_bounds: dict = {}
+        held: dict = {}
 
         def bounds(self, name):
             return (-0.25, 0.25) if name == "delta_cm_z" else (-0.7, 0.7)
 
         def fit(self, effects, start):
-            x = x0.copy()
-            b = self.search_bounds.get("delta_cm_z")
-            if b is not None and b[1] - b[0] < 1e-6:  # held: the others at their optimum
-                v = 0.5 * (b[0] + b[1])
+            x, names, cov = x0.copy(), list(NAMES), C
+            if "delta_cm_z" in self.held:  # the others at their optimum given the shift
+                v = self.held["delta_cm_z"]
                 x = x0 + C[:, 2] / C[2, 2] * (v - x0[2])
+                names, cov = NAMES[:2], np.linalg.inv(H[:2, :2])
             calls.append(x[2])
             d = x - x0
             p = dict(zip(NAMES, x, strict=True))
-            return Fit(effects, list(NAMES), x, C, chi0 + d @ H @ d, n, 3, p, np.zeros((1, 6)))
+            vals = np.array([p[k] for k in names])
+            return Fit(effects, names, vals, cov, chi0 + d @ H @ d, n, 3, p, np.zeros((1, 6)))
 
     return P(), calls
 
