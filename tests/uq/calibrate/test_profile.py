@@ -15,7 +15,7 @@ from .test_independent import _covers, _not_worse, _param, _scale_truth
 
 #: The CM shift at 3x of benchmarks/calibration_quality.py (3 times its noise-equivalent
 #: size on 3 runs of 2 s, the generator's seed 0: 10.65 mm).
-SHIFT_3X = gen.sized_effect("cm_offset_coupling", -0.010653203222214356)
+SHIFT_3X = gen.sized_effect("cm_offset_coupling", 0.010653203222214356)
 
 NAMES = ["log_k_x[0]", "log_k_theta[0]", "delta_cm_z"]
 
