@@ -16,6 +16,7 @@ from plotly.offline import get_plotlyjs
 
 import model
 from optimise.output import write_atomic
+from optimise.units import from_si
 from uq.calibrate import EFFECTS
 
 __all__ = ["write_calibration_report"]
@@ -82,6 +83,32 @@ def write_calibration_report(out: str | Path, res, folder: str | None = None) ->
         )
         f.update_yaxes(type="log")
         figs.append(f)
+    profiles = []
+    for name, pr in r.get("profile_likelihood", {}).get("effects", {}).items():
+        # the held values and the best solution, in mm (the parameter is a length in m)
+        pts = sorted(
+            [(p["value"], p["likelihood_ratio"]) for p in pr["path"]] + [(pr["value"], 0.0)]
+        )
+        mm = [from_si(v, "m", "mm") for v, _ in pts]
+        lo, hi = (from_si(v, "m", "mm") for v in pr["interval"])
+        f = _fig(
+            f"{name}: profile likelihood of {pr['parameter']} (every other parameter refitted)",
+            f"{pr['parameter']} [mm]",
+            "likelihood ratio to the best solution [chi2 units]",
+        )
+        f.add_trace(
+            go.Scatter(
+                x=mm,
+                y=[lr for _, lr in pts],
+                mode="lines+markers",
+                name="held values",
+                line=dict(color=_COLOURS["calibrated"]),
+            )
+        )
+        f.add_hline(y=pr["threshold"], line=dict(color="#555", dash="dot"))
+        f.add_vrect(x0=lo, x1=hi, fillcolor="#ef553b", opacity=0.08, line_width=0)
+        figs.append(f)
+        profiles.append({"effect": name, **pr, "interval_mm": [lo, hi]})
     env = Environment(
         loader=PackageLoader("reports", "templates"), autoescape=select_autoescape(["html"])
     )
@@ -101,6 +128,7 @@ def write_calibration_report(out: str | Path, res, folder: str | None = None) ->
         meta=meta,
         r=r,
         library={n: e.description for n, e in EFFECTS.items()},
+        profiles=profiles,
         figures=[f.to_json().replace("</", "<\\/") for f in figs],
     )
     path = write_atomic(out / "calibration.html", html)

@@ -149,14 +149,16 @@ def test_calibration_report_renders(tmp_path):
     from optimise.bench import generate
     from optimise.calibration import run_calibration
 
-    generate(tmp_path / "c", ["bias_load"], n_runs=3, duration=1.5, seed=2)
+    generate(tmp_path / "c", ["bias_load", "cm_offset_coupling"], n_runs=3, duration=1.5, seed=2)
     run_calibration(tmp_path / "c", tmp_path / "out", progress=None)
     counts, errors, remote = _browse(tmp_path / "out", ["calibration"])
     assert not errors and not remote, (errors, remote)
     n, drawn = counts["calibration"]
-    assert n == drawn == 3 * 2 + 2  # measured vs simulated per run and channel, two spectra
+    # measured vs simulated per run and channel, two spectra, the CM shift's profile
+    assert n == drawn == 3 * 2 + 2 + 1
     html = (tmp_path / "out" / "calibration.html").read_text()
     assert "bias_load" in html and "normalised RMS" in html
+    assert "Profile likelihood of delta_cm_z" in html and "delta_cm_z [mm]" in html
 
 
 def test_reports_command_rerenders(run_dir, tmp_path):
