@@ -32,7 +32,14 @@ from .errors import InputFileError, StudyError
 from .output import write_atomic, write_json
 from .problem import Problem
 from .search import SearchResult, StorageMismatchError, optimise
-from .storage import GRACE_PERIOD, is_shared, make_storage, trials_in_flight
+from .storage import (
+    FRESH_JOIN,
+    GRACE_PERIOD,
+    is_shared,
+    make_storage,
+    start_fresh,
+    trials_in_flight,
+)
 from .study import Study
 
 __all__ = [
@@ -210,25 +217,31 @@ def _check_storage(study: Study, out: Path, fresh: bool, url: str | None = None)
         exists = True
     storage = make_storage(url)
     if fresh and is_shared(storage):
-        busy = trials_in_flight(storage, study.name)
-        if busy:
-            shown = sqlalchemy.engine.make_url(url).render_as_string(hide_password=True)
-            raise InputFileError(
-                shown,
-                f"study {study.name!r}",
-                f"{busy} trial(s) in flight",
-                "--fresh would discard the trials of a worker that is running this study "
-                "now; start further workers without --fresh, or stop the running ones "
-                f"first (a dead worker's trials count for {GRACE_PERIOD} s after its "
-                "last heartbeat)",
-            )
-        for s in optuna.get_all_study_summaries(storage):
-            if (
-                s.study_name == study.name
-                or s.study_name.startswith(f"{study.name}:final:")
-                or (s.study_name.startswith(f"{study.name}-robust"))
-            ):
-                optuna.delete_study(study_name=s.study_name, storage=storage)
+
+        def discard():
+            busy = trials_in_flight(storage, study.name)
+            if busy:
+                shown = sqlalchemy.engine.make_url(url).render_as_string(hide_password=True)
+                raise InputFileError(
+                    shown,
+                    f"study {study.name!r}",
+                    f"{busy} trial(s) in flight",
+                    "--fresh would discard the trials of a worker that is running this "
+                    "study now; start further workers without --fresh, or stop the running "
+                    f"ones first (a dead worker's trials count for {GRACE_PERIOD} s after "
+                    f"its last heartbeat; workers started with --fresh within {FRESH_JOIN:g} "
+                    "s of each other share one fresh start)",
+                )
+            for s in optuna.get_all_study_summaries(storage):
+                if (
+                    s.study_name == study.name
+                    or s.study_name.startswith(f"{study.name}:final:")
+                    or (s.study_name.startswith(f"{study.name}-robust"))
+                ):
+                    optuna.delete_study(study_name=s.study_name, storage=storage)
+
+        # workers launched together all carry --fresh: one discards, the others join
+        start_fresh(storage, study.name, discard)
     if exists:
         try:
             prev = optuna.load_study(study_name=study.name, storage=storage)

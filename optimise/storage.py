@@ -17,6 +17,7 @@ import optuna
 import sqlalchemy
 
 __all__ = [
+    "FRESH_JOIN",
     "LIVE",
     "UNCLAIMED_AGE",
     "claim",
@@ -25,6 +26,7 @@ __all__ = [
     "is_shared",
     "make_storage",
     "shared_final",
+    "start_fresh",
 ]
 
 
@@ -228,3 +230,90 @@ def shared_final(storage, name: str, n_trials: int, n_check: int, final, wait: f
     rec = final()
     lock.set_user_attr("record", json.dumps(rec, default=float))
     return json.loads(lock.user_attrs["record"])
+
+
+#: Seconds within which another worker's fresh start of a study is joined instead of made
+#: again (workers launched together, e.g. a job array, all carry ``--fresh``).
+FRESH_JOIN = 60.0
+
+
+def _fresh_tokens(storage, name: str) -> dict[int, str]:
+    out = {}
+    for s in optuna.get_all_study_summaries(storage, include_best_trial=False):
+        head, _, gen = s.study_name.rpartition(":")
+        if head == f"{name}:fresh" and gen.isdigit():
+            out[int(gen)] = s.study_name
+    return out
+
+
+def _wait_done(storage, token: str, wait: float) -> str:
+    """``done`` or ``failed`` once the token's worker finished its fresh start, else ``gone``
+    (deleted) or ``timeout``."""
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < wait:
+        try:
+            attrs = optuna.load_study(study_name=token, storage=storage).user_attrs
+        except KeyError:
+            return "gone"
+        for key in ("done", "failed"):
+            if key in attrs:
+                return key
+        time.sleep(0.2)
+    return "timeout"
+
+
+def start_fresh(storage, name: str, discard, wait: float = 120.0) -> float | None:
+    """Discard study ``name`` (``discard()``) once for all workers started with ``--fresh``.
+
+    Each fresh start of the study is a generation, an Optuna study named
+    ``<name>:fresh:<k>`` (a unique name, so of the workers that try to create one, exactly
+    one succeeds, as in :func:`shared_final`). The worker that creates generation ``k``
+    calls ``discard()`` and marks it done; a worker that finds a generation started less
+    than :data:`FRESH_JOIN` seconds ago waits until it is done and joins the fresh study
+    without discarding it again. Starting a fresh run, the in-flight check and the
+    deletion were otherwise a race: a worker a moment late saw the first one's trials in
+    flight and was refused, or discarded the study under them.
+
+    Returns
+    -------
+    float or None
+        None when this worker made the fresh start; the seconds since the fresh start it
+        joined otherwise.
+    """
+    for _attempt in range(3):
+        tokens = _fresh_tokens(storage, name)
+        k = max(tokens, default=0)
+        if k:
+            try:
+                attrs = optuna.load_study(study_name=tokens[k], storage=storage).user_attrs
+            except KeyError:
+                attrs = None
+            if attrs is not None:
+                age = time.time() - float(attrs.get("created", time.time()))
+                if age < FRESH_JOIN and "failed" not in attrs:
+                    if "done" in attrs or _wait_done(storage, tokens[k], wait) == "done":
+                        return max(age, 0.0)
+                    continue
+        token = f"{name}:fresh:{k + 1}"
+        try:
+            tok = optuna.create_study(storage=storage, study_name=token)
+        except optuna.exceptions.DuplicatedStudyError:
+            continue  # another worker made this generation a moment ago: join it
+        tok.set_user_attr("created", time.time())
+        try:
+            discard()
+        except BaseException as exc:
+            tok.set_user_attr("failed", f"{type(exc).__name__}: {exc}"[:500])
+            raise
+        tok.set_user_attr("done", time.time())
+        for g, older in tokens.items():  # the generations before this one
+            if g < k + 1:
+                try:
+                    optuna.delete_study(study_name=older, storage=storage)
+                except KeyError:
+                    pass
+        return None
+    raise TimeoutError(
+        f"storage study {name!r}: another worker's fresh start did not finish within "
+        f"{wait:.0f} s; delete the studies {name}:fresh:* to retry"
+    )

@@ -182,3 +182,34 @@ def test_fresh_is_refused_while_another_worker_holds_trials(tmp_path, database):
     # nothing was discarded
     again = optuna.load_study(study_name="lab", storage=storage)
     assert [x.state.name for x in again.get_trials()] == ["RUNNING"]
+
+
+def test_workers_started_together_with_fresh_share_one_fresh_study(tmp_path, database):
+    """A job array launches every worker with the same command line, --fresh included:
+    exactly one discards the old study, the others join the fresh one instead of
+    discarding it again under the first one's trials."""
+    storage = make_storage(database)
+    old = optuna.create_study(storage=storage, study_name="lab")
+    old.set_user_attr("old", True)
+    study = _study_file(tmp_path)
+    outs = [tmp_path / f"w{i}" for i in range(3)]
+    cmd = [sys.executable, "-m", "optimise", "run", str(study), "--storage", database]
+    procs = [
+        subprocess.Popen(
+            [*cmd, "--fresh", *COMMON, "--out", str(o)], cwd=ROOT, stderr=subprocess.PIPE, text=True
+        )
+        for o in outs
+    ]
+    errs = []
+    for p in procs:
+        _, err = p.communicate(timeout=900)
+        errs.append(err)
+        assert p.returncode == 0, err[-2000:]
+    st = optuna.load_study(study_name="lab", storage=storage)
+    assert "old" not in st.user_attrs  # the old study was discarded
+    states = [t.state.name for t in st.get_trials(deepcopy=False)]
+    assert states.count("COMPLETE") == BUDGET, states
+    assert "RUNNING" not in states and "WAITING" not in states
+    sums = [json.loads((o / "summary.json").read_text()) for o in outs]
+    for s in sums[1:]:
+        assert s["optimum"]["design_si"] == sums[0]["optimum"]["design_si"]

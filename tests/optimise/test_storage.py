@@ -13,10 +13,12 @@ import optuna
 import pytest
 
 from optimise.storage import (
+    FRESH_JOIN,
     fail_unclaimed,
     is_claimed,
     mark_claimed,
     prune_surplus_waiting,
+    start_fresh,
 )
 
 DIST = {"x": optuna.distributions.FloatDistribution(0.0, 1.0)}
@@ -122,3 +124,49 @@ def test_a_bool_mark_is_not_a_claim(study):
     t = study.ask()
     t.set_user_attr("claimed", True)
     assert not is_claimed(study.get_trials(deepcopy=False)[1])
+
+
+def _names(storage):
+    return sorted(s.study_name for s in optuna.get_all_study_summaries(storage))
+
+
+def test_workers_started_together_share_one_fresh_start(tmp_path):
+    """The first --fresh worker discards the study; one a moment later joins that fresh
+    start instead of discarding again (it would discard the first one's trials)."""
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = optuna.storages.RDBStorage(f"sqlite:///{tmp_path / 'f.db'}")
+    calls = []
+    assert start_fresh(storage, "lab", lambda: calls.append(1)) is None
+    assert calls == [1] and _names(storage) == ["lab:fresh:1"]
+    age = start_fresh(storage, "lab", lambda: calls.append(2))
+    assert calls == [1] and 0.0 <= age < FRESH_JOIN  # joined, nothing discarded
+
+
+def test_a_fresh_start_long_ago_is_made_again(tmp_path):
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = optuna.storages.RDBStorage(f"sqlite:///{tmp_path / 'f.db'}")
+    start_fresh(storage, "lab", lambda: None)
+    tok = optuna.load_study(study_name="lab:fresh:1", storage=storage)
+    tok.set_user_attr("created", tok.user_attrs["created"] - FRESH_JOIN - 1)
+    calls = []
+    assert start_fresh(storage, "lab", lambda: calls.append(1)) is None
+    assert calls == [1] and _names(storage) == ["lab:fresh:2"]  # the old generation gone
+
+
+def test_a_refused_fresh_start_is_not_joined(tmp_path):
+    """A fresh start whose discard was refused (trials in flight) is marked failed: the
+    next worker runs the check itself instead of joining a start that never happened."""
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = optuna.storages.RDBStorage(f"sqlite:///{tmp_path / 'f.db'}")
+
+    def refuse():
+        raise ValueError("1 trial(s) in flight")
+
+    with pytest.raises(ValueError):
+        start_fresh(storage, "lab", refuse)
+    tok = optuna.load_study(study_name="lab:fresh:1", storage=storage)
+    assert "in flight" in tok.user_attrs["failed"]
+    with pytest.raises(ValueError):
+        start_fresh(storage, "lab", refuse)
+    calls = []
+    assert start_fresh(storage, "lab", lambda: calls.append(1)) is None and calls == [1]
