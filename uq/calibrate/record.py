@@ -75,18 +75,18 @@ def scale_entries(P, fit, identified_limit: float = 0.25) -> dict:
                 u, se, ok = 0.0, float("nan"), False
             ent = {"runs": runs, "identified": ok}
             if ok:
+                lo, hi = u - Z95 * se, u + Z95 * se
                 # an effect with a second solution the data cannot reject (the sign of a
-                # CM shift): the interval covers the scale of both solutions
+                # CM shift): the interval is the hull of both solutions' intervals
+                far = -1.0
                 for e in fit.effects:
                     alts = P.alternative_scales.get(e, [])
                     for alt in [alts] if isinstance(alts, dict) else alts:
                         if name in alt and np.isfinite(alt[name][1]):
                             ua, sa = alt[name]
-                            reach = max(abs(ua - Z95 * sa - u), abs(ua + Z95 * sa - u)) / Z95
-                            if reach > se or "alternative_scale" not in ent:
-                                ent["alternative_scale"] = float(np.exp(ua))
-                            se = max(se, reach)
-                lo, hi = u - Z95 * se, u + Z95 * se
+                            if abs(ua - u) > far:
+                                far, ent["alternative_scale"] = abs(ua - u), float(np.exp(ua))
+                            lo, hi = min(lo, ua - Z95 * sa), max(hi, ua + Z95 * sa)
                 # law forms of a kept nonlinear effect the data do not reject
                 # (:mod:`.modelform`): the interval reaches their intervals too
                 forms = [a for e in fit.effects for a in P.model_form_scales.get(e, [])]
