@@ -127,6 +127,8 @@ def scale_entries(P, fit, identified_limit: float = 0.25) -> dict:
                 "log_sigma": sg,
                 "identified": True,
             }
+            if len(logs) == 1:  # one design group: its interval (a hull need not be symmetric)
+                ent["interval"] = list(next(p for p in per if p["identified"])["interval"])
         else:
             ent = {
                 "scale": 1.0,

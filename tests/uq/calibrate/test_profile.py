@@ -108,3 +108,40 @@ def test_cm_shift_at_3x_covers_the_truth(tmp_path):
     lo, hi = ent["profile_interval"]
     assert lo <= val <= hi  # the profile region, not the Wald interval, reaches the truth
     assert _not_worse(r)
+
+
+def test_a_scale_interval_is_the_hull_of_the_solutions_intervals():
+    """The best solution's interval and another solution's (the CM shift's other sign) and
+    the profile region: their hull, not the best's widened symmetrically to reach them."""
+    from types import SimpleNamespace
+
+    from uq.calibrate.record import scale_entries
+
+    names = ["log_k_x", "delta_cm_z"]
+    fit = Fit(
+        ("cm_offset_coupling",),
+        names,
+        np.array([0.03, -0.003]),
+        np.diag([0.01**2, 1e-6]),
+        1.0,
+        100,
+        2,
+        {},
+        np.zeros((1, 6)),
+    )
+    P = SimpleNamespace(
+        n_groups=1,
+        runs=[SimpleNamespace(id="r1", group=0)],
+        prior_sigma=lambda n: None,
+        alternative_scales={"cm_offset_coupling": [{"log_k_x": (-0.05, 0.02)}]},
+        model_form_scales={},
+        profile_scales={"cm_offset_coupling": [{"log_k_x": (-0.02, 0.01)}]},
+    )
+    ent = scale_entries(P, fit)["k_x"]
+    lo, hi = ent["per_design"][0]["interval"]
+    assert lo == pytest.approx(np.exp(-0.05 - 1.959963984540054 * 0.02), rel=1e-12)
+    assert hi == pytest.approx(np.exp(0.03 + 1.959963984540054 * 0.01), rel=1e-12)
+    assert ent["interval"] == [lo, hi]  # one design group: the campaign's is its interval
+    assert ent["per_design"][0]["alternative_scale"] == pytest.approx(np.exp(-0.05))
+    # the lognormal's sigma reaches the farther end
+    assert ent["log_sigma"] == pytest.approx((0.03 - np.log(lo)) / 1.959963984540054)
