@@ -550,7 +550,8 @@ def _dispatch(args, progress) -> int:
             return _evaluate_list(s, args, progress)
         if args.out is not None:
             raise InputFileError("command line", "--out", args.out, "only with --designs")
-        d = Problem(s).describe(_design_arg(s, args.design))
+        x = _design_arg(s, args.design)  # a bad design is refused before any kernel compiles
+        d = Problem(s).describe(x)
         if args.json:
             print(json.dumps(d, indent=2))
         else:

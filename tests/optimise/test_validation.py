@@ -191,8 +191,12 @@ def test_cli_validate_exits_2_naming_the_key(tmp_path, edit, expect):
     ids=["design-outside-table1", "noise-negative", "masses-not-numbers", "masses-huge"],
 )
 def test_cli_arguments_are_checked(tmp_path, args, expect):
+    """Refused before any kernel is compiled: on an empty numba cache a design outside
+    Table 1 took 56 s to be refused (the study's kernels compiled first), now 4 s."""
     args = [str(tmp_path / "c") if a == "OUT" else a for a in args]
-    p = run_cli(*args, timeout=120)
+    cache = tmp_path / "numba-cache"
+    p = run_cli(*args, timeout=120, env={"NUMBA_CACHE_DIR": str(cache)})
     assert p.returncode == 2, p.stderr
     assert expect in p.stderr and "Traceback" not in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert not [f.name for f in cache.rglob("*.nbi")]  # nothing compiled
