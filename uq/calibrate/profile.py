@@ -66,27 +66,18 @@ def conditional_se(fit: Fit, held: str) -> dict[str, float]:
     return out
 
 
-def _held_fit(P: Problem, fit: Fit, name: str, value: float, start: Fit) -> Fit | None:
-    P.held = {name: value}  # out of the fitted parameters (its covariance is conditional)
+def _refit(P: Problem, fit: Fit, start: Fit, *, held=None, bounds=None) -> Fit | None:
+    """``fit``'s model refitted from ``start``: with ``held`` (``{name: value}``) out of the
+    fitted parameters (its covariance is then conditional), or within ``bounds``
+    (``{name: (lo, hi)}``); None when the fit fails."""
+    P.held, P.search_bounds = dict(held or {}), dict(bounds or {})
     try:
         with np.errstate(all="ignore"):
             f = P.fit(fit.effects, {**start.p, "ics": start.ics})
     except _ERRORS:
         f = None
     finally:
-        P.held = {}
-    return f if f is not None and np.isfinite(f.chi2) else None
-
-
-def _free_fit(P: Problem, fit: Fit, name: str, bounds, start: Fit) -> Fit | None:
-    P.search_bounds = {name: bounds}
-    try:
-        with np.errstate(all="ignore"):
-            f = P.fit(fit.effects, {**start.p, "ics": start.ics})
-    except _ERRORS:
-        f = None
-    finally:
-        P.search_bounds = {}
+        P.held, P.search_bounds = {}, {}
     return f if f is not None and np.isfinite(f.chi2) else None
 
 
@@ -106,7 +97,7 @@ def _side(P, fit, name, sgn, bounds, threshold, s2, deadline):
         edge = hi if sgn > 0 else lo
         if (q - edge) * sgn >= 0:
             q, last = edge - sgn * 1e-6 * (hi - lo), True
-        f = _held_fit(P, fit, name, q, prev)
+        f = _refit(P, fit, prev, held={name: q})
         if f is None:
             end = "refit failed"
             break
@@ -179,7 +170,7 @@ def trace(
         better = min(pts, key=lambda p: p[1], default=None)
         if attempt == restarts or better is None or better[1] > -MIN_GAIN:
             break
-        f = _free_fit(P, fit, q, bounds, better[2])
+        f = _refit(P, fit, better[2], bounds={q: bounds})
         if f is None or f.chi2 >= fit.chi2 - MIN_GAIN:
             break
         fit, moved = f, moved + 1
