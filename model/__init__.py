@@ -7,7 +7,13 @@ package imports nothing from ``optimise``, ``uq`` or ``reports``.
 
 from . import _cache  # noqa: F401  (first: drops stale numba caches, model/_cache.py)
 from ._cache import refresh as refresh_kernel_cache
-from .capture_envelope import CaptureMap, Tolerance, capture_map, misalignment_tolerance
+from .capture_envelope import (
+    CaptureMap,
+    Tolerance,
+    capture_map,
+    misalignment_tolerance,
+    rectangle_captured,
+)
 from .chi import DOFS, K0, K_3D, Stiffness, modifiers, stiffness, youngs_modulus
 from .conditions import DOF_SETS, FIDELITIES, Conditions
 from .contact import (
@@ -53,6 +59,7 @@ __all__ = [
     "Tolerance",
     "capture_map",
     "misalignment_tolerance",
+    "rectangle_captured",
     "CaptureResult",
     "ContactHistory",
     "ContactParameterError",

@@ -26,7 +26,14 @@ from .contact import Approach, Interface, _check, _docked_modal_masses, _joint_k
 from .errors import ContactParameterError
 from .mass import MassProperties
 
-__all__ = ["CaptureMap", "Tolerance", "capture_map", "misalignment_tolerance", "SEC51_TOLERANCE"]
+__all__ = [
+    "CaptureMap",
+    "Tolerance",
+    "capture_map",
+    "misalignment_tolerance",
+    "rectangle_captured",
+    "SEC51_TOLERANCE",
+]
 
 #: The Sec. 5.1 requirement: +-20 mm lateral, +-5 deg tilt (SI half-widths).
 SEC51_TOLERANCE = (0.020, float(np.deg2rad(5.0)))
@@ -319,3 +326,82 @@ def misalignment_tolerance(
         aspect=np.array([a0, b0]),
         at_limit=ok_hi[0],
     )
+
+
+def rectangle_captured(
+    joint,
+    mass: MassProperties | None,
+    interface: Interface | None,
+    half_widths,
+    *,
+    axial_velocity: float = 0.02,
+    lateral_velocity: float = 0.0,
+    tilt_rate: float = 0.0,
+    points_per_edge: int = 5,
+    loss_factor=0.15,
+    **options,
+) -> np.ndarray:
+    """Whether each case captures the whole rectangle ``|x| <= a, |theta| <= b``.
+
+    The test behind :func:`misalignment_tolerance` at one scale: every one of the
+    rectangle's boundary points (``points_per_edge`` per edge, corners included)
+    captured, without the bisection. Each of the N cases has its own joint, chaser
+    and loss factor, so a Monte Carlo over the chaser's mass properties and the
+    joint's stiffness runs in one vectorised call.
+
+    Parameters
+    ----------
+    joint : Stiffness (N or 1 rows), as :func:`model.capture`
+    mass : MassProperties with N (or 1) samples
+    interface : Interface
+    half_widths : (float, float)
+        The rectangle's half-widths (a [m], b [rad]).
+    axial_velocity, lateral_velocity, tilt_rate : float
+        The approach velocities [m/s, rad/s].
+    loss_factor : float or (N,) array
+        eta of Eq. 8 per case (with the docked modal masses of each case's chaser).
+    **options
+        Passed to :func:`model.capture`.
+
+    Returns
+    -------
+    (N,) bool
+    """
+    a0, b0 = (float(v) for v in half_widths)
+    _check("half-width lateral", a0, 0.0)
+    _check("half-width tilt", b0, 0.0)
+    if int(points_per_edge) < 2:
+        raise ContactParameterError("points_per_edge", points_per_edge, "[2, inf)")
+    mass = MassProperties.bench_mockup() if mass is None else mass
+    iface = Interface.bench() if interface is None else interface
+    k6 = np.atleast_2d(np.asarray(joint.as_array(), float))
+    m6 = _docked_modal_masses(mass, iface)
+    eta = np.atleast_1d(np.asarray(loss_factor, float))
+    n = max(len(k6), len(m6), len(eta))
+    k6 = np.broadcast_to(k6, (n, 6))
+    c6 = eta.reshape(-1, 1) * np.sqrt(k6 * m6)  # Eq. 8 per case
+    B = _boundary(int(points_per_edge))
+    P = len(B)
+    if mass.size > 1:
+        mass = MassProperties(
+            np.repeat(np.broadcast_to(mass.mass, (n,)), P),
+            np.repeat(np.broadcast_to(mass.inertia_cm, (n, 3, 3)), P, axis=0),
+            np.repeat(np.broadcast_to(mass.cm, (n, 3)), P, axis=0),
+        )
+    res = capture(
+        Stiffness.from_array(np.repeat(k6, P, axis=0)),
+        mass,
+        Approach(
+            np.tile(a0 * B[:, 0], n),
+            np.tile(b0 * B[:, 1], n),
+            np.full(n * P, float(lateral_velocity)),
+            np.full(n * P, float(axial_velocity)),
+            np.full(n * P, float(tilt_rate)),
+        ),
+        iface,
+        damping_coefficients=np.repeat(np.broadcast_to(c6, (n, 6)), P, axis=0),
+        post_latch=False,
+        squeeze=False,
+        **options,
+    )
+    return np.asarray(res.captured, bool).reshape(n, P).all(axis=1)

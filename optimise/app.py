@@ -502,18 +502,13 @@ def _run_problem(
                 f"+-{cap['budget']['lateral_mm']:g} mm x +-{cap['budget']['angular_deg']:g} deg "
                 f"(g = {b['g']:.3f})"
             )
-    summary["tolerance_evaluations"] = {
-        "designs": problem.tolerance_evaluations,
-        "seconds": problem.tolerance_seconds,
-    }
-    summary["contact_objective_evaluations"] = {
-        "designs": problem.contact_evaluations,
-        "seconds": problem.contact_seconds,
-        "check_candidates": problem.contact_bulk_candidates,
-        "check_skipped": problem.contact_bulk_skipped,
-        "note": "in the optimality check the contact part is computed for at most "
-        "BULK_CONTACT designs per chunk, lowest lower bound first (docs/studies.md)",
-    }
+    none = {"designs": 0, "seconds": 0.0}
+    summary["tolerance_evaluations"] = (
+        problem.capture_tolerance.stats.to_dict() if problem.capture_tolerance else none
+    )
+    summary["contact_objective_evaluations"] = (
+        problem.contact_loads.stats.to_dict() if problem.contact_loads else none
+    )
     summary["timings_s"]["total"] = time.perf_counter() - t_start
     write_json(out / "check_histogram.json", res.check.get("histogram") or {})
     t10 = [v for d in (base, best) for v in d.get("t10_s", {}).values() if v is not None]
@@ -531,17 +526,8 @@ def _run_problem(
             f"({100 * improvement:.1f} % lower), feasible {best['feasible']}, "
             f"active: {', '.join(active) or 'none'}"
         )
-        chk = res.check
-        if chk.get("samples") and chk.get("best_x") is None and problem.computed:
-            progress(
-                f"optimality check: {chk['samples']} Sobol designs, none feasible and at least "
-                "as good as the optimum (the capture tolerance is computed only for those)"
-            )
-        elif chk.get("samples"):
-            progress(
-                f"optimality check: {chk['samples']} Sobol designs, {chk['feasible']} feasible, "
-                f"best {chk['best_objective']:.4f}; {chk.get('verdict', '')}"
-            )
+        if res.check.get("samples"):
+            progress(check_sentence(res.check))
         progress(f"summary: {path}")
     if reports:
         index = write_reports(out)
@@ -551,6 +537,31 @@ def _run_problem(
         for line in design_summary(problem, designs, {"baseline": base, "optimum": best}):
             progress(line)
     return result
+
+
+def check_sentence(chk: dict) -> str:
+    """The optimality check in one sentence, as computed: complete or partial, with counts."""
+    o = chk["outcomes"]
+    head = f"optimality check: {chk['samples']} scrambled-Sobol designs"
+    if not chk["complete"]:
+        head += (
+            f", PARTIAL: {chk['skipped']} candidate(s) not determined (over the check's limits "
+            f"{chk['candidates']['limits']})"
+        )
+    counts = (
+        f"{o['feasible']} shown feasible, {o['infeasible_cheap']} violate a constraint computed "
+        f"for every design, {o['ruled_out_by_bound'] + o['ruled_out_by_objective']} cannot beat "
+        f"the optimum, {o['infeasible']} at least as good but violating the capture constraints"
+    )
+    if chk.get("best_x") is None:
+        verdict = (
+            "no sample is both feasible and at least as good as the optimum"
+            if chk["complete"]
+            else "no sample determined is both feasible and at least as good as the optimum"
+        )
+    else:
+        verdict = f"best feasible sample {chk['best_objective']:.5g}: {chk.get('verdict', '')}"
+    return f"{head}; {counts}; {verdict}"
 
 
 def design_summary(problem: Problem, designs: dict, described: dict | None = None) -> list[str]:

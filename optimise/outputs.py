@@ -6,6 +6,8 @@ terminal tables, ``trials.csv`` and the reports read: one place for every name.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from model.design import PARAMETERS
@@ -14,6 +16,9 @@ from .fields import DESIGN_UNITS
 from .units import from_si
 
 __all__ = [
+    "ConstraintSet",
+    "constraint_set",
+    "EXPENSIVE_FAMILIES",
     "CONSTRAINTS",
     "OPTIONAL_CONSTRAINTS",
     "STATIC_CONSTRAINTS",
@@ -108,3 +113,55 @@ def design_display(x: np.ndarray) -> dict[str, float]:
         p: float(f"{from_si(float(x[j]), *_DISPLAY[DESIGN_UNITS[p]]):.10g}")
         for j, p in enumerate(PARAMETERS)
     }
+
+
+#: The constraint families that cost a contact-phase run per design: computed only where
+#: the search engine's screen asks (:class:`optimise.search.Screen`), each design saying
+#: whether it was computed or skipped and why (:mod:`optimise.families`).
+EXPENSIVE_FAMILIES = {"capture": ("lateral", "angular")}
+
+
+@dataclass(frozen=True)
+class ConstraintSet:
+    """The constraints of one problem, in ``g`` column order, looked up by name.
+
+    Attributes
+    ----------
+    names : the constraint names, the columns of every ``constraints`` array.
+    families : expensive family -> the names it gives (a subset of ``names``).
+    """
+
+    names: tuple[str, ...]
+    families: dict[str, tuple[str, ...]]
+
+    def index(self, name: str) -> int:
+        """The column of constraint ``name``."""
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise KeyError(f"no constraint {name!r}; this problem has {list(self.names)}") from None
+
+    def columns(self, family: str) -> list[int]:
+        """The columns of an expensive family (empty when the problem does not have it)."""
+        return [self.index(n) for n in self.families.get(family, ())]
+
+    def others(self, family: str) -> np.ndarray:
+        """Boolean mask of the columns outside ``family``."""
+        keep = np.ones(len(self.names), bool)
+        keep[self.columns(family)] = False
+        return keep
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+
+def constraint_set(computed: bool, optional: tuple[str, ...] = ()) -> ConstraintSet:
+    """The constraint set of a problem: :data:`CONSTRAINTS` (``mode: computed``) or
+    :data:`STATIC_CONSTRAINTS`, then the ``optional`` ones the study sets, in
+    :data:`OPTIONAL_CONSTRAINTS` order."""
+    unknown = set(optional) - set(OPTIONAL_CONSTRAINTS)
+    if unknown:
+        raise KeyError(f"unknown optional constraints {sorted(unknown)}")
+    base = CONSTRAINTS if computed else STATIC_CONSTRAINTS
+    names = base + tuple(n for n in OPTIONAL_CONSTRAINTS if n in optional)
+    return ConstraintSet(names, dict(EXPENSIVE_FAMILIES) if computed else {})

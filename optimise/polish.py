@@ -23,8 +23,12 @@ POLISH_RESTARTS = 2
 POLISH_MARGIN = 1e-7
 
 
-def polish(problem, space, u0, h=1e-6, maxiter=100):
-    """SLSQP in the unit cube with batched forward-difference gradients."""
+def polish(problem, space, u0, h=1e-6, maxiter=100, screen=None):
+    """SLSQP in the unit cube with batched forward-difference gradients.
+
+    ``screen`` (:class:`optimise.search.Screen`) is passed to every evaluation: the
+    polish's objective and constraints are then a fixed function of the point.
+    """
     cache: dict[bytes, tuple] = {}
 
     def batch(u):
@@ -36,7 +40,7 @@ def polish(problem, space, u0, h=1e-6, maxiter=100):
             # rounding into a gradient of -3.5e4 and stalls SLSQP on a false optimum
             steps = np.where(u + h <= 1.0, h, -h)
             U = np.vstack([u, u + np.diag(steps)])
-            ev = problem.evaluate(space.to_design(U))
+            ev = problem.evaluate(space.to_design(U), screen)
             f = ev.objective
             g = np.where(np.isfinite(ev.constraints), ev.constraints, 1e6)
             steps = (U[1:] - U[0]).diagonal()  # the steps as represented in floating point

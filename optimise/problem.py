@@ -34,20 +34,17 @@ nominal closing speed), so ``g_lateral = (a - s a) / a = 1 - s`` and
 ``g_angular = (b - s b) / b = 1 - s``: both equal, because lateral offset and
 tilt occur together and the whole budget rectangle must be captured.
 
-Cost (about 1 s per design on the shared 2-core machine): the tolerance is
-computed only for designs that are otherwise feasible (all other g <= 0) and
-whose objective beats the running incumbent (the best objective of a fully
-feasible design so far; in batches of <= 64 designs, every design within 5 %
-of it, feasible otherwise or not, so that the polish's finite-difference
-stencils and line searches see finite values) -- no
-other design can become the answer; it is memoised on the design rounded to
-1e-3 of the parameter ranges (the polish's finite differences and short line
-search steps reuse it; k changes by well under 1 % within such a cell, while
-the tolerance's own bisection resolution is 2.3 % of the budget).
-Designs skipped get ``NaN`` (not computed), i.e. are not counted as feasible
-(the optimality check's feasible count therefore counts only designs that could beat the incumbent).
-:meth:`Problem.describe` always computes it. In ``objective.mode: pareto``
-there is no scalar incumbent: every otherwise-feasible design gets it.
+The evaluation is a pure function of the designs and of the search engine's
+screen (:class:`optimise.search.Screen`): the same design gets the same answer
+in any batch. The two expensive parts, the contact phase's loads of the
+objective and the computed capture tolerance, are objects of their own
+(:mod:`optimise.families`, each with its memo and its record of what it
+computed); the screen says for which designs they are computed, and the
+evaluation says for every design whether each part was computed or skipped,
+and why (``Evaluation.status``). A part not computed leaves ``NaN`` (the
+objective, or the ``lateral`` / ``angular`` g): such a design is not feasible,
+and not counted as infeasible either (``Evaluation.undetermined``). Without a
+screen every part of every valid design is computed.
 
 ``mode: static`` keeps the old sums (approach budget + peak post-latch
 deflection <= the stated Sec. 5.1 envelope) under the names
@@ -57,8 +54,8 @@ deflection <= the stated Sec. 5.1 envelope) under the names
 from __future__ import annotations
 
 import dataclasses
-import time
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -66,8 +63,10 @@ import model
 from model.design import PARAMETERS
 from uq.inputs import Overrides
 
+from . import families as fam
 from .calfile import load_calibration
 from .errors import StudyError
+from .families import CONTACT_CASES, CaptureTolerance, ContactLoads
 from .fields import DESIGN_UNITS
 from .outputs import (
     CONSTRAINT_VALUES,
@@ -78,8 +77,11 @@ from .outputs import (
     OUTPUTS,
     SOBOL_OUTPUTS,
     STATIC_CONSTRAINTS,
+    ConstraintSet,
+    constraint_set,
     design_display,
 )
+from .screen import Screen
 from .search import SearchSettings, Space
 from .study import Study
 
@@ -95,33 +97,18 @@ __all__ = [
     "OUTPUT_UNITS",
     "CONSTRAINT_VALUES",
     "DESIGN_COLUMNS",
+    "CONTACT_CASES",
     "design_display",
 ]
 
-#: Batches up to this many designs (search batches, the polish's finite-difference
-#: stencils) compute the tolerance of otherwise-feasible designs within
-#: :data:`INCUMBENT_MARGIN` of the incumbent; larger ones (the optimality check's
-#: chunks) only of designs strictly better than it.
-SMALL_BATCH = 64
-INCUMBENT_MARGIN = 0.05
 #: The tolerance is memoised on the design rounded to this many decimals of each
-#: parameter's range (cells of 0.1 %: k changes by well under 1 % inside one, against
-#: the tolerance's own bisection resolution of 2.3 % of the budget).
+#: parameter's range (cells of 0.1 %, computed at the cell's centre: k changes by well
+#: under 1 % inside one, against the tolerance's own bisection resolution of 2.3 % of
+#: the budget).
 TOL_DECIMALS = 3
-#: Mini-batch of the bulk evaluation's tolerance computations (best objective first).
-BULK_STEP = 8
-#: With ``objective.contact.weight`` > 0: the contact part is computed, per bulk
-#: evaluation (a chunk of the optimality check), for this many otherwise-feasible
-#: designs with the lowest lower bound ``(1 - w)`` x post-latch <= the incumbent.
-#: 64 (8 before the exact free flight of the contact kernel): the SROC contact loads
-#: cost 1.5 ms of CPU a design against 10 ms before, so 64 cost what 8 did.
-BULK_CONTACT = 64
-#: Approach cases of the contact part of the objective (``objective.contact``), as
-#: fractions of the approach budget (lateral, tilt): the budget rectangle's corners
-#: with the tip offset and the tilt on the same and on opposite sides. Mirror
-#: symmetry (zero nominal lateral velocity and tilt rate) gives the other two
-#: corners the same loads.
-CONTACT_CASES = ((1.0, 1.0), (1.0, -1.0))
+#: A part of the evaluation: designs (N, 6) SI -> values, e.g. a surrogate of an
+#: expensive part (``evaluate(..., parts=...)``); None leaves the part out.
+Part = Callable[..., np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -131,13 +118,21 @@ class Evaluation:
     Attributes
     ----------
     x : (N, 6) designs, SI.
-    objective : (N,) scalar objective (inf where the design cannot be evaluated).
+    objective : (N,) scalar objective (inf where the design cannot be evaluated, NaN
+        where its contact part was not computed: ``status["contact"]``).
     objectives : (N, 2) normalised F^_z and T^_y (each over the baseline).
-    constraints : (N, 6) g values in :data:`CONSTRAINTS` order, feasible when <= 0.
+    constraints : (N, c) g values in ``constraint_names`` order, feasible when <= 0;
+        NaN where an expensive part was not computed (``status``).
     result : TransientResult or None (rows of the evaluable designs only).
     valid : (N,) bool, designs the model could evaluate (d_i < d_e).
     tolerance : (N, 3) computed misalignment tolerance (scale, lateral [m], tilt [rad]),
         NaN where it was not computed; None in ``mode: static`` or under overrides.
+    constraint_names : the names of the constraint columns (under per-sample overrides
+        the capture tolerance is not part of the evaluation: its columns are absent).
+    lower_bound : (N,) the objective where it was computed; where its contact part was
+        not, the bound ``(1 - w)`` x post-latch (the contact part is >= 0).
+    status : expensive part (``contact``, ``capture``) -> (N,) codes of
+        :data:`optimise.families.STATUS`: computed, or skipped and why.
     """
 
     x: np.ndarray
@@ -147,15 +142,37 @@ class Evaluation:
     result: model.TransientResult | None
     valid: np.ndarray
     tolerance: np.ndarray | None = None
+    constraint_names: tuple[str, ...] = ()
+    lower_bound: np.ndarray | None = None
+    status: dict = field(default_factory=dict)
 
     @property
     def feasible(self) -> np.ndarray:
-        return self.valid & np.all(self.constraints <= 0.0, axis=1)
+        """Designs shown feasible: every constraint computed and met, objective computed."""
+        return self.valid & np.all(self.constraints <= 0.0, axis=1) & np.isfinite(self.objective)
+
+    @property
+    def undetermined(self) -> np.ndarray:
+        """Valid designs whose feasibility is unknown: an expensive part was skipped and no
+        computed constraint is violated."""
+        c = np.where(np.isnan(self.constraints), -np.inf, self.constraints)
+        skipped = np.isnan(self.constraints).any(axis=1) | np.isnan(self.objective)
+        return self.valid & skipped & np.all(c <= 0.0, axis=1)
 
     @property
     def violation(self) -> np.ndarray:
         """Sum of positive constraint values (0 when feasible)."""
         return np.where(self.valid, np.clip(self.constraints, 0, None).sum(axis=1), np.inf)
+
+    def g(self, name: str) -> np.ndarray:
+        """The column of constraint ``name``."""
+        try:
+            return self.constraints[:, self.constraint_names.index(name)]
+        except ValueError:
+            raise KeyError(
+                f"constraint {name!r} is not part of this evaluation "
+                f"({list(self.constraint_names)})"
+            ) from None
 
 
 def _shift_cm(mass: model.MassProperties, dz: float) -> model.MassProperties:
@@ -165,12 +182,56 @@ def _shift_cm(mass: model.MassProperties, dz: float) -> model.MassProperties:
     return dataclasses.replace(mass, cm=np.asarray(mass.cm, float) + np.array([0.0, 0.0, dz]))
 
 
+@dataclass(frozen=True)
+class _Calibrated:
+    """What a calibration changes in a study's problem (:func:`_calibrated`)."""
+
+    calibration: object
+    loss: model.LossFactor
+    fidelity: str
+    cm_shift: float
+    mass: model.MassProperties
+    conditions: model.Conditions
+
+
+def _calibrated(study: Study, mass, conditions, loss, fidelity) -> _Calibrated:
+    """The k and c factors and the effects the linear model can represent, of the study's
+    calibration (``model.calibration``), applied to the declared inputs."""
+    if study.model.calibration is None:
+        return _Calibrated(None, loss, fidelity, 0.0, mass, conditions)
+    cal = load_calibration(study.model.calibration, study.source)
+    eff = cal.effects
+    cm_shift = 0.0
+    if "frequency_dependent_loss" in eff:
+        loss = model.LossFactor(
+            frequency_dependent=True,
+            eta_1=loss.eta,
+            eta_2=eff["frequency_dependent_loss"]["eta_10"],
+        )
+    if "cm_offset_coupling" in eff and eff["cm_offset_coupling"]["kappa"] >= 0.5:
+        fidelity = "rigid-body"
+        #: CM shift along z (m) the calibration identified (``cm_offset_coupling.delta_cm_z``)
+        cm_shift = float(eff["cm_offset_coupling"].get("delta_cm_z", 0.0))
+        mass = _shift_cm(mass, cm_shift)
+    if "bias_load" in eff:
+        c = conditions
+        conditions = model.Conditions(
+            velocity=c.velocity,
+            displacement=c.displacement,
+            force=np.asarray(c.force) + [0.0, 0.0, eff["bias_load"]["F_z"]],
+            torque=np.asarray(c.torque) + [0.0, eff["bias_load"]["T_y"], 0.0],
+        )
+    return _Calibrated(cal, loss, fidelity, cm_shift, mass, conditions)
+
+
 class Problem:
     """Vectorised objective and constraints of a study.
 
     Satisfies the search engine's :class:`~optimise.search.SearchProblem`
     (``space``, ``settings``, ``constraint_names``, ``evaluate``) and gives the
-    UQ layer its model function (:meth:`outputs`).
+    UQ layer its model function (:meth:`outputs`). Every attribute is set in the
+    constructor; the expensive parts (:attr:`contact_loads`, :attr:`capture_tolerance`)
+    keep their own memo and record.
     """
 
     def __init__(self, study: Study):
@@ -178,27 +239,24 @@ class Problem:
         s, c = study.search, study.constraints
         m = c.misalignment
         self.computed = m.mode == "computed"
-        base = CONSTRAINTS if self.computed else STATIC_CONSTRAINTS
         self.limits = {
             name: getattr(getattr(c, sec), load)
             for name, (sec, load) in OPTIONAL_CONSTRAINTS.items()
             if getattr(getattr(c, sec), load) is not None
         }
-        self.constraint_names = base + tuple(self.limits)
+        #: the constraints, looked up by name (:func:`optimise.outputs.constraint_set`)
+        self.constraints: ConstraintSet = constraint_set(self.computed, tuple(self.limits))
+        self.constraint_names = self.constraints.names
+        #: the constraints of an evaluation under per-sample overrides: without the
+        #: capture tolerance (the robust problem's capture is P(capture), uq.capture)
+        self.sample_constraint_names = tuple(
+            n for j, n in enumerate(self.constraint_names) if self.constraints.others("capture")[j]
+        )
         self.interface = study.interface.build()
         self.thrust = study.interface.thrust
         self.approach = study.approach_nominal()
-        self.incumbent = np.inf
-        self._tol_cache: dict[bytes, tuple[float, float, float]] = {}
-        self.tolerance_evaluations = 0
-        self.tolerance_seconds = 0.0
-        self.contact = study.objective.contact
-        self.contact_weight = float(self.contact.weight)
-        self._contact_cache: dict[bytes, np.ndarray] = {}
-        self.contact_evaluations = 0
-        self.contact_seconds = 0.0
-        self.contact_bulk_candidates = 0
-        self.contact_bulk_skipped = 0
+        self.contact_settings = study.objective.contact
+        self.contact_weight = float(self.contact_settings.weight)
         self.settings = SearchSettings(
             name=study.name,
             trials=s.trials,
@@ -210,18 +268,56 @@ class Problem:
             multi_objective=study.objective.mode == "pareto",
             initial_points=(tuple(study.baseline().to_array()),) if s.initial_point else (),
         )
-        self.mass = study.chaser.mass_properties()
-        self.conditions = study.docking.conditions()
-        self.loss = study.model.loss_factor.build()
-        self.fidelity = study.model.fidelity
-        self.calibration = None
+        cal = _calibrated(
+            study,
+            study.chaser.mass_properties(),
+            study.docking.conditions(),
+            study.model.loss_factor.build(),
+            study.model.fidelity,
+        )
+        self.calibration = cal.calibration
+        self.loss, self.fidelity = cal.loss, cal.fidelity
         #: CM shift along z (m) a calibration identified (``cm_offset_coupling.delta_cm_z``)
-        self.cm_shift = 0.0
-        if study.model.calibration is not None:
-            self._apply_calibration()
+        self.cm_shift = cal.cm_shift
+        self.mass, self.conditions = cal.mass, cal.conditions
         self.lo, self.hi = study.bounds()
-        self._span = np.where(self.hi > self.lo, self.hi - self.lo, 1.0)
         self.space = Space(self.lo, self.hi, c.annulus_min_width)
+        budget = (m.approach_lateral, m.approach_angular)
+        self.has_budget = budget[0] > 0 and budget[1] > 0
+        #: the contact part of the objective (None when its weight is 0)
+        self.contact_loads: ContactLoads | None = (
+            ContactLoads(
+                self.mass,
+                self.interface,
+                self.approach,
+                budget,
+                thrust=self.thrust,
+                loss_factor=self.loss.eta,
+                rtol=self.contact_settings.rtol,
+                t_max=self.contact_settings.t_max,
+            )
+            if self.contact_weight > 0
+            else None
+        )
+        #: the computed capture tolerance (None in ``mode: static`` or with no budget)
+        self.capture_tolerance: CaptureTolerance | None = (
+            CaptureTolerance(
+                self.mass,
+                self.interface,
+                self.approach,
+                budget,
+                self.lo,
+                self.hi,
+                points_per_edge=m.points_per_edge,
+                iterations=m.iterations,
+                scale_max=m.scale_max,
+                thrust=self.thrust,
+                loss_factor=self.loss.eta,
+                decimals=TOL_DECIMALS,
+            )
+            if self.computed and self.has_budget
+            else None
+        )
         base = self._simulate(study.baseline().to_array()[None, :], extrapolate=True)
         self.ref = np.array([base[0].normalised_peak("F_z"), base[0].normalised_peak("T_y")])
         if not np.all(np.isfinite(self.ref) & (self.ref > 0)):
@@ -233,7 +329,7 @@ class Problem:
                 "the docking conditions must give a non-zero contact velocity",
             )
         self.ref_contact = np.ones(2)
-        if self.contact_weight > 0:
+        if self.contact_loads is not None:
             self.ref_contact = self.contact_loads(
                 study.baseline().to_array()[None, :], extrapolate=True
             )[0]
@@ -247,30 +343,6 @@ class Problem:
                     "drogue (docking.velocity[2] > 0 toward the target and the interface "
                     "geometry); set the weight to 0 to leave contact loads out",
                 )
-
-    def _apply_calibration(self) -> None:
-        """Use a calibration: k and c factors and the effects the linear model can represent."""
-        cal = load_calibration(self.study.model.calibration, self.study.source)
-        self.calibration = cal
-        eff = cal.effects
-        if "frequency_dependent_loss" in eff:
-            self.loss = model.LossFactor(
-                frequency_dependent=True,
-                eta_1=self.loss.eta,
-                eta_2=eff["frequency_dependent_loss"]["eta_10"],
-            )
-        if "cm_offset_coupling" in eff and eff["cm_offset_coupling"]["kappa"] >= 0.5:
-            self.fidelity = "rigid-body"
-            self.cm_shift = float(eff["cm_offset_coupling"].get("delta_cm_z", 0.0))
-            self.mass = _shift_cm(self.mass, self.cm_shift)
-        if "bias_load" in eff:
-            c = self.conditions
-            self.conditions = model.Conditions(
-                velocity=c.velocity,
-                displacement=c.displacement,
-                force=np.asarray(c.force) + [0.0, 0.0, eff["bias_load"]["F_z"]],
-                torque=np.asarray(c.torque) + [0.0, eff["bias_load"]["T_y"], 0.0],
-            )
 
     def _simulate(
         self, x: np.ndarray, extrapolate: bool | None = None, overrides: Overrides | None = None
@@ -300,128 +372,109 @@ class Problem:
             damping_coefficients=c,
         )
 
-    def contact_loads(self, x, extrapolate: bool = True) -> np.ndarray:
-        """Contact-phase Eq. 21 loads of designs (N, 6): (N, 2) F^_z [N s/m], T^_y [N m s/m].
-
-        The mean over :data:`CONTACT_CASES` (the approach budget's boundary, at the
-        nominal closing speed) of the normalised initial peak (Table 3's F^_zi,
-        T^_yi: first contact to the second contact episode, where each case
-        stops, ``stop_at_second_contact``); the joint's
-        own k (chi-estimator) and Eq. 8 damping with the study's eta, the study's
-        chaser, interface and thrust. All designs and cases run in one vectorised
-        :func:`model.capture` call; memoised per design (exact).
-        """
-        x = np.atleast_2d(np.asarray(x, float))
-        keys = [xi.tobytes() for xi in x]
-        todo, seen = [], set()
-        for i, key in enumerate(keys):
-            if key not in self._contact_cache and key not in seen:
-                todo.append(i)
-                seen.add(key)
-        if todo:
-            t0 = time.perf_counter()
-            m = self.study.constraints.misalignment
-            C = np.asarray(CONTACT_CASES)
-            nc, nt = len(C), len(todo)
-            k = model.stiffness(x[todo], extrapolate=extrapolate).as_array()
-            a = self.approach
-            res = model.capture(
-                model.Stiffness.from_array(np.repeat(k, nc, axis=0)),
-                self.mass,
-                model.Approach(
-                    np.tile(C[:, 0] * m.approach_lateral, nt),
-                    np.tile(C[:, 1] * m.approach_angular, nt),
-                    np.full(nc * nt, a["lateral_velocity"]),
-                    np.full(nc * nt, a["axial_velocity"]),
-                    np.full(nc * nt, a["tilt_rate"]),
-                ),
-                self.interface,
-                thrust=self.thrust,
-                loss_factor=self.loss.eta,
-                rtol=self.contact.rtol,
-                t_max=self.contact.t_max,
-                post_latch=False,
-                stop_at_second_contact=True,
-                squeeze=False,
-            )
-            v = np.stack([res.normalised_first_peak(L) for L in ("F_z", "T_y")], 1)
-            v = v.reshape(nt, nc, 2).mean(axis=1)
-            for j, i in enumerate(todo):
-                self._contact_cache[keys[i]] = v[j]
-            self.contact_evaluations += nt
-            self.contact_seconds += time.perf_counter() - t0
-        return np.array([self._contact_cache[key] for key in keys]).reshape(len(x), 2)
-
-    def _key(self, x: np.ndarray) -> bytes:
-        return np.round((x - self.lo) / self._span, TOL_DECIMALS).tobytes()
-
     def tolerance(self, x, extrapolate: bool = True) -> np.ndarray:
-        """Misalignment tolerance of designs (N, 6): (N, 3) scale, lateral [m], tilt [rad].
-
-        The rectangle has the approach budget's aspect; memoised per design.
-        """
-        x = np.atleast_2d(np.asarray(x, float))
-        out = np.empty((len(x), 3))
-        keys = [self._key(xi) for xi in x]
-        todo, seen = [], set()
-        for i, key in enumerate(keys):  # one computation per memo cell
-            if key not in self._tol_cache and key not in seen:
-                todo.append(i)
-                seen.add(key)
-        if todo:
-            t0 = time.perf_counter()
-            m = self.study.constraints.misalignment
-            k = model.stiffness(x[todo], extrapolate=extrapolate)
-            tol = model.misalignment_tolerance(
-                k,
-                self.mass,
-                self.interface,
-                axial_velocity=self.approach["axial_velocity"],
-                lateral_velocity=self.approach["lateral_velocity"],
-                tilt_rate=self.approach["tilt_rate"],
-                aspect=(m.approach_lateral, m.approach_angular),
-                points_per_edge=m.points_per_edge,
-                iterations=m.iterations,
-                scale_max=m.scale_max,
-                loss_factor=self.loss.eta,
-                thrust=self.thrust,
+        """Misalignment tolerance of designs (N, 6): (N, 3) scale, lateral [m], tilt [rad]
+        (:class:`optimise.families.CaptureTolerance`)."""
+        if self.capture_tolerance is None:
+            raise ValueError(
+                "the capture tolerance is computed only in misalignment mode: computed"
             )
-            for j, i in enumerate(todo):
-                self._tol_cache[keys[i]] = (tol.scale[j], tol.lateral[j], tol.tilt[j])
-            self.tolerance_evaluations += len(todo)
-            self.tolerance_seconds += time.perf_counter() - t0
-        for i, key in enumerate(keys):
-            out[i] = self._tol_cache[key]
-        return out
+        return self.capture_tolerance(x, extrapolate=extrapolate)
+
+    def combine(self, objectives: np.ndarray) -> np.ndarray:
+        """The scalar objective of normalised (N, 2) F^_z, T^_y terms (weighted mean or
+        minimax, ``objective.mode``)."""
+        w = self.study.objective.weights
+        wv = np.array([w.F_z, w.T_y])
+        if self.study.objective.mode == "minimax":
+            return np.max(np.where(wv > 0, objectives, -np.inf), axis=1)
+        return objectives @ wv / wv.sum()
+
+    def stiffness_features(self, x, extrapolate: bool = True) -> np.ndarray:
+        """log k of the designs' distinct stiffness columns (N, 3): x, z, theta.
+
+        Both expensive parts depend on a design only through its joint stiffness
+        (chi-estimator, Eq. 13-16; Eq. 9 gives k_y = k_x, k_phi = k_theta): the
+        coordinates of a surrogate of them (:mod:`uq.surrogate`).
+        """
+        k = model.stiffness(np.atleast_2d(x), extrapolate=extrapolate).as_array()
+        return np.log(k[:, [0, 2, 4]])
+
+    def _cheap_constraints(self, x, valid, res, names) -> np.ndarray:
+        """g of the constraints computed for every design (the capture columns NaN)."""
+        N = len(x)
+        c = self.study.constraints
+        cons = np.full((N, len(names)), np.inf)
+        col = {n: j for j, n in enumerate(names)}
+        width = 0.5 * (x[:, 0] - x[:, 1])
+        cons[:, col["annulus"]] = (c.annulus_min_width - width) / c.annulus_min_width
+        if res is None:
+            return cons
+        f = res.frequencies
+        g = {n: np.full(int(valid.sum()), -1.0) for n in ("f_min", "f_max", "axial")}
+        if c.frequency.min is not None:
+            g["f_min"] = (c.frequency.min - f[:, 0]) / c.frequency.min
+        if c.frequency.max is not None:
+            top = f[:, min(c.frequency.max_modes, f.shape[1]) - 1]
+            g["f_max"] = (top - c.frequency.max) / c.frequency.max
+        if c.axial_stroke is not None:
+            g["axial"] = (res.axial_deflection - c.axial_stroke) / c.axial_stroke
+        m = c.misalignment
+        if not self.computed:
+            g["lateral_static"] = (
+                m.approach_lateral + res.lateral_deflection - m.capture_lateral
+            ) / m.capture_lateral
+            g["angular_static"] = (
+                m.approach_angular + res.angular_deflection - m.capture_angular
+            ) / m.capture_angular
+        elif not self.has_budget:  # a zero budget: any tolerance >= 0 meets it
+            g["lateral"] = g["angular"] = np.full(int(valid.sum()), -1.0)
+        for name, lim in self.limits.items():
+            load = OPTIONAL_CONSTRAINTS[name][1]
+            v = res.peak(load) if name.startswith("peak") else res.envelope_time(load, 0.1)
+            g[name] = (np.asarray(v) - lim) / lim
+        for name, v in g.items():
+            if name in col:
+                cons[valid, col[name]] = v
+        if self.computed and self.has_budget:
+            for name in ("lateral", "angular"):
+                if name in col:
+                    cons[valid, col[name]] = np.nan
+        return cons
 
     def evaluate(
         self,
         x,
+        screen: Screen | None = None,
+        *,
         extrapolate: bool | None = None,
         overrides: Overrides | None = None,
-        *,
-        all_tolerances: bool = False,
-        contact: bool = True,
+        parts: Mapping[str, Part | None] | None = None,
     ) -> Evaluation:
         """Evaluate designs (N, 6) in SI, optionally under per-sample ``overrides``.
 
-        With overrides of N samples, ``x`` may be one design (broadcast) or N.
-        Under overrides (the robust problem's samples) the computed misalignment
-        constraints are not evaluated (g = -1): the approach dispersion enters
-        the robust optimum through P(capture), checked by the capture step.
-        ``all_tolerances`` computes the tolerance of every valid design (no
-        incumbent skip).
+        A pure function of the designs, the ``screen`` and ``parts``: the same design
+        gets the same answer in any batch.
 
-        With ``objective.contact.weight`` > 0 each load term is ``(1 - w)``
-        post-latch + ``w`` contact phase (:meth:`contact_loads`, over the
-        baseline's). The contact part is computed for every valid design in
-        batches of <= :data:`SMALL_BATCH`; in bulk (the optimality check) only for
-        otherwise-feasible designs whose lower bound ``(1 - w)`` x post-latch
-        does not exceed the incumbent (the others get a NaN objective and NaN
-        misalignment constraints: not computed, not feasible); under overrides
-        once per distinct design, at the study's nominal chaser (the sampled
-        chaser and latch state enter the post-latch part only). ``contact=False``
-        skips it (NaN objective: the design-space Sobol analysis).
+        Parameters
+        ----------
+        x : (N, 6) designs, SI. With overrides of N samples, one design (broadcast) or N.
+        screen : Screen, optional
+            For which designs the expensive parts are computed (the search engine's
+            policy). None: every part of every valid design.
+        extrapolate : bool, optional
+            Allow designs outside Table 1 (default: the study's ``model.extrapolate``).
+        overrides : Overrides, optional
+            Per-sample model inputs (mass, inertia, CM, k errors, eta, latch state). The
+            contact part is then computed once per distinct design at the study's nominal
+            chaser; the capture tolerance is not part of the evaluation (its columns are
+            absent: the robust problem's capture is P(capture), :mod:`uq.capture`, and
+            the robustness step computes the capture constraints under the inputs on
+            a subsample, :meth:`capture_outputs`).
+        parts : mapping, optional
+            ``contact`` / ``capture`` -> a function of the designs replacing the
+            problem's own part in this call (a surrogate, e.g. the design-space Sobol
+            analysis), or None to leave the part out (status ``not evaluated``).
         """
         x = np.atleast_2d(np.asarray(x, float))
         if overrides is not None:
@@ -429,130 +482,77 @@ class Problem:
             if len(x) == 1 and n > 1:
                 x = np.repeat(x, n, axis=0)
         N = len(x)
+        parts = dict(parts or {})
         valid = x[:, 1] < x[:, 0]
-        cons = np.full((N, len(self.constraint_names)), np.inf)
-        tolerance = None
-        objs = np.full((N, 2), np.inf)
-        c = self.study.constraints
-        width = 0.5 * (x[:, 0] - x[:, 1])
-        cons[:, 5] = (c.annulus_min_width - width) / c.annulus_min_width
+        names = self.constraint_names if overrides is None else self.sample_constraint_names
         res = None
+        post = np.full((N, 2), np.inf)
         if valid.any():
-            xv = x[valid]
             if overrides is not None and not valid.all():
                 raise ValueError("designs evaluated under overrides must all have d_i < d_e")
-            res = self._simulate(xv, extrapolate, overrides)
-            objs[valid, 0] = res.normalised_peak("F_z") / self.ref[0]
-            objs[valid, 1] = res.normalised_peak("T_y") / self.ref[1]
-            post = objs.copy()
-            f = res.frequencies
-            g = np.full((len(xv), 5), -1.0)
-            if c.frequency.min is not None:
-                g[:, 0] = (c.frequency.min - f[:, 0]) / c.frequency.min
-            if c.frequency.max is not None:
-                top = f[:, min(c.frequency.max_modes, f.shape[1]) - 1]
-                g[:, 1] = (top - c.frequency.max) / c.frequency.max
-            m = c.misalignment
-            if not self.computed:
-                g[:, 2] = (m.approach_lateral + res.lateral_deflection - m.capture_lateral) / (
-                    m.capture_lateral
-                )
-                g[:, 3] = (m.approach_angular + res.angular_deflection - m.capture_angular) / (
-                    m.capture_angular
-                )
-            if c.axial_stroke is not None:
-                g[:, 4] = (res.axial_deflection - c.axial_stroke) / c.axial_stroke
-            cons[valid, :5] = g
-            for j, (name, lim) in enumerate(self.limits.items(), start=len(CONSTRAINTS)):
-                load = OPTIONAL_CONSTRAINTS[name][1]
-                v = res.peak(load) if name.startswith("peak") else res.envelope_time(load, 0.1)
-                cons[valid, j] = (np.asarray(v) - lim) / lim
-        w = self.study.objective.weights
-        wv = np.array([w.F_z, w.T_y])
-
-        def combine(o):
-            if self.study.objective.mode == "minimax":
-                return np.max(np.where(wv > 0, o, -np.inf), axis=1)
-            return o @ wv / wv.sum()
-
+            res = self._simulate(x[valid], extrapolate, overrides)
+            post[valid, 0] = res.normalised_peak("F_z") / self.ref[0]
+            post[valid, 1] = res.normalised_peak("T_y") / self.ref[1]
+        cons = self._cheap_constraints(x, valid, res, names)
+        cheap = np.all(np.where(np.isnan(cons), -np.inf, cons) <= 0.0, axis=1)
+        ext = self.study.model.extrapolate if extrapolate is None else extrapolate
+        status: dict[str, np.ndarray] = {}
+        # the contact part of the objective: (1 - w) post-latch + w contact, the contact
+        # part >= 0, so (1 - w) x post-latch bounds the objective from below
         wc = self.contact_weight
-        if wc > 0 and valid.any() and not contact:
-            objs = np.where(valid[:, None], np.full((N, 2), np.nan), np.inf)
-            cons[valid, 2:4] = np.nan
-        elif wc > 0 and valid.any():
-            # the contact part: (1 - wc) post-latch + wc contact; the contact part is
-            # >= 0, so (1 - wc) x post-latch bounds the objective from below (bulk skip)
-            ext = self.study.model.extrapolate if extrapolate is None else extrapolate
-            if overrides is not None:  # per distinct design (nominal chaser, see docs)
-                ux, inv = np.unique(x[valid], axis=0, return_inverse=True)
-                cl = self.contact_loads(ux, extrapolate=ext)
-                cpart = np.full((N, 2), np.nan)
-                cpart[valid] = cl[np.asarray(inv).reshape(-1)] / self.ref_contact
-                need_c = valid.copy()
-            else:
-                lb = combine((1.0 - wc) * post)
-                others_c = valid & np.all(np.delete(cons, [2, 3], axis=1) <= 0.0, axis=1)
-                cached_c = np.array([xi.tobytes() in self._contact_cache for xi in x])
-                if all_tolerances or len(x) <= SMALL_BATCH:
-                    need_c = valid.copy()
-                else:  # bulk (the optimality check): the BULK_CONTACT designs with the
-                    # lowest bound among those that could beat the incumbent
-                    cand = np.flatnonzero(others_c & (lb <= self.incumbent) & ~cached_c)
-                    cand = cand[np.argsort(lb[cand], kind="stable")]
-                    self.contact_bulk_candidates += len(cand)
-                    need_c = valid & cached_c
-                    need_c[cand[:BULK_CONTACT]] = True
-                    self.contact_bulk_skipped += max(0, len(cand) - BULK_CONTACT)
-                cpart = np.full((N, 2), np.nan)
-                if need_c.any():
-                    cpart[need_c] = self.contact_loads(x[need_c], extrapolate=ext) / (
-                        self.ref_contact
-                    )
-            objs = np.where(need_c[:, None], (1.0 - wc) * post + wc * cpart, np.nan)
+        objs = post.copy()
+        lower = self.combine(post)
+        if self.contact_loads is not None:
+            fn = parts.get("contact", self.contact_loads)
+            lower = np.where(valid, self.combine((1.0 - wc) * post), np.inf)
+            st = np.full(N, fam.INVALID)
+            need = valid.copy()
+            if fn is None:
+                need[:] = False
+                st[valid] = fam.NOT_EVALUATED
+            elif screen is not None and screen.bound and overrides is None:
+                ok = valid & cheap if screen.feasible_only else valid
+                st[valid & ~ok] = fam.SKIPPED_INFEASIBLE
+                st[ok & ~screen.passes(lower)] = fam.SKIPPED_BOUND
+                need = ok & screen.passes(lower)
+            st[need] = fam.COMPUTED
+            cpart = np.full((N, 2), np.nan)
+            if need.any():
+                if overrides is not None:  # per distinct design, at the nominal chaser
+                    ux, inv = np.unique(x[need], axis=0, return_inverse=True)
+                    cpart[need] = fn(ux, extrapolate=ext)[np.asarray(inv).reshape(-1)]
+                else:
+                    cpart[need] = fn(x[need], extrapolate=ext)
+                cpart[need] /= self.ref_contact
+            objs = np.where(need[:, None], (1.0 - wc) * post + wc * cpart, np.nan)
             objs[~valid] = np.inf
-            # designs whose contact part was skipped cannot be the answer: not computed
-            cons[valid & ~need_c, 2:4] = np.nan
-        obj = combine(objs)
-        m = c.misalignment
-        budget = m.approach_lateral > 0 and m.approach_angular > 0
-        if self.computed and overrides is None and budget and valid.any():
+            status["contact"] = st
+        obj = self.combine(objs)
+        lower = np.where(np.isnan(obj), lower, obj)
+        # the computed capture tolerance: lateral and angular constraints
+        tolerance = None
+        if self.capture_tolerance is not None and overrides is None:
+            fn = parts.get("capture", self.capture_tolerance)
             tolerance = np.full((N, 3), np.nan)
-            others = valid & np.all(np.delete(cons, [2, 3], axis=1) <= 0.0, axis=1)
-            cached = np.array([self._key(xi) in self._tol_cache for xi in x])
-            pareto = self.study.objective.mode == "pareto"
-            if all_tolerances:
-                need = valid.copy()
-            elif pareto:  # no scalar incumbent: every
-                need = others.copy()  # otherwise-feasible design may be non-dominated
-            elif len(x) <= SMALL_BATCH:  # search batches, polish stencils: a margin
-                need = valid & (obj <= self.incumbent * (1.0 + INCUMBENT_MARGIN))
-            else:  # bulk (the optimality check): designs at least as good only
-                need = others & (obj <= self.incumbent)
-            need |= valid & cached
-            cons[valid & ~need, 2:4] = np.nan
-            ext = self.study.model.extrapolate if extrapolate is None else extrapolate
-            if all_tolerances or pareto or len(x) <= SMALL_BATCH:
-                idx = np.flatnonzero(need)
-                if idx.size:
-                    tol = self.tolerance(x[idx], extrapolate=ext)
-                    cons[idx, 2] = cons[idx, 3] = 1.0 - tol[:, 0]
-                    tolerance[idx] = tol
-            else:
-                # bulk: best objective first, in mini-batches; the first fully feasible
-                # design is the chunk's best, the rest cannot beat it and stay NaN
-                order = np.flatnonzero(need)
-                order = order[np.argsort(obj[order], kind="stable")]
-                for s0 in range(0, len(order), BULK_STEP):
-                    idx = order[s0 : s0 + BULK_STEP]
-                    tol = self.tolerance(x[idx], extrapolate=ext)
-                    cons[idx, 2] = cons[idx, 3] = 1.0 - tol[:, 0]
-                    tolerance[idx] = tol
-                    if np.any(others[idx] & (tol[:, 0] >= 1.0)):
-                        break
-            feas = others & np.all(cons[:, 2:4] <= 0.0, axis=1)
-            if feas.any():
-                self.incumbent = min(self.incumbent, float(obj[feas].min()))
-        return Evaluation(x, obj, objs, cons, res, valid, tolerance)
+            st = np.full(N, fam.INVALID)
+            need = valid.copy()
+            if fn is None or (screen is not None and not screen.constraints):
+                need[:] = False
+                st[valid] = fam.NOT_EVALUATED
+            elif screen is not None:
+                ok = valid & cheap if screen.feasible_only else valid
+                st[valid & ~ok] = fam.SKIPPED_INFEASIBLE
+                st[ok & ~screen.passes(obj)] = fam.SKIPPED_BOUND
+                need = ok & screen.passes(obj)
+            st[need] = fam.COMPUTED
+            if need.any():
+                tolerance[need] = fn(x[need], extrapolate=ext)
+                for j in self.constraints.columns("capture"):
+                    cons[need, j] = 1.0 - tolerance[need, 0]
+            status["capture"] = st
+        return Evaluation(
+            x, obj, objs, cons, res, valid, tolerance, names, np.where(valid, lower, np.inf), status
+        )
 
     def table(self, ev: Evaluation) -> dict[str, np.ndarray]:
         """The trial-table columns of N evaluated designs (``trials.csv``), each (N,).
@@ -612,7 +612,7 @@ class Problem:
             phys["tolerance_tilt_deg"] = np.rad2deg(t[:, 2])
             phys["tolerance_scale"] = t[:, 0]
         values = CONSTRAINT_VALUES | {"f_max": f"f_{c.frequency.max_modes}_Hz"}
-        for j, name in enumerate(self.constraint_names):
+        for j, name in enumerate(ev.constraint_names):
             cols[f"g_{name}"] = ev.constraints[:, j]
             v = values[name]
             if v in phys:
@@ -621,41 +621,104 @@ class Problem:
         cols["feasible"] = ev.feasible
         return cols
 
-    def evaluate_samples(self, x, overrides: Overrides) -> Evaluation:
-        """:meth:`evaluate` under per-sample ``overrides`` (the robust problem's hook)."""
-        return self.evaluate(x, overrides=overrides)
+    def evaluate_samples(self, x, overrides: Overrides, screen: Screen | None = None) -> Evaluation:
+        """:meth:`evaluate` under per-sample ``overrides`` (the robust problem's hook): the
+        constraints :attr:`sample_constraint_names`, the capture tolerance not among them."""
+        return self.evaluate(x, screen, overrides=overrides)
 
-    def outputs(self, x, overrides: Overrides | None = None) -> dict[str, np.ndarray]:
+    def outputs(
+        self,
+        x,
+        overrides: Overrides | None = None,
+        *,
+        parts: Mapping[str, Part | None] | None = None,
+    ) -> dict[str, np.ndarray]:
         """The model function of the UQ layer: :data:`OUTPUTS` and ``feasible`` of N rows.
 
-        Under overrides (named designs: baseline, optimum, ``--design``) the
-        design is evaluated even outside Table 1 (e.g. the prototype); the
-        model flags such results.
+        Every part is computed (no screen), or taken from ``parts`` (surrogates; see
+        :meth:`evaluate`). An output the evaluation does not have is absent, never
+        filled in: under overrides the capture constraints ``g_lateral``, ``g_angular``
+        (see :meth:`capture_outputs`); with ``parts`` leaving a part out, the outputs
+        that depend on it. ``feasible`` covers the constraints present (named by
+        :meth:`feasible_covers`). Under overrides (named designs: baseline, optimum,
+        ``--design``) the design is evaluated even outside Table 1 (e.g. the
+        prototype); the model flags such results.
         """
         ev = self.evaluate(
             x,
             extrapolate=True if overrides is not None else None,
             overrides=overrides,
-            contact=overrides is not None,
+            parts=parts,
         )
         r = ev.result
         out = {
             "F_z_hat": r.normalised_peak("F_z"),  # post-latch, Eq. 21
             "T_y_hat": r.normalised_peak("T_y"),
-            "objective": ev.objective,
-            "f_1": r.frequencies[:, 0],
-            "f_2": r.frequencies[:, 1],
         }
-        for j, name in enumerate(("f_min", "f_max", "lateral", "angular", "axial")):
-            out[f"g_{name}"] = ev.constraints[:, j]  # computed mode: -1 under overrides
+        if not (ev.status.get("contact") == fam.NOT_EVALUATED).any():
+            out["objective"] = ev.objective
+        out |= {"f_1": r.frequencies[:, 0], "f_2": r.frequencies[:, 1]}
+        for name in ("f_min", "f_max", "lateral", "angular", "axial"):
+            cname = (
+                name if self.computed or name not in ("lateral", "angular") else f"{name}_static"
+            )
+            if cname in ev.constraint_names and not (
+                name in ("lateral", "angular")
+                and (ev.status.get("capture") == fam.NOT_EVALUATED).any()
+            ):
+                out[f"g_{name}"] = ev.g(cname)
         out["feasible"] = ev.feasible
         return out
+
+    def feasible_covers(self, overrides: bool) -> list[str]:
+        """The constraints the ``feasible`` output of :meth:`outputs` covers."""
+        return list(self.sample_constraint_names if overrides else self.constraint_names)
+
+    def capture_outputs(self, x, overrides: Overrides) -> dict[str, np.ndarray]:
+        """The capture constraints of design(s) ``x`` under per-sample ``overrides``.
+
+        For each sample: is the approach budget's rectangle captured by the sampled
+        chaser (mass, inertia, CM) with the sampled joint (k errors, eta)?
+        (:func:`model.rectangle_captured`: its ``points_per_edge`` boundary points at
+        the study's nominal approach velocities; the sign of ``g_lateral = g_angular
+        = 1 - s`` without the bisection's quantisation.) Outputs ``violated_lateral``,
+        ``violated_angular`` (1.0 violated, 0.0 met) and ``feasible`` (every
+        constraint of :meth:`outputs` and the capture met), N rows.
+        """
+        if self.capture_tolerance is None:
+            raise ValueError("the capture constraints are computed only in mode: computed")
+        x = np.atleast_2d(np.asarray(x, float))
+        n = overrides.rows
+        if len(x) == 1 and n > 1:
+            x = np.repeat(x, n, axis=0)
+        o = overrides
+        k = model.stiffness(x, extrapolate=True).as_array()
+        if o.k_factor is not None:
+            k = k * o.k_factor
+        mass = self.mass if o.mass is None else _shift_cm(o.mass, self.cm_shift)
+        eta = self.loss.eta if o.loss_factor is None else np.asarray(o.loss_factor, float)
+        m = self.study.constraints.misalignment
+        ok = model.rectangle_captured(
+            model.Stiffness.from_array(k),
+            mass,
+            self.interface,
+            (m.approach_lateral, m.approach_angular),
+            axial_velocity=self.approach["axial_velocity"],
+            lateral_velocity=self.approach["lateral_velocity"],
+            tilt_rate=self.approach["tilt_rate"],
+            points_per_edge=m.points_per_edge,
+            loss_factor=eta,
+            thrust=self.thrust,
+        )
+        v = np.where(ok, 0.0, 1.0)
+        base = self.evaluate(x, extrapolate=True, overrides=overrides)
+        return {"violated_lateral": v, "violated_angular": v.copy(), "feasible": base.feasible & ok}
 
     # -- descriptions for the summary ---------------------------------------
     def describe(self, x) -> dict:
         """Everything the summary reports about one design (SI and display units)."""
         x = np.asarray(x, float)
-        ev = self.evaluate(x[None, :], extrapolate=True, all_tolerances=True)
+        ev = self.evaluate(x[None, :], extrapolate=True)
         d = {
             "design_si": {p: float(x[j]) for j, p in enumerate(PARAMETERS)},
             "design": design_display(x),
@@ -666,11 +729,11 @@ class Problem:
             "feasible": bool(ev.feasible[0]),
             "constraints": {
                 name: {"g": float(ev.constraints[0, j]), "margin": float(-ev.constraints[0, j])}
-                for j, name in enumerate(self.constraint_names)
+                for j, name in enumerate(ev.constraint_names)
             },
         }
-        if self.computed and ev.valid[0] and not np.isnan(ev.constraints[0, 2]):
-            tol = self.tolerance(x[None], extrapolate=True)[0]
+        if ev.tolerance is not None and ev.valid[0]:
+            tol = ev.tolerance[0]
             m = self.study.constraints.misalignment
             d["misalignment_tolerance"] = {
                 "scale": float(tol[0]),
@@ -681,7 +744,7 @@ class Problem:
                 "resolution_scale": m.scale_max / 2**m.iterations,
                 "at_limit": bool(tol[0] >= m.scale_max),
             }
-        if self.contact_weight > 0 and ev.valid[0]:
+        if self.contact_loads is not None and ev.valid[0]:
             cl = self.contact_loads(x[None], extrapolate=True)[0]
             r0 = ev.result[0]
             post = np.array([r0.normalised_peak("F_z"), r0.normalised_peak("T_y")]) / self.ref

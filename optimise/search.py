@@ -41,6 +41,7 @@ from uq.progress import step
 from .interrupt import check as check_interrupt
 from .optimality import optimality_check
 from .polish import POLISH_RESTARTS, polish, project
+from .screen import SEARCH_MARGIN, Screen
 from .storage import (
     LIVE,
     claim,
@@ -58,6 +59,8 @@ __all__ = [
     "PARAM_NAMES",
     "StorageMismatchError",
     "EvaluationLike",
+    "Screen",
+    "SEARCH_MARGIN",
     "SearchProblem",
     "SearchResult",
     "SearchSettings",
@@ -72,7 +75,9 @@ class EvaluationLike(Protocol):
     x: np.ndarray  # (N, 6) SI
     objective: np.ndarray  # (N,)
     objectives: np.ndarray  # (N, 2)
-    constraints: np.ndarray  # (N, c), feasible when <= 0
+    constraints: np.ndarray  # (N, c), feasible when <= 0; NaN: not computed
+    lower_bound: np.ndarray  # (N,) the objective where computed, else a lower bound of it
+    status: dict  # expensive part -> (N,) codes of optimise.families.STATUS
 
     @property
     def feasible(self) -> np.ndarray: ...
@@ -111,7 +116,7 @@ class SearchProblem(Protocol):
     settings: SearchSettings
     constraint_names: tuple[str, ...]
 
-    def evaluate(self, x: np.ndarray) -> EvaluationLike: ...
+    def evaluate(self, x: np.ndarray, screen: Screen | None = None) -> EvaluationLike: ...
 
     # optional: ``table(ev) -> {column: (N,) array}``, the trial table's columns
     # (``trials.csv``); without it the engine writes objective, g and feasibility.
@@ -452,7 +457,7 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
             ],
             float,
         ).reshape(len(trials), space.dim)
-        ev = problem.evaluate(space.to_design(space.params_to_unit(p)))
+        ev = problem.evaluate(space.to_design(space.params_to_unit(p)), _search_screen(ost, multi))
         tab = _table(problem, ev)
         with _sigint_deferred():
             for i, t in enumerate(trials):
@@ -463,6 +468,25 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
             line = _progress_line(ost, n_now, n_trials, multi, time.perf_counter() - t0)
             step(progress, line, task=f"{name} trials", done=n_now, total=n_trials)
     return ost, resumed
+
+
+def _incumbent(ost) -> float:
+    """The best objective of the study's completed feasible trials (inf: none yet)."""
+    vals = [
+        t.value
+        for t in ost.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+        if t.user_attrs.get("feasible") and t.value is not None
+    ]
+    return min(vals, default=math.inf)
+
+
+def _search_screen(ost, multi: bool) -> Screen:
+    """The screen of a search batch, from the storage alone (so a resumed run screens as an
+    uninterrupted one): within :data:`SEARCH_MARGIN` of the best feasible trial; in the
+    Pareto mode (no scalar incumbent) every design that meets the other constraints."""
+    if multi:
+        return Screen(feasible_only=True)
+    return Screen(incumbent=_incumbent(ost), margin=SEARCH_MARGIN)
 
 
 def _progress_line(ost, n_done, n_trials, multi, elapsed):
@@ -506,7 +530,10 @@ def optimise(
     times["optuna_s"] = time.perf_counter() - t0
     complete = [t for t in ost.trials if t.state == optuna.trial.TrialState.COMPLETE]
     X = np.array([t.user_attrs["x"] for t in complete])
-    ev = problem.evaluate(X)
+    # ranked under the screen of the best feasible trial: a design that could be the answer
+    # has every part computed
+    best_told = Screen(feasible_only=True) if s.multi_objective else Screen(_incumbent(ost))
+    ev = problem.evaluate(X, best_told)
     # the table as told (stored in each trial); the re-evaluation fills a trial without one
     tab = None
     history = []
@@ -546,6 +573,7 @@ def optimise(
             space,
             space.to_unit(x_start[None])[0],
             maxiter=s.polish_maxiter,
+            screen=Screen(best_f if best_feasible else math.inf, SEARCH_MARGIN),
         )
         xp = project(space, space.to_design(u[None])[0])
         evp = problem.evaluate(xp[None])
@@ -577,7 +605,9 @@ def optimise(
             polish_info["restarts"] = restarts
         t_polish = time.perf_counter() - t1
         t2 = time.perf_counter()
-        check = optimality_check(problem, space, n_check, s.seed)
+        check = optimality_check(
+            problem, space, n_check, s.seed, incumbent=best_f if best_feasible else math.inf
+        )
         if check.get("best_x") is not None:
             cb = check["best_objective"]
             check["optimiser_objective"] = best_f
@@ -604,6 +634,14 @@ def optimise(
                 )
                 check["repolish"] = info
                 check["final_objective"] = best_f
+        elif check.get("samples"):
+            check["optimiser_objective"] = best_f
+            check["verdict"] = (
+                "no sample is both feasible and at least as good as the optimiser's answer"
+                if check["complete"]
+                else f"partial: no sample determined is both feasible and at least as good as "
+                f"the optimiser's answer; {check['skipped']} candidate(s) not determined"
+            )
         return {
             "best_x": np.asarray(best_x, float).tolist(),
             "source": source,

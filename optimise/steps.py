@@ -10,18 +10,22 @@ capture step (tolerance, P(capture), maps, Fig. 10 histories) writes
 
 from __future__ import annotations
 
+import functools
 import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.stats import qmc
 
 import model
 import uq
 from uq import capture as ucap
 from uq import evaluate as E
 from uq.parallel import record_backends
+from uq.surrogate import Surrogate
 
+from .families import SurrogatePart
 from .output import write_atomic, write_json
 from .outputs import OUTPUT_UNITS, SOBOL_OUTPUTS
 from .problem import Problem
@@ -63,16 +67,19 @@ def sensitivity(
     if cfg.design_space:
         space = problem.space
         pd_ = {"num_vars": space.dim, "names": space.names, "bounds": [[0.0, 1.0]] * space.dim}
+        parts, routes = design_space_surrogates(problem, cfg, progress)
         r = uq.sobol(
             E.outputs_over_designs,
-            (problem.outputs, space.to_design),
+            (functools.partial(problem.outputs, parts=parts), space.to_design),
             pd_,
             cfg.base_samples,
             label="Sobol over the design space",
             **kw,
         )
         result["design_space"] = r.to_dict() | {
-            "note": "d_i enters as its fraction of the admissible range given d_e"
+            "note": "d_i enters as its fraction of the admissible range given d_e",
+            "routes": routes,
+            "left_out": _left_out(r, SOBOL_OUTPUTS, {}),
         }
         tables.append(r.to_pandas().assign(analysis="design space"))
     for label, x in designs.items():
@@ -84,7 +91,18 @@ def sensitivity(
             label=f"Sobol over the inputs at {label}",
             **kw,
         )
-        result["inputs"][label] = r.to_dict() | {"design": np.asarray(x).tolist()}
+        why = {
+            g: "the capture tolerance under the inputs is not computed per sample of a Sobol "
+            "analysis (a bisection of contact-phase runs per sample); its probability under "
+            "the same inputs is in robustness.json (capture subsample)"
+            for g in ("g_lateral", "g_angular")
+            if problem.capture_tolerance is not None
+        }
+        result["inputs"][label] = r.to_dict() | {
+            "design": np.asarray(x).tolist(),
+            "routes": {o: {"route": "computed"} for o in r.indices.indices},
+            "left_out": _left_out(r, SOBOL_OUTPUTS, why),
+        }
         tables.append(r.to_pandas().assign(analysis=f"inputs at {label}"))
     result["seconds"] = time.perf_counter() - t0
     result["backend"] = bk.to_dict() | {"used": rec.stop()}
@@ -97,6 +115,100 @@ def sensitivity(
     return result
 
 
+def _left_out(r, wanted, why: dict) -> dict:
+    """The outputs of ``wanted`` an analysis does not have, each with the reason."""
+    have = set(r.indices.indices) | set(r.indices.constant)
+    return {
+        o: why.get(o, "not an output of this problem (e.g. mode: static has no computed capture)")
+        for o in wanted
+        if o not in have
+    }
+
+
+def design_space_surrogates(problem: Problem, cfg, progress=print) -> tuple[dict, dict]:
+    """Surrogates of the expensive parts for the design-space Sobol analysis.
+
+    Both expensive parts (the contact phase's loads of the objective, the capture
+    tolerance) depend on a design only through its joint stiffness; each is computed
+    on ``train`` designs of a Latin hypercube of the design space, fitted in log-k
+    coordinates (:class:`uq.surrogate.Surrogate`) and checked on ``test`` designs of
+    another (``uncertainty.sensitivity.contact_surrogate`` / ``capture_surrogate``).
+    Returns the parts for :meth:`Problem.outputs` and, per Sobol output, how it is
+    computed: exactly, or through a surrogate with the error of that output measured
+    on the held-out designs.
+    """
+    space = problem.space
+    parts: dict = {}
+    routes: dict = {
+        o: {"route": "computed"} for o in ("F_z_hat", "T_y_hat", "f_1", "f_2", "g_axial")
+    }
+    specs = []
+    if problem.contact_loads is not None:
+        specs.append(("contact", cfg.contact_surrogate, 0))
+    if problem.capture_tolerance is not None:
+        specs.append(("capture", cfg.capture_surrogate, 1))
+    else:
+        routes |= {o: {"route": "computed"} for o in ("g_lateral", "g_angular")}
+    if problem.contact_loads is None:
+        routes["objective"] = {"route": "computed"}
+    m = problem.study.constraints.misalignment
+    for name, sc, k in specs:
+        t0 = time.perf_counter()
+        U = [
+            qmc.LatinHypercube(d=max(space.dim, 1), seed=cfg.seed + 100 * k + j).random(n)
+            for j, n in ((1, sc.train), (2, sc.test))
+        ]
+        Xt, Xv = (space.to_design(u[:, : space.dim]) for u in U)
+        Ft, Fv = problem.stiffness_features(Xt), problem.stiffness_features(Xv)
+        if name == "contact":
+            Yt, Yv = problem.contact_loads(Xt), problem.contact_loads(Xv)
+            sur = Surrogate.fit(("F_z_hat_contact", "T_y_hat_contact"), Ft, Yt, Fv, Yv)
+            part = SurrogatePart(sur, problem.stiffness_features)
+            outs = ("objective",)
+        else:
+            Yt, Yv = problem.tolerance(Xt)[:, :1], problem.tolerance(Xv)[:, :1]
+            sur = Surrogate.fit(("tolerance_scale",), Ft, Yt, Fv, Yv)
+            a, b, smax = m.approach_lateral, m.approach_angular, m.scale_max
+
+            def columns(y, a=a, b=b, smax=smax):
+                s_ = np.clip(y[:, 0], 0.0, smax)
+                return np.column_stack([s_, s_ * a, s_ * b])
+
+            part = SurrogatePart(sur, problem.stiffness_features, columns)
+            outs = ("g_lateral", "g_angular")
+        parts[name] = part
+        # the error of each Sobol output it enters, on the held-out designs
+        exact = problem.outputs(Xv, parts={} if name == "contact" else {"contact": None})
+        approx = problem.outputs(
+            Xv, parts={name: part} | ({} if name == "contact" else {"contact": None})
+        )
+        for o in outs:
+            e = approx[o] - exact[o]
+            routes[o] = {
+                "route": f"surrogate of the {name} part",
+                "method": "thin-plate radial basis function in log k_x, log k_z, log k_theta "
+                "(uq.surrogate); fitted on a Latin hypercube of the design space",
+                "train": sc.train,
+                "test": sc.test,
+                "rmse": float(np.sqrt(np.mean(e**2))),
+                "max_abs": float(np.max(np.abs(e))),
+                "std_test": float(np.std(exact[o])),
+                "part_error": sur.error,
+                "seconds": time.perf_counter() - t0,
+            }
+            if name == "capture":
+                routes[o]["resolution"] = problem.capture_tolerance.resolution
+        if progress:
+            r0 = routes[outs[0]]
+            progress(
+                f"design-space Sobol: {name} part through a surrogate fitted on {sc.train} "
+                f"computed designs; held-out error of {outs[0]} on {sc.test}: RMSE "
+                f"{r0['rmse']:.3g}, max {r0['max_abs']:.3g} (spread {r0['std_test']:.3g}) "
+                f"[{r0['seconds']:.1f} s]"
+            )
+    return parts, routes
+
+
 def robustness(
     problem: Problem,
     designs: dict[str, np.ndarray],
@@ -107,20 +219,72 @@ def robustness(
     """Monte-Carlo statistics of ``designs`` on common samples (paired comparison)."""
     study = problem.study
     cfg = study.uncertainty.robustness
+    inputs, bk = study.uncertain_inputs(), study.backend(backend)
     res = uq.montecarlo(
         problem.outputs,
-        study.uncertain_inputs(),
+        inputs,
         designs,
         cfg.samples,
         seed=cfg.seed,
-        backend=study.backend(backend),
+        backend=bk,
         progress=progress,
     )
     d = res.to_dict()
+    d["any_covers"] = problem.feasible_covers(overrides=True)
+    d["capture"] = _capture_under_inputs(problem, designs, cfg, inputs, bk, progress)
+    for dn, v in d["capture"].get("violation", {}).items():
+        d["designs"][dn]["violation"] |= v
     if out is not None:
         write_json(Path(out) / "robustness.json", d)
         write_atomic(Path(out) / "robustness.csv", res.to_pandas().to_csv(index=False))
     return d
+
+
+def _capture_under_inputs(problem, designs, cfg, inputs, bk, progress) -> dict:
+    """The capture constraints under the uncertain inputs, on the first
+    ``capture_samples`` of the common samples (:meth:`Problem.capture_outputs`), with
+    their own Wilson intervals over the samples computed; or why they were not."""
+    if problem.capture_tolerance is None:
+        return {"computed": False, "reason": "the study has no computed capture constraints"}
+    S = min(cfg.capture_samples, cfg.samples)
+    if S <= 0:
+        return {
+            "computed": False,
+            "reason": "uncertainty.robustness.capture_samples is 0: P(violate lateral / "
+            "angular) under the inputs is not computed",
+        }
+    t0 = time.perf_counter()
+    rc = uq.montecarlo(
+        problem.capture_outputs, inputs, designs, S, seed=cfg.seed, backend=bk, progress=progress
+    )
+    viol = {}
+    for dn, v in rc.designs.items():
+        viol[dn] = {
+            "lateral": v["violation"]["lateral"],
+            "angular": v["violation"]["angular"],
+            "any_with_capture": v["violation"]["any"],
+        }
+    if progress:
+        parts = [
+            f"{dn} P(violate lateral) {w['lateral']['probability']:.4f} "
+            f"[{w['lateral']['interval'][0]:.4f}, {w['lateral']['interval'][1]:.4f}]"
+            for dn, w in viol.items()
+        ]
+        progress(
+            f"capture under the inputs, first {S} of the common samples: "
+            + "; ".join(parts)
+            + f" [{time.perf_counter() - t0:.1f} s]"
+        )
+    return {
+        "computed": True,
+        "samples": S,
+        "of": f"the first {S} of the {cfg.samples} common samples",
+        "method": "the approach budget's rectangle captured by the sampled chaser and joint "
+        "(model.rectangle_captured, nominal approach velocities); any_with_capture: every "
+        "constraint of the full sample and the capture met",
+        "violation": viol,
+        "seconds": time.perf_counter() - t0,
+    }
 
 
 def robust_optimum(

@@ -154,8 +154,19 @@ class Distribution(Strict):
         return d
 
 
+class SurrogateCfg(Strict):
+    """Points a surrogate of an expensive part is fitted on and checked on."""
+
+    train: int = Field(64, ge=8, le=1 << 16)
+    test: int = Field(32, ge=4, le=1 << 16)
+
+
 class SensitivityCfg(Strict):
     base_samples: int = Field(4096, ge=64, le=1 << 22)
+    # the design-space analysis computes the expensive parts on a surrogate fitted on
+    # computed designs and checked on held-out ones (optimise.steps.sensitivity)
+    capture_surrogate: SurrogateCfg = SurrogateCfg(train=64, test=32)
+    contact_surrogate: SurrogateCfg = SurrogateCfg(train=256, test=64)
     bootstrap: int = Field(200, ge=10, le=100_000)
     confidence: float = Field(0.95, gt=0.5, lt=1.0)
     convergence_tol: float = Field(0.05, gt=0.0)
@@ -172,6 +183,9 @@ class SensitivityCfg(Strict):
 
 class RobustnessCfg(Strict):
     samples: int = Field(100_000, ge=100, le=100_000_000)
+    # the capture constraints under the inputs are computed on the first
+    # capture_samples of the common samples (0: not computed, reported as such)
+    capture_samples: int = Field(256, ge=0, le=100_000_000)
     seed: int = Field(0, ge=0, le=MAX_SEED)
 
 

@@ -15,13 +15,13 @@ worst-constraint value <= 0, which is continuous in x.
 With a :class:`uq.capture.CaptureConstraint` (the study's approach
 dispersion), a second constraint ``P(capture) >= limit`` joins it, on the
 constraint's own S approach samples, the same for every design (common
-random numbers). It costs S contact cases a design, so, like the
-deterministic problem's computed tolerance, it is computed only for designs
-that could become the answer (robust-feasible otherwise and, in batches of
-<= 64 designs, within 5 % of the incumbent's quantile objective; in bulk at
-least as good as it), memoised on 0.1 % cells of the design space (the
-polish's finite-difference stencils share their centre's cell); designs
-skipped get NaN (not feasible).
+random numbers). It costs S contact cases a design, so the search engine's
+screen (:class:`optimise.search.Screen`, passed to :meth:`RobustProblem.evaluate`)
+says for which designs it is computed: the robust-feasible ones that could
+become the answer. It is memoised on 0.1 % cells of the design space and
+computed at the cell's centre, so a design's value does not depend on the
+order designs arrive in; designs skipped get NaN (not feasible) and a status
+saying why.
 
 :class:`RobustProblem` has the shape of the optimiser's search problem
 (``evaluate``, ``space``, ``settings``, ``constraint_names``), so the same
@@ -47,13 +47,25 @@ __all__ = ["RobustProblem", "RobustEvaluation", "RobustOptimumResult"]
 
 @dataclass(frozen=True)
 class RobustEvaluation:
-    """Quantile objective and the violation-count constraint of N designs."""
+    """Quantile objective and the violation-count constraint of N designs.
+
+    ``constraints`` holds NaN where P(capture) was not computed (``status["capture"]``,
+    the codes of the search problem's evaluation: 0 computed, 1 skipped by the screen's
+    incumbent, 2 skipped because the violation-count constraint is violated, 3 invalid,
+    4 not evaluated).
+    """
 
     x: np.ndarray
     objective: np.ndarray
     objectives: np.ndarray
     constraints: np.ndarray
     valid: np.ndarray
+    status: dict = field(default_factory=dict)
+
+    @property
+    def lower_bound(self) -> np.ndarray:
+        """The objective (every part of it is computed for every valid design)."""
+        return self.objective
 
     @property
     def feasible(self) -> np.ndarray:
@@ -88,9 +100,6 @@ class RobustProblem:
     """
 
     constraint_names: tuple[str, ...] = ("robust_feasibility",)
-    #: Batches up to this many designs compute P(capture) within MARGIN of the incumbent.
-    SMALL_BATCH = 64
-    MARGIN = 0.05
     #: P(capture) is memoised on the design rounded to this many decimals of its range.
     DECIMALS = 3
 
@@ -109,7 +118,6 @@ class RobustProblem:
     ):
         self.base_evaluate = evaluate
         self.capture = capture
-        self.incumbent = np.inf
         if capture is not None:
             self.constraint_names = ("robust_feasibility", "capture_probability")
         self.backend = backend
@@ -124,10 +132,19 @@ class RobustProblem:
             default=0,
         )
         self.space = space
+        lo, hi = np.asarray(space.lo, float), np.asarray(space.hi, float)
+        self._span = np.where(hi > lo, hi - lo, 1.0)
         # the quantile objective is only piecewise smooth: a short polish
         self.settings = replace(settings, rows_per_design=samples, polish_maxiter=25)
 
-    def evaluate(self, x) -> RobustEvaluation:
+    def evaluate(self, x, screen=None) -> RobustEvaluation:
+        """Quantile objective and constraints of designs (N, 6).
+
+        A pure function of the designs and the search engine's ``screen``
+        (:class:`optimise.search.Screen`, duck-typed: ``passes``, ``constraints``):
+        P(capture) is computed for the valid, robust-feasible designs the screen
+        passes (every valid design without a screen); NaN elsewhere.
+        """
         x = np.atleast_2d(np.asarray(x, float))
         N = len(x)
         valid = x[:, 1] < x[:, 0]
@@ -150,40 +167,47 @@ class RobustProblem:
             # worst-constraint value must be <= 0
             kth = self.M - self.k_max - 1
             cons[valid, 0] = np.partition(g, kth, axis=1)[:, kth]
-            if self.capture is not None:
-                self._capture_constraint(x, valid, obj, cons)
-        return RobustEvaluation(x, obj, objs, cons, valid)
+        status = {}
+        if self.capture is not None:
+            status["capture"] = self._capture_constraint(x, valid, obj, cons, screen)
+        return RobustEvaluation(x, obj, objs, cons, valid, status)
 
-    def _key(self, x: np.ndarray) -> bytes:
-        lo, hi = np.asarray(self.space.lo, float), np.asarray(self.space.hi, float)
-        span = np.where(hi > lo, hi - lo, 1.0)
-        return np.round((x - lo) / span, self.DECIMALS).tobytes()
-
-    def _capture_constraint(self, x, valid, obj, cons) -> None:
-        """Fill ``cons[:, 1]`` (P(capture)) where it matters; NaN elsewhere."""
+    def _capture_constraint(self, x, valid, obj, cons, screen) -> np.ndarray:
+        """Fill ``cons[:, 1]`` (P(capture)) where the screen asks; NaN elsewhere. Returns
+        the status codes (0 computed, 1 / 2 skipped by the screen, 3 invalid, 4 not
+        evaluated)."""
         N = len(x)
-        keys = [self._key(xi) for xi in x]
-        cached = np.array([self.capture.cached(k) for k in keys])
         ok0 = valid & (cons[:, 0] <= 0.0)
-        if N <= self.SMALL_BATCH:  # the polish's stencils share their centre's memo cell
-            need = ok0 & (obj <= self.incumbent * (1.0 + self.MARGIN))
+        status = np.where(valid, 2, 3)
+        if screen is None:
+            need = valid.copy()
+        elif not screen.constraints:
+            need = np.zeros(N, bool)
+            status[valid] = 4
         else:
-            need = ok0 & (obj <= self.incumbent)
-        need |= valid & cached
+            passes = screen.passes(obj)
+            status[ok0 & ~passes] = 1
+            need = ok0 & passes
+        status[need] = 0
         cons[:, 1] = np.where(valid, np.nan, np.inf)
         idx = np.flatnonzero(need)
         if idx.size:
-            cons[idx, 1] = self.capture.g(x[idx], [keys[i] for i in idx])
-        feas = ok0 & (cons[:, 1] <= 0.0)
-        if feas.any():
-            self.incumbent = min(self.incumbent, float(obj[feas].min()))
+            # the memo cell's centre: the value is a function of the cell alone
+            cells = self._cells(x[idx])
+            keys = [c.tobytes() for c in cells]
+            centre = self.space.lo + cells * self._span
+            cons[idx, 1] = self.capture.g(centre, keys)
+        return status
+
+    def _cells(self, x: np.ndarray) -> np.ndarray:
+        return np.round((np.atleast_2d(x) - self.space.lo) / self._span, self.DECIMALS)
 
     def capture_summary(self, x) -> dict | None:
         """P(capture) of design ``x`` with its Wilson interval (None without a constraint)."""
         if self.capture is None:
             return None
-        x = np.asarray(x, float)
-        return self.capture.describe(x, self._key(x))
+        cell = self._cells(np.asarray(x, float))[0]
+        return self.capture.describe(self.space.lo + cell * self._span, cell.tobytes())
 
     def violation_probability(self, x) -> float:
         """Fraction of the M search samples on which design ``x`` violates a constraint."""

@@ -1,8 +1,12 @@
 """Monte-Carlo robustness statistics. Samples from :mod:`uq.sample.montecarlo`.
 
-Outputs named ``g_*`` are constraint values (violated when > 0) and a boolean
-``feasible`` output marks samples that satisfy every constraint; every other
-output gets its distribution statistics.
+Outputs named ``g_*`` are constraint values (violated when > 0), outputs named
+``violated_*`` indicators (1.0 violated, 0.0 met), and a boolean ``feasible``
+output marks samples that satisfy every constraint given; every other output
+gets its distribution statistics. A constraint's probability is counted over the
+samples where it was computed (``NaN`` marks a sample where it was not), and its
+record says over how many (``samples``): a value never computed is never counted
+as met.
 """
 
 from __future__ import annotations
@@ -24,6 +28,10 @@ def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, fl
         return (0.0, 1.0)
     ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence, method="wilson")
     return (float(ci.low), float(ci.high))
+
+
+def _is_constraint(name: str) -> bool:
+    return name.startswith("g_") or name.startswith("violated_")
 
 
 def _stats(y: np.ndarray) -> dict:
@@ -92,7 +100,7 @@ class RobustnessResult:
                         "mean": v["probability"],
                         "ci_low": v["interval"][0],
                         "ci_high": v["interval"][1],
-                        "samples": res["samples"],
+                        "samples": v.get("samples", res["samples"]),
                     }
                 )
         return pd.DataFrame(rows)
@@ -118,20 +126,34 @@ def analyze(
     out_d = {}
     for d in designs:
         y = Y[d]
-        names = [k for k in y if k != "feasible" and not k.startswith("g_")]
-        n = len(y[names[0]])
+        names = [k for k in y if k != "feasible" and not _is_constraint(k)]
+        n = len(next(iter(y.values())))
         res = {"samples": n, "outputs": {k: _stats(np.asarray(y[k], float)) for k in names}}
         viol = {}
-        for g in (k for k in y if k.startswith("g_")):
-            k = int(np.sum(y[g] > 0))
-            viol[g[2:]] = {"probability": k / n, "interval": wilson_interval(k, n, confidence)}
+        for g in (k for k in y if _is_constraint(k)):
+            v = np.asarray(y[g], float)
+            ok = np.isfinite(v)
+            m, k = int(ok.sum()), int(np.sum(v[ok] > (0.0 if g.startswith("g_") else 0.5)))
+            if m == 0:
+                raise ValueError(
+                    f"constraint output {g!r} of design {d!r} was computed on no sample"
+                )
+            viol[g.split("_", 1)[1]] = {
+                "probability": k / m,
+                "interval": wilson_interval(k, m, confidence),
+                "samples": m,
+            }
         if "feasible" in y:
             k = int(np.sum(~np.asarray(y["feasible"], bool)))
-            viol["any"] = {"probability": k / n, "interval": wilson_interval(k, n, confidence)}
+            viol["any"] = {
+                "probability": k / n,
+                "interval": wilson_interval(k, n, confidence),
+                "samples": n,
+            }
         res["violation"] = viol
         out_d[d] = res
     ref = designs[0]
-    pair_names = paired or [k for k in Y[ref] if k != "feasible" and not k.startswith("g_")]
+    pair_names = paired or [k for k in Y[ref] if k != "feasible" and not _is_constraint(k)]
     pairs = {}
     for d in designs[1:]:
         pd_ = {}
