@@ -13,7 +13,7 @@ from collections.abc import Callable
 from contextlib import contextmanager
 
 import numpy as np
-from joblib import Parallel, delayed, parallel_backend
+from joblib import Parallel, delayed, parallel_config
 
 from .errors import UQError
 from .progress import step
@@ -95,7 +95,7 @@ def backend(name: str, workers: int, scheduler: str | None = None):
             )
             client = Client(cluster)
         try:
-            with parallel_backend("dask"):
+            with parallel_config(backend="dask"):
                 yield workers
         finally:
             client.close()
@@ -104,7 +104,7 @@ def backend(name: str, workers: int, scheduler: str | None = None):
     elif name == "sequential":
         yield 1
     else:
-        with parallel_backend("loky", n_jobs=workers):
+        with parallel_config(backend="loky", n_jobs=workers):
             yield workers
 
 
