@@ -7,6 +7,7 @@ package imports nothing from ``optimise``, ``uq`` or ``reports``.
 
 from . import _cache  # noqa: F401  (first: drops stale numba caches, model/_cache.py)
 from ._cache import refresh as refresh_kernel_cache
+from ._version import package_version
 from .capture_envelope import CaptureMap, Tolerance, capture_map, misalignment_tolerance
 from .chi import DOFS, K0, K_3D, Stiffness, modifiers, stiffness, youngs_modulus
 from .conditions import DOF_SETS, FIDELITIES, Conditions
@@ -32,7 +33,7 @@ from .mass import MassProperties, box_inertia
 from .results import B_LC, LOADS, TimeHistory, TransientResult
 from .simulate import simulate, simulate_chunks, time_response
 
-__version__ = "0.1.0"
+__version__ = package_version()
 
 __all__ = [
     "refresh_kernel_cache",

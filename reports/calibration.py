@@ -14,10 +14,11 @@ import plotly.graph_objects as go
 from jinja2 import Environment, PackageLoader, select_autoescape
 from plotly.offline import get_plotlyjs
 
-import model
 from optimise.output import write_atomic
 from optimise.units import from_si
 from uq.calibrate import EFFECTS
+
+from ._version import package_version
 
 __all__ = ["write_calibration_report"]
 
@@ -118,7 +119,7 @@ def write_calibration_report(out: str | Path, res, folder: str | None = None) ->
     meta = {
         "study": {"name": r["campaign"], "file": folder or "-", "sha256": "-"},
         "seed": "-",
-        "version": model.__version__,
+        "version": package_version(),
         "run_time": r["seconds"],
         "generated": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "pages": (),

@@ -14,6 +14,7 @@ from jinja2 import Environment, PackageLoader, select_autoescape
 from optimise.output import write_atomic
 
 from . import figures as F
+from ._version import package_version
 
 __all__ = ["write_reports", "main"]
 
@@ -265,8 +266,6 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m reports RESULTS_DIR``: re-render the report pages of a run folder."""
     import argparse
 
-    from model import __version__
-
     ap = argparse.ArgumentParser(
         prog="python -m reports",
         description="Re-render the static HTML reports (index, optimisation, sensitivity,\n"
@@ -282,7 +281,7 @@ example:
 """,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    ap.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     ap.add_argument("results_dir", metavar="RESULTS_DIR", help="run folder, e.g. results/sroc")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
     try:
