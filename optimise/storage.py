@@ -52,15 +52,16 @@ def make_storage(url: str):
         return url
     for attempt in range(6):
         try:
-            with warnings.catch_warnings():  # heartbeats are "experimental" in Optuna 5
-                warnings.simplefilter("ignore")
+            # heartbeats and their retry callback are "experimental" in Optuna 5: only that
+            # warning is silenced, a deprecation still shows
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                retry = optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=3)
                 return optuna.storages.RDBStorage(
                     url,
                     heartbeat_interval=1,
                     grace_period=GRACE_PERIOD,
-                    heartbeat_stale_trial_callback=optuna.storages.RetryFailedTrialCallback(
-                        max_retry=3
-                    ),
+                    heartbeat_stale_trial_callback=retry,
                 )
         except sqlalchemy.exc.DBAPIError:
             # workers started together race to create Optuna's tables: the losers retry
