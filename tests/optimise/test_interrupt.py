@@ -30,7 +30,18 @@ def _swallowed_sigint() -> None:
     callback()
 
 
-def test_a_swallowed_ctrl_c_stops_the_next_write(tmp_path):
+@pytest.fixture(params=["inherited", "ignored"])
+def handler_before(request):
+    """The SIGINT disposition before the command: whatever this process inherited, or
+    ignored (a process started in the background or under nohup inherits SIG_IGN)."""
+    inherited = signal.getsignal(signal.SIGINT)
+    if request.param == "ignored":
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    yield signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, inherited)
+
+
+def test_a_swallowed_ctrl_c_stops_the_next_write(tmp_path, handler_before):
     target = tmp_path / "summary.json"
     with interrupt.catching():
         _swallowed_sigint()  # returns normally: the KeyboardInterrupt was swallowed
@@ -39,7 +50,7 @@ def test_a_swallowed_ctrl_c_stops_the_next_write(tmp_path):
             write_atomic(target, "{}")
     assert not target.exists() and not list(tmp_path.iterdir())
     assert not interrupt.interrupted()  # cleared with the command
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is handler_before  # restored, whatever it was
 
 
 def test_without_a_signal_nothing_changes(tmp_path):
