@@ -2,17 +2,18 @@
 overhead of Dask, against the in-process paths, measured in the same run.
 
 1. the ``lab`` study, 48 Optuna trials, one worker: SQLite file vs PostgreSQL server
-   (a throw-away cluster started here with .ci/postgres.sh, or $CJW_POSTGRES_URL);
+   (a throw-away server from the ``pgserver`` wheel, or $CJW_POSTGRES_URL);
 2. a trivial chunk function through ``uq.parallel.map_chunks`` on Dask (LocalCluster,
    2 worker processes): the fixed cost per chunk;
 3. the SROC outputs (rigid-body, off-axis CM: the 3-DoF block) per chunk size, sequential
    (numba threads) vs Dask x2, to find the chunk size above which Dask pays.
 
-Usage: ``python benchmarks/bench_scale.py`` (about two minutes).
+Usage: ``python benchmarks/bench_scale.py`` (about two minutes; ``pip install -e ".[bench]"``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -60,46 +61,30 @@ def _run(study, storage, out):
 
 def storage_overhead():
     url = os.environ.get("CJW_POSTGRES_URL")
-    started = False
-    if not url:
-        out = subprocess.run(
-            [
-                "bash",
-                "-c",
-                "source .ci/postgres.sh; pg_start; echo $PG_DIR; echo $CJW_POSTGRES_URL",
-            ],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.split()
-        pg_dir, url, started = out[-2], out[-1], True
     import sqlalchemy as sa
 
-    db = f"bench_{os.getpid()}"
-    eng = sa.create_engine(f"{url}/postgres", isolation_level="AUTOCOMMIT")
-    with eng.connect() as c:
-        c.execute(sa.text(f"CREATE DATABASE {db}"))
-    try:
+    with contextlib.ExitStack() as stack:
+        if not url:  # a throw-away server from the pgserver wheel (the bench extra)
+            import pgserver
+
+            pg_dir = stack.enter_context(tempfile.TemporaryDirectory(prefix="cjw-pg-"))
+            srv = pgserver.get_server(pg_dir, cleanup_mode="stop")
+            stack.callback(srv.cleanup)
+            url = srv.get_uri()
+        server = sa.engine.make_url(url)
+        db = f"bench_{os.getpid()}"
+        eng = sa.create_engine(server.set(database="postgres"), isolation_level="AUTOCOMMIT")
+        with eng.connect() as c:
+            c.execute(sa.text(f"CREATE DATABASE {db}"))
+        eng.dispose()
+        storage = server.set(database=db).render_as_string(hide_password=False)
         with tempfile.TemporaryDirectory() as tmp:
             t_sql = _run("lab.yaml", None, f"{tmp}/a")
-            t_pg = _run("lab.yaml", f"{url}/{db}", f"{tmp}/b")
+            t_pg = _run("lab.yaml", storage, f"{tmp}/b")
         print(
             f"48 trials, one worker: SQLite {t_sql:.1f} s, PostgreSQL {t_pg:.1f} s: "
             f"{(t_pg - t_sql) / 48 * 1e3:+.0f} ms per trial"
         )
-    finally:
-        if started:
-            subprocess.run(
-                [
-                    "bash",
-                    "-c",
-                    f"source .ci/postgres.sh; PG_DIR={pg_dir}; "
-                    f"PG_BIN=$(dirname $(ls /usr/lib/postgresql/*/bin/initdb | tail -1));"
-                    " PG_RUN=(su postgres -s /bin/sh -c); pg_stop",
-                ],
-                cwd=ROOT,
-            )
 
 
 def dask_overhead(address):

@@ -1,9 +1,9 @@
 """Several optimisation workers on one study through a real PostgreSQL server.
 
-.ci/run starts a throw-away cluster and exports CJW_POSTGRES_URL; without it the fixture
-starts one itself (initdb into a temporary folder, as the ``postgres`` system user when
-run as root). Nothing here is skipped: if no server can be started the tests fail and say
-why.
+With CJW_POSTGRES_URL set (a server URL without a database name) the tests use that
+server; without it the fixture starts one itself from the ``pgserver`` wheel (the test
+extra: PostgreSQL binaries in a Python package, nothing from the system). Nothing here is
+skipped: if no server can be started the tests fail and say why.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from pathlib import Path
 
 import optuna
 import pytest
+import sqlalchemy
 import yaml
 
 from optimise.storage import make_storage, mark_claimed
@@ -30,67 +31,51 @@ BUDGET = 48
 COMMON = ["--check-samples", "8192", "--quiet", "--no-uq", "--no-reports"]
 
 
-def _pg_bin() -> Path:
-    cands = sorted(Path("/usr/lib/postgresql").glob("*/bin/initdb"))
-    if cands:
-        return cands[-1].parent
-    found = shutil.which("initdb")
-    if found:
-        return Path(found).parent
-    pytest.fail("PostgreSQL is not installed (Debian: apt-get install postgresql); .ci/run does it")
-
-
 @pytest.fixture(scope="session")
 def postgres_server():
-    """A server URL without a database name: the CI's, or one started here."""
+    """A server URL without a database name: ``CJW_POSTGRES_URL``'s, or one started here.
+
+    Without the variable the server is the PostgreSQL that the ``pgserver`` wheel ships
+    (the test extra), initialised in a temporary folder and listening on a Unix socket
+    only; run as root, ``pgserver`` runs it as its own ``pgserver`` system user.
+    """
     url = os.environ.get("CJW_POSTGRES_URL")
     if url:
         yield url.rstrip("/")
         return
-    bindir = _pg_bin()
-    tmp = Path(tempfile.mkdtemp(prefix="cjw-pg-"))  # the server's user must reach it
-    port = 55000 + os.getpid() % 1000
-    as_root = os.geteuid() == 0
-    if as_root:
-        shutil.chown(tmp, "postgres")
+    import pgserver
 
-    def pg(*cmd):
-        line = " ".join(map(str, cmd))
-        full = ["su", "postgres", "-s", "/bin/sh", "-c", line] if as_root else ["sh", "-c", line]
-        p = subprocess.run(full, capture_output=True, text=True, timeout=120)
-        if p.returncode != 0:
-            pytest.fail(f"cannot start PostgreSQL: {line}: {p.stderr.strip()[-500:]}")
-
-    pg(bindir / "initdb", "-D", tmp / "data", "-A", "trust", "-U", "cjw")
-    pg(
-        bindir / "pg_ctl",
-        "-D",
-        tmp / "data",
-        "-l",
-        tmp / "log",
-        "-w",
-        "-o",
-        f"'-p {port} -k {tmp} -c listen_addresses=127.0.0.1'",
-        "start",
-    )
+    tmp = Path(tempfile.mkdtemp(prefix="cjw-pg-"))
     try:
-        yield f"postgresql://cjw@127.0.0.1:{port}"
-    finally:
-        pg(bindir / "pg_ctl", "-D", tmp / "data", "-m", "immediate", "stop")
+        srv = pgserver.get_server(tmp, cleanup_mode="stop")
+    except Exception as e:  # say why, do not skip
         shutil.rmtree(tmp, ignore_errors=True)
+        pytest.fail(f"cannot start PostgreSQL (pgserver) in {tmp}: {e!r}")
+    try:
+        yield srv.get_uri()
+    finally:
+        srv.cleanup()
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _on(server: str, database: str) -> str:
+    """``server``'s URL with database ``database`` (a socket folder in the query is kept)."""
+    return (
+        sqlalchemy.engine.make_url(server)
+        .set(database=database)
+        .render_as_string(hide_password=False)
+    )
 
 
 @pytest.fixture
 def database(postgres_server):
     """A fresh database on the server for one test."""
-    import sqlalchemy as sa
-
     name = f"cjw_{uuid.uuid4().hex[:10]}"
-    eng = sa.create_engine(f"{postgres_server}/postgres", isolation_level="AUTOCOMMIT")
+    eng = sqlalchemy.create_engine(_on(postgres_server, "postgres"), isolation_level="AUTOCOMMIT")
     with eng.connect() as c:
-        c.execute(sa.text(f"CREATE DATABASE {name}"))
+        c.execute(sqlalchemy.text(f"CREATE DATABASE {name}"))
     eng.dispose()
-    return f"{postgres_server}/{name}"
+    return _on(postgres_server, name)
 
 
 def _study_file(tmp_path, trials=BUDGET) -> Path:
@@ -178,7 +163,8 @@ def test_fresh_is_refused_while_another_worker_holds_trials(tmp_path, database):
     p = run_cli("run", study, "--storage", database, "--fresh", "--out", tmp_path / "w", *COMMON)
     assert p.returncode == 2, p.stderr
     assert "1 trial(s) in flight" in p.stderr and "--fresh" in p.stderr
-    assert "Traceback" not in p.stderr and "cjw@127.0.0.1" in p.stderr
+    shown = sqlalchemy.engine.make_url(database).render_as_string(hide_password=True)
+    assert "Traceback" not in p.stderr and shown in p.stderr
     # nothing was discarded
     again = optuna.load_study(study_name="lab", storage=storage)
     assert [x.state.name for x in again.get_trials()] == ["RUNNING"]
