@@ -44,6 +44,11 @@ class Fit:
         noise model).
     substeps : int
         RK4 substeps (0 for the exact linear solution).
+    converged : bool
+        The Levenberg-Marquardt solver met a stopping criterion (uq/calibrate/solver.py);
+        False for a stall at its iteration limit or a step no damping could make succeed.
+    stop : str
+        Why it stopped (``solver.STOP_REASONS``; ``"none"``: nothing to fit).
     """
 
     effects: tuple[str, ...]
@@ -59,6 +64,8 @@ class Fit:
     wres: list[dict] = field(default_factory=list)
     substeps: int = 0
     nfev: int = 0
+    converged: bool = True
+    stop: str = "none"
     jac: np.ndarray | None = field(default=None, repr=False)  # residual Jacobian (all params)
     #: column of ``jac`` of each reported parameter (``names``)
     jac_cols: list[int] | None = field(default=None, repr=False)

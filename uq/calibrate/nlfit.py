@@ -193,6 +193,8 @@ def fit_nonlinear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
         ic,
         substeps=sub,
         nfev=int(res.nfev),
+        converged=bool(res.converged),
+        stop=res.reason,
         jac=J,
         jac_cols=list(range(len(names))),
         resid=r,

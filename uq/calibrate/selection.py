@@ -438,6 +438,14 @@ def select(
                 own.clear()
                 changed = True
                 break
+    if current is not None and not current.converged:
+        msg = (
+            f"the final fit ({' + '.join(current.effects) or 'declared model'}) did not "
+            f"converge (Levenberg-Marquardt stop: {current.stop}); its values and chi2 are "
+            "those of its last step"
+        )
+        notes.append(msg)
+        say(f"  note: {msg}")
     return {
         "final": current,
         "chosen": chosen,

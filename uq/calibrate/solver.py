@@ -4,31 +4,93 @@ The residuals are long (tens of thousands of samples) and the parameters
 few (tens): the Gauss-Newton matrix ``J^T J`` is formed once per iteration
 (``n m^2``) instead of a factorisation of ``J`` (``n m^2`` with a larger
 constant, every trust-region step), with Marquardt's diagonal scaling; steps
-are projected on the bounds. Converged when the relative decrease of the sum
-of squares falls below ``ftol`` (and the step below ``xtol``).
+are projected on the bounds, and a parameter a bound holds (at it, the descent
+pointing out) is left out of the step, which the others take given it.
+
+Stopping rule (``thr = max(ftol * S, atol)``, ``S`` the sum of squares after the step):
+
+* ``"chi2"``: an accepted step lowered ``S`` by at most ``thr`` *and* the Gauss-Newton
+  decrement at the step's start, ``g_F^T H_FF^{-1} g_F`` (``g = J^T f``, ``H = J^T J``, on
+  the parameters not held by a bound), is at most ``thr``. The decrement is the decrease
+  the linearised model predicts from there to its minimum, so at this stop ``S`` exceeds
+  the local minimum by about ``thr`` at most; a decrease small only because the damping
+  shortened the step (a poor Jacobian) does not count.
+* ``"step"``: an accepted step on the iteration's first damping (the damping not raised
+  in it) moved every parameter by less than ``xtol`` (relative, ``|x| + 1e-3``).
+
+Not converged (``converged=False``): ``"max_iter"`` (iterations spent: a stall) and
+``"no_decrease"`` (no damping of the step lowered ``S``: a failed step).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LMResult", "levenberg_marquardt", "forward_jacobian"]
+__all__ = ["LMResult", "levenberg_marquardt", "forward_jacobian", "STOP_REASONS"]
+
+#: Why :func:`levenberg_marquardt` stopped; the first two are convergence.
+STOP_REASONS = ("chi2", "step", "max_iter", "no_decrease")
 
 
 @dataclass
 class LMResult:
+    """The result of :func:`levenberg_marquardt`.
+
+    Attributes
+    ----------
+    x, fun, jac : ndarray
+        Solution, residual there, and the last Jacobian evaluated (at the start of the
+        last iteration).
+    nfev, njev : int
+        Residual evaluations of the steps (not those of a forward-difference Jacobian)
+        and Jacobian evaluations.
+    converged : bool
+        A stopping criterion (``reason`` ``"chi2"`` or ``"step"``) was met.
+    reason : str
+        One of :data:`STOP_REASONS`.
+    decrement : float
+        The Gauss-Newton decrement at the start of the last iteration (the chi^2 the
+        linearised model expected to gain there).
+    """
+
     x: np.ndarray
     fun: np.ndarray
     jac: np.ndarray
     nfev: int
     njev: int
     converged: bool
+    reason: str = "chi2"
+    decrement: float = float("nan")
 
 
-def forward_jacobian(fun, x, f0, hi, rel=1e-6):
-    """Forward-difference Jacobian (steps away from the upper bound)."""
+def forward_jacobian(
+    fun: Callable[[np.ndarray], np.ndarray],
+    x: np.ndarray,
+    f0: np.ndarray,
+    hi: np.ndarray,
+    rel: float = 1e-6,
+) -> np.ndarray:
+    """Forward-difference Jacobian (steps away from the upper bound).
+
+    Parameters
+    ----------
+    fun : callable
+        Residual vector of ``x``.
+    x, f0 : ndarray
+        The point and ``fun(x)``.
+    hi : ndarray
+        Upper bounds (a step that would cross one is taken backwards).
+    rel : float
+        Step relative to ``max(1, |x_j|)``.
+
+    Returns
+    -------
+    ndarray
+        ``(len(f0), len(x))``.
+    """
     J = np.empty((len(f0), len(x)))
     for j in range(len(x)):
         h = rel * max(1.0, abs(x[j]))
@@ -40,24 +102,58 @@ def forward_jacobian(fun, x, f0, hi, rel=1e-6):
     return J
 
 
+def _free(g: np.ndarray, x, lo, hi) -> np.ndarray:
+    """The parameters a bound does not hold (held: at a bound with the descent direction
+    ``-g`` pointing out of the box)."""
+    return ~(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)))
+
+
+def _decrement(H: np.ndarray, g: np.ndarray, F: np.ndarray) -> float:
+    """``g_F^T H_FF^{-1} g_F`` over the free parameters ``F``."""
+    if not F.any():
+        return 0.0
+    gF = g[F]
+    sol = np.linalg.lstsq(H[np.ix_(F, F)], gF, rcond=1e-12)[0]
+    return max(float(gF @ sol), 0.0)
+
+
 def levenberg_marquardt(
-    fun, x0, lo, hi, jac=None, ftol=1e-9, xtol=1e-8, max_iter=50, atol=0.01, gram=None
-):
+    fun: Callable[[np.ndarray], np.ndarray],
+    x0,
+    lo,
+    hi,
+    jac: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    ftol: float = 1e-9,
+    xtol: float = 1e-8,
+    max_iter: int = 50,
+    atol: float = 0.01,
+    gram: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> LMResult:
     """Minimise ``||fun(x)||^2`` over ``lo <= x <= hi``.
 
     Parameters
     ----------
     fun : callable
         Residual vector of ``x``.
-    x0, lo, hi : ndarray
+    x0, lo, hi : array_like
+        Start and bounds.
     jac : callable, optional
         ``jac(x, f)``; forward differences when omitted.
     ftol, atol : float
-        Converged when an accepted step lowers the sum of squares by less than
-        ``max(ftol * S, atol)`` (the likelihood's chi^2 is needed to ~0.01).
+        The chi^2 test's threshold ``max(ftol * S, atol)`` (the likelihood's chi^2 is
+        needed to ~0.01): see the module's stopping rule.
+    xtol : float
+        The step test's relative step.
+    max_iter : int
+        Iterations (Jacobian evaluations) at most.
     gram : callable, optional
         ``gram(J)`` returning ``J^T J`` (e.g. from the Jacobian's block structure);
         ``J.T @ J`` when omitted.
+
+    Returns
+    -------
+    LMResult
+        ``converged`` is True only when the chi^2 or the step test stopped it.
     """
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     x = np.clip(np.asarray(x0, float), lo, hi)
@@ -65,39 +161,50 @@ def levenberg_marquardt(
     nfev, njev = 1, 0
     S = float(f @ f)
     lam = 1e-4
-    converged = False
+    reason = "max_iter"
+    dec = float("nan")
     J = None
     for _ in range(max_iter):
         J = jac(x, f) if jac is not None else forward_jacobian(fun, x, f, hi)
         njev += 1
         H = J.T @ J if gram is None else gram(J)
         g = J.T @ f
+        F = _free(g, x, lo, hi)
+        dec = _decrement(H, g, F)
+        if not F.all():  # a bound holds some: the step of the others given them
+            H, g = H[np.ix_(F, F)], g[F]
         d = np.maximum(np.diag(H), 1e-300)
         improved = False
-        for _try in range(12):
+        dx = np.zeros_like(x)
+        for tries in range(12):
             A = H + lam * np.diag(d)
             try:
-                dx = -np.linalg.solve(A, g)
+                dx[F] = -np.linalg.solve(A, g)
             except np.linalg.LinAlgError:
-                dx = -np.linalg.lstsq(A, g, rcond=1e-12)[0]
+                dx[F] = -np.linalg.lstsq(A, g, rcond=1e-12)[0]
             xn = np.clip(x + dx, lo, hi)
             fn = fun(xn)
             nfev += 1
             Sn = float(fn @ fn)
             if np.isfinite(Sn) and Sn <= S:
                 improved = True
+                undamped = tries == 0  # taken on the iteration's first damping
                 break
             lam *= 8.0
         if not improved:
-            converged = True  # no decrease possible along the scaled steps
+            reason = "no_decrease"  # no damping of the step lowered S
             break
         step = np.abs(xn - x) / (np.abs(x) + 1e-3)
         dS = S - Sn
         x, f, S = xn, fn, Sn
         lam = max(lam / 10.0, 1e-9)
-        if dS <= max(ftol * S, atol) or np.max(step, initial=0.0) < xtol:
-            converged = True
+        thr = max(ftol * S, atol)
+        if dS <= thr and dec <= thr:
+            reason = "chi2"
+            break
+        if undamped and np.max(step, initial=0.0) < xtol:
+            reason = "step"
             break
     if J is None or njev == 0:  # pragma: no cover
         J = forward_jacobian(fun, x, f, hi)
-    return LMResult(x, f, J, nfev, njev, converged)
+    return LMResult(x, f, J, nfev, njev, reason in ("chi2", "step"), reason, dec)

@@ -217,8 +217,10 @@ def fit_linear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
             fun, x0, lo, hi, jac=jac if exact else None, ftol=tol, max_iter=max_nfev
         )
         x, J, nfev = res.x, res.jac / u[None, :], res.nfev
+        converged, stop = res.converged, res.reason
     else:
         x, J = x0, np.zeros((P.n, 0))
+        converged, stop = True, "none"
     p = {**held, **dict(zip(names, x * u, strict=True))}
     if names and "x" in last and np.array_equal(last["x"], x):
         vp = last["vp"]  # the LM's last evaluation is its solution
@@ -277,6 +279,8 @@ def fit_linear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
         p,
         ics,
         nfev=nfev,
+        converged=converged,
+        stop=stop,
         jac=Jf,
         jac_cols=keep,
         resid=r,

@@ -1,5 +1,7 @@
 """The exact Jacobian of the linear (variable projection) fits against finite differences."""
 
+import inspect
+
 import numpy as np
 import pytest
 
@@ -7,6 +9,7 @@ import uq.calibrate.vpfit as vpfit
 from optimise.campaign import load_campaign
 from tests.generators import independent_bench as gen
 from uq.calibrate.engine import Problem
+from uq.calibrate.solver import levenberg_marquardt
 from uq.calibrate.vpfit import linear_jacobian, solve_vp
 
 EFFECT_SETS = [
@@ -63,12 +66,30 @@ def test_exact_jacobian_is_the_projected_derivative(problem, effects):
     assert np.abs(g_a - g_f).max() <= 1e-5 * np.abs(g_f).max()
 
 
+def _default(fn, name):
+    return inspect.signature(fn).parameters[name].default
+
+
 def test_exact_and_forward_difference_fits_agree(problem, monkeypatch):
-    """The same optimum (to the LM's tolerance: chi2 within 0.05, values within 0.2
-    standard errors); the covariance that of a central-difference Jacobian at the point."""
+    """The same optimum, to the tolerances of the LM's stopping rule; the covariance that
+    of a central-difference Jacobian at the point.
+
+    The exact fit must stop on the solver's chi2 or step test: then its chi2 exceeds the
+    local minimum by at most ``thr = max(ftol * chi2, atol)`` (the chi2 test asks both the
+    last decrease and the Gauss-Newton decrement, the linearised model's remaining
+    decrease, to be below ``thr``; ``ftol`` is ``Problem.fit``'s ``tol``, ``atol`` the
+    solver's). So no other point, the forward-difference fit's included, may lie lower by
+    more than ``thr``. The forward-difference fit need not converge (its gradient carries
+    the finite-difference noise of the residual at a relative step of 1e-6: it stalls a
+    few hundredths of chi2 above the minimum, and says so); what it reaches bounds the
+    values: for the quadratic model ``dchi2 = d^T C^-1 d``, so each parameter is within
+    ``se * sqrt(dchi2)`` of the other fit's (Cauchy-Schwarz; ``cov`` is inflated by the
+    residual variance ratio when it exceeds one, which only widens ``se``).
+    """
     P = problem
     eff = ("bias_load",)
     exact = P.fit(eff)
+    assert exact.converged and exact.stop in ("chi2", "step"), exact.stop
     names = P.outer_names(eff, True)
     Jc = np.empty((P.n, len(names)))
     for j, n in enumerate(names):  # the full derivative of the projected residual
@@ -84,9 +105,13 @@ def test_exact_and_forward_difference_fits_agree(problem, monkeypatch):
     assert np.allclose(np.sqrt(np.diag(exact.cov)), np.sqrt(np.diag(ref)), rtol=1e-4)
     monkeypatch.setattr(vpfit, "LINEAR_JACOBIAN", "forward")
     fwd = P.fit(eff)
-    se_f = np.sqrt(np.diag(fwd.cov))
-    assert abs(exact.chi2 - fwd.chi2) <= 0.05
-    assert np.all(np.abs(exact.values - fwd.values) <= 0.2 * se_f)
+    thr = max(_default(Problem.fit, "tol") * exact.chi2, _default(levenberg_marquardt, "atol"))
+    gap = fwd.chi2 - exact.chi2
+    assert gap >= -thr, (gap, thr, fwd.stop)
+    if fwd.converged:  # then it too is within thr of the minimum
+        assert gap <= thr, (gap, thr, fwd.stop)
+    se = np.sqrt(np.diag(exact.cov))
+    assert np.all(np.abs(exact.values - fwd.values) <= np.sqrt(max(gap, 0.0) + thr) * se)
 
 
 def test_block_gram_covariance_equals_the_dense_one(problem):
