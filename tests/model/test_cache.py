@@ -90,3 +90,38 @@ def test_calibration_kernel_sources_cover_what_the_kernels_read():
             for m in re.findall(r"^from \.(\w+) import", (folder / name).read_text(), re.M)
         }
     assert needed <= set(_cache.SOURCES)
+
+
+_KERNEL_PACKAGE = {
+    "__init__.py": (
+        "from pathlib import Path\n"
+        "from model import refresh_kernel_cache\n"
+        "refresh_kernel_cache(Path(__file__).resolve().parent, ('_*.py',))\n"
+    ),
+    # numba checks a cached kernel against its own file only: _k.py is unchanged when
+    # _dep.py's constant changes, so without the refresh the stale kernel is loaded
+    "_k.py": "from numba import njit\nfrom ._dep import C\n\n@njit(cache=True)\ndef f(x):\n"
+    "    return x + C\n",
+    "_dep.py": "C = 1\n",
+}
+
+
+def test_refresh_drops_a_stale_kernel_in_numba_cache_dir(tmp_path):
+    """With ``NUMBA_CACHE_DIR`` set numba caches there, not in ``__pycache__``: a changed
+    source the kernel reads is recompiled there too (the index of the old one dropped)."""
+    pkg = tmp_path / "src" / "kpkg"
+    pkg.mkdir(parents=True)
+    for name, text in _KERNEL_PACKAGE.items():
+        (pkg / name).write_text(text)
+    cache = tmp_path / "numba-cache"
+    code = "import sys; sys.path.insert(0, sys.argv[1]); from kpkg._k import f; print(f(1))"
+    assert run_code(code, pkg.parent, numba_cache=cache).strip() == "2"
+    index = list(cache.rglob("_k.f-*.nbi"))
+    assert len(index) == 1, "the kernel was not cached in NUMBA_CACHE_DIR"
+    assert index[0].parent.name.startswith("kpkg_")
+    assert run_code(code, pkg.parent, numba_cache=cache).strip() == "2"  # loaded, kept
+    (data,) = index[0].parent.glob("_k.f-*.nbc")
+    stale = data.read_bytes()
+    (pkg / "_dep.py").write_text("C = 5\n")  # same size: nothing numba itself would see
+    assert run_code(code, pkg.parent, numba_cache=cache).strip() == "6"
+    assert data.read_bytes() != stale  # the old machine code was dropped, new code cached
