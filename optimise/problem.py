@@ -355,6 +355,26 @@ class Problem:
     def _key(self, x: np.ndarray) -> bytes:
         return np.round((x - self.lo) / self._span, TOL_DECIMALS).tobytes()
 
+    def restore(self, x: np.ndarray, rows: list[dict]) -> None:
+        """The running state of a resumed search, from its completed trials in trial order.
+
+        ``x`` (N, 6) SI and ``rows`` (:meth:`table`'s rows as stored in the trials, None
+        for NaN): the incumbent and the tolerance memo become what an uninterrupted run
+        holds after evaluating these trials, so the resumed run skips and memoises the
+        same designs (the memo's values are ``(s, s a, s b)``, as
+        :func:`model.misalignment_tolerance` returns them).
+        """
+        m = self.study.constraints.misalignment
+        if not (self.computed and m.approach_lateral > 0 and m.approach_angular > 0):
+            return  # evaluate keeps no running state
+        a, b = float(m.approach_lateral), float(m.approach_angular)
+        for xi, row in zip(np.atleast_2d(np.asarray(x, float)), rows, strict=True):
+            s = row.get("tolerance_scale")
+            if s is not None:
+                self._tol_cache.setdefault(self._key(xi), (s, s * a, s * b))
+            if row.get("feasible") and row.get("objective") is not None:
+                self.incumbent = min(self.incumbent, float(row["objective"]))
+
     def tolerance(self, x, extrapolate: bool = True) -> np.ndarray:
         """Misalignment tolerance of designs (N, 6): (N, 3) scale, lateral [m], tilt [rad].
 

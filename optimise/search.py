@@ -4,8 +4,9 @@
    constraints set on each trial with ``trial.set_constraint``; designs are
    asked in batches and evaluated together by the vectorised model. The
    storage (:mod:`optimise.storage`) is an SQLite file in the output folder:
-   an interrupted run resumes where it stopped, re-evaluating the trials that
-   were in flight, and loses no finished trial.
+   an interrupted run resumes where it stopped, evaluating the trials that
+   were in flight, and loses no finished trial; with one worker, a run stopped
+   by Ctrl-C and resumed writes the history of an uninterrupted run.
 2. **Polish** (:mod:`optimise.polish`): SLSQP from the best feasible trial on
    the smooth objective, in the unit cube of the free parameters, with
    forward-difference gradients computed in one vectorised batch. The final
@@ -115,6 +116,8 @@ class SearchProblem(Protocol):
 
     # optional: ``table(ev) -> {column: (N,) array}``, the trial table's columns
     # (``trials.csv``); without it the engine writes objective, g and feasibility.
+    # optional: ``restore(x, rows)``, called on a resumed run with the completed trials'
+    # designs and rows, to rebuild any running state ``evaluate`` keeps (see _restore).
 
 
 #: The Optuna parameter of each free design parameter: its name and the factor from SI
@@ -225,7 +228,8 @@ class SearchResult:
         point`` or ``retry``) and the problem's table columns (``table``), as computed
         when the trial was told (stored in the trial, so a resumed run has them all).
     pareto : the non-dominated feasible trials (Pareto mode).
-    discarded_in_flight : trials of an interrupted run marked failed on resume.
+    discarded_in_flight : trials of an interrupted run marked failed on resume (asked
+        again); the in-flight trials with all their parameters are evaluated instead.
     timings : seconds per stage.
     """
 
@@ -340,18 +344,63 @@ def _seed_batch(sampler, seed: int, n_done: int) -> None:
             rng.rng.seed(int(v))
 
 
+def _in_flight(ost, pnames, n_trials: int) -> tuple[list, int]:
+    """The trials a stopped run left running: (trials to evaluate first, number failed).
+
+    A run stopped by Ctrl-C leaves either no trial of its batch or every trial with all
+    its parameters (the batch is asked with SIGINT held): those are evaluated in place,
+    so the resumed run has the trial numbers and points of an uninterrupted one. A trial
+    without all its parameters (a run killed while asking) fails the batch's trials: they
+    are asked again (the same points, :func:`_seed_batch`, under new trial numbers). Trials
+    beyond the budget are failed.
+    """
+    stale = ost.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+    n_done = len(ost.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
+    keep = []
+    if all(set(pnames) <= set(t.params) for t in stale):
+        keep = stale[: max(0, n_trials - n_done)]
+    for t in stale[len(keep) :]:
+        ost.tell(t.number, state=optuna.trial.TrialState.FAIL)
+    return [optuna.trial.Trial(ost, t._trial_id) for t in keep], len(stale) - len(keep)
+
+
+def _restore(problem, ost) -> None:
+    """Give the problem its running state back from the told trials (optional ``restore``).
+
+    ``problem.restore(x, rows)`` receives the designs (N, 6) and the table rows of the
+    completed trials in trial order, as an uninterrupted run evaluated them (e.g. the
+    incumbent and memo of :class:`optimise.problem.Problem`).
+    """
+    fn = getattr(problem, "restore", None)
+    done = [
+        t
+        for t in ost.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+        if "x" in t.user_attrs and "row" in t.user_attrs
+    ]
+    if fn is not None and done:
+        fn(np.array([t.user_attrs["x"] for t in done]), [t.user_attrs["row"] for t in done])
+
+
 @contextlib.contextmanager
 def _sigint_deferred():
-    """Hold SIGINT while a batch is told, so a Ctrl-C never leaves a batch half told
-    (it is delivered when the block ends)."""
-    main = threading.current_thread() is threading.main_thread()
-    if main:
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    """Hold SIGINT while a batch is asked or told, so a Ctrl-C never leaves a batch half
+    asked or half told (it is delivered when the block ends).
+
+    A Python-level handler records the signal: blocking it in the main thread alone
+    (``pthread_sigmask``) does not hold it, the kernel gives it to another thread (numba's
+    workers) and Python still raises it in the main thread at the next bytecode.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: got.append(signum))
     try:
         yield
     finally:
-        if main:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.signal(signal.SIGINT, previous)
+        if got:  # delivered now, to the handler it was meant for
+            signal.raise_signal(signal.SIGINT)
 
 
 class StorageMismatchError(ValueError):
@@ -405,14 +454,11 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
     )
     pnames, pb = space.param_names, space.param_bounds()
     _check_params(ost, pnames, name)
-    resumed = 0
+    resumed, pending = 0, []
     if not shared:
-        # one worker per folder: trials in flight when a previous run was killed are
-        # marked failed (their evaluation never finished); every completed trial is kept
-        stale = ost.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
-        for t in stale:
-            ost.tell(t.number, state=optuna.trial.TrialState.FAIL)
-        resumed = len(stale)
+        # one worker per folder: the trials in flight when a previous run stopped
+        pending, resumed = _in_flight(ost, pnames, n_trials)
+        _restore(problem, ost)
     _enqueue_once(ost, space, s.initial_points)
     t0 = time.perf_counter()
     while True:
@@ -427,31 +473,35 @@ def _run_optuna(problem, space, storage, n_trials, progress, name):
         if n_done >= n_trials:
             break
         nb = min(s.batch, n_trials - len(live) + sum(t.state.name == "WAITING" for t in live))
-        if nb <= 0:  # the budget is claimed: other workers are finishing their trials
+        if nb <= 0 and not pending:  # the budget is claimed: other workers are finishing
             time.sleep(0.25)
             continue
         check_interrupt()  # a Ctrl-C a ctypes callback swallowed (optimise.interrupt)
-        trials = []
-        _seed_batch(sampler, s.seed, n_done)
-        for _ in range(nb):
-            with warnings.catch_warnings():  # heartbeats with ask-and-tell are deliberate
-                warnings.filterwarnings("ignore", message="Heartbeat of storage")
-                trials.append(ost.ask())
-            if shared:  # at once: a worker killed from here on leaves a stale, retried trial
-                storage.record_heartbeat(trials[-1]._trial_id)
-                mark_claimed(trials[-1])
-        if shared:
-            trials = claim(ost, drop_duplicates(ost, trials), n_trials)
+        trials, pending = pending, []  # the interrupted batch first, as it was asked
+        # a batch is asked and its parameters suggested with SIGINT held: a Ctrl-C leaves
+        # either no trial of it or every trial with all its parameters (evaluated on resume)
+        with _sigint_deferred():
             if not trials:
-                continue
-        # parameters in study units (mm, Shore A, %): what optuna-dashboard shows
-        p = np.array(
-            [
-                [t.suggest_float(n, lo, hi) for n, (lo, hi) in zip(pnames, pb, strict=True)]
-                for t in trials
-            ],
-            float,
-        ).reshape(len(trials), space.dim)
+                _seed_batch(sampler, s.seed, n_done)
+            for _ in range(0 if trials else nb):
+                with warnings.catch_warnings():  # heartbeats with ask-and-tell are deliberate
+                    warnings.filterwarnings("ignore", message="Heartbeat of storage")
+                    trials.append(ost.ask())
+                if shared:  # at once: a worker killed from here on leaves a stale, retried trial
+                    storage.record_heartbeat(trials[-1]._trial_id)
+                    mark_claimed(trials[-1])
+            if shared:
+                trials = claim(ost, drop_duplicates(ost, trials), n_trials)
+                if not trials:
+                    continue
+            # parameters in study units (mm, Shore A, %): what optuna-dashboard shows
+            p = np.array(
+                [
+                    [t.suggest_float(n, lo, hi) for n, (lo, hi) in zip(pnames, pb, strict=True)]
+                    for t in trials
+                ],
+                float,
+            ).reshape(len(trials), space.dim)
         ev = problem.evaluate(space.to_design(space.params_to_unit(p)))
         tab = _table(problem, ev)
         with _sigint_deferred():

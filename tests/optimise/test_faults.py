@@ -188,11 +188,13 @@ def _trials(out):
 
 
 @pytest.mark.parametrize("how", ["SIGKILL", "SIGINT"])
-def test_resumed_run_keeps_its_completed_trials_and_finishes_the_budget(tmp_path, how):
+def test_resumed_run_writes_the_uninterrupted_history(tmp_path, how):
     """Interrupted mid-batch and resumed: every trial completed before the interruption is
-    kept as it was (the first batch is the uninterrupted run's, same seed), the budget is
-    finished with no trial lost or repeated, and the answer is feasible. The trials asked
-    after a resume are not those of an uninterrupted run (README: what is reproducible)."""
+    kept as it was, the budget is finished with no trial lost or repeated, and trials.csv is
+    the uninterrupted run's: every row and column after a Ctrl-C (the batch in flight is
+    evaluated in place); after a SIGKILL every column but the trial number (a run killed
+    while asking leaves trials without their parameters: failed, asked again under new
+    numbers)."""
     study = _fast_study(tmp_path, trials=40, seed=11)
     ref = tmp_path / "ref"
     assert run_cli("run", study, "--out", ref, *FAST, "--quiet").returncode == 0
@@ -211,16 +213,72 @@ def test_resumed_run_keeps_its_completed_trials_and_finishes_the_budget(tmp_path
     )
     kept = {t.number: t.values for t in st.trials if t.state.name == "COMPLETE"}
     assert len(kept) >= 8
+    if how == "SIGINT":  # no trial left without all its parameters
+        running = [t for t in st.trials if t.state.name == "RUNNING"]
+        assert all(len(t.params) == len(running[0].params) for t in running)
     assert run_cli("run", study, "--out", out, *FAST, "--quiet").returncode == 0
     a, b = _trials(ref), _trials(out)
     assert len(a) == len(b) == 40
-    # the first batch (8 trials) is the uninterrupted run's, and nothing completed is lost
-    assert a.objective.tolist()[:8] == b.objective.tolist()[:8]
+    if how == "SIGKILL":
+        a, b = a.drop(columns="number"), b.drop(columns="number")
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
     st = optuna.load_study(study_name=st.study_name, storage=f"sqlite:///{db}")
     after = {t.number: t.values for t in st.trials if t.state.name == "COMPLETE"}
     assert all(after[n] == v for n, v in kept.items())
     sb = json.loads((out / "summary.json").read_text())["optimum"]
     assert sb["feasible"]
+
+
+@pytest.fixture(scope="module")
+def computed_lab(tmp_path_factory):
+    """lab.yaml with its computed misalignment tolerance (the problem keeps a running
+    incumbent and a tolerance memo): 32 trials, no polish, and its uninterrupted history."""
+    from optimise import parse_study
+    from optimise.problem import Problem
+    from optimise.search import optimise
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    d = study_dict("lab")
+    d["search"].update({"trials": 32, "batch": 8, "seed": 11, "polish": False})
+    d.pop("uncertainty", None)
+    st = parse_study(d, "lab.yaml")
+
+    def run(url, trials=None, problem=None):
+        problem = Problem(st) if problem is None else problem
+        return optimise(problem, url, trials=trials, check_samples=0, progress=None)
+
+    ref = run(f"sqlite:///{tmp_path_factory.mktemp('ref') / 'q.db'}").to_pandas()
+    return st, run, ref
+
+
+@pytest.mark.parametrize("stop", ["between-batches", "in-flight"])
+def test_resumed_search_keeps_the_problems_running_state(tmp_path, computed_lab, stop):
+    """A search stopped between batches or with a batch in flight and resumed in a fresh
+    process (a new Problem) has the uninterrupted run's history, row for row: the resumed
+    Problem gets its incumbent and tolerance memo back from the told trials (without them
+    the first resumed batch computed tolerances the uninterrupted run skipped, NaN there)."""
+    from optimise.problem import Problem
+
+    st, run, ref = computed_lab
+    url = f"sqlite:///{tmp_path / 'q.db'}"
+    if stop == "between-batches":
+        run(url, trials=24)
+    else:
+        problem = Problem(st)
+        evaluate, calls = problem.evaluate, []
+
+        def stopped(x, *args, **kwargs):  # Ctrl-C while the 4th batch is evaluated
+            calls.append(len(x))
+            if len(calls) == 4:
+                raise KeyboardInterrupt
+            return evaluate(x, *args, **kwargs)
+
+        problem.evaluate = stopped
+        with pytest.raises(KeyboardInterrupt):
+            run(url, problem=problem)
+    got = run(url).to_pandas()
+    assert got["tolerance_scale"].isna().any()  # the incumbent skipped some designs
+    pd.testing.assert_frame_equal(ref, got, check_exact=True)
 
 
 # ---------------------------------------------------------------- python -m reports
