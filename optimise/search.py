@@ -575,18 +575,18 @@ def optimise(
     pareto = []
     if s.multi_objective:
         F = ev.objectives
-        feas = ev.feasible
-        for i in np.flatnonzero(feas):
-            dominated = np.any(np.all(F[feas] <= F[i], axis=1) & np.any(F[feas] < F[i], axis=1))
-            if not dominated:
-                pareto.append(
-                    {
-                        "x": X[i].tolist(),
-                        "F_z": float(F[i, 0]),
-                        "T_y": float(F[i, 1]),
-                        "objective": float(ev.objective[i]),
-                    }
-                )
+        index = {t.number: i for i, t in enumerate(complete)}
+        # Optuna's front: the non-dominated trials among the feasible ones (constraints
+        # set with trial.set_constraint <= 0), in trial order
+        for i in (index[t.number] for t in ost.best_trials):
+            pareto.append(
+                {
+                    "x": X[i].tolist(),
+                    "F_z": float(F[i, 0]),
+                    "T_y": float(F[i, 1]),
+                    "objective": float(ev.objective[i]),
+                }
+            )
         pareto.sort(key=lambda p: p["F_z"])
 
     def try_polish(x_start):

@@ -259,6 +259,59 @@ def test_study_units_sample_as_the_unit_cube_did(tmp_path, sampler):
     np.testing.assert_allclose(X, _old_unit_cube_search(problem, 40), rtol=1e-9, atol=0)
 
 
+def _hand_front(X, ev) -> list[dict]:
+    """The Pareto front as the engine computed it before Optuna's best_trials: the
+    feasible trials no feasible trial dominates, sorted by F_z."""
+    F, feas, front = ev.objectives, ev.feasible, []
+    for i in np.flatnonzero(feas):
+        dominated = np.any(np.all(F[feas] <= F[i], axis=1) & np.any(F[feas] < F[i], axis=1))
+        if not dominated:
+            front.append(
+                {
+                    "x": X[i].tolist(),
+                    "F_z": float(F[i, 0]),
+                    "T_y": float(F[i, 1]),
+                    "objective": float(ev.objective[i]),
+                }
+            )
+    return sorted(front, key=lambda p: p["F_z"])
+
+
+class _Tradeoff(_Quadratic):
+    """Two objectives (the bowl, u of d_e) and a constraint that cuts the front (u >= 0.25)."""
+
+    def evaluate(self, x):
+        ev = super().evaluate(x)
+        u0 = (ev.x[:, 0] - self.lo[0]) / (self.hi[0] - self.lo[0])
+        return _Ev(ev.x, ev.objective, ev.objectives, (0.25 - u0)[:, None])
+
+
+def test_pareto_front_is_optunas_best_trials_and_the_hand_loops(tmp_path):
+    """Pareto mode: the front (Optuna's best_trials, constraints respected) is the one the
+    hand loop over the feasible trials gave, record for record; the constraint matters
+    (the unconstrained front differs)."""
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    s = SearchSettings(
+        name="q",
+        trials=48,
+        seed=3,
+        sampler="nsga2",
+        multi_objective=True,
+        polish=False,
+        check_samples=0,
+    )
+    problem = _Tradeoff(s)
+    url = f"sqlite:///{tmp_path / 'q.db'}"
+    res = optimise(problem, url, progress=None)
+    st = optuna.load_study(study_name="q", storage=url)
+    X = np.array([t.user_attrs["x"] for t in st.trials if t.state.name == "COMPLETE"])
+    ev = problem.evaluate(X)
+    assert 1 < len(res.pareto) and (~ev.feasible).any()
+    assert res.pareto == _hand_front(X, ev)
+    everything = _Ev(ev.x, ev.objective, ev.objectives, np.zeros_like(ev.constraints))
+    assert _hand_front(X, everything) != res.pareto
+
+
 def test_initial_points_are_enqueued_once(tmp_path):
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     x0 = (0.080, 0.040, 0.0165, 0.0015, 73.0, 0.0)  # the nominal design, SI
