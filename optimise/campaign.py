@@ -221,6 +221,14 @@ def _read_csv(
         for i, row in enumerate(reader, start=2):
             if not row:
                 continue
+            if len(row) != len(header):  # never read past or short of the header's columns
+                raise _err(
+                    path,
+                    f"line {reader.line_num}",
+                    ...,
+                    f"{len(row)} field{'' if len(row) == 1 else 's'}, expected {len(header)} "
+                    f"(one per column of the header {','.join(header)[:200]})",
+                )
             try:
                 vals = [float(row[c]) for c in cols]
             except (ValueError, IndexError):

@@ -297,7 +297,18 @@ def read_designs(
         text = p.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise InputFileError(f, "", ..., "file not found") from None
-    rows = list(csv.reader(io.StringIO(text)))
+    reader = csv.reader(io.StringIO(text))
+    rows, lines = [], []  # each row and the line of the file it starts on
+    while True:
+        start = reader.line_num + 1
+        try:
+            r = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as exc:
+            raise InputFileError(f, f"line {start}", ..., f"not valid CSV: {exc}") from None
+        rows.append(r)
+        lines.append(start)
     while rows and not any(c.strip() for c in rows[-1]):
         rows.pop()
     if not rows:
@@ -316,12 +327,16 @@ def read_designs(
     nominal = model.JointDesign.nominal().to_array() if baseline is None else baseline
     names, X = [], []
     for i, r in enumerate(rows[1:], start=1):
-        line = i + 1
+        line = lines[i]
         if not any(c.strip() for c in r):
             continue
         if len(r) != len(head):
             raise InputFileError(
-                f, f"row {i} (line {line})", r, f"{len(head)} values, one per column {head}"
+                f,
+                f"row {i} (line {line})",
+                ...,
+                f"{len(r)} field{'' if len(r) == 1 else 's'}, expected {len(head)} "
+                f"(one per column of the header {','.join(head)})",
             )
         x = nominal.copy()
         cells = dict(zip(head, (c.strip() for c in r), strict=True))

@@ -245,3 +245,36 @@ def test_sigint_during_calibrate_says_nothing_was_written(tmp_path):
     assert "nothing of this run was written" in err and "no resume" in err
     assert "finished trials" not in err
     assert not (out / "calibration.json").exists()
+
+
+# ---------------------------------------------------------------- ragged rows, NaN shown plainly
+
+
+@pytest.mark.parametrize("edit,found", [("extra", 7), ("short", 5)])
+def test_a_ragged_run_row_exits_2_naming_its_line_and_the_field_counts(
+    campaign, tmp_path, cli, edit, found
+):
+    """A run-file row with more cells than the header (read silently before) or fewer is
+    refused: the file, the line as a person counts it, the fields found and expected."""
+    c = _copy(campaign, tmp_path / "c")
+    f = c / "run01.csv"
+    lines = f.read_text().splitlines()
+    lines[4] = lines[4] + ",0.5" if edit == "extra" else lines[4].rsplit(",", 1)[0]
+    f.write_text("\n".join(lines) + "\n")
+    p = cli("calibrate", c, cwd=tmp_path, timeout=300)
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert f"{f.resolve()}: line 5: {found} fields, expected 6" in p.stderr, p.stderr
+    assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_a_nan_in_a_run_file_is_shown_as_nan(campaign, tmp_path, cli):
+    """The value in the message is the number as written (nan), not numpy's repr."""
+    c = _copy(campaign, tmp_path / "c")
+    f = c / "run01.csv"
+    lines = f.read_text().splitlines()
+    lines[4] = "nan," + lines[4].split(",", 1)[1]
+    f.write_text("\n".join(lines) + "\n")
+    p = cli("calibrate", c, cwd=tmp_path, timeout=300)
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert "row 5, column t_s = nan: a finite number" in p.stderr, p.stderr
+    assert "np.float64" not in p.stderr

@@ -200,3 +200,41 @@ def test_cli_arguments_are_checked(tmp_path, args, expect):
     assert expect in p.stderr and "Traceback" not in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert not [f.name for f in cache.rglob("*.nbi")]  # nothing compiled
+
+
+# ---------------------------------------------------------------- designs CSV: ragged rows
+
+
+@pytest.mark.parametrize(
+    "text, expect",
+    [
+        ("d_e,d_i\n80,40\n\n85,40,7\n", "row 3 (line 4): 3 fields, expected 2"),
+        ("d_e,d_i\n80,40\n85\n", "row 2 (line 3): 1 field, expected 2"),
+        ('name,d_e\n"two\nlines",80\nb,85,1\n', "row 2 (line 4): 3 fields, expected 2"),
+    ],
+    ids=["extra", "short", "after-a-quoted-newline"],
+)
+def test_a_ragged_designs_row_exits_2_naming_its_line_and_the_field_counts(
+    tmp_path, cli, text, expect
+):
+    src = tmp_path / "designs.csv"
+    src.write_text(text)
+    p = cli("evaluate", ROOT / "studies" / "lab.yaml", "--designs", src, timeout=300)
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert f"{src}: {expect} (one per column of the header" in p.stderr, p.stderr
+    assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_numbers_in_messages_are_shown_plainly():
+    """numpy 2's repr (np.float64(nan)) never reaches a message; strings keep quotes."""
+    import numpy as np
+
+    from optimise.errors import InputFileError, plain
+
+    e = InputFileError("f.csv", "row 1", np.float64("nan"), "a finite number")
+    assert str(e) == "f.csv: row 1 = nan: a finite number"
+    assert (
+        plain([np.float64(0.5), np.int64(3), "mm", (np.float32(2.0),)]) == "[0.5, 3, 'mm', (2.0,)]"
+    )
+    assert plain(np.array([1.0, np.inf])) == "[1.0, inf]"
+    assert plain({"min": np.float64(1.0)}) == "{'min': 1.0}"
