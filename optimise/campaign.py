@@ -36,7 +36,7 @@ from uq.calibrate.campaign import Campaign, Run
 from .errors import InputFileError
 from .fields import DESIGN_UNITS, PINT_UNITS, SI_UNITS
 from .output import write_atomic
-from .units import QuantityError, to_si
+from .units import QuantityError, display, to_si
 from .yamlload import load_yaml
 
 __all__ = [
@@ -421,8 +421,8 @@ def load_campaign(folder: str | Path, decimate: int = 1) -> Campaign:
 
 
 def _display(x):
-    scale = {"mm": 1e3, "ShA": 1.0, "%": 100.0}
-    return [float(v) * scale[DESIGN_UNITS[p]] for p, v in zip(PARAMETERS, x, strict=True)]
+    """A design (6,) in SI as the campaign file gives it (mm, Shore A, %)."""
+    return [display(v, DESIGN_UNITS[p]) for p, v in zip(PARAMETERS, x, strict=True)]
 
 
 def _chaser_display(ch):

@@ -26,6 +26,7 @@ from .errors import StudyError
 from .fields import DESIGN_UNITS
 from .interface import check_interface
 from .uncertainty import UNCERTAIN_INPUTS
+from .units import display, display_factor, to_si
 
 __all__ = ["RANGES", "check_keys", "check_study"]
 
@@ -107,7 +108,7 @@ def _bool_as_number(ann) -> bool:
 # ----------------------------------------------------------------------------
 # every number finite, every quantity in its physical and sanity range
 
-_DEG = float(np.rad2deg(1.0))
+_MM, _MM_S, _DEG = display_factor("mm"), display_factor("mm/s"), display_factor("deg")
 
 #: Physical and sanity ranges (SI) checked before any work: key path (``[i]`` for each
 #: element of a vector) -> (low, high, low inclusive, display unit, SI -> display factor).
@@ -118,10 +119,16 @@ RANGES: dict[str, tuple[float, float, bool, str, float]] = {
     "chaser.mass": (0.0, 1e4, False, "kg", 1.0),
     "chaser.inertia_cm[]": (0.0, 1e4, False, "kg m^2", 1.0),
     "chaser.cm_offset[]": (-10.0, 10.0, True, "m", 1.0),
-    "docking.velocity[]": (-1.0, 1.0, True, "mm/s", 1e3),
-    "docking.angular_rate[]": (-np.deg2rad(360.0), np.deg2rad(360.0), True, "deg/s", _DEG),
-    "docking.displacement[]": (-0.1, 0.1, True, "mm", 1e3),
-    "docking.angle[]": (-np.deg2rad(45.0), np.deg2rad(45.0), True, "deg", _DEG),
+    "docking.velocity[]": (-1.0, 1.0, True, "mm/s", _MM_S),
+    "docking.angular_rate[]": (
+        -to_si(360.0, "deg", "rad"),
+        to_si(360.0, "deg", "rad"),
+        True,
+        "deg/s",
+        _DEG,
+    ),
+    "docking.displacement[]": (-0.1, 0.1, True, "mm", _MM),
+    "docking.angle[]": (-to_si(45.0, "deg", "rad"), to_si(45.0, "deg", "rad"), True, "deg", _DEG),
     "docking.force[]": (-1e3, 1e3, True, "N", 1.0),
     "docking.torque[]": (-1e3, 1e3, True, "N m", 1.0),
     "model.loss_factor.f_1": (0.0, 1e4, False, "Hz", 1.0),
@@ -132,25 +139,37 @@ RANGES: dict[str, tuple[float, float, bool, str, float]] = {
     "objective.weights.T_y": (0.0, 1e6, True, "", 1.0),
     "constraints.frequency.min": (0.0, 1e4, False, "Hz", 1.0),
     "constraints.frequency.max": (0.0, 1e4, False, "Hz", 1.0),
-    "constraints.misalignment.approach_lateral": (0.0, 1.0, True, "mm", 1e3),
-    "constraints.misalignment.approach_angular": (0.0, np.pi / 2, True, "deg", _DEG),
-    "constraints.misalignment.capture_lateral": (0.0, 1.0, False, "mm", 1e3),
-    "constraints.misalignment.capture_angular": (0.0, np.pi / 2, False, "deg", _DEG),
-    "constraints.axial_stroke": (0.0, 1.0, False, "mm", 1e3),
-    "constraints.annulus_min_width": (0.0, 0.1, False, "mm", 1e3),
-    "interface.tip_radius": (0.0, 1.0, False, "mm", 1e3),
-    "interface.probe_length": (0.0, 1.0, False, "mm", 1e3),
-    "interface.mouth_radius": (0.0, 1.0, False, "mm", 1e3),
-    "interface.receptacle_radius": (0.0, 1.0, False, "mm", 1e3),
-    "interface.receptacle_depth": (0.0, 1.0, False, "mm", 1e3),
-    "interface.mouth_z": (-1.0, 0.0, True, "mm", 1e3),
+    "constraints.misalignment.approach_lateral": (0.0, 1.0, True, "mm", _MM),
+    "constraints.misalignment.approach_angular": (
+        0.0,
+        to_si(90.0, "deg", "rad"),
+        True,
+        "deg",
+        _DEG,
+    ),
+    "constraints.misalignment.capture_lateral": (0.0, 1.0, False, "mm", _MM),
+    "constraints.misalignment.capture_angular": (
+        0.0,
+        to_si(90.0, "deg", "rad"),
+        False,
+        "deg",
+        _DEG,
+    ),
+    "constraints.axial_stroke": (0.0, 1.0, False, "mm", _MM),
+    "constraints.annulus_min_width": (0.0, 0.1, False, "mm", _MM),
+    "interface.tip_radius": (0.0, 1.0, False, "mm", _MM),
+    "interface.probe_length": (0.0, 1.0, False, "mm", _MM),
+    "interface.mouth_radius": (0.0, 1.0, False, "mm", _MM),
+    "interface.receptacle_radius": (0.0, 1.0, False, "mm", _MM),
+    "interface.receptacle_depth": (0.0, 1.0, False, "mm", _MM),
+    "interface.mouth_z": (-1.0, 0.0, True, "mm", _MM),
     "interface.contact_stiffness": (0.0, 1e13, False, "N/m^n", 1.0),
     "interface.friction": (0.0, 10.0, True, "", 1.0),
     "interface.drogue_mass": (0.0, 1e3, False, "kg", 1.0),
     "interface.drogue_inertia": (0.0, 1e3, False, "kg m^2", 1.0),
-    "interface.latch_penetration": (0.0, 1.0, True, "mm", 1e3),
-    "interface.latch_radius": (0.0, 1.0, False, "mm", 1e3),
-    "interface.backout_distance": (0.0, 1.0, False, "mm", 1e3),
+    "interface.latch_penetration": (0.0, 1.0, True, "mm", _MM),
+    "interface.latch_radius": (0.0, 1.0, False, "mm", _MM),
+    "interface.backout_distance": (0.0, 1.0, False, "mm", _MM),
     "interface.thrust": (0.0, 1e3, True, "N", 1.0),
 }
 
@@ -207,7 +226,7 @@ def _finite_and_ranges(study: BaseModel, file: str) -> None:
         raise StudyError(
             file,
             "docking.velocity",
-            [v * 1e3 for v in d.velocity],
+            [display(v, "mm/s") for v in d.velocity],
             f"a non-zero contact velocity: {study.model.dofs} docking needs {which} "
             "component non-zero (mm/s, deg/s), else every load is zero",
         )
@@ -227,7 +246,7 @@ def check_study(study: BaseModel, file: str) -> None:
     for p in PARAMETERS:
         lo_t, hi_t = BOUNDS[p]
         unit = DESIGN_UNITS[p]
-        scale = {"mm": 1e3, "ShA": 1.0, "%": 100.0}[unit]
+        scale = display_factor(unit)
         b = getattr(study.design.bounds, p)
         if b is not None:
             if len(b) != 2 or not b[0] < b[1]:
@@ -260,9 +279,9 @@ def check_study(study: BaseModel, file: str) -> None:
         raise StudyError(
             file,
             "constraints.annulus_min_width",
-            f"{w * 1e3:g} mm",
+            f"{display(w, 'mm'):g} mm",
             f"no design is possible: the largest annulus width (d_e,max - d_i,min)/2 is "
-            f"{(hi[0] - lo[1]) / 2 * 1e3:g} mm",
+            f"{display((hi[0] - lo[1]) / 2, 'mm'):g} mm",
         )
     fc = study.constraints.frequency
     if fc.min is not None and fc.max is not None and not fc.min < fc.max:
@@ -280,15 +299,15 @@ def check_study(study: BaseModel, file: str) -> None:
         raise StudyError(
             file,
             "constraints.misalignment.approach_lateral",
-            f"{m.approach_lateral * 1e3:g} mm",
-            f"must be below the capture envelope {m.capture_lateral * 1e3:g} mm",
+            f"{display(m.approach_lateral, 'mm'):g} mm",
+            f"must be below the capture envelope {display(m.capture_lateral, 'mm'):g} mm",
         )
     if m.approach_angular >= m.capture_angular:
         raise StudyError(
             file,
             "constraints.misalignment.approach_angular",
-            f"{np.rad2deg(m.approach_angular):g} deg",
-            f"must be below the capture envelope {np.rad2deg(m.capture_angular):g} deg",
+            f"{display(m.approach_angular, 'deg'):g} deg",
+            f"must be below the capture envelope {display(m.capture_angular, 'deg'):g} deg",
         )
     check_interface(study.interface, file)
     if study.constraints.axial_stroke is not None and not study.constraints.axial_stroke > 0:

@@ -37,7 +37,7 @@ from .output import write_atomic
 from .problem import Problem
 from .schema import json_schema
 from .study import load_study
-from .units import QuantityError, to_si
+from .units import QuantityError, display, display_label, to_si
 
 __all__ = ["main"]
 
@@ -255,14 +255,13 @@ def _design_arg(study, text: str):
         except QuantityError as exc:
             raise InputFileError("--design", k, val, str(exc)) from None
         lo, hi = model.BOUNDS[k]
-        scale = {"mm": 1e3, "ShA": 1.0, "%": 100.0}[u]
         v = x[model.PARAMETERS.index(k)]
         if not np.isfinite(v) or (not study.model.extrapolate and not lo <= v <= hi):
             raise InputFileError(
                 "--design",
                 k,
                 val,
-                f"must lie in Table 1 [{lo * scale:g}, {hi * scale:g}] {u} "
+                f"must lie in Table 1 [{display(lo, u):g}, {display(hi, u):g}] {u} "
                 "(model.extrapolate: true in the study allows designs outside it)",
             )
     try:
@@ -270,9 +269,6 @@ def _design_arg(study, text: str):
     except ValueError as exc:
         raise InputFileError("--design", text, ..., f"not a valid design: {exc}") from None
     return x
-
-
-_COLUMN_UNITS = {"mm": ("mm", 1e3), "ShA": ("Shore A", 1.0), "%": ("%", 100.0)}
 
 
 def read_designs(
@@ -342,9 +338,9 @@ def read_designs(
         cells = dict(zip(head, (c.strip() for c in r), strict=True))
         for k in given:
             u = DESIGN_UNITS[k]
-            label, scale = _COLUMN_UNITS[u]
             lo, hi = BOUNDS[k]
-            allowed = f"a number in [{lo * scale:g}, {hi * scale:g}] {label} (Table 1)"
+            shown = f"[{display(lo, u):g}, {display(hi, u):g}] {display_label(u)}"
+            allowed = f"a number in {shown} (Table 1)"
             where = f"row {i} (line {line}), column {k}"
             v = cells[k]
             try:

@@ -26,7 +26,7 @@ from .fields import DESIGN_UNITS, field_unit, unit_label
 from .outputs import design_display
 from .study import Study, nominal_input
 from .uncertainty import APPROACH_UNITS, UNCERTAIN_INPUTS
-from .units import from_si, to_si
+from .units import display, display_label, from_si, to_si
 
 __all__ = [
     "LOGGER",
@@ -44,11 +44,6 @@ __all__ = [
 ]
 
 LOGGER = logging.getLogger("optimise")
-
-#: Display scale of each design parameter's SI value, and its unit label.
-_SCALE = {"mm": 1e3, "ShA": 1.0, "%": 100.0}
-_LABEL = {"mm": "mm", "ShA": "Shore A", "%": "%"}
-
 
 # ----------------------------------------------------------------------------
 # progress and logging
@@ -223,8 +218,7 @@ def table(headers: Sequence[str], rows: Sequence[Sequence], indent: str = "  ") 
 
 
 def _range(lo: float, hi: float, unit: str) -> str:
-    s = _SCALE[unit]
-    return f"[{fmt(lo * s)}, {fmt(hi * s)}]"
+    return f"[{fmt(display(lo, unit))}, {fmt(display(hi, unit))}]"
 
 
 # ----------------------------------------------------------------------------
@@ -234,7 +228,7 @@ def _range(lo: float, hi: float, unit: str) -> str:
 def _design_value(p: str, v: float) -> float:
     """A design value in study units, rounded to 10^-4 of its Table 1 range (no 2.7e-05 %)."""
     u = DESIGN_UNITS[p]
-    span = (BOUNDS[p][1] - BOUNDS[p][0]) * _SCALE[u]
+    span = display(BOUNDS[p][1] - BOUNDS[p][0], u)
     q = 10.0 ** math.floor(math.log10(span * 1e-4))
     return float(f"{round(v / q) * q:.10g}") + 0.0
 
@@ -250,7 +244,8 @@ def design_table(study: Study, designs: dict[str, np.ndarray]) -> list[str]:
     for j, p in enumerate(PARAMETERS):
         u = DESIGN_UNITS[p]
         search = "fixed" if lo[j] == hi[j] else _range(lo[j], hi[j], u)
-        rows.append([p, _LABEL[u], *(shown[n][p] for n in designs), search, _range(*BOUNDS[p], u)])
+        row = [p, display_label(u), *(shown[n][p] for n in designs), search]
+        rows.append([*row, _range(*BOUNDS[p], u)])
     return table(["parameter", "unit", *designs, "search bounds", "Table 1"], rows)
 
 
@@ -269,33 +264,38 @@ def constraint_value(study: Study, d: dict, name: str) -> tuple[float | None, st
         lim = f"<= {c.frequency.max:g} Hz" if c.frequency.max is not None else "none"
         return (f[k - 1] if f else None), "Hz", f"mode {c.frequency.max_modes} {lim}"
     if name == "lateral":
-        return tol.get("lateral_mm"), "mm", f">= {m.approach_lateral * 1e3:g} mm (approach budget)"
+        return (
+            tol.get("lateral_mm"),
+            "mm",
+            f">= {display(m.approach_lateral, 'mm'):g} mm (approach budget)",
+        )
     if name == "angular":
         return (
             tol.get("tilt_deg"),
             "deg",
-            f">= {np.rad2deg(m.approach_angular):g} deg (approach budget)",
+            f">= {display(m.approach_angular, 'deg'):g} deg (approach budget)",
         )
     if name == "lateral_static":
         v = defl.get("lateral_mm")
         return (
-            None if v is None else m.approach_lateral * 1e3 + v,
+            None if v is None else display(m.approach_lateral, "mm") + v,
             "mm",
-            f"<= {m.capture_lateral * 1e3:g} mm (capture envelope)",
+            f"<= {display(m.capture_lateral, 'mm'):g} mm (capture envelope)",
         )
     if name == "angular_static":
         v = defl.get("angular_deg")
         return (
-            None if v is None else float(np.rad2deg(m.approach_angular)) + v,
+            None if v is None else display(m.approach_angular, "deg") + v,
             "deg",
-            f"<= {np.rad2deg(m.capture_angular):g} deg (capture envelope)",
+            f"<= {display(m.capture_angular, 'deg'):g} deg (capture envelope)",
         )
     if name == "axial":
-        lim = f"<= {c.axial_stroke * 1e3:g} mm" if c.axial_stroke is not None else "none"
+        lim = f"<= {display(c.axial_stroke, 'mm'):g} mm" if c.axial_stroke is not None else "none"
         return defl.get("axial_mm"), "mm", lim
     if name == "annulus":
         x = d["design_si"]
-        return (x["d_e"] - x["d_i"]) / 2 * 1e3, "mm", f">= {c.annulus_min_width * 1e3:g} mm"
+        width = display((x["d_e"] - x["d_i"]) / 2, "mm")
+        return width, "mm", f">= {display(c.annulus_min_width, 'mm'):g} mm"
     return None, "", ""
 
 
@@ -420,10 +420,10 @@ def validate_tables(study: Study) -> list[str]:
     base = design_display(study.baseline().to_array())
     for j, p in enumerate(PARAMETERS):
         u = DESIGN_UNITS[p]
-        s = _SCALE[u]
         narrowed = getattr(study.design.bounds, p) is not None
         src = "fixed" if lo[j] == hi[j] else "narrowed" if narrowed else "Table 1"
-        rows.append([p, _LABEL[u], lo[j] * s, hi[j] * s, src, _range(*BOUNDS[p], u), base[p]])
+        low, high = display(lo[j], u), display(hi[j], u)
+        rows.append([p, display_label(u), low, high, src, _range(*BOUNDS[p], u), base[p]])
     lines += ["", f"design space (baseline: {study.design.baseline})"]
     lines += table(["parameter", "unit", "lower", "upper", "bounds", "Table 1", "baseline"], rows)
     rows = []
