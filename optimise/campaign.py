@@ -36,7 +36,7 @@ from uq.calibrate.campaign import Campaign, Run
 from .errors import InputFileError
 from .fields import DESIGN_UNITS, PINT_UNITS, SI_UNITS
 from .output import write_atomic
-from .units import QuantityError, to_si
+from .units import QuantityError, display, to_si
 from .yamlload import load_yaml
 
 __all__ = [
@@ -221,6 +221,14 @@ def _read_csv(
         for i, row in enumerate(reader, start=2):
             if not row:
                 continue
+            if len(row) != len(header):  # never read past or short of the header's columns
+                raise _err(
+                    path,
+                    f"line {reader.line_num}",
+                    ...,
+                    f"{len(row)} field{'' if len(row) == 1 else 's'}, expected {len(header)} "
+                    f"(one per column of the header {','.join(header)[:200]})",
+                )
             try:
                 vals = [float(row[c]) for c in cols]
             except (ValueError, IndexError):
@@ -413,8 +421,8 @@ def load_campaign(folder: str | Path, decimate: int = 1) -> Campaign:
 
 
 def _display(x):
-    scale = {"mm": 1e3, "ShA": 1.0, "%": 100.0}
-    return [float(v) * scale[DESIGN_UNITS[p]] for p, v in zip(PARAMETERS, x, strict=True)]
+    """A design (6,) in SI as the campaign file gives it (mm, Shore A, %)."""
+    return [display(v, DESIGN_UNITS[p]) for p, v in zip(PARAMETERS, x, strict=True)]
 
 
 def _chaser_display(ch):
