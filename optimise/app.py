@@ -473,7 +473,8 @@ def _run_problem(
             "initial_point": study.design.baseline if study.search.initial_point else None,
             "polish": res.polish,
         },
-        "optimality_check": {k: v for k, v in res.check.items() if k != "histogram"},
+        "optimality_check": {k: v for k, v in res.check.items() if k != "histogram"}
+        | ({"sentence": check_sentence(res.check)} if res.check.get("samples") else {}),
         "pareto_front": res.pareto,
         "timings_s": res.timings | {"total": time.perf_counter() - t_start},
     }

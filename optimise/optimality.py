@@ -54,7 +54,12 @@ STEP = 8
 def _met(ev) -> np.ndarray:
     """Valid designs violating no computed constraint (NaN: not computed, not violated)."""
     c = np.asarray(ev.constraints, float)
-    return np.asarray(ev.valid, bool) & np.all(np.where(np.isnan(c), -np.inf, c) <= 0.0, axis=1)
+    return _valid(ev) & np.all(np.where(np.isnan(c), -np.inf, c) <= 0.0, axis=1)
+
+
+def _valid(ev) -> np.ndarray:
+    v = getattr(ev, "valid", None)
+    return np.ones(len(ev.objective), bool) if v is None else np.asarray(v, bool)
 
 
 def _lower(ev) -> np.ndarray:
@@ -123,7 +128,7 @@ def optimality_check(
     for s0 in range(0, total, chunk):
         u = sob.random(min(chunk, total - s0))[:, : space.dim]
         ev = problem.evaluate(space.to_design(u), Screen(-math.inf, bound=True))
-        valid, met, lb = np.asarray(ev.valid, bool), _met(ev), _lower(ev)
+        valid, met, lb = _valid(ev), _met(ev), _lower(ev)
         lbs.append(lb[met].astype(np.float32))
         feas = np.asarray(ev.feasible, bool)  # determined already: no expensive part left
         count["invalid"] += int((~valid).sum())

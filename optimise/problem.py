@@ -655,17 +655,14 @@ class Problem:
             "F_z_hat": r.normalised_peak("F_z"),  # post-latch, Eq. 21
             "T_y_hat": r.normalised_peak("T_y"),
         }
-        if not (ev.status.get("contact") == fam.NOT_EVALUATED).any():
+        left_out = {k for k, v in ev.status.items() if (v == fam.NOT_EVALUATED).any()}
+        if "contact" not in left_out:
             out["objective"] = ev.objective
         out |= {"f_1": r.frequencies[:, 0], "f_2": r.frequencies[:, 1]}
         for name in ("f_min", "f_max", "lateral", "angular", "axial"):
-            cname = (
-                name if self.computed or name not in ("lateral", "angular") else f"{name}_static"
-            )
-            if cname in ev.constraint_names and not (
-                name in ("lateral", "angular")
-                and (ev.status.get("capture") == fam.NOT_EVALUATED).any()
-            ):
+            capture = name in ("lateral", "angular")
+            cname = name if self.computed or not capture else f"{name}_static"
+            if cname in ev.constraint_names and not (capture and "capture" in left_out):
                 out[f"g_{name}"] = ev.g(cname)
         out["feasible"] = ev.feasible
         return out

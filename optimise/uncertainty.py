@@ -166,7 +166,7 @@ class SensitivityCfg(Strict):
     # the design-space analysis computes the expensive parts on a surrogate fitted on
     # computed designs and checked on held-out ones (optimise.steps.sensitivity)
     capture_surrogate: SurrogateCfg = SurrogateCfg(train=64, test=32)
-    contact_surrogate: SurrogateCfg = SurrogateCfg(train=256, test=64)
+    contact_surrogate: SurrogateCfg = SurrogateCfg(train=128, test=32)
     bootstrap: int = Field(200, ge=10, le=100_000)
     confidence: float = Field(0.95, gt=0.5, lt=1.0)
     convergence_tol: float = Field(0.05, gt=0.0)

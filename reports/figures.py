@@ -66,8 +66,9 @@ def convergence_figure(history: list[dict]) -> go.Figure:
 
 def check_figure(hist: dict, optimum: float, baseline: float) -> go.Figure:
     f = _fig(
-        "Optimality check: objective of the feasible Sobol designs",
-        "objective (-)",
+        "Optimality check: lower bound of the objective of the Sobol designs meeting the "
+        "constraints computed for every design",
+        "objective lower bound (-)",
         "designs (count)",
     )
     if hist and hist.get("counts"):
@@ -77,7 +78,7 @@ def check_figure(hist: dict, optimum: float, baseline: float) -> go.Figure:
                 x=0.5 * (e[1:] + e[:-1]),
                 y=hist["counts"],
                 width=np.diff(e),
-                name="feasible samples",
+                name="samples meeting the cheap constraints",
                 marker_color="#9aa5ff",
             )
         )

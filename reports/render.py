@@ -170,7 +170,7 @@ def write_reports(out: str | Path) -> Path:
         for label, d in sens["inputs"].items():
             blocks.append((f"uncertain inputs at the {label}", d))
         for label, d in blocks:
-            for out_name in ("F_z_hat", "T_y_hat", "f_1", "g_axial", "g_f_min"):
+            for out_name in ("objective", "F_z_hat", "T_y_hat", "f_1", "g_lateral", "g_axial"):
                 if out_name in d["indices"]:
                     figs["sensitivity"].append(
                         F.sobol_figure(
@@ -192,6 +192,14 @@ def write_reports(out: str | Path) -> Path:
                     "tolerance": c["tolerance"],
                     "converged": c["converged"],
                     "constant": d["constant"],
+                    "surrogates": [
+                        f"{o} ({r['route']}: held-out RMSE {r['rmse']:.3g}, max "
+                        f"{r['max_abs']:.3g}, spread {r['std_test']:.3g}; {r['train']} fitted, "
+                        f"{r['test']} held out)"
+                        for o, r in d.get("routes", {}).items()
+                        if r.get("route", "computed") != "computed"
+                    ],
+                    "left_out": [f"{o}: {why}" for o, why in d.get("left_out", {}).items()],
                 }
             )
     if rob:

@@ -9,7 +9,9 @@ import yaml
 
 import model
 from optimise import StudyError, parse_study, steps
+from optimise import families as fam
 from optimise.problem import STATIC_CONSTRAINTS, Problem
+from optimise.screen import Screen
 from tests.conftest import run_cli, study_dict
 from uq.capture import capture_probability
 
@@ -86,7 +88,7 @@ def test_misalignment_mode_static_keeps_the_old_sum_under_explicit_names():
     r = ev.result
     g = (m.approach_lateral + r.lateral_deflection - m.capture_lateral) / m.capture_lateral
     assert ev.constraints[0, 2] == pytest.approx(g[0])
-    assert p.tolerance_evaluations == 0
+    assert p.capture_tolerance is None and "capture" not in ev.status
     with pytest.raises(StudyError):
         d["constraints"]["misalignment"]["mode"] = "sum"
         parse_study(d)
@@ -132,24 +134,29 @@ def test_computed_constraint_is_the_tolerance_against_the_budget(sroc_problem):
     assert s < p.study.constraints.misalignment.scale_max
 
 
-def test_incumbent_skip_and_memo(sroc_problem):
+def test_screen_skips_and_says_why_and_the_memo_is_per_cell(sroc_problem):
     p = sroc_problem
+    tol = p.capture_tolerance
     x = p.study.baseline().to_array()[None]
-    n0 = p.tolerance_evaluations
-    p.evaluate(x, all_tolerances=True)
-    p.evaluate(x, all_tolerances=True)
-    assert p.tolerance_evaluations - n0 <= 1  # memoised
-    # a bulk evaluation does not compute designs worse than the incumbent
-    p.incumbent = 0.0
+    n0 = tol.stats.evaluations
+    p.evaluate(x)
+    p.evaluate(x)
+    assert tol.stats.evaluations - n0 <= 1  # memoised
+    # a screen whose incumbent no design beats computes no tolerance, and says so
     X = np.repeat(x, 100, axis=0)
     X[:, 3] *= np.linspace(1.0, 1.05, 100)  # distinct designs; row 0 is the (memoised) baseline
-    n1 = p.tolerance_evaluations
-    ev = p.evaluate(X)
-    assert p.tolerance_evaluations == n1
-    same = np.array([p._key(xi) == p._key(X[0]) for xi in X])  # the baseline's memo cell
-    assert np.isnan(ev.constraints[~same, 2]).all() and not ev.feasible[~same].any()
-    assert (ev.constraints[same, 2] < 0).all() and same[0]  # memoised values are used
-    p.incumbent = np.inf
+    n1 = tol.stats.evaluations
+    ev = p.evaluate(X, Screen(0.0))
+    assert tol.stats.evaluations == n1
+    assert np.isnan(ev.constraints[:, 2]).all() and not ev.feasible.any()
+    assert (ev.status["capture"] == fam.SKIPPED_BOUND).all()
+    assert ev.undetermined.all()  # not computed is not infeasible either
+    # without a screen every design gets it, from the memo cell's centre: the same value
+    # for every design of a cell, whichever came first
+    same = np.array([c.tobytes() == tol.cells(X[0])[0].tobytes() for c in tol.cells(X)])
+    ev2 = p.evaluate(X[same][::-1])
+    assert (ev2.status["capture"] == fam.COMPUTED).all()
+    assert np.unique(ev2.constraints[:, 2]).size == 1 and same[0]
 
 
 def test_capture_probability_wilson_and_a_mutation():
@@ -181,7 +188,7 @@ def test_capture_step_writes_files(sroc_problem, tmp_path):
     d = study_dict("sroc")
     d["constraints"]["capture"] |= {"samples": 64, "search_samples": 64}
     p2 = Problem(parse_study(d))
-    p2._tol_cache.update(p._tol_cache)
+    p2.capture_tolerance._memo.update(p.capture_tolerance._memo)
     r = steps.capture(p2, {"baseline": x, "optimum": x}, tmp_path, progress=None)
     j = json.loads((tmp_path / "capture.json").read_text())
     assert set(j["designs"]) == {"baseline", "optimum"}

@@ -9,8 +9,9 @@ from scipy import stats
 import model
 import uq
 from optimise import StudyError, parse_study, steps
-from optimise import problem as P
+from optimise import families as fam
 from optimise.problem import CONTACT_CASES, Problem
+from optimise.screen import Screen
 from tests.conftest import run_cli, study_dict
 from uq.capture import CaptureConstraint, capture_probability, captured_counts, sample_approach
 
@@ -123,29 +124,36 @@ def test_contact_loads_are_one_vectorised_call_per_batch(monkeypatch):
     monkeypatch.setattr(model, "capture", counting)
     v = p.contact_loads(X)
     assert calls == [6 * len(CONTACT_CASES)]  # every design and case in one call
-    p._contact_cache.clear()
+    p.contact_loads._memo.clear()
     each = np.array([p.contact_loads(xi[None])[0] for xi in X])
     assert len(calls) == 7
     assert v == pytest.approx(each, rel=1e-12)
 
 
-def test_bulk_evaluation_computes_the_contact_part_only_for_the_best_bounds(sroc_post_only):
+def test_the_check_screen_computes_the_contact_part_where_the_bound_passes(sroc_post_only):
     p = Problem(parse_study(study_dict("sroc")))
     X = p.space.to_design(np.random.default_rng(5).uniform(size=(400, p.space.dim)))
-    p.incumbent = 10.0  # every otherwise-feasible design could beat it by its bound
-    ev = p.evaluate(X)
+    screen = Screen(1.0, feasible_only=True, bound=True, constraints=False)
+    ev = p.evaluate(X, screen)
     done = np.isfinite(ev.objective)
-    assert done.sum() == P.BULK_CONTACT and p.contact_bulk_candidates > P.BULK_CONTACT
+    st = ev.status["contact"]
+    assert ((st == fam.COMPUTED) == done).all() and 0 < done.sum() < len(X)
     assert not ev.feasible[~done].any() and np.isnan(ev.constraints[~done & ev.valid, 2]).all()
-    # the ones computed are the otherwise-feasible designs of lowest bound 0.5 x post-latch
-    sroc_post_only.incumbent = 0.0
+    # the ones computed are exactly the otherwise-feasible designs whose bound
+    # 0.5 x post-latch passes the screen; the others say why they were skipped
     q = sroc_post_only.evaluate(X)
     others = q.valid & np.all(q.constraints[:, [0, 1, 4, 5]] <= 0, axis=1)
-    lb = np.where(others, 0.5 * q.objective, np.inf)
-    assert set(np.flatnonzero(done)) == set(np.argsort(lb, kind="stable")[: P.BULK_CONTACT])
-    # without the contact part (the design-space Sobol analysis): NaN objective
-    e2 = p.evaluate(X[:4], contact=False)
+    lb = 0.5 * q.objective
+    assert (done == (others & (lb <= 1.0))).all()
+    assert (st[q.valid & ~others] == fam.SKIPPED_INFEASIBLE).all()
+    assert (st[others & (lb > 1.0)] == fam.SKIPPED_BOUND).all()
+    np.testing.assert_allclose(ev.lower_bound[~done & others], lb[~done & others], rtol=1e-12)
+    # the capture part was asked for none (constraints=False)
+    assert (ev.status["capture"][ev.valid] == fam.NOT_EVALUATED).all()
+    # without the contact part (a surrogate's place): NaN objective, status not evaluated
+    e2 = p.evaluate(X[:4], parts={"contact": None})
     assert np.isnan(e2.objective[e2.valid]).all()
+    assert (e2.status["contact"][e2.valid] == fam.NOT_EVALUATED).all()
 
 
 def test_stop_at_second_contact_keeps_the_initial_peaks():
@@ -241,14 +249,18 @@ def test_robust_problem_gains_the_capture_constraint():
     p, rp = _robust("sroc", cap)
     assert rp.constraint_names == ("robust_feasibility", "capture_probability")
     X = p.space.to_design(np.random.default_rng(2).uniform(size=(4, p.space.dim)))
-    ev = rp.evaluate(X)
+    ev = rp.evaluate(X, Screen())
     assert ev.constraints.shape == (4, 2)
-    # in a small batch every robust-feasible design is within the (infinite) incumbent's
-    # margin: P(capture) computed (and violated); the others are not computed
+    # under a screen with no incumbent yet every robust-feasible design gets P(capture)
+    # (computed, and violated); the others are skipped and say why
     ok = ev.constraints[:, 0] <= 0
     assert ok.any() and np.all(ev.constraints[ok, 1] > 0) and not ev.feasible.any()
     assert np.isnan(ev.constraints[~ok, 1]).all()
+    assert (ev.status["capture"][~ok] == 2).all() and (ev.status["capture"][ok] == 0).all()
     assert cap.evaluations == ok.sum()
+    # without a screen every valid design gets it
+    full = rp.evaluate(X)
+    assert np.isfinite(full.constraints[:, 1]).all()
     _, rp0 = _robust("sroc", None)
     assert rp0.constraint_names == ("robust_feasibility",)
     assert rp0.evaluate(X).constraints.shape == (4, 1)

@@ -231,8 +231,8 @@ def test_resumed_run_writes_the_uninterrupted_history(tmp_path, how):
 
 @pytest.fixture(scope="module")
 def computed_lab(tmp_path_factory):
-    """lab.yaml with its computed misalignment tolerance (the problem keeps a running
-    incumbent and a tolerance memo): 32 trials, no polish, and its uninterrupted history."""
+    """lab.yaml with its computed misalignment tolerance (the search's screen skips some
+    tolerances): 32 trials, no polish, and its uninterrupted history."""
     from optimise import parse_study
     from optimise.problem import Problem
     from optimise.search import optimise
@@ -254,9 +254,10 @@ def computed_lab(tmp_path_factory):
 @pytest.mark.parametrize("stop", ["between-batches", "in-flight"])
 def test_resumed_search_keeps_the_problems_running_state(tmp_path, computed_lab, stop):
     """A search stopped between batches or with a batch in flight and resumed in a fresh
-    process (a new Problem) has the uninterrupted run's history, row for row: the resumed
-    Problem gets its incumbent and tolerance memo back from the told trials (without them
-    the first resumed batch computed tolerances the uninterrupted run skipped, NaN there)."""
+    process (a new Problem) has the uninterrupted run's history, row for row: the screen's
+    incumbent comes from the told trials in the storage and the evaluation keeps no running
+    state (before, a resumed Problem started with no incumbent and its first batch computed
+    tolerances the uninterrupted run skipped, NaN there)."""
     from optimise.problem import Problem
 
     st, run, ref = computed_lab

@@ -54,7 +54,7 @@ def test_the_gradient_next_to_an_upper_bound_is_a_backward_difference(lab):
         def __getattr__(self, name):
             return getattr(p, name)
 
-        def evaluate(self, X):
+        def evaluate(self, X, screen=None):
             calls.append(np.array(X))
             return real(X)
 

@@ -213,7 +213,7 @@ class _Quadratic:
         self.settings = settings
         self.lo, self.hi = lo, hi
 
-    def evaluate(self, x):
+    def evaluate(self, x, screen=None):
         x = np.atleast_2d(x)
         u = (x - self.lo) / (self.hi - self.lo)
         f = ((u - 0.3) ** 2).sum(axis=1)
@@ -280,8 +280,8 @@ def _hand_front(X, ev) -> list[dict]:
 class _Tradeoff(_Quadratic):
     """Two objectives (the bowl, u of d_e) and a constraint that cuts the front (u >= 0.25)."""
 
-    def evaluate(self, x):
-        ev = super().evaluate(x)
+    def evaluate(self, x, screen=None):
+        ev = super().evaluate(x, screen)
         u0 = (ev.x[:, 0] - self.lo[0]) / (self.hi[0] - self.lo[0])
         return _Ev(ev.x, ev.objective, ev.objectives, (0.25 - u0)[:, None])
 
