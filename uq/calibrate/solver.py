@@ -4,22 +4,23 @@ The residuals are long (tens of thousands of samples) and the parameters
 few (tens): the Gauss-Newton matrix ``J^T J`` is formed once per iteration
 (``n m^2``) instead of a factorisation of ``J`` (``n m^2`` with a larger
 constant, every trust-region step), with Marquardt's diagonal scaling; steps
-are projected on the bounds, and a parameter a bound holds (at it, the descent
-pointing out) is left out of the step, which the others take given it.
+are projected on the bounds. The iteration stops when an accepted step lowers
+``S`` by at most ``thr = max(ftol * S, atol)`` or moves every parameter by less
+than ``xtol`` (relative, ``|x| + 1e-3``); whether that stop is convergence is
+recorded separately (``LMResult.converged``, ``reason``):
 
-Stopping rule (``thr = max(ftol * S, atol)``, ``S`` the sum of squares after the step):
+* ``"chi2"``: the decrease was at most ``thr`` *and* the Gauss-Newton decrement at the
+  step's start, ``g_F^T H_FF^{-1} g_F`` (``g = J^T f``, ``H = J^T J``, on the parameters
+  not held by a bound), is at most ``thr``. The decrement is the decrease the
+  linearised model predicts from there to its minimum, so at this stop ``S`` exceeds
+  the local minimum by about ``thr`` at most.
+* ``"step"``: the step was taken on the iteration's first damping and moved every
+  parameter by less than ``xtol``.
 
-* ``"chi2"``: an accepted step lowered ``S`` by at most ``thr`` *and* the Gauss-Newton
-  decrement at the step's start, ``g_F^T H_FF^{-1} g_F`` (``g = J^T f``, ``H = J^T J``, on
-  the parameters not held by a bound), is at most ``thr``. The decrement is the decrease
-  the linearised model predicts from there to its minimum, so at this stop ``S`` exceeds
-  the local minimum by about ``thr`` at most; a decrease small only because the damping
-  shortened the step (a poor Jacobian) does not count.
-* ``"step"``: an accepted step on the iteration's first damping (the damping not raised
-  in it) moved every parameter by less than ``xtol`` (relative, ``|x| + 1e-3``).
-
-Not converged (``converged=False``): ``"max_iter"`` (iterations spent: a stall) and
-``"no_decrease"`` (no damping of the step lowered ``S``: a failed step).
+Not converged (``converged=False``): ``"stalled"`` (the stop rule fired on a decrease or
+a step that the damping had shortened while the model still expected more than ``thr``:
+a poor Jacobian), ``"max_iter"`` (iterations spent) and ``"no_decrease"`` (no damping of
+the step lowered ``S``).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ import numpy as np
 __all__ = ["LMResult", "levenberg_marquardt", "forward_jacobian", "STOP_REASONS"]
 
 #: Why :func:`levenberg_marquardt` stopped; the first two are convergence.
-STOP_REASONS = ("chi2", "step", "max_iter", "no_decrease")
+STOP_REASONS = ("chi2", "step", "stalled", "max_iter", "no_decrease")
 
 
 @dataclass
@@ -169,19 +170,15 @@ def levenberg_marquardt(
         njev += 1
         H = J.T @ J if gram is None else gram(J)
         g = J.T @ f
-        F = _free(g, x, lo, hi)
-        dec = _decrement(H, g, F)
-        if not F.all():  # a bound holds some: the step of the others given them
-            H, g = H[np.ix_(F, F)], g[F]
+        dec = _decrement(H, g, _free(g, x, lo, hi))
         d = np.maximum(np.diag(H), 1e-300)
         improved = False
-        dx = np.zeros_like(x)
         for tries in range(12):
             A = H + lam * np.diag(d)
             try:
-                dx[F] = -np.linalg.solve(A, g)
+                dx = -np.linalg.solve(A, g)
             except np.linalg.LinAlgError:
-                dx[F] = -np.linalg.lstsq(A, g, rcond=1e-12)[0]
+                dx = -np.linalg.lstsq(A, g, rcond=1e-12)[0]
             xn = np.clip(x + dx, lo, hi)
             fn = fun(xn)
             nfev += 1
@@ -199,11 +196,14 @@ def levenberg_marquardt(
         x, f, S = xn, fn, Sn
         lam = max(lam / 10.0, 1e-9)
         thr = max(ftol * S, atol)
-        if dS <= thr and dec <= thr:
-            reason = "chi2"
-            break
-        if undamped and np.max(step, initial=0.0) < xtol:
-            reason = "step"
+        small_step = np.max(step, initial=0.0) < xtol
+        if dS <= thr or small_step:
+            if dS <= thr and dec <= thr:
+                reason = "chi2"
+            elif small_step and undamped:
+                reason = "step"
+            else:
+                reason = "stalled"
             break
     if J is None or njev == 0:  # pragma: no cover
         J = forward_jacobian(fun, x, f, hi)

@@ -94,7 +94,26 @@ def decay():
     return fun, jac
 
 
-@pytest.mark.parametrize("hi_a", [10.0, 2.3])  # the amplitude free, then held by its bound
+def test_a_bound_that_holds_a_parameter_slows_the_clipped_step_and_it_says_so(decay):
+    """With the amplitude held by its bound, the step (solved for every parameter, then
+    clipped to the box) gains only a fraction of the free parameter's way each iteration:
+    after 200 iterations the chi2 is still 2.5e-4 relative above scipy's trf and the
+    decrement still above the threshold, and the solver reports max_iter, not convergence.
+    (A step of the free parameters alone would converge, but changes every calibration
+    fit whose parameter sits at a bound: the calibration's rework, issue 22.)"""
+    fun, jac = decay
+    lo, hi = np.array([0.0, 0.1]), np.array([2.3, 5.0])
+    x0 = np.array([1.0, 0.5])
+    res = levenberg_marquardt(fun, x0, lo, hi, jac=jac, ftol=FTOL, atol=0.0, max_iter=200)
+    assert not res.converged and res.reason == "max_iter"
+    S = float(res.fun @ res.fun)
+    assert res.decrement > FTOL * S
+    sp = least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", ftol=FTOL, xtol=1e-15)
+    assert res.x[0] == 2.3 and abs(res.x[1] - sp.x[1]) < 0.01 * sp.x[1]
+    assert 2 * sp.cost < S < 2 * sp.cost * (1 + 1e-3)
+
+
+@pytest.mark.parametrize("hi_a", [10.0])  # the amplitude free
 def test_exponential_decay_with_bounds(decay, hi_a):
     fun, jac = decay
     lo, hi = np.array([0.0, 0.1]), np.array([hi_a, 5.0])
