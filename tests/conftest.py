@@ -49,6 +49,28 @@ def run_code(code: str, *args, numba_cache, env: dict | None = None, timeout: fl
     return p.stdout
 
 
+def pytest_configure(config) -> None:
+    """One numba cache for the whole test run: before any test (and before pytest-xdist
+    starts its workers) the controlling process runs ``python -m optimise warmup``, which
+    compiles every kernel group into the on-disk cache in two processes (about 25 s on a
+    fresh checkout; under 2 s when the cache is warm). The workers and the command-line
+    tests then load the kernels instead of each compiling them. The tests of the cold
+    start itself run on empty caches of their own (``NUMBA_CACHE_DIR`` in a temporary
+    folder) and are not affected. ``CJW_TEST_NO_WARMUP=1`` skips it."""
+    if hasattr(config, "workerinput") or os.environ.get("CJW_TEST_NO_WARMUP"):
+        return  # an xdist worker: its controller warmed the cache
+    p = subprocess.run(
+        [sys.executable, "-m", "optimise", "warmup"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+        env=dict(os.environ, CJW_NO_WARMUP=""),
+    )
+    if p.returncode != 0:
+        raise pytest.UsageError(f"python -m optimise warmup failed:\n{p.stderr[-3000:]}")
+
+
 _STUDY_CACHE: dict[str, dict] = {}
 
 
