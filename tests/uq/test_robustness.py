@@ -60,3 +60,20 @@ def test_paired_differences_on_common_samples():
     d = res.paired["b - a"]["F_z_hat"]
     assert d["mean"] == pytest.approx(-0.1) and d["fraction_better"] == 1.0
     assert res.designs["a"]["violation"]["any"]["probability"] == pytest.approx(np.mean(y >= 1))
+
+
+def test_violation_counts_are_exact_and_skip_only_what_was_not_computed():
+    """P(violate) is the violated count over the samples where the constraint was computed
+    (a NaN is a sample not computed, never a met one), for g values and 0/1 indicators."""
+    g = np.array([0.5, -0.1, np.nan, 0.0, 2.0, np.nan, -3.0])  # 2 violated of 5 computed
+    v = np.array([1.0, 0.0, 0.0, 1.0])
+    y = {"out": np.arange(7.0), "g_a": g, "feasible": np.zeros(7, bool)}
+    res = rob.analyze({"d": y})
+    a = res.designs["d"]["violation"]["a"]
+    assert a["probability"] == 2 / 5 and a["samples"] == 5
+    assert tuple(a["interval"]) == rob.wilson_interval(2, 5)
+    res2 = rob.analyze({"d": {"out": np.arange(4.0), "violated_b": v}})
+    b = res2.designs["d"]["violation"]["b"]
+    assert b["probability"] == 0.5 and b["samples"] == 4
+    with pytest.raises(ValueError, match="computed on no sample"):
+        rob.analyze({"d": {"out": np.arange(2.0), "g_c": np.full(2, np.nan)}})
