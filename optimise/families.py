@@ -68,13 +68,15 @@ CONTACT_CASES = ((1.0, 1.0), (1.0, -1.0))
 
 @dataclass
 class FamilyStats:
-    """What one expensive part computed: distinct designs (or cells) and seconds."""
+    """What one expensive part computed: distinct designs (or cells), contact cases
+    (where the part counts them) and seconds."""
 
     evaluations: int = 0
     seconds: float = 0.0
+    cases: int = 0
 
     def to_dict(self) -> dict:
-        return {"designs": self.evaluations, "seconds": self.seconds}
+        return {"designs": self.evaluations, "cases": self.cases, "seconds": self.seconds}
 
 
 def status_counts(status: np.ndarray) -> dict[str, int]:
@@ -101,7 +103,9 @@ class ContactLoads:
     first contact to the second contact episode, where each case stops); the
     joint's own k (chi-estimator) and Eq. 8 damping with the study's eta, the
     study's chaser, interface and thrust. All designs and cases of a call run in
-    one vectorised :func:`model.capture` call; memoised per design (exact).
+    one vectorised :func:`model.capture` call; memoised per design and case (exact),
+    so a screen may ask for one case first (:meth:`cases`: the others are >= 0, so one
+    case bounds the mean from below).
     """
 
     def __init__(
@@ -123,25 +127,38 @@ class ContactLoads:
         self._memo: dict[bytes, np.ndarray] = {}
         self.stats = FamilyStats()
 
-    def __call__(self, x, extrapolate: bool = True) -> np.ndarray:
+    def cases(self, x, which=None, extrapolate: bool = True) -> np.ndarray:
+        """The loads of each approach case (N, len(which), 2), memoised per design and case.
+
+        ``which``: indices into :data:`CONTACT_CASES` (default all). Every missing
+        (design, case) pair of the call runs in one vectorised :func:`model.capture`
+        call; each case is integrated on its own, so its value does not depend on the
+        batch it is computed in.
+        """
         x = np.atleast_2d(np.asarray(x, float))
+        which = list(range(len(CONTACT_CASES))) if which is None else list(which)
         keys = [xi.tobytes() for xi in x]
-        todo = _todo(keys, self._memo)
+        todo, seen = [], set()
+        for i, key in enumerate(keys):
+            for j in which:
+                if (key, j) not in self._memo and (key, j) not in seen:
+                    todo.append((i, j))
+                    seen.add((key, j))
         if todo:
             t0 = time.perf_counter()
-            C = np.asarray(CONTACT_CASES)
-            nc, nt = len(C), len(todo)
-            k = model.stiffness(x[todo], extrapolate=extrapolate).as_array()
+            C = np.asarray(CONTACT_CASES)[[j for _, j in todo]]
+            n = len(todo)
+            k = model.stiffness(x[[i for i, _ in todo]], extrapolate=extrapolate).as_array()
             a = self.approach
             res = model.capture(
-                model.Stiffness.from_array(np.repeat(k, nc, axis=0)),
+                model.Stiffness.from_array(k),
                 self.mass,
                 model.Approach(
-                    np.tile(C[:, 0] * self.budget[0], nt),
-                    np.tile(C[:, 1] * self.budget[1], nt),
-                    np.full(nc * nt, a["lateral_velocity"]),
-                    np.full(nc * nt, a["axial_velocity"]),
-                    np.full(nc * nt, a["tilt_rate"]),
+                    C[:, 0] * self.budget[0],
+                    C[:, 1] * self.budget[1],
+                    np.full(n, a["lateral_velocity"]),
+                    np.full(n, a["axial_velocity"]),
+                    np.full(n, a["tilt_rate"]),
                 ),
                 self.interface,
                 thrust=self.thrust,
@@ -153,12 +170,17 @@ class ContactLoads:
                 squeeze=False,
             )
             v = np.stack([res.normalised_first_peak(L) for L in ("F_z", "T_y")], 1)
-            v = v.reshape(nt, nc, 2).mean(axis=1)
-            for j, i in enumerate(todo):
-                self._memo[keys[i]] = v[j]
-            self.stats.evaluations += nt
+            for (i, j), vij in zip(todo, v, strict=True):
+                self._memo[(keys[i], j)] = vij
+            self.stats.evaluations += len({keys[i] for i, _ in todo})
+            self.stats.cases += n
             self.stats.seconds += time.perf_counter() - t0
-        return np.array([self._memo[key] for key in keys]).reshape(len(x), 2)
+        out = np.array([[self._memo[(key, j)] for j in which] for key in keys])
+        return out.reshape(len(x), len(which), 2)
+
+    def __call__(self, x, extrapolate: bool = True) -> np.ndarray:
+        """The mean over the approach cases (N, 2)."""
+        return self.cases(x, extrapolate=extrapolate).mean(axis=1)
 
 
 class CaptureTolerance:

@@ -11,8 +11,9 @@ each design ending in exactly one count of :data:`OUTCOMES`:
    designs whose objective's lower bound exceeds the incumbent (the optimiser's
    answer), are ruled out;
 2. the candidates left, lowest bound first: their objective's expensive part (the
-   contact phase) is computed; those whose objective exceeds the incumbent are
-   ruled out;
+   contact phase) is computed, its first approach case first (the mean over the
+   cases is at least that case's share, a tighter bound); those whose bound or
+   objective exceeds the incumbent are ruled out;
 3. the candidates still at least as good, best objective first, in mini-batches:
    their expensive constraints (the capture tolerance) are computed. The first
    feasible one found lowers the bar: the candidates after it that it beats are
@@ -153,14 +154,20 @@ def optimality_check(
     n2 = min(candidates, max_candidates)
     count["skipped"] += candidates - n2
     todo = np.flatnonzero(np.isnan(F[:n2]))
+    LB = LB[:n2].copy()
     screen2 = Screen(incumbent, feasible_only=True, bound=True, constraints=False)
     for s0 in range(0, len(todo), chunk):
         idx = todo[s0 : s0 + chunk]
-        F[idx] = problem.evaluate(X[idx], screen2).objective
+        ev = problem.evaluate(X[idx], screen2)
+        F[idx], LB[idx] = ev.objective, _lower(ev)
     t_pass2 = time.perf_counter() - t2
     X, F = X[:n2], F[:n2]
     good = F <= incumbent
-    count["ruled_out_by_objective"] += int((~good).sum())
+    # a part of the objective may already rule a candidate out (a tighter bound)
+    by_bound = np.isnan(F) & (LB > incumbent)
+    count["ruled_out_by_bound"] += int(by_bound.sum())
+    count["ruled_out_by_objective"] += int((~good & ~by_bound & ~np.isnan(F)).sum())
+    count["skipped"] += int((np.isnan(F) & ~by_bound).sum())
     # pass 3: the expensive constraints, best objective first; a feasible sample lowers the bar
     t3 = time.perf_counter()
     idx3 = np.flatnonzero(good)

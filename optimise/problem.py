@@ -515,6 +515,15 @@ class Problem:
                 st[valid & ~ok] = fam.SKIPPED_INFEASIBLE
                 st[ok & ~screen.passes(lower)] = fam.SKIPPED_BOUND
                 need = ok & screen.passes(lower)
+                if need.any() and hasattr(fn, "cases") and len(CONTACT_CASES) > 1:
+                    # the first approach case alone: the mean over the cases is at least
+                    # its share (the others are >= 0), a tighter bound for the same screen
+                    idx = np.flatnonzero(need)
+                    c1 = fn.cases(x[idx], [0], extrapolate=ext)[:, 0, :] / self.ref_contact
+                    lower[idx] = self.combine((1.0 - wc) * post[idx] + wc * c1 / len(CONTACT_CASES))
+                    out = idx[~screen.passes(lower[idx])]
+                    st[out] = fam.SKIPPED_BOUND
+                    need[out] = False
             st[need] = fam.COMPUTED
             cpart = np.full((N, 2), np.nan)
             if need.any():

@@ -144,10 +144,18 @@ def test_the_check_screen_computes_the_contact_part_where_the_bound_passes(sroc_
     q = sroc_post_only.evaluate(X)
     others = q.valid & np.all(q.constraints[:, [0, 1, 4, 5]] <= 0, axis=1)
     lb = 0.5 * q.objective
-    assert (done == (others & (lb <= 1.0))).all()
+    cand = others & (lb <= 1.0)
+    assert not (done & ~cand).any()
     assert (st[q.valid & ~others] == fam.SKIPPED_INFEASIBLE).all()
     assert (st[others & (lb > 1.0)] == fam.SKIPPED_BOUND).all()
-    np.testing.assert_allclose(ev.lower_bound[~done & others], lb[~done & others], rtol=1e-12)
+    np.testing.assert_allclose(ev.lower_bound[others & (lb > 1.0)], lb[others & (lb > 1.0)])
+    # a candidate left out was ruled out by its first approach case: a bound above the
+    # screen, and the full objective (both cases) is indeed above it
+    first = cand & ~done
+    assert first.any() and (st[first] == fam.SKIPPED_BOUND).all()
+    assert (ev.lower_bound[first] > 1.0).all()
+    assert (p.evaluate(X[first]).objective >= ev.lower_bound[first] - 1e-12).all()
+    np.testing.assert_array_equal(ev.lower_bound[done], ev.objective[done])
     # the capture part was asked for none (constraints=False)
     assert (ev.status["capture"][ev.valid] == fam.NOT_EVALUATED).all()
     # without the contact part (a surrogate's place): NaN objective, status not evaluated

@@ -148,6 +148,7 @@ def test_the_certificate_evaluates_every_candidate_or_says_it_is_partial(sroc):
     assert chk["complete"] and o["skipped"] == 0
     c = chk["candidates"]
     assert c["by_bound"] > 0 and c["objective_computed"] == c["by_bound"]
+    assert o["ruled_out_by_objective"] > 0  # some need the full contact part
     # recount from one evaluation of every sample under the check's own screen
     from scipy.stats import qmc
 
@@ -156,8 +157,11 @@ def test_the_certificate_evaluates_every_candidate_or_says_it_is_partial(sroc):
     c_ = full.constraints.copy()
     met = full.valid & np.all(np.where(np.isnan(c_), -np.inf, c_) <= 0, axis=1)
     lb = p.evaluate(p.space.to_design(U), Screen(-math.inf, bound=True)).lower_bound
-    assert o["ruled_out_by_bound"] == int((met & (lb > inc)).sum())
-    assert o["ruled_out_by_objective"] == int((met & (lb <= inc) & ~(full.objective <= inc)).sum())
+    assert o["ruled_out_by_bound"] >= int((met & (lb > inc)).sum())  # tighter with a case
+    out = met & (lb <= inc) & ~(full.objective <= inc)
+    assert o["ruled_out_by_bound"] + o["ruled_out_by_objective"] == int(
+        (met & (lb > inc)).sum() + out.sum()
+    )
     better = met & (full.objective <= inc)
     assert o["infeasible"] + o["feasible"] + o["ruled_out_by_best_sample"] == int(better.sum())
     assert o["feasible"] <= int((full.feasible & better).sum())
