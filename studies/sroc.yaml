@@ -128,6 +128,10 @@ uncertainty:
   robustness:
     samples: 100000            # Monte Carlo, common random numbers for every design
     seed: 12
+    # the capture constraints under the inputs on the first 128 samples (8 contact cases
+    # each, ~1.3 s a design): with no violation the Wilson 95 % bound is 2.9 %, below the
+    # robust optimum's 5 % violation limit
+    capture_samples: 128
   robust:
     enabled: true
     quantile: 0.95             # minimise the P95 objective
