@@ -531,13 +531,123 @@ def _run_problem(
             progress(check_sentence(res.check))
         progress(f"summary: {path}")
     if reports:
+        t1 = time.perf_counter()
         index = write_reports(out)
+        t_reports = time.perf_counter() - t1
         if progress:
             progress(f"reports: {index}")
+    summary["timings_s"]["total"] = time.perf_counter() - t_start
+    summary["stages"] = stage_table(summary, res, t_reports if reports else None)
+    write_json(out / "summary.json", summary)  # again, with the reports' time
     if progress:
+        progress("")
+        progress("where the time went")
+        for line in stage_lines(summary["stages"]):
+            progress(line)
         for line in design_summary(problem, designs, {"baseline": base, "optimum": best}):
             progress(line)
     return result
+
+
+#: The stages of a run in order: (name, what is counted as one evaluation).
+STAGES = (
+    ("search", "trials"),
+    ("polish", "designs"),
+    ("optimality check", "designs"),
+    ("robust search", "trials"),
+    ("Sobol", "model evaluations"),
+    ("Monte Carlo", "model evaluations"),
+    ("capture", "designs"),
+    ("reports", "pages"),
+)
+
+
+def stage_table(summary: dict, res, t_reports: float | None) -> list[dict]:
+    """One row per stage of a run: wall time, share of the run, evaluations and their rate.
+
+    The evaluations are what the stage computed: Optuna trials, polish designs (the
+    finite-difference stencils included), check samples, robust-search trials, model
+    evaluations of the Sobol and Monte-Carlo steps (samples x designs), designs of the
+    capture step, report pages. The rest of the run (loading, the baseline, the
+    descriptions, writing files) is the row ``other``.
+    """
+    t = summary["timings_s"]
+    uq_ = summary.get("uq", {})
+    pol = res.polish or {}
+    n_pol = (pol.get("evaluations") or 0) + sum(
+        r.get("evaluations") or 0 for r in pol.get("restarts", [])
+    )
+    rob = uq_.get("robust_optimum") or {}
+    cap = summary.get("capture") or {}
+    rows = {
+        "search": (t.get("optuna_s"), res.trials),
+        "polish": (t.get("polish_s"), n_pol),
+        "optimality check": (t.get("check_s"), res.check.get("samples")),
+        "robust search": (rob.get("seconds"), (rob.get("search") or {}).get("trials")),
+        "Sobol": (
+            (uq_.get("sensitivity") or {}).get("seconds"),
+            (uq_.get("sensitivity") or {}).get("evaluations"),
+        ),
+        "Monte Carlo": (
+            (uq_.get("robustness") or {}).get("seconds"),
+            (uq_.get("robustness") or {}).get("evaluations"),
+        ),
+        "capture": (cap.get("seconds"), len(cap.get("designs", {})) or None),
+        "reports": (t_reports, 6 if t_reports is not None else None),
+    }
+    total = t["total"]
+    out = []
+    for name, unit in STAGES:
+        sec, n = rows[name]
+        if sec is None:
+            continue
+        out.append(
+            {
+                "stage": name,
+                "seconds": sec,
+                "share": sec / total if total > 0 else None,
+                "evaluations": n,
+                "unit": unit,
+                "rate_per_s": n / sec if n and sec > 0 else None,
+            }
+        )
+    rest = total - sum(r["seconds"] for r in out)
+    out.append(
+        {
+            "stage": "other",
+            "seconds": rest,
+            "share": rest / total if total > 0 else None,
+            "evaluations": None,
+            "unit": "",
+            "rate_per_s": None,
+        }
+    )
+    out.append(
+        {
+            "stage": "total",
+            "seconds": total,
+            "share": 1.0,
+            "evaluations": None,
+            "unit": "",
+            "rate_per_s": None,
+        }
+    )
+    return out
+
+
+def stage_lines(stages: list[dict]) -> list[str]:
+    """The stage table for the terminal."""
+    rows = [
+        [
+            r["stage"],
+            f"{r['seconds']:.1f}",
+            "" if r["share"] is None else f"{100 * r['share']:.0f} %",
+            "" if r["evaluations"] is None else f"{r['evaluations']} {r['unit']}",
+            "" if r["rate_per_s"] is None else f"{r['rate_per_s']:.3g}/s",
+        ]
+        for r in stages
+    ]
+    return terminal.table(["stage", "s", "share", "evaluations", "rate"], rows)
 
 
 def check_sentence(chk: dict) -> str:
@@ -620,13 +730,16 @@ def _run_uq(problem, study, storage, out, designs, backend, progress) -> dict:
     result: dict = {"inputs": list(u.inputs)}
     det = dict(designs)
     if u.robust.enabled:
+        t1 = time.perf_counter()
         r = steps.robust_optimum(problem, storage, progress=progress, backend=backend)
         designs["robust"] = np.asarray(r.x)
-        result["robust_optimum"] = r.to_dict()
+        result["robust_optimum"] = r.to_dict() | {"seconds": time.perf_counter() - t1}
     if u.sensitivity is not None:
         if progress:
             progress(f"Sobol sensitivity: base N = {u.sensitivity.base_samples} (and 2N)")
+        t1 = time.perf_counter()
         sens = steps.sensitivity(problem, det, out, backend, progress)
+        t_sens = time.perf_counter() - t1
         result["sensitivity"] = {
             "file": "sensitivity.json",
             "convergence": {k: v["convergence"] for k, v in sens["inputs"].items()}
@@ -635,12 +748,20 @@ def _run_uq(problem, study, storage, out, designs, backend, progress) -> dict:
                 if sens["design_space"]
                 else {}
             ),
-            "seconds": sens["seconds"],
+            "seconds": t_sens,
+            "evaluations": 3
+            * u.sensitivity.base_samples
+            * (
+                (problem.space.dim + 2 if sens["design_space"] else 0)
+                + len(sens["inputs"]) * (len(u.inputs) + 2)
+            ),
         }
     if u.robustness is not None:
         if progress:
             progress(f"Monte-Carlo robustness: {u.robustness.samples} paired samples")
+        t1 = time.perf_counter()
         rob = steps.robustness(problem, designs, out, backend, progress)
+        t_rob = time.perf_counter() - t1
         result["robustness"] = {
             "file": "robustness.json",
             "P95_objective": {
@@ -649,8 +770,16 @@ def _run_uq(problem, study, storage, out, designs, backend, progress) -> dict:
             "P95_F_z_hat": {d: v["outputs"]["F_z_hat"]["p95"] for d, v in rob["designs"].items()},
             "P95_T_y_hat": {d: v["outputs"]["T_y_hat"]["p95"] for d, v in rob["designs"].items()},
             "violation_probability": {d: v["violation"]["any"] for d, v in rob["designs"].items()},
+            "any_covers": rob["any_covers"],
+            "capture_violation": {
+                d: v["violation"]["any_with_capture"]
+                for d, v in rob["designs"].items()
+                if "any_with_capture" in v["violation"]
+            },
             "paired": rob["paired"],
-            "seconds": rob["seconds"],
+            "seconds": t_rob,
+            "evaluations": len(rob["designs"])
+            * (u.robustness.samples + (rob["capture"].get("samples") or 0)),
         }
     result["seconds"] = time.perf_counter() - t0
     return result

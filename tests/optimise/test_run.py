@@ -144,6 +144,22 @@ def test_optimality_check(summary):
     assert s["study"]["sha256"] and s["seed"] is not None and s["package_version"]
 
 
+def test_the_stage_table_accounts_for_the_run(summary):
+    """summary.json's stages: the search, polish and check with their evaluations and rates,
+    the rest of the run as ``other``, the rows summing to the total."""
+    s, _ = summary
+    st = {r["stage"]: r for r in s["stages"]}
+    assert {"search", "polish", "optimality check", "other", "total"} <= set(st)
+    assert "Sobol" not in st and "reports" not in st  # --no-uq, --no-reports
+    assert st["search"]["evaluations"] == 48 and st["optimality check"]["evaluations"] >= 32768
+    for name in ("search", "optimality check"):
+        r = st[name]
+        assert r["rate_per_s"] == pytest.approx(r["evaluations"] / r["seconds"])
+    parts = sum(r["seconds"] for r in s["stages"] if r["stage"] != "total")
+    assert parts == pytest.approx(st["total"]["seconds"]) == pytest.approx(s["timings_s"]["total"])
+    assert st["other"]["seconds"] >= 0
+
+
 def test_summary_units_and_fields(summary):
     s, out = summary
     assert "uq" not in s and not (out / "index.html").exists()  # --no-uq, --no-reports
