@@ -172,7 +172,7 @@ def test_the_certificate_evaluates_every_candidate_or_says_it_is_partial(sroc):
 
 
 def test_the_check_verdict_and_sentence_say_partial_when_partial():
-    from optimise.app import check_sentence
+    from optimise.stages import check_sentence
 
     base = {
         "samples": 8,
