@@ -25,6 +25,7 @@ import model
 from model import ModelError
 from model.design import BOUNDS
 from uq.errors import UQError
+from uq.progress import step
 from uq.warmup import compile_all
 
 from . import interrupt, steps, terminal
@@ -212,6 +213,12 @@ def _parser() -> argparse.ArgumentParser:
         metavar="FILE.csv",
         help="with --designs: write the results CSV here (without it, print them)",
     )
+    e.add_argument(
+        "--no-capture",
+        action="store_true",
+        help="with --designs: skip the computed capture tolerance (60-80 ms a design): its "
+        "columns and feasible are left empty",
+    )
     e.add_argument("--json", action="store_true", help="print JSON instead of a table")
     sub.add_parser(
         "schema",
@@ -372,36 +379,63 @@ def _safe(unit: str) -> str:
     return {"N m": "Nm", "deg": "deg", "mm": "mm", "Hz": "Hz"}.get(unit, unit.replace(" ", ""))
 
 
-def designs_table(study, names: list[str], X: np.ndarray) -> pd.DataFrame:
-    """One tidy row per design: the design in study units, objective, constraints, loads."""
+def _list_row(study, name: str, d: dict) -> dict:
+    """One results row of a list study from a design's description."""
+    row = {"name": name} | d["design"]
+    row |= {
+        "objective": d["objective"],
+        "F_z_part": d["objectives"]["F_z"],
+        "T_y_part": d["objectives"]["T_y"],
+        "feasible": d["feasible"],
+    }
+    for c in d["constraints"]:
+        v, unit, _ = terminal.constraint_value(study, d, c)
+        row[f"{c}_{_safe(unit)}"] = v
+        row[f"g_{c}"] = d["constraints"][c]["g"]
+    if "frequencies_Hz" in d:
+        for j, fr in enumerate(d["frequencies_Hz"], start=1):
+            row[f"f_{j}_Hz"] = fr
+        row |= {
+            "F_z_peak_N": d["peak_loads"]["F_z_N"],
+            "T_y_peak_Nm": d["peak_loads"]["T_y_Nm"],
+            "F_z_hat_Ns_per_m": d["normalised_loads"]["F_z_Ns_per_m"],
+            "T_y_hat_Nms_per_m": d["normalised_loads"]["T_y_Nms_per_m"],
+            "t_10_F_z_s": d["t10_s"]["F_z"],
+            "t_10_T_y_s": d["t10_s"]["T_y"],
+            "axial_deflection_mm": d["peak_deflections"]["axial_mm"],
+        }
+    return row
+
+
+#: Designs per vectorised evaluation of a list study.
+LIST_CHUNK = 4096
+
+
+def designs_table(
+    study, names: list[str], X: np.ndarray, *, capture: bool = True, progress=None
+) -> pd.DataFrame:
+    """One tidy row per design: the design in study units, objective, constraints, loads.
+
+    The designs are evaluated in chunks of :data:`LIST_CHUNK` through the vectorised
+    problem (:meth:`Problem.describe_many`), with a progress bar and an ETA on a
+    terminal; ``capture=False`` skips the capture tolerance (its columns and
+    ``feasible`` empty).
+    """
     problem = Problem(study)
     out = []
-    for name, x in zip(names, X, strict=True):
-        d = problem.describe(x)
-        row = {"name": name} | d["design"]
-        row |= {
-            "objective": d["objective"],
-            "F_z_part": d["objectives"]["F_z"],
-            "T_y_part": d["objectives"]["T_y"],
-            "feasible": d["feasible"],
-        }
-        for c in d["constraints"]:
-            v, unit, _ = terminal.constraint_value(study, d, c)
-            row[f"{c}_{_safe(unit)}"] = v
-            row[f"g_{c}"] = d["constraints"][c]["g"]
-        if "frequencies_Hz" in d:
-            for j, fr in enumerate(d["frequencies_Hz"], start=1):
-                row[f"f_{j}_Hz"] = fr
-            row |= {
-                "F_z_peak_N": d["peak_loads"]["F_z_N"],
-                "T_y_peak_Nm": d["peak_loads"]["T_y_Nm"],
-                "F_z_hat_Ns_per_m": d["normalised_loads"]["F_z_Ns_per_m"],
-                "T_y_hat_Nms_per_m": d["normalised_loads"]["T_y_Nms_per_m"],
-                "t_10_F_z_s": d["t10_s"]["F_z"],
-                "t_10_T_y_s": d["t10_s"]["T_y"],
-                "axial_deflection_mm": d["peak_deflections"]["axial_mm"],
-            }
-        out.append(row)
+    t0 = time.perf_counter()
+    for s0 in range(0, len(X), LIST_CHUNK):
+        chunk = problem.describe_many(X[s0 : s0 + LIST_CHUNK], capture=capture)
+        out += [_list_row(study, name, d) for name, d in zip(names[s0:], chunk, strict=False)]
+        n = len(out)
+        rate = n / max(time.perf_counter() - t0, 1e-9)
+        step(
+            progress,
+            f"  designs {n}/{len(X)} ({rate:.3g} designs/s)",
+            task="designs",
+            done=n,
+            total=len(X),
+        )
     return pd.DataFrame(out)
 
 
@@ -412,14 +446,25 @@ def _evaluate_list(study, args, progress) -> int:
         raise InputFileError("command line", "--json", True, "not with --designs (CSV out)")
     if progress and args.out is not None:  # stdout carries the CSV otherwise
         progress(f"evaluating {len(X)} designs of {args.designs}")
-    df = designs_table(study, names, X)
+    t0 = time.perf_counter()
+    # stdout carries the CSV without --out: no progress lines there
+    bar = progress if args.out is not None else None
+    df = designs_table(study, names, X, capture=not args.no_capture, progress=bar)
+    if progress and args.out is not None:
+        dt = time.perf_counter() - t0
+        progress(f"evaluated {len(X)} designs in {dt:.1f} s ({len(X) / dt:.3g} designs/s)")
     text = df.to_csv(index=False, float_format="%.10g")
     if args.out is None:
         sys.stdout.write(text)
     else:
         path = write_atomic(args.out, text)
         if progress:
-            progress(f"results: {path} ({len(df)} designs, {int(df['feasible'].sum())} feasible)")
+            feas = (
+                "feasibility not determined (--no-capture)"
+                if args.no_capture
+                else f"{int(df['feasible'].sum())} feasible"
+            )
+            progress(f"results: {path} ({len(df)} designs, {feas})")
     return 0
 
 

@@ -60,7 +60,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import model
-from model.design import PARAMETERS
+from model.design import PARAMETERS, in_bounds
 from uq.inputs import Overrides
 
 from . import families as fam
@@ -85,6 +85,7 @@ from .outputs import (
 from .screen import Screen
 from .search import SearchSettings, Space
 from .study import Study
+from .units import display_factor
 
 __all__ = [
     "Problem",
@@ -660,81 +661,124 @@ class Problem:
     # -- descriptions for the summary ---------------------------------------
     def describe(self, x) -> dict:
         """Everything the summary reports about one design (SI and display units)."""
-        x = np.asarray(x, float)
-        ev = self.evaluate(x[None, :], extrapolate=True)
-        d = {
-            "design_si": {p: float(x[j]) for j, p in enumerate(PARAMETERS)},
-            "design": design_display(x),
-            "design_units": DESIGN_UNITS,
-            "in_table1_bounds": bool(model.JointDesign.from_array(x, extrapolate=True).in_bounds),
-            "objective": float(ev.objective[0]),
-            "objectives": {"F_z": float(ev.objectives[0, 0]), "T_y": float(ev.objectives[0, 1])},
-            "feasible": bool(ev.feasible[0]),
-            "constraints": {
-                name: {"g": float(ev.constraints[0, j]), "margin": float(-ev.constraints[0, j])}
-                for j, name in enumerate(ev.constraint_names)
-            },
-        }
-        if ev.tolerance is not None and ev.valid[0]:
-            tol = ev.tolerance[0]
-            m = self.study.constraints.misalignment
-            d["misalignment_tolerance"] = {
-                "scale": float(tol[0]),
-                "lateral_mm": float(tol[1] * 1e3),
-                "tilt_deg": float(np.rad2deg(tol[2])),
-                "budget_lateral_mm": m.approach_lateral * 1e3,
-                "budget_angular_deg": float(np.rad2deg(m.approach_angular)),
-                "resolution_scale": m.scale_max / 2**m.iterations,
-                "at_limit": bool(tol[0] >= m.scale_max),
+        return self.describe_many(np.asarray(x, float)[None, :])[0]
+
+    def describe_many(self, X, *, capture: bool = True) -> list[dict]:
+        """:meth:`describe` of N designs (N, 6) from one vectorised evaluation.
+
+        Every part is computed (no screen), the capture tolerance too unless
+        ``capture`` is False (its constraints are then NaN and ``feasible`` is not
+        determined: None). The dictionaries equal :meth:`describe`'s row for row.
+        """
+        X = np.atleast_2d(np.asarray(X, float))
+        ev = self.evaluate(X, extrapolate=True, parts=None if capture else {"capture": None})
+        N = len(X)
+        fac = {p: display_factor(DESIGN_UNITS[p]) for p in PARAMETERS}
+        inside = in_bounds(X)
+        m = self.study.constraints.misalignment
+        valid = np.asarray(ev.valid, bool)
+        row = np.cumsum(valid) - 1  # a valid design's row in ev.result
+        r = ev.result
+        if r is not None:
+            freq = np.atleast_2d(r.frequencies)
+            zeta = np.atleast_2d(r.damping_ratios)
+            k = model.stiffness(X[valid], extrapolate=True)
+            kk = {n: np.atleast_1d(getattr(k, f"k_{n}")) for n in model.DOFS}
+            a1 = {
+                "peak": {L: np.atleast_1d(r.peak(L)) for L in ("F_z", "T_y")},
+                "nl": {L: np.atleast_1d(r.normalised_peak(L)) for L in ("F_z", "T_y")},
+                "first": {L: np.atleast_1d(r.normalised_first_peak(L)) for L in ("F_z", "T_y")},
+                "t50": {L: np.atleast_1d(r.envelope_time(L, 0.5)) for L in ("F_z", "T_y")},
+                "t10": {L: np.atleast_1d(r.envelope_time(L, 0.1)) for L in ("F_z", "T_y")},
+                "lat": np.atleast_1d(r.lateral_deflection),
+                "ax": np.atleast_1d(r.axial_deflection),
+                "ang": np.atleast_1d(r.angular_deflection),
             }
-        if self.contact_loads is not None and ev.valid[0]:
-            cl = self.contact_loads(x[None], extrapolate=True)[0]
-            r0 = ev.result[0]
-            post = np.array([r0.normalised_peak("F_z"), r0.normalised_peak("T_y")]) / self.ref
-            d["contact_objective"] = {
-                "weight": self.contact_weight,
-                "peak": "initial (F^_zi, T^_yi: first contact to the second contact episode)",
-                "cases": [
-                    {
-                        "lateral_mm": a * m_.approach_lateral * 1e3,
-                        "tilt_deg": float(np.rad2deg(b * m_.approach_angular)),
-                    }
-                    for a, b in CONTACT_CASES
-                    for m_ in (self.study.constraints.misalignment,)
-                ],
-                "F_z_hat_contact_Ns_per_m": float(cl[0]),
-                "T_y_hat_contact_Nms_per_m": float(cl[1]),
-                "reference_contact": {
-                    "F_z_Ns_per_m": float(self.ref_contact[0]),
-                    "T_y_Nms_per_m": float(self.ref_contact[1]),
+        if self.contact_loads is not None and valid.any():
+            cl_all = self.contact_loads(X[valid], extrapolate=True)
+        out = []
+        for i in range(N):
+            x = X[i]
+            d = {
+                "design_si": {p: float(x[j]) for j, p in enumerate(PARAMETERS)},
+                "design": {
+                    p: float(f"{float(x[j]) * fac[p]:.10g}") for j, p in enumerate(PARAMETERS)
                 },
-                "parts": {
-                    "F_z_post_latch": float(post[0]),
-                    "F_z_contact": float(cl[0] / self.ref_contact[0]),
-                    "T_y_post_latch": float(post[1]),
-                    "T_y_contact": float(cl[1] / self.ref_contact[1]),
+                "design_units": DESIGN_UNITS,
+                "in_table1_bounds": bool(inside[i]),
+                "objective": float(ev.objective[i]),
+                "objectives": {
+                    "F_z": float(ev.objectives[i, 0]),
+                    "T_y": float(ev.objectives[i, 1]),
+                },
+                "feasible": bool(ev.feasible[i]) if capture else None,
+                "constraints": {
+                    name: {"g": float(ev.constraints[i, j]), "margin": float(-ev.constraints[i, j])}
+                    for j, name in enumerate(ev.constraint_names)
                 },
             }
-        if ev.result is not None:
-            r = ev.result[0]  # the one case, squeezed to scalars
-            k = model.stiffness(x, extrapolate=True)
+            if ev.tolerance is not None and valid[i] and capture:
+                tol = ev.tolerance[i]
+                d["misalignment_tolerance"] = {
+                    "scale": float(tol[0]),
+                    "lateral_mm": float(tol[1] * 1e3),
+                    "tilt_deg": float(np.rad2deg(tol[2])),
+                    "budget_lateral_mm": m.approach_lateral * 1e3,
+                    "budget_angular_deg": float(np.rad2deg(m.approach_angular)),
+                    "resolution_scale": m.scale_max / 2**m.iterations,
+                    "at_limit": bool(tol[0] >= m.scale_max),
+                }
+            if not valid[i]:
+                out.append(d)
+                continue
+            j = int(row[i])
+            if self.contact_loads is not None:
+                cl = cl_all[j]
+                post = np.array([a1["nl"]["F_z"][j], a1["nl"]["T_y"][j]]) / self.ref
+                d["contact_objective"] = {
+                    "weight": self.contact_weight,
+                    "peak": "initial (F^_zi, T^_yi: first contact to the second contact episode)",
+                    "cases": [
+                        {
+                            "lateral_mm": a * m.approach_lateral * 1e3,
+                            "tilt_deg": float(np.rad2deg(b * m.approach_angular)),
+                        }
+                        for a, b in CONTACT_CASES
+                    ],
+                    "F_z_hat_contact_Ns_per_m": float(cl[0]),
+                    "T_y_hat_contact_Nms_per_m": float(cl[1]),
+                    "reference_contact": {
+                        "F_z_Ns_per_m": float(self.ref_contact[0]),
+                        "T_y_Nms_per_m": float(self.ref_contact[1]),
+                    },
+                    "parts": {
+                        "F_z_post_latch": float(post[0]),
+                        "F_z_contact": float(cl[0] / self.ref_contact[0]),
+                        "T_y_post_latch": float(post[1]),
+                        "T_y_contact": float(cl[1] / self.ref_contact[1]),
+                    },
+                }
             d |= {
-                "stiffness": {f"k_{n}": getattr(k, f"k_{n}") for n in model.DOFS},
-                "frequencies_Hz": r.frequencies.tolist(),
-                "damping_ratios": r.damping_ratios.tolist(),
-                "peak_loads": {"F_z_N": r.peak("F_z"), "T_y_Nm": r.peak("T_y")},
-                "normalised_loads": {
-                    "F_z_Ns_per_m": r.normalised_peak("F_z"),
-                    "T_y_Nms_per_m": r.normalised_peak("T_y"),
-                    "F_z_initial_Ns_per_m": r.normalised_first_peak("F_z"),
-                    "T_y_initial_Nms_per_m": r.normalised_first_peak("T_y"),
+                "stiffness": {f"k_{n}": float(kk[n][j]) for n in model.DOFS},
+                "frequencies_Hz": freq[j].tolist(),
+                "damping_ratios": zeta[j].tolist(),
+                "peak_loads": {
+                    "F_z_N": float(a1["peak"]["F_z"][j]),
+                    "T_y_Nm": float(a1["peak"]["T_y"][j]),
                 },
-                "t50_s": {"F_z": r.envelope_time("F_z", 0.5), "T_y": r.envelope_time("T_y", 0.5)},
-                "t10_s": {"F_z": r.envelope_time("F_z", 0.1), "T_y": r.envelope_time("T_y", 0.1)},
+                "normalised_loads": {
+                    "F_z_Ns_per_m": float(a1["nl"]["F_z"][j]),
+                    "T_y_Nms_per_m": float(a1["nl"]["T_y"][j]),
+                    "F_z_initial_Ns_per_m": float(a1["first"]["F_z"][j]),
+                    "T_y_initial_Nms_per_m": float(a1["first"]["T_y"][j]),
+                },
+                "t50_s": {L: float(a1["t50"][L][j]) for L in ("F_z", "T_y")},
+                "t10_s": {L: float(a1["t10"][L][j]) for L in ("F_z", "T_y")},
                 "peak_deflections": {
-                    "lateral_mm": r.lateral_deflection * 1e3,
-                    "axial_mm": r.axial_deflection * 1e3,
-                    "angular_deg": float(np.rad2deg(r.angular_deflection)),
+                    "lateral_mm": float(a1["lat"][j] * 1e3),
+                    "axial_mm": float(a1["ax"][j] * 1e3),
+                    "angular_deg": float(np.rad2deg(a1["ang"][j])),
                 },
             }
-        return d
+            out.append(d)
+        return out

@@ -272,3 +272,26 @@ def test_the_capture_test_under_the_inputs_is_the_tolerance_s_sign(sroc):
     got = np.array([p.capture_outputs(xi[None], ov)["violated_lateral"][0] for xi in X])
     far = np.abs(tol - 1.0) > 2 * p.capture_tolerance.resolution
     assert ((got[far] > 0) == (tol[far] < 1.0)).all()
+
+
+def test_the_list_study_is_one_vectorised_evaluation_with_the_per_design_rows():
+    """``evaluate --designs``: describe_many over 50 designs gives, row for row, what
+    describe gives one design at a time in a fresh problem (no memo shared); without the
+    capture tolerance its constraints are NaN and feasibility is left undetermined."""
+    import json
+
+    X = _designs(Problem(parse_study(study_dict("sroc"))), 50, 21)
+    many = Problem(parse_study(study_dict("sroc"))).describe_many(X)
+    one_p = Problem(parse_study(study_dict("sroc")))
+    one = [one_p.describe(x) for x in X]
+
+    def same(a, b):
+        return json.dumps(a, sort_keys=True, default=float) == json.dumps(
+            b, sort_keys=True, default=float
+        )
+
+    assert all(same(a, b) for a, b in zip(many, one, strict=True))
+    quick = Problem(parse_study(study_dict("sroc"))).describe_many(X[:5], capture=False)
+    for q, a in zip(quick, many, strict=False):
+        assert q["feasible"] is None and math.isnan(q["constraints"]["lateral"]["g"])
+        assert "misalignment_tolerance" not in q and q["objective"] == a["objective"]
