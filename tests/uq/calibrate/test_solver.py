@@ -113,10 +113,10 @@ def test_a_bound_that_holds_a_parameter_slows_the_clipped_step_and_it_says_so(de
     assert 2 * sp.cost < S < 2 * sp.cost * (1 + 1e-3)
 
 
-@pytest.mark.parametrize("hi_a", [10.0])  # the amplitude free
-def test_exponential_decay_with_bounds(decay, hi_a):
+def test_exponential_decay_with_a_free_bound(decay):
+    """The amplitude's bound (10) does not hold it: the solution and chi2 are trf's."""
     fun, jac = decay
-    lo, hi = np.array([0.0, 0.1]), np.array([hi_a, 5.0])
+    lo, hi = np.array([0.0, 0.1]), np.array([10.0, 5.0])
     x0 = np.array([1.0, 0.5])
     res = levenberg_marquardt(fun, x0, lo, hi, jac=jac, ftol=FTOL, atol=0.0, max_iter=200)
     assert res.converged, res.reason
@@ -124,12 +124,7 @@ def test_exponential_decay_with_bounds(decay, hi_a):
     S, S_sp = float(res.fun @ res.fun), 2 * sp.cost
     gap = FTOL * S + FTOL * S_sp + 2 * EPS * S
     assert abs(S - S_sp) <= gap
-    if hi_a < 2.5:  # the bound holds the amplitude; the rate is free given it
-        assert res.x[0] == hi_a and abs(sp.x[0] - hi_a) <= 1e-8
-        J = jac(res.x)[:, 1:]
-        assert abs(res.x[1] - sp.x[1]) <= _gap_bound(J, gap)[0] + 1e-8
-    else:
-        assert np.all(np.abs(res.x - sp.x) <= _gap_bound(jac(res.x), gap))
+    assert np.all(np.abs(res.x - sp.x) <= _gap_bound(jac(res.x), gap))
 
 
 def test_a_stall_at_the_iteration_limit_is_not_converged():
