@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from reports.calibration import write_calibration_report
-from uq.calibrate import calibrate
+from uq.calibrate import EFFECTS, FAMILIES, CalibrationSettings, calibrate
 
 from .campaign import load_campaign
 from .errors import InputFileError
@@ -28,6 +28,8 @@ def run_calibration(
     progress=print,
     time_budget: float | None = None,
     decimate: int = 1,
+    effects: str | None = None,
+    exclude: str | None = None,
 ) -> Path:
     """Calibrate the campaign in ``folder``; write calibration.json and calibration.html.
 
@@ -37,7 +39,15 @@ def run_calibration(
     before the fit ends (an interrupted calibration leaves no partial file).
     The default output folder ``results/<campaign name>/`` stays inside
     ``results/`` (the loader refuses names with separators or ``..``).
+    ``effects`` and ``exclude`` are comma lists of library effects or families
+    (``calibrate --effects``, ``--exclude``): a hypothesis fitted and reported beside
+    the automatic selection, and candidates the selection leaves out.
     """
+    settings = CalibrationSettings(
+        time_budget=time_budget,
+        effects=_effect_list("--effects", effects),
+        exclude=_effect_list("--exclude", exclude) or (),
+    )
     camp = load_campaign(folder, decimate=decimate)
     out = Path(out) if out is not None else Path("results") / camp.name
     where = Path(folder) / "campaign.yaml"
@@ -46,7 +56,7 @@ def run_calibration(
         progress(f"campaign {camp.name!r}: {len(camp.runs)} runs, {n} samples; calibrating")
     try:
         with np.errstate(over="raise", invalid="ignore"):
-            res = calibrate(camp, progress=progress, time_budget=time_budget)
+            res = calibrate(camp, settings, progress=progress)
     except (np.linalg.LinAlgError, FloatingPointError) as e:
         raise InputFileError(
             str(where),
@@ -75,6 +85,20 @@ def run_calibration(
             progress(line)
         for c in r["confounded"]:
             progress(f"confounded: {' / '.join(c['effects'])}: {c['reason']}")
+        for d in r["decisions"]:
+            progress(f"decision ({d['stage']}, rule '{d['rule']}'): {d['text']}")
+        h = r.get("hypothesis")
+        if h:
+            progress(
+                f"hypothesis {' + '.join(h['effects'])}: dBIC "
+                f"{h['delta_bic_vs_parameter_update']:.1f} against the parameter update, "
+                f"{h['delta_bic_vs_reported_model']:+.1f} against the reported model"
+            )
+            for e in h["per_effect"]:
+                progress(
+                    f"  {e['name']}: own term dBIC {e['delta_bic_own_term']:.1f}, "
+                    + ("identified" if e["identified"] else "not identified")
+                )
         for n in r["notes"]:
             progress(f"note: {n}")
         if r["time_budget"]["stopped_early"]:
@@ -97,3 +121,17 @@ def run_calibration(
         progress(f"calibration: {path}")
         progress(f"report: {html}")
     return path
+
+
+def _effect_list(flag: str, value: str | None) -> tuple[str, ...] | None:
+    """A comma list of library effects or families, checked (exit 2 naming the flag)."""
+    if value is None:
+        return None
+    names = tuple(v.strip() for v in value.split(",") if v.strip())
+    allowed = [*EFFECTS, *FAMILIES]
+    for n in names:
+        if n not in allowed:
+            raise InputFileError("command line", flag, n, f"one of {', '.join(allowed)}")
+    if not names:
+        raise InputFileError("command line", flag, value, f"a comma list of {', '.join(allowed)}")
+    return names

@@ -159,6 +159,17 @@ def _parser() -> argparse.ArgumentParser:
         help="end the effect selection early with what it has (said in the output)",
     )
     c.add_argument(
+        "--effects",
+        metavar="A,B",
+        help="a hypothesis: fit exactly these library effects (or families: friction, "
+        "hardening, bias_load) and report their evidence beside the automatic selection",
+    )
+    c.add_argument(
+        "--exclude",
+        metavar="A,B",
+        help="library effects (or families) the automatic selection does not consider",
+    )
+    c.add_argument(
         "--decimate",
         type=int,
         default=1,
@@ -555,7 +566,13 @@ def _dispatch(args, progress) -> int:
         if args.time_budget is not None and not args.time_budget > 0:
             raise InputFileError("command line", "--time-budget", args.time_budget, "> 0")
         run_calibration(
-            args.campaign, args.out, progress, time_budget=args.time_budget, decimate=args.decimate
+            args.campaign,
+            args.out,
+            progress,
+            time_budget=args.time_budget,
+            decimate=args.decimate,
+            effects=args.effects,
+            exclude=args.exclude,
         )
         return 0
     if args.cmd == "bench":

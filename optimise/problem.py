@@ -151,13 +151,16 @@ def _calibrated(study: Study, mass, conditions, loss, fidelity) -> _Calibrated:
         #: CM shift along z (m) the calibration identified (``cm_offset_coupling.delta_cm_z``)
         cm_shift = float(eff["cm_offset_coupling"].get("delta_cm_z", 0.0))
         mass = _shift_cm(mass, cm_shift)
-    if "bias_load" in eff:
+    # the bias loads, one effect per DoF (a record before the split holds both in one
+    # ``bias_load``)
+    bias = {**eff.get("bias_load", {}), **eff.get("bias_F_z", {}), **eff.get("bias_T_y", {})}
+    if bias:
         c = conditions
         conditions = model.Conditions(
             velocity=c.velocity,
             displacement=c.displacement,
-            force=np.asarray(c.force) + [0.0, 0.0, eff["bias_load"]["F_z"]],
-            torque=np.asarray(c.torque) + [0.0, eff["bias_load"]["T_y"], 0.0],
+            force=np.asarray(c.force) + [0.0, 0.0, bias.get("F_z", 0.0)],
+            torque=np.asarray(c.torque) + [0.0, bias.get("T_y", 0.0), 0.0],
         )
     return _Calibrated(cal, loss, fidelity, cm_shift, mass, conditions)
 

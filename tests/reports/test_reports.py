@@ -157,7 +157,7 @@ def test_calibration_report_renders(tmp_path):
     # measured vs simulated per run and channel, two spectra, the CM shift's profile
     assert n == drawn == 3 * 2 + 2 + 1
     html = (tmp_path / "out" / "calibration.html").read_text()
-    assert "bias_load" in html and "normalised RMS" in html
+    assert "bias_F_z" in html and "normalised RMS" in html
     assert "Profile likelihood of delta_cm_z" in html and "delta_cm_z [mm]" in html
 
 

@@ -11,14 +11,19 @@ profiles linear parameters out), and whether a study can apply it and how.
                            by delta_cm_z: the coupling m d of x and theta and
                            I_y about the joint centre follow; I_y about the CM
                            is kept, so the mass matrix stays positive definite
-``bias_load``              constant F_z, T_y on the chaser after latch
-``cubic_stiffness``        k q (1 + beta (q / q_ref)^2), q_ref 1 mm / 1 deg
-``coulomb_friction``       dry friction with a static peak in z and theta,
-                           F_c (1 + s / (1 + (q' / v_s)^2)) tanh(q' / v_eps)
+``bias_F_z``, ``bias_T_y``  constant F_z, T_y on the chaser after latch
+``hardening_z``,           k q (1 + beta (q / q_ref)^2), q_ref 1 mm / 1 deg,
+``hardening_theta``        on z and on theta
+``friction_z``,            dry friction with a static peak, on z and on theta,
+``friction_theta``         F_c (1 + s / (1 + (q' / v_s)^2)) tanh(q' / v_eps)
                            (Lorentzian Stribeck curve, Hess and Soom 1990;
                            v_eps = FIT_V_EPS, 0.05 mm/s and 0.5 mrad/s)
 ``channel_gain_mismatch``  channel 0 reads (1 + g) times its load
 =========================  ==================================================
+
+Each effect acts on one DoF where the physics allows (friction, bias load and
+hardening have one effect per DoF), so an effect on one DoF never carries the
+other DoF's parameter pinned at its null. :data:`FAMILIES` groups them back.
 """
 
 from __future__ import annotations
@@ -38,6 +43,10 @@ __all__ = [
     "V_EPS",
     "FIT_V_EPS",
     "parameter_owner",
+    "FAMILIES",
+    "BIAS_PARAMS",
+    "BIAS_UNITS",
+    "bias_params",
 ]
 
 #: Marker of a null value equal to the campaign's declared loss factor.
@@ -78,6 +87,9 @@ class Param:
         Whether an interval excluding its null counts as evidence for the effect
         (False for a shape parameter that is void at the effect's null, e.g. the
         velocity scale of a friction peak).
+    hold : float or None
+        Value a shape parameter is held at when the data cannot fix it (None: its
+        ``start``).
     """
 
     name: str
@@ -87,6 +99,22 @@ class Param:
     start: float | None
     step: float
     tested: bool = True
+    hold: float | None = None
+
+    @property
+    def shape(self) -> bool:
+        """A shape parameter: no evidence for its effect, held when the data cannot fix it."""
+        return not self.tested
+
+    @property
+    def held_value(self) -> float:
+        """The value it is held at when the data cannot fix it (``hold``, else ``start``)."""
+        return float(self.start if self.hold is None else self.hold)
+
+    @property
+    def null_on_bound(self) -> bool:
+        """Whether its null value is a bound of its range (a level that cannot be negative)."""
+        return isinstance(self.null, float | int) and float(self.null) in map(float, self.bounds)
 
 
 @dataclass(frozen=True)
@@ -146,44 +174,65 @@ EFFECTS: dict[str, Effect] = {
             ({"delta_cm_z": 0.04}, {"delta_cm_z": -0.04}),
         ),
         Effect(
-            "bias_load",
-            (
-                Param("F_z", "N", 0.0, (-1.0, 1.0), 0.0, 0.01),
-                Param("T_y", "N m", 0.0, (-0.1, 0.1), 0.0, 1e-4),
-            ),
+            "bias_F_z",
+            (Param("F_z", "N", 0.0, (-1.0, 1.0), 0.0, 0.01),),
             True,
             True,
-            "constant load after latch added to the docking conditions",
-            "constant force and torque on the chaser after latch (e.g. the fans' thrust)",
+            "constant axial force after latch added to the docking conditions",
+            "constant force F_z on the chaser after latch (e.g. the fans' thrust)",
         ),
         Effect(
-            "cubic_stiffness",
+            "bias_T_y",
+            (Param("T_y", "N m", 0.0, (-0.1, 0.1), 0.0, 1e-4),),
+            True,
+            True,
+            "constant torque after latch added to the docking conditions",
+            "constant torque T_y on the chaser after latch",
+        ),
+        Effect(
+            "hardening_z",
+            (Param("beta_z", "-", 0.0, (-3.0, 3.0), 0.02, 0.05),),
+            False,
+            False,
+            "nonlinear: the exact linear model cannot represent it",
+            "axial stiffness k_z z (1 + beta_z (z / 1 mm)^2)",
+        ),
+        Effect(
+            "hardening_theta",
+            (Param("beta_theta", "-", 0.0, (-3.0, 3.0), 0.02, 0.05),),
+            False,
+            False,
+            "nonlinear: the exact linear model cannot represent it",
+            "tilt stiffness k_theta theta (1 + beta_theta (theta / 1 deg)^2)",
+        ),
+        Effect(
+            "friction_z",
             (
-                Param("beta_z", "-", 0.0, (-3.0, 3.0), 0.02, 0.05),
-                Param("beta_theta", "-", 0.0, (-3.0, 3.0), 0.02, 0.05),
+                Param("F_c", "N", 0.0, (0.0, 0.3), 0.005, 0.005),
+                Param("s_z", "-", 0.0, (-0.9, 3.0), 0.3, 0.05, tested=False, hold=0.0),
+                Param("v_s", "m/s", 0.0, (2e-4, 5e-2), 5e-3, 1e-4, tested=False),
             ),
             False,
             False,
             "nonlinear: the exact linear model cannot represent it",
-            "hardening stiffness k q (1 + beta (q / q_ref)^2), q_ref = 1 mm and 1 deg",
+            "dry friction on z, F_c (1 + s_z / (1 + (z' / v_s)^2)) tanh(z' / v_eps): the "
+            "Coulomb level F_c under a static peak (1 + s_z) F_c that falls off over v_s "
+            "(the Lorentzian Stribeck curve of Hess and Soom 1990; s_z = 0: Coulomb "
+            "friction), its sign smoothed over v_eps (the creep velocity of a sticking "
+            "contact)",
         ),
         Effect(
-            "coulomb_friction",
+            "friction_theta",
             (
-                Param("F_c", "N", 0.0, (0.0, 0.3), 0.005, 0.005),
                 Param("T_c", "N m", 0.0, (0.0, 0.01), 0.0002, 2e-4),
-                Param("s_static", "-", 0.0, (-0.9, 3.0), 0.3, 0.05),
-                Param("v_s", "m/s", 0.0, (2e-4, 5e-2), 5e-3, 1e-4, tested=False),
+                Param("s_theta", "-", 0.0, (-0.9, 3.0), 0.3, 0.05, tested=False, hold=0.0),
                 Param("w_s", "rad/s", 0.0, (2e-3, 0.5), 5e-2, 1e-3, tested=False),
             ),
             False,
             False,
             "nonlinear: the exact linear model cannot represent it",
-            "dry friction F_c (1 + s / (1 + (q' / v_s)^2)) tanh(q' / v_eps) in z and theta "
-            "(T_c, w_s and w_eps for theta): the Coulomb level F_c under a static peak "
-            "(1 + s) F_c that falls off over v_s (the Lorentzian Stribeck curve of Hess and "
-            "Soom 1990; s = 0: Coulomb friction), its sign smoothed over v_eps (the creep "
-            "velocity of a sticking contact)",
+            "dry friction on theta, T_c (1 + s_theta / (1 + (theta' / w_s)^2)) "
+            "tanh(theta' / w_eps), the law of friction_z for the tilt",
         ),
         Effect(
             "channel_gain_mismatch",
@@ -194,6 +243,14 @@ EFFECTS: dict[str, Effect] = {
             "load-cell channel 0 reads (1 + g) times its load",
         ),
     )
+}
+
+#: Per-DoF effects of one physical family, for the report and the hypotheses'
+#: shorthand (``--effects friction`` names both DoFs).
+FAMILIES: dict[str, tuple[str, ...]] = {
+    "friction": ("friction_z", "friction_theta"),
+    "hardening": ("hardening_z", "hardening_theta"),
+    "bias_load": ("bias_F_z", "bias_T_y"),
 }
 
 #: Parameter-update scale factors (on the chi-estimate of k and on Eq. 8's c).
@@ -216,3 +273,15 @@ def parameter_owner() -> dict[str, str]:
 def null_value(p: Param, eta: float) -> float:
     """The null value of ``p`` for a campaign with declared loss factor ``eta``."""
     return float(eta) if p.null == DECLARED_ETA else float(p.null)
+
+
+#: The bias loads' parameters (solved by the linear inner least squares), in order.
+BIAS_PARAMS = ("F_z", "T_y")
+#: The inner least squares' unit of each (N, and 0.01 N m).
+BIAS_UNITS = {"F_z": 1.0, "T_y": 0.01}
+
+
+def bias_params(effects) -> tuple[str, ...]:
+    """The bias-load parameters the effects ``effects`` carry, in :data:`BIAS_PARAMS` order."""
+    names = {q.name for e in effects for q in EFFECTS[e].params}
+    return tuple(n for n in BIAS_PARAMS if n in names)

@@ -47,7 +47,7 @@ import model
 from ..errors import CalibrationDataError
 from . import nlfit, vpfit
 from .campaign import Campaign
-from .effects import EFFECTS, FIT_V_EPS, SCALES, null_value
+from .effects import BIAS_PARAMS, BIAS_UNITS, EFFECTS, FIT_V_EPS, SCALES, bias_params, null_value
 from .fitresult import IC_UNITS, Fit
 from .forward import (
     integrate_many_form,
@@ -243,12 +243,21 @@ class Problem:
         key = f"log_{s}" if self.n_groups == 1 else f"log_{s}[{g}]"
         return float(np.exp(p.get(key, 0.0)))
 
-    def outer_names(self, effects: tuple[str, ...], linear: bool, update: bool = True):
+    def outer_names(
+        self, effects: tuple[str, ...], linear: bool, update: bool = True, hold=frozenset()
+    ):
+        """Names of the outer (iterated) parameters of a fit of ``effects``.
+
+        The bias loads of a linear fit are solved by its inner least squares; held
+        parameters (:attr:`held`, ``hold``) are not fitted.
+        """
         names = self.scale_names() if update else []
         for e in effects:
-            if linear and e == "bias_load":
-                continue  # solved by the inner linear least squares
-            names += [n for n in EFFECTS[e].param_names if n not in self.held]
+            names += [
+                n
+                for n in EFFECTS[e].param_names
+                if n not in self.held and n not in hold and not (linear and n in BIAS_PARAMS)
+            ]
         if not linear:
             names += [q.name for q in self.form_params]
         return names
@@ -315,8 +324,7 @@ class Problem:
         The peak's ratio and velocity scale, and the velocity over which the friction's
         sign is smoothed (:data:`.effects.V_EPS` where the fit has no width).
         """
-        s = float(p.get("s_static", 0.0))
-        fs = np.tile([0.0, s, s], (R, 1))
+        fs = np.tile([0.0, p.get("s_z", 0.0), p.get("s_theta", 0.0)], (R, 1))
         vs = np.tile([1.0, p.get("v_s", 1.0) or 1.0, p.get("w_s", 1.0) or 1.0], (R, 1))
         ve = np.tile(
             [
@@ -535,20 +543,28 @@ class Problem:
         update: bool = True,
         max_nfev: int | None = None,
         tol: float = 1e-7,
+        hold: dict | None = None,
     ) -> Fit:
         """Fit ``effects`` (with the parameter update unless ``update=False``).
 
         ``start`` maps internal parameter names to start values (e.g. the
         converged values of the current model); missing ones start at the
-        library's start values.
+        library's start values. ``hold`` maps shape parameters of nonlinear effects to
+        the values they are held at (not fitted; the fit's ``held``).
         """
         effects = tuple(effects)
         linear = all(EFFECTS[e].linear for e in effects)
+        own = {q.name for e in effects for q in EFFECTS[e].params}
+        hold = {
+            n: v for n, v in {**(start or {}).get("held", {}), **(hold or {})}.items() if n in own
+        }
         if self.held and not linear:
             raise ValueError(f"held parameters {sorted(self.held)} need a linear fit")
         if linear:
             return vpfit.fit_linear(self, effects, start or {}, update, max_nfev or 30, tol)
-        return nlfit.fit_nonlinear(self, effects, start or {}, update, max_nfev or 15, tol)
+        return nlfit.fit_nonlinear(
+            self, effects, start or {}, update, max_nfev or 15, tol, dict(hold or {})
+        )
 
     def start_vector(self, names, start):
         x0, lo, hi, u = [], [], [], []
@@ -582,8 +598,8 @@ class Problem:
             ch0, ch1, q, loads = raw[i]
             if ch0.ndim == 2:  # linear basis: combine with the solved coefficients
                 c = np.r_[fit.ics[i] / IC_UNITS]
-                if "bias_load" in fit.effects:
-                    c = np.r_[c, fit.p["F_z"], fit.p["T_y"] / 0.01]
+                for n in bias_params(fit.effects):
+                    c = np.r_[c, fit.p[n] / BIAS_UNITS[n]]
                 ch0, ch1 = ch0 @ c, ch1 @ c
                 q = q @ c
             Fz = ch0 + ch1
@@ -608,7 +624,7 @@ class Problem:
         candidate without fitting it (exact for terms linear in their
         parameters).
         """
-        bias = "bias_load" in fit.effects or effect == "bias_load"
+        bias = bool(bias_params((*fit.effects, effect)))
         p0 = dict(fit.p)
         cols = []
         for q in EFFECTS[effect].params:

@@ -73,12 +73,22 @@ class Fit:
     resid: np.ndarray | None = field(default=None, repr=False)
     #: unit of each reported parameter's ``jac`` column (``cov = units C units``; None: 1)
     jac_units: np.ndarray | None = field(default=None, repr=False)
+    #: shape parameters held at a value, not fitted (the data cannot fix them)
+    held: dict = field(default_factory=dict)
 
     def se(self, name: str) -> float:
+        if name in self.held:
+            return 0.0
         j = self.names.index(name)
         return float(np.sqrt(max(self.cov[j, j], 0.0)))
 
+    def start(self) -> dict:
+        """A start for another fit: the values, the initial conditions and the held ones."""
+        return {**self.p, "ics": self.ics, "held": dict(self.held)}
+
     def value(self, name: str) -> float:
+        if name in self.held:
+            return float(self.held[name])
         return float(self.values[self.names.index(name)])
 
     @property

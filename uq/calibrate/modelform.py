@@ -10,12 +10,14 @@ Stribeck law of another form at 10x, 65 % under a hardening of another form).
 This module refits the final model with alternative law forms of each kept nonlinear
 effect, defined here on the fit's own grounds (not taken from any generator):
 
-* ``coulomb_friction``: the static peak's shape ``1 / (1 + |v / v_s|^n)`` with ``n = 4``
-  beside the fit's Lorentzian ``n = 2``: the same static level and velocity scale, a
-  peak that falls off faster (the Lorentzian's tail keeps friction above the Coulomb
+* ``friction_z``, ``friction_theta``: the static peak's shape
+  ``1 / (1 + |v / v_s|^n)`` with ``n = 4`` beside the fit's Lorentzian ``n = 2``: the
+  same static level and velocity scale, a peak that falls off faster (the Lorentzian's
+  tail keeps friction above the Coulomb
   level at intermediate velocities, which the viscous damping then trades against);
-* ``cubic_stiffness``: a quintic term, ``k q (1 + beta r^2 + gamma r^4)`` (``r = q /
-  q_ref``), the next term of an odd polynomial hardening law, nested in the cubic.
+* ``hardening_z``, ``hardening_theta``: a quintic term,
+  ``k q (1 + beta r^2 + gamma r^4)`` (``r = q / q_ref``), the next term of an odd
+  polynomial hardening law, nested in the cubic.
 
 Each refit starts from the primary fit's solution (its parameters and initial
 conditions; a new parameter at zero), so it stays in the primary's basin instead of
@@ -87,20 +89,25 @@ class LawForm:
 
 
 #: The alternative forms per nonlinear effect.
+_PEAK_FORMS = (
+    LawForm("static peak 1 / (1 + |v / v_s|^4) (the fit's: exponent 2)", {"peak_exponent": 4.0}),
+)
 FORMS: dict[str, tuple[LawForm, ...]] = {
-    "coulomb_friction": (
+    # one peak-shape form for the dry friction of both DoFs (fitted once when both are kept)
+    "friction_z": _PEAK_FORMS,
+    "friction_theta": _PEAK_FORMS,
+    "hardening_z": (
         LawForm(
-            "static peak 1 / (1 + |v / v_s|^4) (the fit's: exponent 2)", {"peak_exponent": 4.0}
+            "cubic + quintic k_z z (1 + beta_z r^2 + gamma_z r^4)",
+            {},
+            (Param("gamma_z", "-", 0.0, (-3.0, 3.0), 0.0, 0.05),),
         ),
     ),
-    "cubic_stiffness": (
+    "hardening_theta": (
         LawForm(
-            "cubic + quintic k q (1 + beta r^2 + gamma r^4)",
+            "cubic + quintic k_theta theta (1 + beta_theta r^2 + gamma_theta r^4)",
             {},
-            (
-                Param("gamma_z", "-", 0.0, (-3.0, 3.0), 0.0, 0.05),
-                Param("gamma_theta", "-", 0.0, (-3.0, 3.0), 0.0, 0.05),
-            ),
+            (Param("gamma_theta", "-", 0.0, (-3.0, 3.0), 0.0, 0.05),),
         ),
     ),
 }
@@ -177,9 +184,14 @@ def fit_forms(
         ``values`` and ``se`` (the fit's own), and ``_fit`` (the refit, not serialised).
     """
     out: dict[str, list[dict]] = {}
+    done: dict[int, str] = {}  # forms shared by several effects: fitted once
     for e in chosen:
         if e not in FORMS or e not in fit.effects:
             continue
+        if id(FORMS[e]) in done:
+            out[e] = out[done[id(FORMS[e])]]
+            continue
+        done[id(FORMS[e])] = e
         recs = []
         for form in FORMS[e]:
             if deadline is not None and time.perf_counter() > deadline:
@@ -188,7 +200,7 @@ def fit_forms(
             P.law_form, P.form_params = dict(form.fixed), tuple(form.params)
             try:
                 with np.errstate(all="ignore"):
-                    f = P.fit(fit.effects, start={**fit.p, "ics": fit.ics})
+                    f = P.fit(fit.effects, start=fit.start())
                 bent = _at_bound(P, f)
             except (np.linalg.LinAlgError, FloatingPointError, ValueError, ZeroDivisionError):
                 f, bent = None, []

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .effects import EFFECTS
+from .effects import EFFECTS, bias_params
 from .fitresult import IC_UNITS, Fit
 from .forward import choose_substeps
 from .solver import levenberg_marquardt
@@ -41,14 +41,15 @@ FRICTION_ITER = 30
 FRICTION_SHAPE_STARTS = ({"v_s": 5e-3, "w_s": 5e-2},)
 
 
-def fit_nonlinear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
+def fit_nonlinear(P: Problem, effects, start, update, max_nfev, tol, hold=None) -> Fit:
+    hold = dict(hold or {})
     lin = tuple(e for e in effects if EFFECTS[e].linear)
     if "ics" in start:
         st, ic0 = start, np.asarray(start["ics"], float)
     else:
         base = P.fit(lin, start, update=update)
         st, ic0 = {**start, **base.p}, base.ics
-    names = P.outer_names(effects, False, update)
+    names = P.outer_names(effects, False, update, hold=frozenset(hold))
     x0, lo, hi, u = P.start_vector(names, st)
     R = len(P.runs)
     units = np.tile(IC_UNITS, R)
@@ -57,10 +58,10 @@ def fit_nonlinear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
     lof = np.r_[lo, np.full(6 * R, -np.inf)]
     hif = np.r_[hi, np.full(6 * R, np.inf)]
     ng = len(names)
-    bias = "bias_load" in effects
+    bias = bool(bias_params(effects))
 
     def unpack(xx):
-        p = dict(zip(names, xx[:ng] * u, strict=True))
+        p = {**hold, **dict(zip(names, xx[:ng] * u, strict=True))}
         return p, (xx[ng:] * units).reshape(R, 6)
 
     def substeps_at(xx):
@@ -142,7 +143,8 @@ def fit_nonlinear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
 
     sub = substeps_at(xf)
     xstarts = [xf]
-    if "coulomb_friction" in effects and "F_c" not in start:
+    new_friction = [n for n in ("F_c", "T_c") if n in names and n not in start]
+    if new_friction:
         # a new dry friction: from the current model's excess damping, and from each of
         # the peak's starting velocity scales (the best solution kept)
         x1 = friction_start(P, names, xf, u, ng, st, ic0)
@@ -198,6 +200,7 @@ def fit_nonlinear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
         jac=J,
         jac_cols=list(range(len(names))),
         resid=r,
+        held=hold,
     )
     fit.p = dict(p)
     P.fill(fit, r_data, raw, None)
@@ -228,10 +231,11 @@ def friction_start(P: Problem, names, xf, u, ng, st, ic0):
         w = np.sqrt(k / np.diagonal(M))
         amp = np.abs(ic0[i, :3]) + np.abs(ic0[i, 3:]) / w
         lev += np.pi * w * 0.5 * amp * np.maximum(c - c8, 0.0) / 4.0 / len(P.runs)
-    s0 = float(p.get("s_static", P.start("s_static")))
     for j, nm in enumerate(names):
         if nm in ("F_c", "T_c"):
             lo, hi = P.bounds(nm)
+            s_name = "s_z" if nm == "F_c" else "s_theta"
+            s0 = float(p.get(s_name, st.get(s_name, P.start(s_name))))
             v = lev[1 if nm == "F_c" else 2] / (1.0 + 0.5 * s0)
             if v > 0:
                 x[j] = np.clip(v, lo + 1e-3 * (hi - lo), hi - 1e-3 * (hi - lo)) / u[j]

@@ -73,7 +73,7 @@ def _refit(P: Problem, fit: Fit, start: Fit, *, held=None, bounds=None) -> Fit |
     P.held, P.search_bounds = dict(held or {}), dict(bounds or {})
     try:
         with np.errstate(all="ignore"):
-            f = P.fit(fit.effects, {**start.p, "ics": start.ics})
+            f = P.fit(fit.effects, start.start())
     except _ERRORS:
         f = None
     finally:

@@ -44,15 +44,56 @@ from .effects import EFFECTS, null_value
 from .engine import Problem
 from .fitresult import Fit
 
-__all__ = ["select", "evidence", "identified", "explore_solutions", "at_bounds"]
+__all__ = [
+    "select",
+    "evidence",
+    "identified",
+    "explore_solutions",
+    "at_bounds",
+    "chibar_p",
+    "hold_shapes",
+    "candidates_for",
+]
 
 _Z = 1.959963984540054
 #: delta BIC beyond the margin at which the likelihood ratio alone rejects the null
 _STRONG = 40.0
 
 
-def identified(P: Problem, fit: Fit, effect: str) -> tuple[bool, list[dict]]:
-    """Whether a 95 % interval of one of ``effect``'s parameters excludes its null."""
+#: Level of the tests that decide whether an effect's parameter excludes its null.
+ALPHA = 0.05
+
+
+def chibar_p(lr: float, k: int = 1) -> float:
+    """p-value of a likelihood ratio whose ``k`` parameters' nulls lie on their bounds.
+
+    Under the null the statistic follows the chi-bar-squared mixture
+    ``sum_i C(k, i) 2^-k chi2_i`` (Self and Liang 1987, case 5, for parameters with
+    uncorrelated estimates; ``chi2_0`` a point mass at 0), not ``chi2_k``: a level that
+    cannot be negative sits at its bound in half the null data sets.
+    """
+    from math import comb
+
+    from scipy.stats import chi2
+
+    lr = max(0.0, float(lr))
+    p = sum(comb(k, i) * 2.0**-k * chi2.sf(lr, i) for i in range(1, k + 1))
+    return float(p + (2.0**-k if lr <= 0.0 else 0.0))
+
+
+def identified(
+    P: Problem, fit: Fit, effect: str, lr: float | None = None
+) -> tuple[bool, list[dict]]:
+    """Whether one of ``effect``'s tested parameters excludes its null.
+
+    A parameter whose null lies inside its range: its 95 % interval excludes the null
+    (Wald, or the hull with a profile interval). A parameter whose null is a bound of its
+    range (a friction level, which cannot be negative), given ``lr`` (the likelihood ratio
+    of the effect's own term): the boundary-aware test of :func:`chibar_p` at
+    :data:`ALPHA`; its interval is reported, and the estimate sitting at the bound is the
+    effect being absent, never a reason to veto it. Shape parameters (``tested=False``)
+    are no evidence; one held at its default is reported as held.
+    """
     rows, any_sig = [], False
     alt = P.alternatives.get(effect, {})
     for q in EFFECTS[effect].params:
@@ -70,7 +111,12 @@ def identified(P: Problem, fit: Fit, effect: str) -> tuple[bool, list[dict]]:
             # the profile-likelihood interval (a likelihood far from quadratic): the
             # reported interval is its hull with the Wald interval
             lo, hi = min(lo, prof["interval"][0]), max(hi, prof["interval"][1])
-        sig = bool(np.isfinite(se) and se > 0 and (lo > nv or hi < nv))
+        test = "wald"
+        if q.null_on_bound and q.tested and lr is not None:
+            test, pv = "chi-bar-squared", chibar_p(lr)
+            sig = bool(pv < ALPHA)
+        else:
+            sig = bool(np.isfinite(se) and se > 0 and (lo > nv or hi < nv))
         if alt_iv is not None:
             sig = sig and (alt_iv[0] > nv or alt_iv[1] < nv)
         any_sig |= sig and q.tested  # a shape parameter (tested=False) is no evidence
@@ -82,6 +128,14 @@ def identified(P: Problem, fit: Fit, effect: str) -> tuple[bool, list[dict]]:
             "null": nv,
             "excludes_null": sig,
         }
+        if q.tested:
+            row["test"] = test
+            if test == "chi-bar-squared":
+                row["p_value"] = pv
+        if q.name in fit.held:
+            row["held"] = True
+            row["interval"] = [v, v]
+            row["note"] = "a shape parameter the data cannot fix: held at its default"
         if prof is not None and prof["parameter"] == q.name:
             row["wald_interval"] = wald
             row["profile_interval"] = list(prof["interval"])
@@ -133,7 +187,9 @@ def _newly_at_bounds(P: Problem, current: Fit, cand: Fit) -> list[str]:
     own = set()
     for e in cand.effects:
         if e not in current.effects:
-            own |= set(EFFECTS[e].param_names)
+            # a level at its null bound is the effect absent (the test decides), and a
+            # shape parameter at a bound is held at its default (:func:`hold_shapes`)
+            own |= {q.name for q in EFFECTS[e].params if q.tested and not q.null_on_bound}
     # the lateral scales (k_x, c_x) sit under their prior and are nuisance here: the load
     # cells see them only through the coupling, and their bound says nothing about the
     # candidate
@@ -181,13 +237,13 @@ def _half_space(e: str, alt: dict) -> dict[str, tuple[float, float]]:
 
 
 def _start(fit: Fit) -> dict:
-    return {**fit.p, "ics": fit.ics}
+    return fit.start()
 
 
-def _safe_fit(P, effects, start, notes, say):
+def _safe_fit(P, effects, start, notes, say, hold=None):
     try:
         with np.errstate(all="ignore"):
-            f = P.fit(effects, start)
+            f = P.fit(effects, start, hold=hold)
         if not np.isfinite(f.chi2):
             raise FloatingPointError("non-finite likelihood")
         return f
@@ -200,16 +256,49 @@ def _safe_fit(P, effects, start, notes, say):
         return None
 
 
-def candidates_for(P: Problem) -> tuple[list[str], list[dict], list[str]]:
-    """Library candidates this campaign can test, confounded pairs and notes."""
-    cands = list(EFFECTS)
+def hold_shapes(P: Problem, fit: Fit, effect: str, notes: list, say) -> Fit:
+    """``fit`` refitted with the shape parameters of ``effect`` the data cannot fix held.
+
+    A shape parameter (``tested=False``: a friction peak's height and velocity scale)
+    at a bound of its range, or without a finite standard error, is held at its default
+    (:attr:`.effects.Param.held_value`) and the model refitted; a shape held at its null
+    (a peak of height 0) voids the others, which are then held too. The effect stays a
+    candidate: holding a shape is never a reason to drop it.
+    """
+    shapes = [q for q in EFFECTS[effect].params if q.shape]
+    held = dict(fit.held)
+    for _ in shapes:
+        pinned = at_bounds(P, fit)
+        new = [
+            q
+            for q in shapes
+            if q.name not in held
+            and q.name in fit.names
+            and (q.name in pinned or not np.isfinite(fit.se(q.name)))
+        ]
+        if not new:
+            break
+        held.update({q.name: q.held_value for q in new})
+        if any(q.held_value == null_value(q, P.eta) for q in new):
+            held.update({q.name: q.held_value for q in shapes if q.name not in held})
+        f2 = _safe_fit(P, fit.effects, fit.start(), notes, say, hold=held)
+        if f2 is None:
+            break
+        fit = f2
+    return fit
+
+
+def candidates_for(P: Problem, exclude=()) -> tuple[list[str], list[dict], list[str]]:
+    """Library candidates this campaign can test (less ``exclude``), confounded pairs
+    and notes."""
+    cands = [e for e in EFFECTS if e not in set(exclude)]
     confounded, notes = [], []
     # frequency spread within design groups (the damping scales are per design)
     spans = []
     for g in range(P.n_groups):
         fn = np.array([rd.f_n() for rd in P.runs if rd.group == g])
         spans.append(max(fn[:, j].max() / fn[:, j].min() for j in (1, 2)))
-    if max(spans) < 1.25:
+    if max(spans) < 1.25 and "frequency_dependent_loss" in cands:
         cands.remove("frequency_dependent_loss")
         confounded.append(
             {
@@ -228,12 +317,35 @@ def select(
     margin: float,
     say,
     deadline: float | None = None,
-    prescreen: float = 0.5,
-    max_fits: int = 2,
+    *,
+    keep: tuple[str, ...] = (),
+    exclude: tuple[str, ...] = (),
 ) -> dict:
-    """Forward selection from ``current`` (the parameter-updated model)."""
-    cands, confounded, notes = candidates_for(P)
+    """Forward selection from ``current`` (the parameter-updated model).
+
+    ``keep``: effects an earlier selection kept, in the model from the start (a later
+    stage may add to them; the backward check may remove one, which is then a
+    ``decisions`` entry with its numbers). ``exclude``: effects not to consider.
+    """
+    cands, confounded, notes = candidates_for(P, exclude)
     chosen: list[str] = []
+    decisions: list[dict] = []
+    if keep:
+        fk = _safe_fit(P, tuple(keep), _start(current), notes, say)
+        if fk is not None:
+            current, chosen = fk, list(keep)
+            cands = [c for c in cands if c not in keep]
+        else:
+            decisions.append(
+                {
+                    "stage": "selection",
+                    "rule": "refit failed",
+                    "effects_removed": list(keep),
+                    "numbers": {},
+                    "text": f"the model with {' + '.join(keep)} failed to refit numerically; "
+                    "the selection starts again from the parameter update",
+                }
+            )
     steps: list[list[dict]] = []
     stopped = None
     while cands:
@@ -267,8 +379,9 @@ def select(
                             warm[e] = fq.p
             except (np.linalg.LinAlgError, FloatingPointError, ValueError):
                 scores[e] = np.inf
+        # the score test ranks the candidates (the order they are fitted in); every
+        # candidate is fitted, none is dropped on its score
         ranked = sorted(cands, key=lambda e: -scores[e])
-        n_fit = 0
         for i_e, e in enumerate(ranked):
             step(
                 say,
@@ -279,33 +392,22 @@ def select(
                 emit=False,
             )
             tc = time.perf_counter()
-            k = len(EFFECTS[e].params)
-            need = prescreen * (k * np.log(current.n) + margin)
-            sc = scores[e]
-            late = deadline is not None and time.perf_counter() > deadline
-            if late:
+            if deadline is not None and time.perf_counter() > deadline:
                 stopped = f"time budget reached during step {len(steps) + 1}"
-            top = next((t for t in trials if t.get("fitted")), None)
-            minor = (
-                top is not None
-                and sc < 0.1 * top["score_statistic"]
-                and (top["delta_bic"] < -margin and top["identified"])
-            )
-            if sc < need or n_fit >= max_fits or late or minor:
                 trials.append(
                     {
                         "effect": e,
-                        "score_statistic": sc,
+                        "score_statistic": scores[e],
                         "likelihood_ratio": None,
-                        "delta_bic": float(-sc + k * np.log(current.n)),
+                        "delta_bic": None,
                         "identified": False,
                         "fitted": False,
+                        "reason": "time budget",
                         "parameters": [],
-                        "seconds": time.perf_counter() - tc,
+                        "seconds": 0.0,
                     }
                 )
                 continue
-            n_fit += 1
             f = None
             sols = []
             alts = starts.get(e, EFFECTS[e].starts)
@@ -341,8 +443,9 @@ def select(
             if f is None:
                 cands.remove(e)
                 continue
-            ok, rows = identified(P, f, e)
+            f = hold_shapes(P, f, e, notes, say)
             ev = evidence(current, f)
+            ok, rows = identified(P, f, e, ev["likelihood_ratio"])
             if not ok and ev["delta_bic"] < -margin - _STRONG:
                 # the Wald interval is a poor guide when the likelihood is far from
                 # quadratic (e.g. a small CM shift, even in its sign): an overwhelming
@@ -357,9 +460,10 @@ def select(
                 {
                     "effect": e,
                     **ev,
-                    "score_statistic": sc,
+                    "score_statistic": scores[e],
                     "identified": ok,
                     "fitted": True,
+                    "held": dict(f.held),
                     "parameters": rows,
                     "seconds": time.perf_counter() - tc,
                     "_fit": f,
@@ -373,11 +477,12 @@ def select(
             say(
                 f"  step {len(steps)}: "
                 + ", ".join(
-                    f"{t['effect']} dBIC {t['delta_bic']:.1f} [{t['seconds']:.1f} s]"
-                    + (
-                        " (score test only)"
+                    (
+                        f"{t['effect']} not fitted ({t.get('reason')})"
                         if not t["fitted"]
-                        else ("" if t["identified"] else " (not identified)")
+                        else f"{t['effect']} dBIC {t['delta_bic']:.1f} [{t['seconds']:.1f} s]"
+                        + ("" if t["identified"] else " (not identified)")
+                        + (f" (held {', '.join(t['held'])})" if t.get("held") else "")
                     )
                     for t in trials
                 )
@@ -433,6 +538,15 @@ def select(
                 )
                 notes.append(msg)
                 say(f"  {msg}")
+                decisions.append(
+                    {
+                        "stage": "selection",
+                        "rule": "backward check",
+                        "effects_removed": [e],
+                        "numbers": {"delta_bic_own_term": ev["delta_bic"], "margin": margin},
+                        "text": msg,
+                    }
+                )
                 chosen.remove(e)
                 current = fr
                 own.clear()
@@ -454,6 +568,7 @@ def select(
         "notes": notes,
         "stopped": stopped,
         "own_evidence": own,
+        "decisions": decisions,
     }
 
 

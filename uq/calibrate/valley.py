@@ -133,7 +133,7 @@ def hop(P: Problem, fit: Fit, say=None, deadline: float | None = None) -> tuple[
                 st[t] = best.p[t] + d * slopes[x]
             try:
                 with np.errstate(all="ignore"):
-                    f = P.fit(best.effects, start={**st, "ics": best.ics})
+                    f = P.fit(best.effects, start={**st, "ics": best.ics, "held": best.held})
             except (np.linalg.LinAlgError, FloatingPointError, ValueError, ZeroDivisionError):
                 f = None
             ok = f is not None and np.isfinite(f.chi2)

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .effects import BIAS_UNITS, bias_params
 from .fitresult import IC_UNITS, Fit
 from .forward import transition_matrix
 from .sensitivity import (
@@ -67,8 +68,9 @@ class VPSolve:
     d: np.ndarray  # its scaling
 
 
-def linear_basis(P: Problem, rd: RunData, p: dict, bias: bool):
-    """Responses (T, ...) to unit initial conditions (and unit bias loads).
+def linear_basis(P: Problem, rd: RunData, p: dict, bias: tuple[str, ...]):
+    """Responses (T, ...) to unit initial conditions (and unit bias loads ``bias``, names
+    of :data:`.effects.BIAS_PARAMS`).
 
     Returns ``ch0, ch1, q`` and the run's ``(M, k, c, Phi)`` (for the Jacobian).
     """
@@ -77,15 +79,16 @@ def linear_basis(P: Problem, rd: RunData, p: dict, bias: bool):
     # propagated: a load from rest is its static deflection minus the free response
     # from that deflection, which the unit initial conditions already span)
     Phi = np.ascontiguousarray(transition_matrix(M, k, c, P.h)[:6, :6])
-    m = 8 if bias else 6
+    m = 6 + len(bias)
     S0 = np.zeros((6, m))
     S0[:, :6] = np.diag(IC_UNITS)
     Y = np.zeros((6, m))
     sgn = np.ones(m)
-    if bias:  # unit F_z [N], T_y [0.01 N m]: static deflection minus the free response
-        S0[1, 6] = Y[1, 6] = 1.0 / k[1]
-        S0[2, 7] = Y[2, 7] = 0.01 / k[2]
-        sgn[6:] = -1.0
+    for j, name in enumerate(bias, start=6):
+        # unit F_z [N], T_y [0.01 N m]: static deflection minus the free response
+        dof = 1 if name == "F_z" else 2
+        S0[dof, j] = Y[dof, j] = BIAS_UNITS[name] / k[dof]
+        sgn[j] = -1.0
     ch0, ch1, q = basis_channels(Phi, S0, Y, sgn, k, c, float(p.get("g", 0.0)), P.b, len(rd.t))
     return ch0, ch1, q, (M, k, c, Phi)
 
@@ -93,10 +96,11 @@ def linear_basis(P: Problem, rd: RunData, p: dict, bias: bool):
 def solve_vp(P: Problem, p: dict, effects: tuple[str, ...]) -> VPSolve:
     """Variable projection at ``p``: the linear parameters solved, and what the
     Jacobian needs (:meth:`linear_jacobian`)."""
-    bias = "bias_load" in effects
+    bias = bias_params(effects)
+    nbias = len(bias)
     R = len(P.runs)
     nb = 6
-    ncols = nb * R + (2 if bias else 0)
+    ncols = nb * R + nbias
     G = np.zeros((ncols, ncols))
     hv = np.zeros(ncols)
     blocks, raw, phys = [], [], []
@@ -104,7 +108,7 @@ def solve_vp(P: Problem, p: dict, effects: tuple[str, ...]) -> VPSolve:
         ch0, ch1, q, ph = linear_basis(P, rd, p, bias)
         A = P.project(P.rows(rd, ch0, ch1, q), i)
         y = P.data_projected(i)
-        cols = list(range(i * nb, (i + 1) * nb)) + ([ncols - 2, ncols - 1] if bias else [])
+        cols = list(range(i * nb, (i + 1) * nb)) + list(range(ncols - nbias, ncols))
         G[np.ix_(cols, cols)] += A.T @ A
         hv[cols] += A.T @ y
         blocks.append((A, y, cols))
@@ -131,7 +135,9 @@ def linear_jacobian(P: Problem, vp: VPSolve, names: list[str]) -> np.ndarray:
     so is the covariance of ``[J, -A]`` (a change of variables within it).
     """
     p, effects = vp.p, vp.effects
-    bias = "bias_load" in effects
+    bias = bias_params(effects)
+    solved = {n: float(vp.coef[6 * len(P.runs) + j]) * BIAS_UNITS[n] for j, n in enumerate(bias)}
+    Fb, Tb = solved.get("F_z", 0.0), solved.get("T_y", 0.0)
     m = len(names)
     ncols = vp.coef.size
     rows = []
@@ -139,7 +145,6 @@ def linear_jacobian(P: Problem, vp: VPSolve, names: list[str]) -> np.ndarray:
         M, k, c, Phi = vp.phys[i]
         T = len(rd.t)
         x0 = vp.coef[6 * i : 6 * i + 6] * IC_UNITS
-        Fb, Tb = (float(vp.coef[-2]), float(vp.coef[-1]) * 0.01) if bias else (0.0, 0.0)
         ys = np.zeros(6)
         ys[1], ys[2] = Fb / k[1], Tb / k[2]
         phys_j = [j for j, n in enumerate(names) if n != "g"]
@@ -232,7 +237,8 @@ def fit_linear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
     r_data = r
     if len(pidx):
         r = np.r_[r, x[pidx] * u[pidx] * pw]
-    bias = "bias_load" in effects
+    bias = bias_params(effects)
+    nbias = len(bias)
     R = len(P.runs)
     # covariance of outer and linear parameters together (dense Jacobian)
     ncols = coef.size
@@ -243,7 +249,7 @@ def fit_linear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
         row += len(y)
     if len(pidx):  # the prior rows do not depend on the linear parameters
         A = np.vstack([A, np.zeros((len(pidx), ncols))])
-    bunits = np.array([1.0, 0.01]) if bias else np.zeros(0)
+    bunits = np.array([BIAS_UNITS[n] for n in bias])
     Jf = np.hstack([J, -A])
     # its Gram matrix from the blocks (the linear parameters' columns of run i are
     # nonzero in run i's rows only; their Gram matrix is the solve's)
@@ -259,13 +265,14 @@ def fit_linear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
     H[nout:, :nout] = -JtA.T
     H[nout:, nout:] = vp.G * np.outer(vp.d, vp.d)
     cov_all = P.covariance(Jf, r, gram=H)
-    keep = list(range(nout)) + (list(range(nout + ncols - 2, nout + ncols)) if bias else [])
+    keep = list(range(nout)) + list(range(nout + ncols - nbias, nout + ncols))
     cov = cov_all[np.ix_(keep, keep)]
     if bias:
         cov[nout:, :] *= bunits[:, None]
         cov[:, nout:] *= bunits[None, :]
-        p["F_z"], p["T_y"] = float(coef[-2]), float(coef[-1] * 0.01)
-    all_names = names + (["F_z", "T_y"] if bias else [])
+        for j, n in enumerate(bias):
+            p[n] = float(coef[6 * R + j] * BIAS_UNITS[n])
+    all_names = names + list(bias)
     vals = np.array([p[n] for n in all_names])
     ics = coef[: 6 * R].reshape(R, 6) * IC_UNITS
     fit = Fit(

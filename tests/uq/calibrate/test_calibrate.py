@@ -68,7 +68,7 @@ def test_cli_calibrate_and_hand_back_to_optimiser(bench_campaign, tmp_path):
     out = tmp_path / "cal"
     p = run_cli("calibrate", str(bench_campaign), "--out", str(out))
     assert p.returncode == 0, p.stderr
-    assert "effects found: bias_load" in p.stdout
+    assert "effects found: bias_F_z" in p.stdout
     # each kept effect with value, unit and interval; the parameter updates with theirs,
     # as tables (cells split on runs of two or more spaces)
     rows, first = {}, {}
@@ -79,7 +79,7 @@ def test_cli_calibrate_and_hand_back_to_optimiser(bench_campaign, tmp_path):
     assert ("effect", "parameter") in rows and ("parameter", "scale") in rows
     cal_json = json.loads((out / "calibration.json").read_text())
     fz = next(q for e in cal_json["effects"] for q in e["parameters"] if q["name"] == "F_z")
-    cells = rows[("bias_load", "F_z")]
+    cells = rows[("bias_F_z", "F_z")]
     assert cells[3] == "N" and float(cells[2]) == pytest.approx(fz["value"], rel=5e-4)
     assert [float(c) for c in cells[4:6]] == pytest.approx(fz["interval"], rel=5e-4)
     for s in ("k_z", "k_theta"):
@@ -129,7 +129,7 @@ def test_cli_calibrate_and_hand_back_to_optimiser(bench_campaign, tmp_path):
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     used = s["model"]["calibration"]
     assert used["calibration"].endswith("calibration.json")
-    assert "bias_load" in used["applied"]
+    assert "bias_F_z" in used["applied"]
     assert used["k_factor"][2] == pytest.approx(cal["parameters"]["k_z"]["scale"])
 
 

@@ -30,7 +30,7 @@ def _reference(M, k, c, beta, fc, fs, vs, ve, q0, v0, t):
 
 
 def _bounds():
-    return {q.name: q.bounds for q in EFFECTS["coulomb_friction"].params}
+    return {q.name: q.bounds for e in ("friction_z", "friction_theta") for q in EFFECTS[e].params}
 
 
 def _case(name):
@@ -38,15 +38,15 @@ def _case(name):
     fc, fs, vs = np.zeros(3), np.zeros(3), np.ones(3)
     if name == "largest_peak":  # the highest, narrowest peak at the largest levels
         fc[1:] = (b["F_c"][1], b["T_c"][1])
-        fs[1:] = b["s_static"][1]
+        fs[1:] = b["s_z"][1]
         vs[1:] = (b["v_s"][0], b["w_s"][0])
     elif name == "broad_peak":
         fc[1:] = (b["F_c"][1], b["T_c"][1])
-        fs[1:] = b["s_static"][1]
+        fs[1:] = b["s_z"][1]
         vs[1:] = (b["v_s"][1], b["w_s"][1])
     elif name == "dip":  # the lowest ratio: friction rising from 0.1 F_c to F_c
         fc[1:] = (b["F_c"][1], b["T_c"][1])
-        fs[1:] = b["s_static"][0]
+        fs[1:] = b["s_z"][0]
         vs[1:] = (2e-3, 2e-2)
     else:  # the generator's size at 10x
         fc[1:] = (0.0187, 0.00187)

@@ -119,9 +119,9 @@ def bias_coupling(tmp_path_factory):
 def test_bias_load_and_coupling(bias_coupling):
     """Issue (c): both found, no compensating pair, k_x identified from T_y and the camera."""
     _, r, truth = bias_coupling
-    assert {e["name"] for e in r["effects"]} == {"bias_load", "cm_offset_coupling"}
+    assert {e["name"] for e in r["effects"]} == {"bias_F_z", "cm_offset_coupling"}
     assert not r["unexplained"], r.get("signature")
-    F = _param(r, "bias_load", "F_z")
+    F = _param(r, "bias_F_z", "F_z")
     assert F["interval"][0] <= 0.076 <= F["interval"][1] or F["value"] == pytest.approx(
         0.076, rel=0.03
     )
@@ -247,15 +247,15 @@ def test_a_candidate_that_fails_numerically_is_dropped_with_a_note(tmp_path, mon
     orig = Problem.fit
 
     def fit(self, effects, *a, **k):
-        if "cubic_stiffness" in effects:
+        if "hardening_z" in effects:
             raise np.linalg.LinAlgError("SVD did not converge")
         return orig(self, effects, *a, **k)
 
     monkeypatch.setattr(Problem, "fit", fit)
     monkeypatch.setattr(Problem, "score", lambda self, fit, e: 1e9)  # fit every candidate
     r = calibrate(load_campaign(tmp_path), progress=None).to_dict()
-    assert any("cubic_stiffness" in n and "dropped" in n for n in r["notes"])
-    assert "bias_load" in {e["name"] for e in r["effects"]}
+    assert any("hardening_z" in n and "dropped" in n for n in r["notes"])
+    assert "bias_F_z" in {e["name"] for e in r["effects"]}
 
 
 def test_time_budget_keyword(tmp_path):

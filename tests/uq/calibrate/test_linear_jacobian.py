@@ -15,7 +15,13 @@ from uq.calibrate.vpfit import linear_jacobian, solve_vp
 EFFECT_SETS = [
     (),
     ("cm_offset_coupling",),
-    ("cm_offset_coupling", "bias_load", "channel_gain_mismatch", "frequency_dependent_loss"),
+    (
+        "cm_offset_coupling",
+        "bias_F_z",
+        "bias_T_y",
+        "channel_gain_mismatch",
+        "frequency_dependent_loss",
+    ),
 ]
 
 
@@ -87,7 +93,7 @@ def test_exact_and_forward_difference_fits_agree(problem, monkeypatch):
     residual variance ratio when it exceeds one, which only widens ``se``).
     """
     P = problem
-    eff = ("bias_load",)
+    eff = ("bias_F_z", "bias_T_y")
     exact = P.fit(eff)
     assert exact.converged and exact.stop in ("chi2", "step"), exact.stop
     names = P.outer_names(eff, True)
@@ -117,7 +123,7 @@ def test_exact_and_forward_difference_fits_agree(problem, monkeypatch):
 def test_block_gram_covariance_equals_the_dense_one(problem):
     """The covariance from the block Gram matrix equals ``covariance`` of the dense one."""
     P = problem
-    fit = P.fit(("cm_offset_coupling", "bias_load"))
+    fit = P.fit(("cm_offset_coupling", "bias_F_z", "bias_T_y"))
     dense = P.covariance(fit.jac, fit.resid)[np.ix_(fit.jac_cols, fit.jac_cols)]
     dense = dense * np.outer(fit.jac_units, fit.jac_units)
     sd = np.sqrt(np.diag(dense))

@@ -46,7 +46,7 @@ def _fits(seeds, max_ar_order, **kw):
         with tempfile.TemporaryDirectory() as tmp:
             gen.generate(tmp, {"bias_load": {"force": 0.05}}, seed=seed, runs=3, duration=2.0, **kw)
             P = Problem(load_campaign(tmp), max_ar_order=max_ar_order)
-        fit = P.fit(("bias_load",))
+        fit = P.fit(("bias_F_z",))
         sw, info = residual_spectrum_covariance(P, fit)
         out.append((P, fit, sw, info))
     return out

@@ -69,7 +69,15 @@ def test_a_nonlinear_fit_at_the_noise_is_not_restarted():
     F = dataclasses.make_dataclass("F", ["effects", "names", "wres", "cov", "p", "ics", "chi2"])
     white = [{"F_ch0": rng.standard_normal(2000), "F_ch1": rng.standard_normal(2000)}]
     names = ["log_k_x[0]", "log_k_theta[0]"]
-    fit = F(("coulomb_friction",), names, white, np.eye(2), dict.fromkeys(names, 0.0), None, 1.0)
+    fit = F(
+        ("friction_z", "friction_theta"),
+        names,
+        white,
+        np.eye(2),
+        dict.fromkeys(names, 0.0),
+        None,
+        1.0,
+    )
     assert max(load_variance(fit).values()) < 1.12
     out, rec = hop(P(), fit)
     assert out is fit and rec is None
