@@ -213,6 +213,9 @@ __all__ = [
     "LIBRARY_EFFECTS",
     "OUT_OF_LIBRARY_EFFECTS",
     "CASES",
+    "FRICTION_LAWS",
+    "FRICTION_LAW_DEFAULTS",
+    "campaign_shapes",
     "generate",
     "clean_campaign",
     "sized_effect",
@@ -226,6 +229,8 @@ __all__ = [
     "simulate_run",
     "closed_form_run",
     "mechanical_energy",
+    "friction_states",
+    "friction_element_response",
 ]
 
 B_LC = 0.138  # m, load-cell spacing (Eq. 20)
@@ -252,7 +257,13 @@ EFFECT_DEFAULTS: dict[str, dict] = {
     "frequency_dependent_loss": {"eta_1": None, "eta_10": 0.24},
     "cm_offset_coupling": {"d_true": -0.085, "d_declared": 0.0},
     "bias_load": {"force": 0.076, "torque": 0.0},
-    "hardening": {"h": 1.0, "z_ref": 1e-3, "theta_ref": math.radians(1.0)},
+    "hardening": {
+        "h": 1.0,
+        "z_ref": 1e-3,
+        "theta_ref": math.radians(1.0),
+        "h_z": None,
+        "h_theta": None,
+    },
     "friction": {
         "F_c": 0.02,
         "T_c": 0.002,
@@ -261,6 +272,7 @@ EFFECT_DEFAULTS: dict[str, dict] = {
         "w_s": 0.02,
         "delta": 2.0,
         "reg": 0.025,
+        "law": "stribeck",
     },
     "channel_gain_mismatch": {"g": 0.03},
     "support_mode": {
@@ -274,6 +286,45 @@ EFFECT_DEFAULTS: dict[str, dict] = {
     },
     "mains_pickup": {"amplitude": 0.01, "frequency": 50.0, "channel_ratio": 0.8, "phase_lag": 0.3},
     "thermal_drift": {"amplitude": 0.005, "tau": 2.0, "channel_ratio": -0.7},
+}
+# Parameters of each friction law (``law`` key of the friction effect).  The Stribeck law
+# uses the keys of EFFECT_DEFAULTS["friction"]; the state laws use the ones listed here.
+FRICTION_LAWS = ("stribeck", "lugre", "dahl")
+FRICTION_LAW_DEFAULTS: dict[str, dict] = {
+    "stribeck": {
+        "F_c": 0.02,
+        "T_c": 0.002,
+        "static_ratio": 1.5,
+        "v_s": 2e-3,
+        "w_s": 0.02,
+        "delta": 2.0,
+        "reg": 0.025,
+    },
+    "lugre": {
+        "F_c": 0.02,
+        "T_c": 0.002,
+        "static_ratio": 1.5,
+        "v_s": 2e-3,
+        "w_s": 0.02,
+        "delta": 2.0,
+        "bristle_z": 1e-5,
+        "bristle_theta": 1e-4,
+        "sigma0_z": None,
+        "sigma0_theta": None,
+        "zeta_bristle": 0.01,
+        "sigma1_z": None,
+        "sigma1_theta": None,
+        "sigma2_z": 0.0,
+        "sigma2_theta": 0.0,
+    },
+    "dahl": {
+        "F_c": 0.02,
+        "T_c": 0.002,
+        "bristle_z": 1e-5,
+        "bristle_theta": 1e-4,
+        "sigma0_z": None,
+        "sigma0_theta": None,
+    },
 }
 # Extra keys accepted on input (alternative parametrisations).
 _EXTRA_KEYS = {
@@ -376,13 +427,17 @@ class RunPhysics:
     qb : numpy.ndarray
         Constant generalised load on the coordinates (bias load).
     hard : tuple or None
-        ``(q0_z, q0_theta)`` for hardening.
+        ``(q0_z, q0_theta)`` for hardening (``inf``: linear on that DoF).
     fric : dict or None
-        Friction parameters.
+        Friction parameters: ``law``, ``dofs`` (the active DoFs, 0: z, 1: theta) and the
+        law's per-DoF levels/constants.
+    n_fs : int
+        Number of friction states (LuGre bristle deflections or Dahl forces, one per active
+        DoF) appended to the state after ``[Q, Q']``.
     iz_sup, it_sup : int or None
         Index of the axial / rotational support DoF.
     y0 : numpy.ndarray
-        Initial state ``[Q, Q']`` at latch.
+        Initial state ``[Q, Q'(, friction states)]`` at latch.
     """
 
     def __init__(self, **kw):
@@ -522,22 +577,50 @@ def build_run_physics(
     if "hardening" in eff:
         p = eff["hardening"]
         hard = (p["q0_z"], p["q0_theta"])
-        if not (math.isfinite(hard[0]) and math.isfinite(hard[1])):
-            hard = None  # h = 0: linear
+        if not (math.isfinite(hard[0]) or math.isfinite(hard[1])):
+            hard = None  # h = 0 on both DoFs: linear (an infinite q0 is linear on its DoF)
     fric = None
     if "friction" in eff:
         p = eff["friction"]
-        fric = {
-            "Fc": (p["F_c"], p["T_c"]),
-            "Fs": (p["F_c"] * p["static_ratio"], p["T_c"] * p["static_ratio"]),
-            "vs": (p["v_s"], p["w_s"]),
-            "vr": (p["v_s"] * p["reg"], p["w_s"] * p["reg"]),
-            "delta": float(p["delta"]),
-        }
-        if not (fric["Fc"][0] > 0 or fric["Fc"][1] > 0):
+        law = p.get("law", "stribeck")
+        if law == "stribeck":
+            fric = {
+                "Fc": (p["F_c"], p["T_c"]),
+                "Fs": (p["F_c"] * p["static_ratio"], p["T_c"] * p["static_ratio"]),
+                "vs": (p["v_s"], p["w_s"]),
+                "vr": (p["v_s"] * p["reg"], p["w_s"] * p["reg"]),
+                "delta": float(p["delta"]),
+            }
+        else:
+            # state laws: sigma0 from the effect, sigma1 from the bristle damping ratio on the
+            # TRUE diagonal inertia m_j of the run unless given
+            s0 = (p["sigma0_z"], p["sigma0_theta"])
+            fric = {"Fc": (p["F_c"], p["T_c"]), "sigma0": s0}
+            if law == "lugre":
+                s1 = []
+                for j, axis in enumerate(("z", "theta")):
+                    v = p[f"sigma1_{axis}"]
+                    if v is None:
+                        v = 2 * p["zeta_bristle"] * math.sqrt(s0[j] * mj[j + 1])
+                    s1.append(float(v))
+                fric.update(
+                    {
+                        "Fs": (p["F_c"] * p["static_ratio"], p["T_c"] * p["static_ratio"]),
+                        "vs": (p["v_s"], p["w_s"]),
+                        "delta": float(p["delta"]),
+                        "sigma1": tuple(s1),
+                        "sigma2": (p["sigma2_z"], p["sigma2_theta"]),
+                    }
+                )
+        fric["law"] = law
+        # DoFs (0: z, 1: theta) on which friction acts; a zero level is exactly frictionless
+        fric["dofs"] = tuple(j for j in (0, 1) if fric["Fc"][j] > 0)
+        if not fric["dofs"]:
             fric = None
+    # friction states (bristle deflection for LuGre, force for Dahl), one per active DoF
+    n_fs = len(fric["dofs"]) if (fric is not None and fric["law"] != "stribeck") else 0
 
-    y = np.zeros(2 * n)
+    y = np.zeros(2 * n + n_fs)  # friction states start at 0 at latch (relaxed bristles)
     y0 = np.asarray(y0, dtype=float)
     y[:3] = y0[:3]
     y[n : n + 3] = y0[3:]
@@ -560,6 +643,7 @@ def build_run_physics(
         qb=qb,
         hard=hard,
         fric=fric,
+        n_fs=n_fs,
         it_sup=it_sup,
         iz_sup=iz_sup,
         sup_info=sup_info,
@@ -577,19 +661,63 @@ def _stribeck(fc, fs, vs, vr, delta, v):
     return g * th, dg * th + g * (1 - th * th) / vr
 
 
+def _state_friction(fr: dict, j: int, v: float, z: float):
+    """State friction law of DoF slot ``j`` (0: z, 1: theta) at velocity ``v``, state ``z``.
+
+    LuGre (``z`` the bristle deflection): ``z' = v - sigma0 |v| z / g(v)``,
+    ``F = sigma0 z + sigma1 z' + sigma2 v``.  Dahl (``z`` the force itself):
+    ``z' = sigma0 (v - |v| z / F_c)``, ``F = z``.  Scalars (pure math, for speed).
+
+    Returns
+    -------
+    tuple
+        ``(F, z', dF/dz, dF/dv, dz'/dz, dz'/dv)``.
+    """
+    s0 = fr["sigma0"][j]
+    fc = fr["Fc"][j]
+    av = abs(v)
+    sg = math.copysign(1.0, v) if v else 0.0
+    if fr["law"] == "dahl":
+        zd = s0 * (v - av * z / fc)
+        return z, zd, 1.0, 0.0, -s0 * av / fc, s0 * (1.0 - sg * z / fc)
+    fs, vs, delta = fr["Fs"][j], fr["vs"][j], fr["delta"]
+    a = av / vs
+    ex = math.exp(-(a**delta))
+    g = fc + (fs - fc) * ex
+    dg = -(fs - fc) * ex * delta * a ** (delta - 1) / vs * sg if v else 0.0
+    zd = v - s0 * av * z / g
+    dzd_dz = -s0 * av / g
+    dzd_dv = 1.0 - s0 * z * (sg * g - av * dg) / (g * g)
+    s1, s2 = fr["sigma1"][j], fr["sigma2"][j]
+    return (
+        s0 * z + s1 * zd + s2 * v,
+        zd,
+        s0 + s1 * dzd_dz,
+        s1 * dzd_dv + s2,
+        dzd_dz,
+        dzd_dv,
+    )
+
+
 def _joint_load(p: RunPhysics, dq, dv):
-    """Joint load on the stator ``(F_x, F_z, T_y)`` and its partial derivatives."""
+    """Joint load on the stator ``(F_x, F_z, T_y)`` and its partial derivatives.
+
+    The state friction laws (LuGre, Dahl) are not included: their load depends on the
+    friction states and is added by the callers through ``_state_friction``.
+    """
     L = p.kj * dq + p.cj * dv
     dLdq = p.kj.copy()
     dLdv = p.cj.copy()
     if p.hard is not None:
         for i, q0 in ((1, p.hard[0]), (2, p.hard[1])):
+            if not math.isfinite(q0):
+                continue  # linear on this DoF
             u = dq[i] / q0
             L[i] = p.kj[i] * q0 * math.sinh(u) + p.cj[i] * dv[i]
             dLdq[i] = p.kj[i] * math.cosh(u)
-    if p.fric is not None:
+    if p.fric is not None and p.fric["law"] == "stribeck":
         fr = p.fric
-        for j in (0, 1):
+        for j in fr["dofs"]:
             f, df = _stribeck(
                 fr["Fc"][j], fr["Fs"][j], fr["vs"][j], fr["vr"][j], fr["delta"], float(dv[j + 1])
             )
@@ -598,8 +726,136 @@ def _joint_load(p: RunPhysics, dq, dv):
     return L, dLdq, dLdv
 
 
-def _measured(p: RunPhysics, Q, V):
-    """Loads read by the cells, ``(F_z, T_y)``, for state arrays of shape (n, N)."""
+def _state_friction_rate(p: RunPhysics) -> float:
+    """Largest relaxation rate (1/s) of the friction states, ``sigma0 v_ref / g_min``.
+
+    ``v_ref`` is the larger of the latch velocity and the typical speed of the DoF (1 cm/s,
+    0.3 rad/s); ``g_min = min(F_c, F_s)`` (LuGre) or ``F_c`` (Dahl).
+    """
+    fr = p.fric
+    dv0 = p.S @ p.y0[p.n : 2 * p.n]
+    rate = 0.0
+    for j in fr["dofs"]:
+        g = min(fr["Fc"][j], fr["Fs"][j]) if fr["law"] == "lugre" else fr["Fc"][j]
+        vref = max(abs(float(dv0[j + 1])), (1e-2, 0.3)[j])
+        rate = max(rate, fr["sigma0"][j] * vref / g)
+    return rate
+
+
+def friction_states(p: RunPhysics, y: np.ndarray) -> dict:
+    """Friction force and state per active DoF along states ``y`` (2n + n_fs x N).
+
+    Parameters
+    ----------
+    p : RunPhysics
+    y : numpy.ndarray
+        States from ``simulate_run``.
+
+    Returns
+    -------
+    dict
+        ``{"z"/"theta": {"v", "F", "state", "state_rate"}}`` for the active DoFs (Stribeck:
+        no state; ``state`` is then None).
+    """
+    if p.fric is None:
+        return {}
+    n = p.n
+    dv = p.S @ y[n : 2 * n]
+    out = {}
+    fr = p.fric
+    for k, j in enumerate(fr["dofs"]):
+        v = dv[j + 1]
+        if fr["law"] == "stribeck":
+            F = np.array(
+                [
+                    _stribeck(fr["Fc"][j], fr["Fs"][j], fr["vs"][j], fr["vr"][j], fr["delta"], x)[0]
+                    for x in v
+                ]
+            )
+            out[("z", "theta")[j]] = {"v": v, "F": F, "state": None, "state_rate": None}
+            continue
+        z = y[2 * n + k]
+        res = np.array(
+            [_state_friction(fr, j, float(a), float(b))[:2] for a, b in zip(v, z, strict=True)]
+        )
+        out[("z", "theta")[j]] = {"v": v, "F": res[:, 0], "state": z, "state_rate": res[:, 1]}
+    return out
+
+
+def friction_element_response(
+    p: RunPhysics,
+    dof: str,
+    t: np.ndarray,
+    velocity: Callable[[float], float],
+    *,
+    state0: float = 0.0,
+    rtol: float = 1e-10,
+) -> dict:
+    """The friction law of one DoF alone, driven by an imposed velocity history.
+
+    The same law functions as the run integration (``_stribeck``, ``_state_friction``); the
+    state laws' single state is integrated with ``solve_ivp`` (DOP853).
+
+    Parameters
+    ----------
+    p : RunPhysics
+        Physics with friction on ``dof``.
+    dof : {"z", "theta"}
+    t : numpy.ndarray
+        Increasing sample times (s); the state is ``state0`` at ``t[0]``.
+    velocity : callable
+        ``v(t)`` (m/s or rad/s) imposed on the DoF's sliding.
+    state0 : float
+        Initial bristle deflection (LuGre) or force (Dahl).
+    rtol : float
+        Relative tolerance (absolute: ``rtol`` times the rest deflection / ``F_c``).
+
+    Returns
+    -------
+    dict
+        ``t``, ``v``, ``F`` (friction load on the stator) and ``state`` (None for Stribeck).
+    """
+    fr = p.fric
+    j = {"z": 0, "theta": 1}[dof]
+    if fr is None or j not in fr["dofs"]:
+        raise ValueError(f"no friction on {dof!r}")
+    t = np.asarray(t, dtype=float)
+    v = np.array([float(velocity(x)) for x in t])
+    if fr["law"] == "stribeck":
+        F = np.array(
+            [
+                _stribeck(fr["Fc"][j], fr["Fs"][j], fr["vs"][j], fr["vr"][j], fr["delta"], x)[0]
+                for x in v
+            ]
+        )
+        return {"t": t, "v": v, "F": F, "state": None}
+
+    def rhs(tt, z):
+        return [_state_friction(fr, j, float(velocity(tt)), float(z[0]))[1]]
+
+    scale = fr["Fc"][j] / fr["sigma0"][j] if fr["law"] == "lugre" else fr["Fc"][j]
+    sol = integrate.solve_ivp(
+        rhs,
+        (float(t[0]), float(t[-1])),
+        [float(state0)],
+        method="DOP853",
+        rtol=rtol,
+        atol=rtol * scale,
+        dense_output=True,
+    )
+    if not sol.success:
+        raise RuntimeError(f"integration failed: {sol.message}")
+    z = sol.sol(t)[0]
+    z[0] = state0
+    F = np.array([_state_friction(fr, j, float(a), float(b))[0] for a, b in zip(v, z, strict=True)])
+    return {"t": t, "v": v, "F": F, "state": z}
+
+
+def _measured(p: RunPhysics, Q, V, Z=None):
+    """Loads read by the cells, ``(F_z, T_y)``, for state arrays of shape (n, N).
+
+    ``Z`` holds the friction states (n_fs, N) of the state friction laws.
+    """
     dq = p.S @ Q
     dv = p.S @ V
     if p.linear:
@@ -608,6 +864,13 @@ def _measured(p: RunPhysics, Q, V):
         L = np.empty_like(dq)
         for j in range(dq.shape[1]):
             L[:, j] = _joint_load(p, dq[:, j], dv[:, j])[0]
+        if p.n_fs:
+            fr = p.fric
+            for k, jd in enumerate(fr["dofs"]):
+                L[jd + 1] += [
+                    _state_friction(fr, jd, float(a), float(b))[0]
+                    for a, b in zip(dv[jd + 1], Z[k], strict=True)
+                ]
     Fz = L[1].copy()
     Ty = L[2].copy()
     if p.iz_sup is not None:
@@ -632,6 +895,14 @@ def _state_scale(p: RunPhysics) -> np.ndarray:
             k = p.ksup[idx, idx]
             scale[idx] = load / k
             scale[n + idx] = load / k * math.sqrt(k / p.M[idx, idx])
+    if p.n_fs:
+        # friction states: the bristle deflection F_c / sigma0 (LuGre) or the force F_c (Dahl)
+        fr = p.fric
+        extra = [
+            fr["Fc"][j] / fr["sigma0"][j] if fr["law"] == "lugre" else fr["Fc"][j]
+            for j in fr["dofs"]
+        ]
+        scale = np.concatenate([scale, extra])
     return scale
 
 
@@ -655,7 +926,9 @@ def simulate_run(
         Relative tolerance; ``atol = rtol * scale`` per state.
     method : str, optional
         Default DOP853; LSODA (analytic Jacobian) when the regularised friction makes the
-        system stiff (slope ``F_s / (v_r m_j) > 2000`` 1/s; not with the default friction).
+        system stiff (slope ``F_s / (v_r m_j) > 2000`` 1/s; not with the default friction),
+        or when a state friction law relaxes fast (``sigma0 v_ref / g_min > 2e4`` 1/s, see
+        ``_state_friction_rate``; not with the default bristles: 1.6e3 and 4.4e3 1/s).
     dense : bool
         Also return the dense-output callable.
 
@@ -681,7 +954,7 @@ def simulate_run(
 
         def jac(t, y):
             return A
-    else:
+    elif not p.n_fs:
         ks, cs, qb = p.ksup, p.csup, p.qb
 
         def rhs(t, y):
@@ -701,13 +974,53 @@ def simulate_run(
             J[n:, n:] = -Minv @ (ST @ np.diag(dv) @ S + cs)
             return J
 
+    else:
+        # state friction (LuGre / Dahl): y = [Q, Q', z_f]
+        ks, cs, qb = p.ksup, p.csup, p.qb
+        fr = p.fric
+        dofs = fr["dofs"]
+        nf = p.n_fs
+
+        def rhs(t, y):
+            Q = y[:n]
+            V = y[n : 2 * n]
+            dv = S @ V
+            L = _joint_load(p, S @ Q, dv)[0]
+            zd = np.empty(nf)
+            for k, j in enumerate(dofs):
+                F, zd[k] = _state_friction(fr, j, float(dv[j + 1]), float(y[2 * n + k]))[:2]
+                L[j + 1] += F
+            acc = Minv @ (qb - ST @ L - ks @ Q - cs @ V)
+            return np.concatenate([V, acc, zd])
+
+        def jac(t, y):
+            Q = y[:n]
+            V = y[n : 2 * n]
+            dv = S @ V
+            _, dq, dldv = _joint_load(p, S @ Q, dv)
+            J = np.zeros((2 * n + nf, 2 * n + nf))
+            J[:n, n : 2 * n] = np.eye(n)
+            dFdz = np.zeros((3, nf))
+            for k, j in enumerate(dofs):
+                _, _, fz, fv, zz, zv = _state_friction(fr, j, float(dv[j + 1]), float(y[2 * n + k]))
+                dldv[j + 1] += fv
+                dFdz[j + 1, k] = fz
+                J[2 * n + k, n : 2 * n] = zv * S[j + 1]
+                J[2 * n + k, 2 * n + k] = zz
+            J[n : 2 * n, :n] = -Minv @ (ST @ np.diag(dq) @ S + ks)
+            J[n : 2 * n, n : 2 * n] = -Minv @ (ST @ np.diag(dldv) @ S + cs)
+            J[n : 2 * n, 2 * n :] = -Minv @ ST @ dFdz
+            return J
+
     if method is None:
         method = "DOP853"
-        if p.fric is not None:
+        if p.fric is not None and p.fric["law"] == "stribeck":
             # rate of the regularised friction near v = 0 (its "viscous" slope over the inertia)
             rate = max(p.fric["Fs"][j] / p.fric["vr"][j] / p.mj[j + 1] for j in (0, 1))
             if rate > 2000.0:
                 method = "LSODA"
+        elif p.n_fs and _state_friction_rate(p) > 2e4:
+            method = "LSODA"
     t_end = float(tau[-1]) if len(tau) else 0.0
     kw = {}
     if method in ("Radau", "BDF", "LSODA"):
@@ -726,7 +1039,7 @@ def simulate_run(
         raise RuntimeError(f"integration failed: {sol.message}")
     y = sol.sol(tau)
     y[:, tau == 0.0] = p.y0[:, None]
-    Fz, Ty = _measured(p, y[:n], y[n:])
+    Fz, Ty = _measured(p, y[:n], y[n : 2 * n], y[2 * n :])
     out = {"y": y, "F_z": Fz, "T_y": Ty, "nfev": sol.nfev}
     if dense:
         out["sol"] = sol.sol
@@ -769,7 +1082,10 @@ def closed_form_run(p: RunPhysics, tau: np.ndarray) -> dict:
 
 
 def mechanical_energy(p: RunPhysics, y: np.ndarray) -> np.ndarray:
-    """Kinetic plus elastic energy of states ``y`` (2n x N), hardening potential included.
+    """Kinetic plus elastic energy of states ``y`` (2n [+ n_fs] x N).
+
+    The hardening potential and the energy stored in the LuGre bristles / Dahl element are
+    included, so that with no bias load the energy cannot increase (passive friction).
 
     Parameters
     ----------
@@ -782,15 +1098,25 @@ def mechanical_energy(p: RunPhysics, y: np.ndarray) -> np.ndarray:
         Energy in J (the bias load's potential ``-Q_b . Q`` is included).
     """
     n = p.n
-    Q, V = y[:n], y[n:]
+    Q, V = y[:n], y[n : 2 * n]
     kin = 0.5 * np.einsum("in,ij,jn->n", V, p.M, V)
     dq = p.S @ Q
     el = 0.5 * p.kj[:, None] * dq**2
     if p.hard is not None:
         for i, q0 in ((1, p.hard[0]), (2, p.hard[1])):
-            el[i] = p.kj[i] * q0 * q0 * (np.cosh(dq[i] / q0) - 1)
+            if math.isfinite(q0):
+                el[i] = p.kj[i] * q0 * q0 * (np.cosh(dq[i] / q0) - 1)
     sup = 0.5 * np.einsum("in,ij,jn->n", Q, p.ksup, Q)
-    return kin + el.sum(axis=0) + sup - p.qb @ Q
+    e = kin + el.sum(axis=0) + sup - p.qb @ Q
+    if p.n_fs:
+        # energy stored in the friction element: sigma0 z^2 / 2 (LuGre bristles) or
+        # F^2 / (2 sigma0) (Dahl)
+        fr = p.fric
+        for k, j in enumerate(fr["dofs"]):
+            zk = y[2 * n + k]
+            s0 = fr["sigma0"][j]
+            e = e + (0.5 * s0 * zk**2 if fr["law"] == "lugre" else 0.5 * zk**2 / s0)
+    return e
 
 
 def _modes(p: RunPhysics) -> list[dict]:
@@ -940,11 +1266,17 @@ def _resolve_effects(effects, eta: float) -> dict[str, dict]:
         if name not in EFFECT_DEFAULTS:
             raise ValueError(f"unknown effect {name!r}; known: {sorted(EFFECT_DEFAULTS)}")
         params = dict(params or {})
-        allowed = set(EFFECT_DEFAULTS[name]) | _EXTRA_KEYS.get(name, set())
+        defaults = EFFECT_DEFAULTS[name]
+        if name == "friction":
+            law = params.get("law", "stribeck")
+            if law not in FRICTION_LAWS:
+                raise ValueError(f"friction law must be one of {FRICTION_LAWS}, got {law!r}")
+            defaults = {**FRICTION_LAW_DEFAULTS[law], "law": law}
+        allowed = set(defaults) | _EXTRA_KEYS.get(name, set())
         bad = set(params) - allowed
         if bad:
             raise ValueError(f"unknown parameter(s) {sorted(bad)} for effect {name!r}")
-        p = dict(EFFECT_DEFAULTS[name])
+        p = dict(defaults)
         p.update({k: v for k, v in params.items() if k not in _EXTRA_KEYS.get(name, set())})
         if name == "frequency_dependent_loss":
             if p["eta_1"] is None:
@@ -956,13 +1288,34 @@ def _resolve_effects(effects, eta: float) -> dict[str, dict]:
             p["alpha"] = math.log10(p["eta_10"] / p["eta_1"])
         if name == "hardening":
             h = p["h"]
-            q0z = params.get("q0_z")
-            q0t = params.get("q0_theta")
-            if q0z is None:
-                q0z = p["z_ref"] / math.sqrt(h) if h > 0 else math.inf
-            if q0t is None:
-                q0t = p["theta_ref"] / math.sqrt(h) if h > 0 else math.inf
-            p["q0_z"], p["q0_theta"] = float(q0z), float(q0t)
+            q0 = {}
+            for axis, ref in (("z", p["z_ref"]), ("theta", p["theta_ref"])):
+                hk = h if p[f"h_{axis}"] is None else p[f"h_{axis}"]
+                if not hk >= 0:
+                    raise ValueError(f"hardening: h_{axis} must be >= 0")
+                q = params.get(f"q0_{axis}")
+                if q is None:
+                    q = ref / math.sqrt(hk) if hk > 0 else math.inf
+                else:
+                    if not q > 0:
+                        raise ValueError(f"hardening: q0_{axis} must be > 0 (inf: linear)")
+                    hk = (ref / q) ** 2
+                q0[axis] = float(q)
+                p[f"h_{axis}"] = float(hk)
+            p["q0_z"], p["q0_theta"] = q0["z"], q0["theta"]
+        if name == "friction":
+            if not (p["F_c"] >= 0 and p["T_c"] >= 0):
+                raise ValueError("friction: F_c and T_c must be >= 0")
+            if p["law"] != "stribeck":
+                for axis, level in (("z", p["F_c"]), ("theta", p["T_c"])):
+                    if p[f"sigma0_{axis}"] is None:
+                        if not p[f"bristle_{axis}"] > 0:
+                            raise ValueError(f"friction: bristle_{axis} must be > 0")
+                        p[f"sigma0_{axis}"] = level / p[f"bristle_{axis}"]
+                    if level > 0 and not p[f"sigma0_{axis}"] > 0:
+                        raise ValueError(f"friction: sigma0_{axis} must be > 0")
+            if p["law"] == "lugre" and not p["static_ratio"] > 0:
+                raise ValueError("friction: static_ratio must be > 0 (g(v) > 0)")
         out[name] = {
             k: (float(v) if isinstance(v, (int, float, np.floating)) else v) for k, v in p.items()
         }
@@ -1081,6 +1434,7 @@ def _config(
     camera_jitter=0.005,
     camera_drop=0.03,
     camera_rows="nominal",
+    camera=True,
     eta=0.15,
     cm_declared=D0,
     initial_states=None,
@@ -1091,6 +1445,10 @@ def _config(
     method=None,
 ):
     runs = int(runs)
+    if not isinstance(camera, (bool, np.bool_)):
+        raise ValueError("camera must be True or False")
+    if not 0 < float(camera_rate) <= 1e6:
+        raise ValueError("camera_rate must be in (0, 1e6] Hz (written even without a camera)")
     if runs < 1:
         raise ValueError("runs must be >= 1")
     if camera_rows not in ("nominal", "actual"):
@@ -1149,6 +1507,7 @@ def _config(
         "camera_jitter": float(camera_jitter),
         "camera_drop": float(camera_drop),
         "camera_rows": camera_rows,
+        "camera": bool(camera),
         "eta": float(eta),
         "d_true": float(d_true),
         "d_declared": float(d_decl),
@@ -1159,6 +1518,50 @@ def _config(
         "rtol": float(rtol),
         "method": method,
     }
+
+
+def _friction_truth(p: RunPhysics) -> dict | None:
+    """Plain description of the run's friction law and its resolved per-DoF constants.
+
+    Per-DoF values are lists ``[z, theta]`` (N, m/s, N/m... on z; N m, rad/s, N m/rad... on
+    theta); ``dofs`` names the DoFs with a nonzero level.
+    """
+    fr = p.fric
+    if fr is None:
+        return None
+    out = {
+        "law": fr["law"],
+        "dofs": [("z", "theta")[j] for j in fr["dofs"]],
+        "F_c": float(fr["Fc"][0]),
+        "T_c": float(fr["Fc"][1]),
+    }
+    if fr["law"] in ("stribeck", "lugre"):
+        out["F_s"] = float(fr["Fs"][0])
+        out["T_s"] = float(fr["Fs"][1])
+        out["v_s"] = float(fr["vs"][0])
+        out["w_s"] = float(fr["vs"][1])
+        out["delta"] = float(fr["delta"])
+    if fr["law"] == "stribeck":
+        out["v_r"] = float(fr["vr"][0])
+        out["w_r"] = float(fr["vr"][1])
+        return out
+    s0 = [float(v) for v in fr["sigma0"]]
+    out["sigma0"] = s0
+    out["rest_deflection"] = [
+        fr["Fc"][j] / s0[j] if fr["Fc"][j] > 0 else 0.0 for j in (0, 1)
+    ]  # F_c / sigma0: bristle (LuGre) or Dahl deflection at the Coulomb level
+    if fr["law"] == "lugre":
+        s1 = [float(v) for v in fr["sigma1"]]
+        out["sigma1"] = s1
+        out["sigma2"] = [float(v) for v in fr["sigma2"]]
+        # sigma1 |v| <= 4 g(v) makes the element passive; g >= min(F_c, F_s).  Per active
+        # DoF; None: passive at any speed (sigma1 = 0)
+        out["passive_below_speed"] = {
+            ("z", "theta")[j]: (4 * min(fr["Fc"][j], fr["Fs"][j]) / s1[j] if s1[j] > 0 else None)
+            for j in fr["dofs"]
+        }
+    out["state_rate_max_per_s"] = float(_state_friction_rate(p))
+    return out
 
 
 def _simulate_campaign(cfg: dict, *, with_noise: bool, with_camera: bool) -> tuple[list, list]:
@@ -1248,8 +1651,18 @@ def _simulate_campaign(cfg: dict, *, with_noise: bool, with_camera: bool) -> tup
                 del c
             ch0, ch1 = chans
         cam = None
-        if with_camera:
+        if with_camera and cfg["camera"]:
             cam = _camera(cfg, i, t, tl, y0, phys, sim["sol"], tau[-1])
+        elif with_camera:
+            # no camera on the bench: the pose columns are written, empty (NaN on every row)
+            cam = {
+                "array": np.full((n_samples, 3), np.nan),
+                "frames": 0,
+                "dropped": 0,
+                "dropped_rows": [],
+                "rows": [],
+                "times_actual": [],
+            }
         runtruth = {
             "id": f"run{i + 1:02d}",
             "latch_time": tl,
@@ -1267,6 +1680,7 @@ def _simulate_campaign(cfg: dict, *, with_noise: bool, with_camera: bool) -> tup
             "design": cfg["designs"][i],
             "contact_pulse": pulse,
             "support": phys.sup_info,
+            "friction": _friction_truth(phys),
             "nfev": int(sim["nfev"]),
             **extra,
         }
@@ -1395,6 +1809,7 @@ def generate(
     camera_jitter: float = 0.005,
     camera_drop: float = 0.03,
     camera_rows: str = "nominal",
+    camera: bool = True,
     eta: float = 0.15,
     cm_declared: float = D0,
     initial_states: Sequence[Sequence[float]] | None = None,
@@ -1446,6 +1861,11 @@ def generate(
         Row a frame is written on: nearest the nominal frame time (default; the jitter is an
         unlogged timing error, the pose belongs to ``t_k + jitter``) or nearest the actual,
         jittered time (irregular row spacing, pose error only from the 0.5 ms rounding).
+    camera : bool
+        False: no camera on the bench; the pose columns stay in the header but hold NaN on
+        every row, ``camera_rate`` is still written (the format requires a value in
+        (0, 1e6] Hz) and the truth says ``camera.present = False``.  The loads are the same
+        as with the camera (same seed).
     eta : float
         Loss factor, written as ``loss_factor`` and used for the true damping.
     cm_declared : float
@@ -1493,6 +1913,7 @@ def generate(
         camera_jitter=camera_jitter,
         camera_drop=camera_drop,
         camera_rows=camera_rows,
+        camera=camera,
         eta=eta,
         cm_declared=cm_declared,
         initial_states=initial_states,
@@ -1524,6 +1945,7 @@ def generate(
         "sigma_white_equivalent": float(math.sqrt(np.mean(np.square(we)))),
         "sigma_marginal": float(math.sqrt(np.mean(np.square([m["sigma_marginal"] for m in nm])))),
         "camera": {
+            "present": cfg["camera"],
             "rate": cfg["camera_rate"],
             "noise": list(cfg["camera_noise"]),
             "jitter": cfg["camera_jitter"],
@@ -1683,12 +2105,14 @@ def _case(effects=(), **fixed) -> Callable[..., dict]:
             # per-run lists of the scenario are cycled to the requested number of runs
             n = int(kwargs["runs"])
             for key in ("designs", "masses", "k_true"):
-                if key in kw:
+                if key in kw and not isinstance(kw[key], (Mapping, int, float)):
                     kw[key] = [kw[key][i % len(kw[key])] for i in range(n)]
         kw.update(kwargs)
         return generate(folder, effects, seed=seed, **kw)
 
     run.__doc__ = f"generate(folder, {effects!r}, seed=seed, **{fixed!r}, **kwargs)"
+    run.effects = effects
+    run.fixed = dict(fixed)
     return run
 
 
@@ -1719,4 +2143,107 @@ CASES: dict[str, Callable[..., dict]] = {
     ),
     "mains_pickup": _case({"mains_pickup": {"amplitude": 0.01}}),
     "thermal_drift": _case({"thermal_drift": {"amplitude": 0.005, "tau": 2.0}}),
+    # campaign shapes: runs, designs, masses, camera, ADC
+    "three_run_single_design": _case(runs=3, designs=PROTOTYPE_DESIGN),
+    "two_masses": _case(runs=4, masses=[2.3, 3.4, 2.3, 3.4], designs=PROTOTYPE_DESIGN),
+    "no_camera": _case(camera=False),
+    "no_camera_friction": _case({"friction": {"F_c": 0.02, "T_c": 0.002}}, camera=False),
+    "adc_12bit_noisy": _case(adc_bits=12, noise=0.008),
+    "cm_declared_off_22mm": _case({"cm_offset_coupling": {"d_true": -0.085, "d_declared": -0.063}}),
+    # friction on one DoF or both, and the other friction laws
+    "friction_z_only": _case({"friction": {"law": "stribeck", "F_c": 0.02, "T_c": 0.0}}),
+    "friction_theta_only": _case({"friction": {"law": "stribeck", "F_c": 0.0, "T_c": 0.002}}),
+    "friction_both": _case({"friction": {"law": "stribeck", "F_c": 0.02, "T_c": 0.002}}),
+    "friction_lugre": _case({"friction": {"law": "lugre", "F_c": 0.02, "T_c": 0.002}}),
+    "friction_dahl": _case({"friction": {"law": "dahl", "F_c": 0.02, "T_c": 0.002}}),
+    # one-DoF loads and stiffening
+    "bias_torque_only": _case({"bias_load": {"force": 0.0, "torque": 3e-3}}),
+    "hardening_z_only": _case({"hardening": {"h_z": 1.0, "h_theta": 0.0}}),
+    "hardening_theta_only": _case({"hardening": {"h_z": 0.0, "h_theta": 1.0}}),
+    # two effects at once
+    "two_effects_bias_friction": _case(
+        {"bias_load": {"force": 0.076}, "friction": {"F_c": 0.02, "T_c": 0.002}}
+    ),
+    "two_effects_gain_hardening": _case(
+        {"channel_gain_mismatch": {"g": 0.03}, "hardening": {"h": 1.0}}
+    ),
 }
+
+
+def _plain(v):
+    if isinstance(v, Mapping):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, (np.floating, np.integer)):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None  # e.g. q0 = inf of a linear DoF: strict JSON has no infinity
+    return v
+
+
+def campaign_shapes(cases: Sequence[str] | None = None) -> list[dict]:
+    """The campaign shapes spanned by ``CASES`` (no simulation; for a benchmark to iterate).
+
+    Parameters
+    ----------
+    cases : sequence of str, optional
+        Names of ``CASES`` (default all, in their order).
+
+    Returns
+    -------
+    list of dict
+        One per case, JSON-plain: ``name``; ``runs``; ``designs`` (per run) and
+        ``n_designs`` (distinct); ``masses`` (per run, kg) and ``n_masses``; ``camera``
+        (True: pose columns hold frames; False: all NaN), ``camera_rate`` (Hz, written in
+        campaign.yaml in both cases); ``adc_bits`` (None: no quantisation, e.g. noise 0);
+        ``noise`` (target std per channel, N) and ``noise_rho``; ``cm_offset``
+        (``d_true``, ``d_declared``); ``effects`` (resolved parameters, as in the truth),
+        ``effect_names``, ``library_effects``, ``out_of_library_effects``;
+        ``friction_law`` (None without friction) and ``friction_dofs``; ``hardening_dofs``;
+        ``kwargs`` (the keyword arguments the case passes to ``generate``).  The defaults of
+        a call are assumed (``runs`` etc. may be overridden when calling the case).
+        Non-finite numbers are written as None (``q0 = inf`` of a linear hardening DoF).
+    """
+    out = []
+    for name in CASES if cases is None else cases:
+        case = CASES[name]
+        cfg = _config(case.effects, **case.fixed)
+        eff = cfg["effects"]
+        designs = [{k: float(v) for k, v in d.items()} for d in cfg["designs"]]
+        quantised = cfg["adc_bits"] if (cfg["adc_bits"] and max(cfg["noise"]) > 0) else None
+        fr = eff.get("friction")
+        hd = eff.get("hardening")
+        out.append(
+            _plain(
+                {
+                    "name": name,
+                    "runs": cfg["runs"],
+                    "designs": designs,
+                    "n_designs": len({tuple(sorted(d.items())) for d in designs}),
+                    "masses": cfg["masses"],
+                    "n_masses": len(set(cfg["masses"])),
+                    "camera": cfg["camera"],
+                    "camera_rate": cfg["camera_rate"],
+                    "adc_bits": quantised,
+                    "noise": list(cfg["noise"]),
+                    "noise_rho": cfg["noise_rho"],
+                    "cm_offset": {"d_true": cfg["d_true"], "d_declared": cfg["d_declared"]},
+                    "effects": eff,
+                    "effect_names": list(eff),
+                    "library_effects": [e for e in eff if e in LIBRARY_EFFECTS],
+                    "out_of_library_effects": [e for e in eff if e in OUT_OF_LIBRARY_EFFECTS],
+                    "friction_law": fr["law"] if fr else None,
+                    "friction_dofs": (
+                        [a for a, c in (("z", fr["F_c"]), ("theta", fr["T_c"])) if c > 0]
+                        if fr
+                        else []
+                    ),
+                    "hardening_dofs": (
+                        [a for a in ("z", "theta") if math.isfinite(hd[f"q0_{a}"])] if hd else []
+                    ),
+                    "kwargs": dict(case.fixed),
+                }
+            )
+        )
+    return out
