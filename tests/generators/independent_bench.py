@@ -77,7 +77,8 @@ on request), dense output sampled at the load rate.
 ``y(t) = y_p + V exp(Lambda t) V^-1 (y0 - y_p)`` of ``y' = A y + b``,
 ``A = [[0, I], [-M^-1 K, -M^-1 C]]``, ``b = [0, M^-1 Q_b]``, ``y_p = -A^-1 b``.
 
-General form (used by the integrator, covers every effect): coordinates
+General form (used by the integrator, covers every effect; the state friction laws add
+their states after ``[Q, Q']``, see ``friction``): coordinates
 ``Q = (x, z_a, theta_a[, phi_s][, z_s])`` (chaser pose relative to the laboratory, then the
 support DoFs of ``support_mode``), joint deflection ``delta = S Q = (x, z_a - z_s,
 theta_a - phi_s)``, and
@@ -106,6 +107,12 @@ unlogged; ``camera_rows="actual"`` writes it on the row nearest the jittered tim
 Gaussian pose noise 0.2 mm on ``x, z`` and 0.1 deg on ``theta``; each frame dropped with
 probability 3 %; NaN on all other rows.  The pose is that of the chaser (CJ) relative to
 the laboratory, i.e. the deflection ``q`` plus any support motion.
+
+``camera=False``: a bench without camera.  The header keeps ``x_m, z_m, theta_rad`` but
+every row holds NaN there; ``campaign.yaml`` still declares the nominal ``camera_rate``
+(the format requires a value in (0, 1e6] Hz; the columns simply hold no frame) and the
+truth says ``camera.present = False`` with no frames per run.  The camera has its own
+random stream, so the loads are byte-identical to those of the same seed with the camera.
 
 Noise of the load-cell chain (independent per channel)
 ------------------------------------------------------
@@ -140,14 +147,79 @@ Library-type effects:
    ``Q_b = (0, force, torque)`` (a ``z`` force through the CM has no moment about CJ since
    ``r`` is along ``z``).  The steady deflection gives a constant load on both channels.
 4. ``hardening``: ``F_z = k_z q0z sinh(z / q0z)``, ``T_y = k_theta q0t sinh(theta / q0t)``
-   (spring part; damping unchanged).  ``q0z = z_ref / sqrt(h)``, ``q0t = theta_ref / sqrt(h)``,
-   ``z_ref = 1`` mm, ``theta_ref = 1`` deg, magnitude ``h`` (default 1; secant stiffness
-   ``sinh(u)/u = 1 + u^2/6 + ...``); ``q0_z``/``q0_theta`` may be given instead.
-5. ``friction``: Stribeck dry friction in parallel with the joint on ``z`` and ``theta``,
-   ``F_f(v) = [F_c + (F_s - F_c) exp(-(|v|/v_s)^delta)] tanh(v / v_r)`` with
-   ``F_s = 1.5 F_c``, ``v_s = 2`` mm/s, ``delta = 2``, ``v_r = 0.025 v_s`` (smooth at 0);
-   the same for the torque with ``T_c``, ``w_s = 0.02`` rad/s.  Defaults ``F_c = 0.02`` N,
-   ``T_c = 0.002`` N m (size: ``F_c``, with ``T_c = 0.1 m * F_c``).  Loads the cells.
+   (spring part; damping unchanged).  ``q0z = z_ref / sqrt(h_z)``,
+   ``q0t = theta_ref / sqrt(h_theta)``, ``z_ref = 1`` mm, ``theta_ref = 1`` deg, magnitude
+   ``h`` (default 1; secant stiffness ``sinh(u)/u = 1 + u^2/6 + ...``).  Per DoF:
+   ``h_z``, ``h_theta`` (default ``h``); ``h_* = 0`` gives ``q0 = inf``, exactly linear on
+   that DoF (the other may harden).  ``q0_z``/``q0_theta`` may be given instead (the truth
+   then holds ``h_* = (ref / q0)^2``).  Potential ``k q0^2 (cosh(u / q0) - 1)``.
+5. ``friction``: dry friction in parallel with the joint on ``z`` (level ``F_c``, N) and
+   ``theta`` (level ``T_c``, N m), law chosen by ``law``.  Defaults ``F_c = 0.02`` N,
+   ``T_c = 0.002`` N m (size: ``F_c``, with ``T_c = 0.1 m * F_c``).  Either level may be 0:
+   that DoF then has no friction term and no friction state at all (exactly linear), so
+   friction can act on one DoF only.  Below, per DoF, ``v`` is the deflection rate
+   (``z'`` or ``theta'``) and ``F`` the friction load ON THE STATOR, added to ``L`` (the
+   chaser feels ``-F``; it loads the cells); on ``theta`` read ``T_c, T_s, w_s`` for
+   ``F_c, F_s, v_s``.  Parameters not used by a law are refused.
+
+   * ``law = "stribeck"`` (default; memoryless, regularised):
+     ``F(v) = [F_c + (F_s - F_c) exp(-(|v|/v_s)^delta)] tanh(v / v_r)``, ``F_s =
+     static_ratio F_c`` (1.5), ``v_s = 2`` mm/s, ``w_s = 0.02`` rad/s, ``delta = 2``,
+     ``v_r = reg v_s`` (``reg = 0.025``; smooth at 0).
+   * ``law = "lugre"`` (Canudas de Wit, Olsson, Astrom, Lischinsky 1995, IEEE TAC 40(3)):
+     the contact as elastic bristles of mean deflection ``z_b`` (one extra ODE state per
+     DoF, ``z_b = 0`` at the latch: relaxed bristles),
+
+     .. math::
+        \dot z_b = v - \sigma_0 \frac{|v|}{g(v)} z_b,\quad
+        g(v) = F_c + (F_s - F_c) e^{-(|v|/v_s)^\delta},\quad
+        F = \sigma_0 z_b + \sigma_1 \dot z_b + \sigma_2 v .
+
+     At constant ``v`` the bristles relax (rate ``sigma0 |v| / g``) to
+     ``z_b = g(v) sgn(v) / sigma0``, so the steady force is the Stribeck curve
+     ``g(v) sgn(v) + sigma2 v`` without any regularisation; near ``v = 0`` the contact
+     sticks on the bristle spring ``sigma0`` (presliding: at most ``F_s / sigma0``
+     without sliding).  ``F_s, v_s, w_s, delta`` as for Stribeck.  Stiffness
+     ``sigma0_z = F_c / bristle_z``, ``sigma0_theta = T_c / bristle_theta`` with rest
+     deflections ``bristle_z = 1e-5`` m and ``bristle_theta = 1e-4`` rad (2000 N/m and
+     20 N m/rad at the default levels), small against the ringing (0.2-0.4 mm, 6-18 mrad);
+     or given directly.  Bristle damping ``sigma1_j = 2 zeta_bristle sqrt(sigma0_j m_j)``
+     (``zeta_bristle = 0.01``, ``m_j`` the TRUE ``(m, I_y^CJ)`` of the run: 1.36 N s/m and
+     0.0128 N m s/rad at 2.3 kg, 10 % and 17 % of ``c_z``, ``c_theta``) unless
+     ``sigma1_z``/``sigma1_theta`` are given.  ``sigma2_z = sigma2_theta = 0`` (the joint's
+     viscous ``c_j`` is already in ``L``).  Passivity: with the stored energy
+     ``V_b = sigma0 z_b^2 / 2`` and ``v = z_b' + sigma0 |v| z_b / g``,
+     ``F v - V_b' = sigma2 v^2 + sigma0^2 |v| z_b^2 / g + sigma1 sigma0 |v| z_b z_b' / g
+     + sigma1 z_b'^2``, a quadratic form in ``(z_b, z_b')`` that is >= 0 iff
+     ``sigma1 |v| <= 4 g(v)``: guaranteed for ``|v| < 4 min(F_c, F_s) / sigma1`` (59 mm/s and
+     0.63 rad/s at the defaults, above the latch speeds 16 mm/s and 0.44 rad/s; truth
+     ``passive_below_speed``).
+   * ``law = "dahl"`` (Dahl 1968): the force itself is the state (0 at the latch),
+
+     .. math::  \dot F = \sigma_0 v \left(1 - \frac{F}{F_c} \mathrm{sgn}(v)\right)
+                        = \sigma_0 \left(v - \frac{|v|}{F_c} F\right).
+
+     Rate independent (``dF/dx = sigma0 (1 - F sgn(v) / F_c)`` along the sliding path),
+     ``F -> F_c sgn(v)`` over the deflection ``F_c / sigma0`` (at constant ``v``:
+     ``F = F_c sgn(v) (1 - exp(-sigma0 |v| t / F_c))`` from 0); no Stribeck peak, no
+     viscous part; ``sigma0`` as for LuGre (``bristle_*`` or ``sigma0_*``).  Passive:
+     with ``V = F^2 / (2 sigma0)``, ``F v - V' = |v| F^2 / F_c >= 0``.  Steady hysteresis
+     loop under an imposed ``x = A sin(w t)``: area ``4 F_c (A - l tanh(A / l))``,
+     ``l = F_c / sigma0``.
+
+   The state laws' states are appended to the ODE state (``[Q, Q', z_f]``, one per active
+   DoF, absolute tolerance ``rtol`` times ``F_c / sigma0`` (LuGre) or ``F_c`` (Dahl)).  The
+   right-hand side is continuous (``|v|`` has a kink at each reversal); DOP853 by default
+   (relaxation rates ``sigma0 v / g`` up to ~4e3 1/s at the defaults: not stiff; the
+   results agree with LSODA and Radau to ~5e-10 relative at ``rtol = 1e-11``), LSODA with
+   the analytic Jacobian when ``sigma0 v_ref / g_min > 2e4`` 1/s.  ``mechanical_energy``
+   includes the element's stored energy, so with no bias load it cannot increase.
+   Truth: ``effects["friction"]`` (resolved inputs incl. ``law`` and ``sigma0_*``;
+   ``sigma1_* = None`` means "from ``zeta_bristle`` per run") and per run ``friction``:
+   ``law``, ``dofs``, ``F_c``, ``T_c`` and, by law, ``F_s, T_s, v_s, w_s, delta``
+   (Stribeck, LuGre), ``v_r, w_r`` (Stribeck), ``sigma0`` and ``rest_deflection`` (LuGre,
+   Dahl: ``[z, theta]``), ``sigma1``, ``sigma2``, ``passive_below_speed`` (LuGre),
+   ``state_rate_max_per_s``.
 6. ``channel_gain_mismatch``: channel 0 reads ``(1 + g)`` times its true load (contact pulse
    included); default ``g = 0.03``.
 
@@ -173,6 +245,19 @@ Use
 ``CASES[name](folder, seed=...)`` are named scenarios; ``noise_equivalent_size(effect)`` is
 the size at which an effect's noise-free contribution to the post-latch record has an RMS
 equal to ``sigma_we``; ``sized_effect(effect, size)`` turns a size into effect parameters.
+``campaign_shapes()`` describes, without simulating, the shape of every case (runs,
+designs, masses, camera, ADC, noise, effects) for a benchmark to iterate over;
+``friction_element_response`` drives one DoF's friction law alone with an imposed velocity
+and ``friction_states`` evaluates the friction force/state along a simulated run.
+
+Scenarios beyond one-effect-at-default: ``three_run_single_design`` (3 runs),
+``two_masses`` (4 runs, 2.3/3.4/2.3/3.4 kg), ``no_camera``, ``no_camera_friction``,
+``adc_12bit_noisy`` (12 bit, 8 mN), ``cm_declared_off_22mm`` (``d_true = -0.085``,
+``d_declared = -0.063`` m), ``friction_z_only``, ``friction_theta_only``,
+``friction_both`` (Stribeck, the off level 0), ``friction_lugre``, ``friction_dahl``,
+``bias_torque_only`` (3e-3 N m, no force), ``hardening_z_only``, ``hardening_theta_only``
+(``h = 1`` on one DoF, 0 on the other), ``two_effects_bias_friction``,
+``two_effects_gain_hardening``.
 
 Notes for users
 ---------------
@@ -185,7 +270,8 @@ Notes for users
 * Random draws come from independent streams per (seed, run, purpose): switching an effect
   on or off never changes the initial states, the noise, the camera or the pulses.
 * The truth holds the coupled modes of each run (``modes``), the support-dominated coupled
-  mode (``support``), the noise models (``noise``) and the camera rows/times.
+  mode (``support``), the friction law and constants (``friction``), the noise models
+  (``noise``), the camera presence and rows/times.
 * Damping from Eq. 8 uses the TRUE mass properties; when ``d_true`` differs from the
   declaration, the true ``c_theta`` differs from the one a model built on the declaration
   would compute.  Give ``c_true`` to pin it.
@@ -1887,7 +1973,9 @@ def generate(
     -------
     dict
         The truth: ``effects`` (resolved parameters), ``runs`` (per run: k, c, eta, modes,
-        mass properties, initial state, contact pulse, camera drops...), ``noise`` (per-channel
+        mass properties, initial state, contact pulse, ``friction`` (law and constants, None
+        without friction), camera drops...), ``camera`` (``present``, nominal ``rate``,
+        noise, jitter...), ``noise`` (per-channel
         model incl. ``sigma_marginal`` and ``sigma_white_equivalent``), ``sigma_white_equivalent``
         (RMS over channels), ``cm_offset`` (true, declared), ``seed``, ``folder``.
     """
