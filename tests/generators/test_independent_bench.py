@@ -93,6 +93,7 @@ def test_mass_matrix_coupling_sign():
         (),
         ["bias_load"],
         {"bias_load": {"torque": 0.004}, "cm_offset_coupling": {}},
+        {"bias_load": {"force": 0.0, "torque": 3e-3}},
         ["support_mode"],
     ],
 )
@@ -303,3 +304,267 @@ def test_all_cases_run_and_truth_is_plain(tmp_path):
     info = sup["runs"][0]["support"]["theta"]
     assert 1.0 < info["f_support_alone_hz"] / info["f_tilt_joint_hz"] < 1.2
     assert 3.5 < info["f_tilt_joint_hz"] < 4.2
+
+
+# --------------------------------------------------------------------------------------
+# Friction laws, one-DoF effects, no camera, campaign shapes
+# --------------------------------------------------------------------------------------
+# The constants below are restated from the module docstring, not read from the module, so
+# that the tests check the implementation against the documented physics.
+F_C, T_C, STATIC, V_S, W_S = 0.02, 0.002, 1.5, 2e-3, 0.02
+BRISTLE = (1e-5, 1e-4)  # rest deflections F_c / sigma0 (m, rad)
+Y0 = [1e-4, -5e-5, 0.002, 0.004, 0.012, math.radians(20)]
+
+
+def _law_physics(law, **params):
+    eff = ib._resolve_effects({"friction": {"law": law, **params}}, 0.15)
+    return ib.build_run_physics(ib.K_PROTOTYPE, 2.3, -0.085, Y0, effects=eff)
+
+
+def _g(level, vs, v):
+    return level + (STATIC - 1) * level * math.exp(-((v / vs) ** 2))
+
+
+@pytest.mark.parametrize("dof", ["z", "theta"])
+def test_lugre_constant_velocity_tends_to_the_stribeck_curve(dof):
+    j = ("z", "theta").index(dof)
+    level, vs = (F_C, V_S) if dof == "z" else (T_C, W_S)
+    sigma2 = (0.5, 0.004)[j]
+    p = _law_physics("lugre", **{f"sigma2_{dof}": sigma2})
+    s0 = level / BRISTLE[j]
+    iy_cj = 2.3 * (0.1**2 + 0.1**2) / 12 + 2.3 * 0.085**2
+    s1 = 2 * 0.01 * math.sqrt(s0 * (2.3, iy_cj)[j])
+    for v in (-5 * vs, -vs, 0.25 * vs, 2 * vs):
+        g = _g(level, vs, abs(v))
+        lam = s0 * abs(v) / g  # relaxation rate of the bristles at constant v
+        t = np.linspace(0.0, 25 / lam, 2001)
+        r = ib.friction_element_response(p, dof, t, lambda _t, v=v: v)
+        zss = g * math.copysign(1.0, v) / s0
+        z = zss * (1 - np.exp(-lam * t))
+        want = s0 * z + s1 * zss * lam * np.exp(-lam * t) + sigma2 * v
+        np.testing.assert_allclose(r["state"], z, rtol=0, atol=1e-8 * abs(zss))
+        np.testing.assert_allclose(r["F"], want, rtol=0, atol=1e-7 * level)
+        assert r["F"][-1] == pytest.approx(g * math.copysign(1.0, v) + sigma2 * v, rel=1e-9)
+
+
+def test_dahl_constant_velocity_and_hysteresis_loop():
+    p = _law_physics("dahl")
+    s0 = F_C / BRISTLE[0]
+    for v in (-3e-3, 1e-3):
+        t = np.linspace(0.0, 30 * F_C / (s0 * abs(v)), 2001)
+        r = ib.friction_element_response(p, "z", t, lambda _t, v=v: v)
+        want = F_C * math.copysign(1.0, v) * (1 - np.exp(-s0 * abs(v) * t / F_C))
+        np.testing.assert_allclose(r["F"], want, rtol=0, atol=1e-8 * F_C)
+    # imposed x = A sin(w t): the steady loop encloses 4 F_c (A - l tanh(A / l)), l = F_c/s0
+    ell = F_C / s0
+    for amp in (20 * ell, 2 * ell):
+        w = 2 * np.pi * 5.0
+        t = np.linspace(0.0, 3 * 0.2, 3 * 20000 + 1)
+        r = ib.friction_element_response(p, "z", t, lambda tt, a=amp, w=w: a * w * math.cos(w * tt))
+        last = t >= 0.4 - 1e-12
+        area = integrate_simpson(r["F"][last] * r["v"][last], t[last])
+        assert area > 0
+        assert area == pytest.approx(4 * F_C * (amp - ell * math.tanh(amp / ell)), rel=1e-5)
+
+
+def integrate_simpson(y, x):
+    from scipy.integrate import simpson
+
+    return float(simpson(y, x=x))
+
+
+def test_lugre_hysteresis_dissipates():
+    p = _law_physics("lugre")
+    w = 2 * np.pi * 5.0
+    amp = 3e-4
+    t = np.linspace(0.0, 0.6, 60001)
+    r = ib.friction_element_response(p, "z", t, lambda tt: amp * w * math.cos(w * tt))
+    last = t >= 0.4 - 1e-12
+    work = integrate_simpson(r["F"][last] * r["v"][last], t[last])
+    # bristle energy returns to its value after a period, so the work is the dissipation;
+    # at this amplitude the loop is nearly the Coulomb-Stribeck rectangle 4 F_c A
+    assert 0.9 * 4 * F_C * amp < work < 4 * STATIC * F_C * amp
+
+
+@pytest.mark.parametrize("law", ["lugre", "dahl"])
+def test_state_friction_is_passive_over_a_run(law):
+    p = _law_physics(law)
+    assert p.n_fs == 2
+    dt = 2e-4
+    tau = np.arange(0.0, 1.5 + dt / 2, dt)
+    y = ib.simulate_run(p, tau)["y"]
+    e = ib.mechanical_energy(p, y)  # includes the energy stored in the friction element
+    assert np.all(np.diff(e) <= 1e-10 * e[0])
+    # pointwise: the element's power minus its storage rate is >= 0
+    fs = ib.friction_states(p, y)
+    diss = np.zeros_like(tau)
+    for j, dof in enumerate(("z", "theta")):
+        st = fs[dof]
+        s0 = (F_C, T_C)[j] / BRISTLE[j]
+        store_rate = s0 * st["state"] * st["state_rate"]
+        if law == "dahl":
+            store_rate = st["state"] * st["state_rate"] / s0
+        pf = st["F"] * st["v"] - store_rate
+        assert np.min(pf) >= -1e-12 * np.max(np.abs(st["F"] * st["v"])), dof
+        diss += pf
+    # energy balance: E(0) - E(t) = int (c_j v_j^2 + friction dissipation) dt
+    v = y[p.n : 2 * p.n]
+    visc = np.einsum("j,jn->n", p.cj, v**2)
+    from scipy.integrate import cumulative_simpson
+
+    lost = cumulative_simpson(visc + diss, x=tau, initial=0.0)
+    np.testing.assert_allclose(e[0] - e, lost, rtol=0, atol=1e-5 * e[0])
+    assert lost[-1] > 0.9 * e[0]
+    fric_share = integrate_simpson(diss, tau) / lost[-1]
+    assert 0.05 < fric_share < 0.95
+
+
+@pytest.mark.parametrize("law", ["lugre", "dahl"])
+def test_state_friction_run_converges_under_rtol_refinement(law):
+    p = _law_physics(law)
+    tau = np.arange(0.0, 1.5, 1e-3)
+    coarse = ib.simulate_run(p, tau, rtol=1e-8)
+    fine = ib.simulate_run(p, tau, rtol=1e-11)
+    other = ib.simulate_run(p, tau, rtol=1e-11, method="LSODA")
+    for key in ("F_z", "T_y"):
+        scale = np.max(np.abs(fine[key]))
+        # stated tolerances: 1e-6 between rtol 1e-8 and 1e-11, 1e-8 between two methods
+        assert np.max(np.abs(coarse[key] - fine[key])) <= 1e-6 * scale, key
+        assert np.max(np.abs(other[key] - fine[key])) <= 1e-8 * scale, key
+
+
+def _loads(folder, truth):
+    _, runs = _read_campaign(folder)
+    out = []
+    for i, run in enumerate(runs):
+        il = truth["runs"][i]["latch_index"]
+        ch0, ch1 = run[il:, 1], run[il:, 2]
+        out.append(
+            (run[il:, 0] - truth["runs"][i]["latch_time"], ch0 + ch1, ib.B_LC / 2 * (ch0 - ch1))
+        )
+    return out
+
+
+@pytest.mark.parametrize(
+    ("effects", "linear"),
+    [
+        ({"friction": {"F_c": 0.02, "T_c": 0.0}}, "T_y"),
+        ({"friction": {"F_c": 0.0, "T_c": 0.002}}, "F_z"),
+        ({"friction": {"law": "lugre", "F_c": 0.02, "T_c": 0.0}}, "T_y"),
+        ({"friction": {"law": "lugre", "F_c": 0.0, "T_c": 0.002}}, "F_z"),
+        ({"friction": {"law": "dahl", "F_c": 0.0, "T_c": 0.002}}, "F_z"),
+        ({"hardening": {"h_z": 1.0, "h_theta": 0.0}}, "T_y"),
+        ({"hardening": {"h_z": 0.0, "h_theta": 1.0}}, "F_z"),
+    ],
+)
+def test_one_dof_effect_leaves_the_other_channel_linear(tmp_path, effects, linear):
+    """z is decoupled from (x, theta) (M_xz = M_ztheta = 0): an effect on one of them only
+    leaves the other's load the linear closed form, to integrator tolerance."""
+    truth = ib.generate(tmp_path, effects, runs=2, noise=0.0, duration=1.5, seed=5)
+    for i, (tau, fz, ty) in enumerate(_loads(tmp_path, truth)):
+        ref = ib.closed_form_run(_physics_from_truth(truth, i), tau)
+        same, other = (ty, fz) if linear == "T_y" else (fz, ty)
+        key_same, key_other = ("T_y", "F_z") if linear == "T_y" else ("F_z", "T_y")
+        scale = np.max(np.abs(ref[key_same]))
+        assert np.max(np.abs(same - ref[key_same])) <= 1e-8 * scale
+        # ... while the effect does act on its own DoF
+        assert np.max(np.abs(other - ref[key_other])) > 1e-3 * np.max(np.abs(ref[key_other]))
+    if "friction" in effects:
+        assert truth["runs"][0]["friction"]["dofs"] == (["z"] if linear == "T_y" else ["theta"])
+    else:
+        h = truth["effects"]["hardening"]
+        assert math.isinf(h["q0_theta"] if linear == "T_y" else h["q0_z"])
+
+
+@pytest.mark.parametrize(
+    ("cam", "ref"), [("no_camera", "clean"), ("no_camera_friction", "friction")]
+)
+def test_no_camera(tmp_path, cam, ref):
+    kw = {"seed": 4, "runs": 2, "duration": 0.6}
+    tn = ib.CASES[cam](tmp_path / "n", **kw)
+    tc = ib.CASES[ref](tmp_path / "c", **kw)
+    fn, fc = _files(tmp_path / "n"), _files(tmp_path / "c")
+    assert fn["campaign.yaml"] == fc["campaign.yaml"]  # camera_rate still declared (10 Hz)
+    doc, runs = _read_campaign(tmp_path / "n")
+    assert doc["sensors"]["camera_rate"] == 10
+    for name in ("run01.csv", "run02.csv"):
+        ln = fn[name].decode().splitlines()
+        lc = fc[name].decode().splitlines()
+        assert ln[0] == lc[0] == HEADER
+        assert [r.split(",")[:3] for r in ln] == [r.split(",")[:3] for r in lc]
+        assert all(r.split(",")[3:] == ["nan"] * 3 for r in ln[1:])
+        assert any(r.split(",")[3] != "nan" for r in lc[1:])
+    assert all(np.all(np.isnan(r[:, 3:])) for r in runs)
+    assert tn["camera"]["present"] is False and tc["camera"]["present"] is True
+    assert tn["camera"]["rate"] == 10.0
+    assert all(r["camera_frames"] == 0 and r["camera_rows"] == [] for r in tn["runs"])
+
+
+def test_new_case_is_deterministic(tmp_path):
+    kw = {"runs": 2, "duration": 0.8}
+    ib.CASES["friction_lugre"](tmp_path / "a", seed=9, **kw)
+    ib.CASES["friction_lugre"](tmp_path / "b", seed=9, **kw)
+    ib.CASES["friction_lugre"](tmp_path / "c", seed=10, **kw)
+    fa, fb, fc = _files(tmp_path / "a"), _files(tmp_path / "b"), _files(tmp_path / "c")
+    assert fa == fb
+    assert fa["run01.csv"] != fc["run01.csv"]
+    # friction_both is the historical "friction" case with the law written out
+    ib.CASES["friction"](tmp_path / "d", seed=9, **kw)
+    ib.CASES["friction_both"](tmp_path / "e", seed=9, **kw)
+    assert _files(tmp_path / "d") == _files(tmp_path / "e")
+
+
+def test_friction_truth_and_validation(tmp_path):
+    tr = ib.CASES["friction_lugre"](tmp_path / "l", runs=2, masses=[2.3, 3.4], duration=0.3)
+    eff = tr["effects"]["friction"]
+    assert eff["law"] == "lugre" and eff["sigma0_z"] == pytest.approx(2000.0)
+    assert eff["sigma0_theta"] == pytest.approx(20.0)
+    fr = [r["friction"] for r in tr["runs"]]
+    assert fr[0]["law"] == "lugre" and fr[0]["dofs"] == ["z", "theta"]
+    assert fr[0]["sigma1"][0] == pytest.approx(2 * 0.01 * math.sqrt(2000.0 * 2.3))
+    assert fr[1]["sigma1"][0] == pytest.approx(2 * 0.01 * math.sqrt(2000.0 * 3.4))
+    assert fr[0]["sigma2"] == [0.0, 0.0]
+    assert fr[0]["rest_deflection"] == pytest.approx([1e-5, 1e-4])
+    assert fr[0]["passive_below_speed"]["z"] > 0.016  # above the largest latch speed
+    assert fr[0]["passive_below_speed"]["theta"] > math.radians(25)
+    td = ib.CASES["friction_dahl"](tmp_path / "d", runs=1, duration=0.3)
+    assert td["runs"][0]["friction"]["sigma0"] == pytest.approx([2000.0, 20.0])
+    assert "sigma1" not in td["runs"][0]["friction"]
+    ts = ib.CASES["friction_theta_only"](tmp_path / "s", runs=1, duration=0.3)
+    assert ts["runs"][0]["friction"]["law"] == "stribeck"
+    assert ts["runs"][0]["friction"]["dofs"] == ["theta"]
+    assert ib.CASES["clean"](tmp_path / "c", runs=1, duration=0.2)["runs"][0]["friction"] is None
+    for bad in (
+        {"law": "coulomb"},
+        {"law": "lugre", "reg": 0.1},
+        {"law": "dahl", "v_s": 1e-3},
+        {"F_c": -0.01},
+        {"law": "lugre", "bristle_z": 0.0},
+    ):
+        with pytest.raises(ValueError):
+            ib.generate(tmp_path / "x", {"friction": bad}, runs=1, duration=0.2)
+    with pytest.raises(ValueError):
+        ib.generate(tmp_path / "x", camera_rate=0.0, camera=False, runs=1, duration=0.2)
+
+
+def test_campaign_shapes():
+    shapes = ib.campaign_shapes()
+    assert [s["name"] for s in shapes] == list(ib.CASES)
+    json.dumps(shapes, allow_nan=False)
+    by = {s["name"]: s for s in shapes}
+    assert by["three_run_single_design"]["runs"] == 3
+    assert by["three_run_single_design"]["n_designs"] == 1
+    assert by["designs_masses_clean"]["n_designs"] == 2
+    assert by["two_masses"]["masses"] == [2.3, 3.4, 2.3, 3.4]
+    assert by["no_camera"]["camera"] is False and by["clean"]["camera"] is True
+    assert by["no_camera"]["camera_rate"] == 10.0
+    assert by["adc_12bit_noisy"]["adc_bits"] == 12
+    assert by["adc_12bit_noisy"]["noise"] == [0.008, 0.008]
+    assert by["noiseless"]["adc_bits"] is None
+    assert by["cm_declared_off_22mm"]["cm_offset"] == {"d_true": -0.085, "d_declared": -0.063}
+    assert by["friction_theta_only"]["friction_dofs"] == ["theta"]
+    assert by["friction_dahl"]["friction_law"] == "dahl"
+    assert by["hardening_z_only"]["hardening_dofs"] == ["z"]
+    assert by["two_effects_bias_friction"]["library_effects"] == ["bias_load", "friction"]
+    assert by["mains_pickup"]["out_of_library_effects"] == ["mains_pickup"]
+    assert by["bias_torque_only"]["effects"]["bias_load"] == {"force": 0.0, "torque": 0.003}
