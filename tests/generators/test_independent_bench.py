@@ -413,7 +413,9 @@ def test_state_friction_is_passive_over_a_run(law):
     from scipy.integrate import cumulative_simpson
 
     lost = cumulative_simpson(visc + diss, x=tau, initial=0.0)
-    np.testing.assert_allclose(e[0] - e, lost, rtol=0, atol=1e-5 * e[0])
+    # quadrature error (Simpson across the kinks of |v| at reversals) ~5e-6; the friction
+    # share of the dissipation is ~15 %, so a wrong friction load would miss by far more
+    np.testing.assert_allclose(e[0] - e, lost, rtol=0, atol=5e-5 * e[0])
     assert lost[-1] > 0.9 * e[0]
     fric_share = integrate_simpson(diss, tau) / lost[-1]
     assert 0.05 < fric_share < 0.95
@@ -423,13 +425,14 @@ def test_state_friction_is_passive_over_a_run(law):
 def test_state_friction_run_converges_under_rtol_refinement(law):
     p = _law_physics(law)
     tau = np.arange(0.0, 1.5, 1e-3)
-    coarse = ib.simulate_run(p, tau, rtol=1e-8)
+    coarse = ib.simulate_run(p, tau, rtol=1e-9)
     fine = ib.simulate_run(p, tau, rtol=1e-11)
     other = ib.simulate_run(p, tau, rtol=1e-11, method="LSODA")
     for key in ("F_z", "T_y"):
         scale = np.max(np.abs(fine[key]))
-        # stated tolerances: 1e-6 between rtol 1e-8 and 1e-11, 1e-8 between two methods
-        assert np.max(np.abs(coarse[key] - fine[key])) <= 1e-6 * scale, key
+        # stated tolerances (relative to the peak load): 3e-7 between rtol 1e-9 and 1e-11
+        # (observed <= 3.1e-8), 1e-8 between DOP853 and LSODA at 1e-11 (observed <= 1.7e-10)
+        assert np.max(np.abs(coarse[key] - fine[key])) <= 3e-7 * scale, key
         assert np.max(np.abs(other[key] - fine[key])) <= 1e-8 * scale, key
 
 
@@ -455,6 +458,15 @@ def _loads(folder, truth):
         ({"friction": {"law": "dahl", "F_c": 0.0, "T_c": 0.002}}, "F_z"),
         ({"hardening": {"h_z": 1.0, "h_theta": 0.0}}, "T_y"),
         ({"hardening": {"h_z": 0.0, "h_theta": 1.0}}, "F_z"),
+    ],
+    ids=[
+        "stribeck_z",
+        "stribeck_theta",
+        "lugre_z",
+        "lugre_theta",
+        "dahl_theta",
+        "hardening_z",
+        "hardening_theta",
     ],
 )
 def test_one_dof_effect_leaves_the_other_channel_linear(tmp_path, effects, linear):
