@@ -289,6 +289,7 @@ def adequacy(
                 say,
                 clock.deadline,
                 keep=tuple(chosen),
+                keep_start=final.start(),
                 exclude=settings.exclude,
             )
             chosen = list(sel_n["chosen"])

@@ -43,6 +43,8 @@ from . import profile
 from .effects import EFFECTS, null_value
 from .engine import Problem
 from .fitresult import Fit
+from .sandwich import residual_spectrum_covariance
+from .valley import hop
 
 __all__ = [
     "select",
@@ -52,6 +54,8 @@ __all__ = [
     "at_bounds",
     "chibar_p",
     "hold_shapes",
+    "robust_test",
+    "form_robust",
     "candidates_for",
 ]
 
@@ -256,6 +260,67 @@ def _safe_fit(P, effects, start, notes, say, hold=None):
         return None
 
 
+#: One-sided and two-sided normal quantiles of :data:`ALPHA`.
+_Z1, _Z2 = 1.6448536269514722, 1.959963984540054
+
+
+def robust_test(P: Problem, fit: Fit, effect: str) -> tuple[bool, dict]:
+    """Whether ``effect``'s level still excludes its null under the residual's own spectrum.
+
+    The likelihood ratio and the Wald interval rest on the noise model; a model that
+    misses part of the record (a friction law of another form, a support mode) leaves a
+    coloured residual, and a nested effect then gains likelihood by absorbing part of
+    it. With the sandwich covariance of :mod:`.sandwich` (the noise spectrum measured in
+    the candidate's own residual) each tested parameter's ``z = (value - null) / se``
+    must reach the normal quantile of :data:`ALPHA`: one-sided for a level whose null is
+    its bound, two-sided otherwise.
+    """
+    f2, info = residual_spectrum_covariance(P, fit)
+    if not info:
+        return True, {}
+    out, ok = {}, False
+    for q in EFFECTS[effect].params:
+        if not q.tested or q.name not in f2.names:
+            continue
+        se = f2.se(q.name)
+        z = (f2.value(q.name) - null_value(q, P.eta)) / se if se > 0 else np.inf
+        out[q.name] = float(z)
+        ok |= bool(z >= _Z1) if q.null_on_bound else bool(abs(z) >= _Z2)
+    return ok or not out, out
+
+
+def form_robust(
+    P: Problem, current: Fit, cand: Fit, margin: float, notes: list, say
+) -> tuple[bool, list[dict]]:
+    """Whether ``cand``'s gain over ``current`` holds under the other law forms of the
+    nonlinear effects ``current`` keeps (:data:`.modelform.FORMS`).
+
+    Both models are refitted with each alternative form (from their own solutions); the
+    candidate must still clear the margin under every form that fits. With no kept
+    nonlinear effect, or only ones sharing the candidate's own forms (friction on the
+    other DoF), nothing to check.
+    """
+    from .modelform import FORMS  # modelform reads this module's at_bounds
+
+    new = [e for e in cand.effects if e not in current.effects]
+    own = {id(FORMS[e]) for e in new if e in FORMS}  # the candidate's own law: its forms
+    groups = {id(FORMS[e]): FORMS[e] for e in current.effects if e in FORMS}
+    groups = {k: v for k, v in groups.items() if k not in own}
+    rec: list[dict] = []
+    for forms in groups.values():
+        for form in forms:
+            P.law_form, P.form_params = dict(form.fixed), tuple(form.params)
+            try:
+                small = _safe_fit(P, current.effects, current.start(), notes, say)
+                big = _safe_fit(P, cand.effects, cand.start(), notes, say)
+            finally:
+                P.law_form, P.form_params = {}, ()
+            if small is None or big is None:
+                continue
+            rec.append({"form": form.name, "delta_bic": evidence(small, big)["delta_bic"]})
+    return all(r["delta_bic"] < -margin for r in rec), rec
+
+
 def hold_shapes(P: Problem, fit: Fit, effect: str, notes: list, say) -> Fit:
     """``fit`` refitted with the shape parameters of ``effect`` the data cannot fix held.
 
@@ -319,19 +384,21 @@ def select(
     deadline: float | None = None,
     *,
     keep: tuple[str, ...] = (),
+    keep_start: dict | None = None,
     exclude: tuple[str, ...] = (),
 ) -> dict:
     """Forward selection from ``current`` (the parameter-updated model).
 
     ``keep``: effects an earlier selection kept, in the model from the start (a later
     stage may add to them; the backward check may remove one, which is then a
-    ``decisions`` entry with its numbers). ``exclude``: effects not to consider.
+    ``decisions`` entry with its numbers), fitted from ``keep_start`` (the earlier
+    selection's solution) where given. ``exclude``: effects not to consider.
     """
     cands, confounded, notes = candidates_for(P, exclude)
     chosen: list[str] = []
     decisions: list[dict] = []
     if keep:
-        fk = _safe_fit(P, tuple(keep), _start(current), notes, say)
+        fk = _safe_fit(P, tuple(keep), keep_start or _start(current), notes, say)
         if fk is not None:
             current, chosen = fk, list(keep)
             cands = [c for c in cands if c not in keep]
@@ -456,6 +523,12 @@ def select(
             if bent:
                 ok = False
                 ev["at_bounds"] = bent
+            if ok and ev["delta_bic"] < -margin:
+                robust, rz = robust_test(P, f, e)
+                ev["sandwich_z"] = rz
+                if not robust:
+                    ok = False
+                    ev["rejected_by"] = "sandwich"
             trials.append(
                 {
                     "effect": e,
@@ -481,7 +554,15 @@ def select(
                         f"{t['effect']} not fitted ({t.get('reason')})"
                         if not t["fitted"]
                         else f"{t['effect']} dBIC {t['delta_bic']:.1f} [{t['seconds']:.1f} s]"
-                        + ("" if t["identified"] else " (not identified)")
+                        + (
+                            ""
+                            if t["identified"]
+                            else (
+                                " (not identified under the residual's spectrum)"
+                                if t.get("rejected_by") == "sandwich"
+                                else " (not identified)"
+                            )
+                        )
                         + (f" (held {', '.join(t['held'])})" if t.get("held") else "")
                     )
                     for t in trials
@@ -491,6 +572,23 @@ def select(
             [t for t in trials if t["fitted"] and t["delta_bic"] < -margin and t["identified"]],
             key=lambda t: t["delta_bic"],
         )
+        # the evidence must not rest on the law form of an effect already kept
+        # (:func:`form_robust`): a candidate whose gain vanishes under another form the
+        # data do not reject only absorbs that effect's law
+        while good and not stopped:
+            rob, rec = form_robust(P, current, good[0]["_fit"], margin, notes, say)
+            if rob:
+                break
+            t = good.pop(0)
+            t["identified"] = False
+            t["rejected_by"] = "law form"
+            t["law_forms"] = rec
+            steps[-1] = [{k: v for k, v in x.items() if k != "_fit"} for x in trials]
+            say(
+                f"  {t['effect']}: its gain rests on the law form of "
+                f"{', '.join(e for e in current.effects if not EFFECTS[e].linear)} "
+                f"(dBIC {max(r['delta_bic'] for r in rec):.1f} under another form): not kept"
+            )
         if not good or stopped:
             break
         best = good[0]
@@ -516,6 +614,14 @@ def select(
         current = best["_fit"]
         cands.remove(best["effect"])
         say(f"  kept {best['effect']} (dBIC {best['delta_bic']:.1f})")
+        if not EFFECTS[best["effect"]].linear:
+            # a nonlinear fit stops in one of the wells of the rugged lateral-tilt valley
+            # (:mod:`.valley`): leave it before the next candidates are judged against it,
+            # or they gain likelihood by moving the model out of the well (a CM shift of
+            # 3 700 BIC units beside friction that has none)
+            hopped, rec = hop(P, current, say, deadline)
+            if rec is not None and hopped.chi2 < current.chi2:
+                current = hopped
     # backward check: each kept effect must carry its own evidence in the final model
     own: dict[str, dict] = {}
     changed = True

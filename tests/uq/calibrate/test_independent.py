@@ -205,7 +205,7 @@ def test_stribeck_friction_is_coulomb_without_spurious_cubic(stribeck):
     residual explained."""
     _, r, _ = stribeck
     found = {e["name"] for e in r["effects"]}
-    assert found == {"coulomb_friction"}, found
+    assert found == {"friction_z", "friction_theta"}, found
     assert r["unexplained"] is False
     assert _not_worse(r)
 

@@ -103,8 +103,8 @@ def test_ensemble_interval_holds_the_truth_where_the_single_form_missed(tmp_path
     size = gen.noise_equivalent_size("hardening", seed=0, **kw)
     truth = gen.generate(tmp_path, gen.sized_effect("hardening", 10 * size), seed=102, **kw)
     r = calibrate(load_campaign(tmp_path), progress=None).to_dict()
-    assert "cubic_stiffness" in [e["name"] for e in r["effects"]]
-    forms = r["model_form"]["effects"]["cubic_stiffness"]["forms"]
+    assert "hardening_theta" in [e["name"] for e in r["effects"]]
+    forms = r["model_form"]["effects"]["hardening_theta"]["forms"]
     assert forms and forms[0]["accepted"] and forms[0]["vuong_z"] <= 1.96
     eta = truth["loss_factor_declared"]
     for s in ("k_z", "k_theta", "c_z", "c_theta"):

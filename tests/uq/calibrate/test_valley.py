@@ -43,7 +43,7 @@ def test_friction_fit_leaves_the_well_it_stopped_in(tmp_path):
     unexplained); from the restarts every scale's interval covers the truth."""
     truth = gen.generate(tmp_path, FRICTION_10X, seed=108, runs=3, duration=2.0)
     r = calibrate(load_campaign(tmp_path), progress=None).to_dict()
-    assert [e["name"] for e in r["effects"]] == ["coulomb_friction"]
+    assert sorted(e["name"] for e in r["effects"]) == ["friction_theta", "friction_z"]
     v = r["valley_restarts"]
     assert v["applied"] and v["chi2_gain"] > 1000.0, v
     assert r["unexplained"] is False, r.get("signature")
@@ -66,7 +66,19 @@ def test_a_nonlinear_fit_at_the_noise_is_not_restarted():
             raise Refit
 
     rng = np.random.default_rng(0)
-    F = dataclasses.make_dataclass("F", ["effects", "names", "wres", "cov", "p", "ics", "chi2"])
+    F = dataclasses.make_dataclass(
+        "F",
+        [
+            "effects",
+            "names",
+            "wres",
+            "cov",
+            "p",
+            "ics",
+            "chi2",
+            ("held", dict, dataclasses.field(default_factory=dict)),
+        ],
+    )
     white = [{"F_ch0": rng.standard_normal(2000), "F_ch1": rng.standard_normal(2000)}]
     names = ["log_k_x[0]", "log_k_theta[0]"]
     fit = F(
