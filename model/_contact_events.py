@@ -92,7 +92,7 @@ def _triggered(ev0, ev1):
     return trig
 
 
-@njit(cache=True, **NOREF)
+@njit(cache=True, inline="always", **NOREF)
 def _step_start(S, ev0, pd0):
     """The events ev0 and penetration rates pd0 at the start of the next step, and the
     S_BEG copy of its rhs outputs (for the peaks), from the S_MAIN block of S."""
@@ -103,7 +103,7 @@ def _step_start(S, ev0, pd0):
         S[S_BEG + i] = S[S_MAIN + i]
 
 
-@njit(cache=True, **NOREF)
+@njit(cache=True, inline="always", **NOREF)
 def _graze_min(S, ev0, ev1, pd0, hh):
     """A grazing contact that begins and ends inside the step of hh just taken: the
     gap of an inactive feature near the surface (below CUT at both ends) has a
@@ -131,7 +131,7 @@ def _graze_min(S, ev0, ev1, pd0, hh):
     return s_best, g_best
 
 
-@njit(cache=True, **NOREF)
+@njit(cache=True, inline="always", **NOREF)
 def _detect_events(W, p, S, sc, ev0, ev1, pd0, hh, free):
     """Whether the step of hh just taken (rows R_YNEW / R_FNEW of W, its rhs outputs
     in S) triggers an event, and the end of the bracket it is in. The events at its

@@ -221,16 +221,44 @@ def run_cases(params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_
 @njit(cache=True)
 def _run_case(c, params, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_out):
     """Case c of :func:`run_cases` (its own function: the parallel loop stays
-    small, which keeps the compilation short): the loop of steps, each chosen
-    (:func:`_step_length`), taken (:func:`_step`) and controlled (:func:`_control`),
-    then its events (:func:`_detect_events`, :func:`_locate`), peaks
-    (:func:`_step_peaks`) and history (:func:`_history`), its acceptance
-    (:func:`_accept_events`) and the exit tests (:func:`_exits`)."""
-    p = params[c]
+    small, which keeps the compilation short): its work arrays, then
+    :func:`_drive_case`."""
     W = np.empty((NR, NS))
     S = np.zeros(NSW)
     ev0, ev1, pd0 = np.empty(NF + 1), np.empty(NF + 1), np.empty(NF)
     pk = np.zeros(10)  # peak trackers (:mod:`model._contact_peaks`)
+    _drive_case(
+        c,
+        params[c],
+        W,
+        S,
+        ev0,
+        ev1,
+        pd0,
+        pk,
+        y0,
+        sc,
+        h_max,
+        episode_gap,
+        hist_dt,
+        hist,
+        out,
+        yend,
+        vin_out,
+    )
+
+
+@njit(cache=True, **NOREF)
+def _drive_case(
+    c, p, W, S, ev0, ev1, pd0, pk, y0, sc, h_max, episode_gap, hist_dt, hist, out, yend, vin_out
+):
+    """The case driver of case c (parameters p; the work arrays W, S, the events ev0,
+    ev1, pd0 and the peak trackers pk from :func:`_run_case`; compiled without
+    reference counting, so that the helpers inlined here cost none): the loop of
+    steps, each chosen (:func:`_step_length`), taken (:func:`_step`) and controlled
+    (:func:`_control`), then its events (:func:`_detect_events`, :func:`_locate`),
+    peaks (:func:`_step_peaks`) and history (:func:`_history`), its acceptance
+    (:func:`_accept_events`) and the exit tests (:func:`_exits`)."""
     _start(W, S, ev0, pd0, y0, out, c, p)
     scales = _drogue_scales(p)
     # events are located to a gap (or latch distance) of 1 % of the absolute
@@ -334,7 +362,7 @@ def _drogue_scales(p):
     return lam_max, lever_d, lever_c
 
 
-@njit(cache=True, **NOREF)
+@njit(cache=True, inline="always", **NOREF)
 def _ringing_bound(W, p, pk, t_first, h_max, scales):
     """The free-flight step's bound from the drogue's ringing: h_max, or, after first
     contact while the ringing could still raise a joint-load peak (the bound
@@ -362,7 +390,7 @@ def _ringing_bound(W, p, pk, t_first, h_max, scales):
     return hf, ring, amp
 
 
-@njit(cache=True, **NOREF)
+@njit(cache=True, inline="always", **NOREF)
 def _look_ahead(W, p, S, hf, amp, scales):
     """The free-flight step hf shortened by the contact look-ahead: the smallest gap
     can close by at most twice the drogue's amplitude ``amp`` plus the probe's
@@ -383,7 +411,7 @@ def _look_ahead(W, p, S, hf, amp, scales):
     return hf
 
 
-@njit(cache=True, **NOREF)
+@njit(cache=True, inline="always", **NOREF)
 def _step_length(W, p, S, pk, free, h, t_left, t_first, h_max, scales):
     """The length of the next step, at most ``t_left``: in free flight that of
     :func:`_ringing_bound` and :func:`_look_ahead`, else the step proposal h. Returns
@@ -396,7 +424,7 @@ def _step_length(W, p, S, pk, free, h, t_left, t_first, h_max, scales):
     return min(h, t_left), True
 
 
-@njit(cache=True, **NOREF)
+@njit(cache=True, inline="always", **NOREF)
 def _control(err, hh, h, errold, h_max, free, onset_step, h_on):
     """Accept or reject the step of hh just taken with error norm ``err`` (0 in free
     flight) and propose the next (:mod:`model._tsit5`: :func:`_shrink`,
@@ -415,7 +443,7 @@ def _control(err, hh, h, errold, h_max, free, onset_step, h_on):
     return True, hnext, errold, onset_step, h_on
 
 
-@njit(cache=True, **NOREF)
+@njit(cache=True, inline="always", **NOREF)
 def _hermite_state(W, s, hh):
     """The state at the fraction s of the Runge-Kutta step of hh just taken, on the
     cubic Hermite of its ends (rows R_Y / R_F0 and R_YNEW / R_FNEW of W), into row
@@ -451,7 +479,7 @@ def _record(W, p, S, hist, c, ih):
     hist[c, H_TIPZ, ih] = qz
 
 
-@njit(cache=True, **NOREF)
+@njit(cache=True, inline="always", **NOREF)
 def _history(W, p, S, hist, c, ih, hist_dt, t, hh, free):
     """The history points of case c on (t, t + hh], the step just taken, from point
     ih on: exact in free flight, else the cubic Hermite of the step. Returns the
@@ -536,7 +564,7 @@ def _accept_events(
     return n_act, ncont, t_first, t_sep, began, outcome
 
 
-@njit(cache=True, **NOREF)
+@njit(cache=True, inline="always", **NOREF)
 def _exits(W, p, S, n_act, t, tmax, outcome):
     """The exit tests at the accepted point (row R_Y of W): the probe tip backed out
     of the mouth, missed the drogue (beside the mouth, out of contact), or the

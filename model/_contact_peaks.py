@@ -56,7 +56,7 @@ from ._jit import NOREF
 from ._tsit5 import _dense1, _dense_weights
 
 
-@njit(cache=True, **NOREF)
+@njit(cache=True, inline="always", **NOREF)
 def _sample_point(W, p, S, pk, isfirst, vzmin):
     """Raise the peak trackers pk[:4] (F_x, F_z, T_y, normal force) by their values at
     the current accepted point (row R_Y of W, its rhs outputs in the S_MAIN block of
