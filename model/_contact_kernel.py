@@ -3,9 +3,9 @@
 One numba kernel, :func:`run_cases`, integrates N independent cases in
 parallel (``prange``). Each case is the planar (x, z, theta) motion of two
 rigid bodies in the joint frame of Sec. 2. The pieces of the integration are in
-their own modules; this one holds the case driver (:func:`_run_case`) and the
-parts of a step that are its own (the step length, the step control, the history,
-the contact switching, the exits):
+their own modules; this one holds the case driver (:func:`_run_case`, its loop
+:func:`_drive_case`) and the parts of a step that are its own (the step length, the
+step control, the history, the contact switching, the exits):
 
 * :mod:`model._contact_law`: the bodies, the geometry and the contact law (``rhs``);
 * :mod:`model._free_flight`: the exact free flight;

@@ -4,8 +4,9 @@ The per-case parameter vector (``P_*``), the scalar outputs (``O_*``), the
 history channels (``H_*``), the outcome codes, and the per-case work arrays of
 the inner functions: the rows ``R_*`` of W (NR, NS) and the blocks ``S_*`` of
 the vector S (NSW,), shared by :mod:`model._contact_law`,
-:mod:`model._free_flight` and the integrator. Plain integers and floats: numba
-reads them as compile-time constants.
+:mod:`model._free_flight`, the integrator (:mod:`model._tsit5`),
+:mod:`model._contact_events` and :mod:`model._contact_peaks`. Plain integers and
+floats: numba reads them as compile-time constants.
 """
 
 from __future__ import annotations
@@ -52,10 +53,11 @@ NO = 18
 # Per-case work arrays. Every state-sized vector of a case is a row of one
 # (NR, NS) array and every feature-sized one a slice of one vector S, so
 # that the inner functions take three arrays instead of eight to eighteen.
-# The functions below _run_case are compiled without NRT (``_nrt=False``): an
-# array argument would otherwise cost an atomic reference-count increment and
-# decrement per call (a quarter of the CPU time); their callers hold the
-# references.
+# The functions below _run_case (which allocates them), from the case loop
+# _drive_case down, are compiled without NRT (``_nrt=False``): an array argument
+# would otherwise cost an atomic reference-count increment and decrement per call
+# (a quarter of the CPU time), and so would every array alias of a helper inlined
+# into a reference-counted function; their callers hold the references.
 R_Y, R_F0, R_YNEW, R_FNEW, R_K2, R_K3, R_K4, R_K5, R_K6 = 0, 1, 2, 3, 4, 5, 6, 7, 8
 R_YT, R_YLO, R_YI, R_DYI = 9, 10, 11, 12
 NR = 13

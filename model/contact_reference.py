@@ -1,7 +1,8 @@
 """Reference solution of the soft-docking phase with ``scipy.integrate.solve_ivp``.
 
 Independent of the compiled path (:mod:`model._contact_kernel` with
-:mod:`model._contact_law` and :mod:`model._free_flight`, and the assembly in
+:mod:`model._contact_law`, :mod:`model._free_flight`, :mod:`model._tsit5`,
+:mod:`model._contact_events` and :mod:`model._contact_peaks`, and the assembly in
 :mod:`model.contact`): nothing of them is called. The
 equations of motion are written out again here, in plain numpy, from the
 physical description:
