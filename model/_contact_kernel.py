@@ -300,7 +300,8 @@ def _drive_case(
                 hnext = max(hnext, 1e-7)
         if t_first >= 0.0:
             _step_peaks(W, p, S, hh, free, pk, ncont <= 1, ring)
-        ih = _history(W, p, S, hist, c, ih, hist_dt, t, hh, free)
+        if ih < hist.shape[2]:
+            ih = _history(W, p, S, hist, c, ih, hist_dt, t, hh, free)
         # ---- accept
         t += hh
         _advance(W)
@@ -443,7 +444,7 @@ def _control(err, hh, h, errold, h_max, free, onset_step, h_on):
     return True, hnext, errold, onset_step, h_on
 
 
-@njit(cache=True, inline="always", **NOREF)
+@njit(cache=True, **NOREF)
 def _hermite_state(W, s, hh):
     """The state at the fraction s of the Runge-Kutta step of hh just taken, on the
     cubic Hermite of its ends (rows R_Y / R_F0 and R_YNEW / R_FNEW of W), into row
@@ -479,7 +480,7 @@ def _record(W, p, S, hist, c, ih):
     hist[c, H_TIPZ, ih] = qz
 
 
-@njit(cache=True, inline="always", **NOREF)
+@njit(cache=True, **NOREF)
 def _history(W, p, S, hist, c, ih, hist_dt, t, hh, free):
     """The history points of case c on (t, t + hh], the step just taken, from point
     ih on: exact in free flight, else the cubic Hermite of the step. Returns the
