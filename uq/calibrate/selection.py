@@ -264,29 +264,50 @@ def _safe_fit(P, effects, start, notes, say, hold=None):
 _Z1, _Z2 = 1.6448536269514722, 1.959963984540054
 
 
-def robust_test(P: Problem, fit: Fit, effect: str) -> tuple[bool, dict]:
+def robust_test(P: Problem, fit: Fit, effect: str) -> tuple[bool, dict, float]:
     """Whether ``effect``'s level still excludes its null under the residual's own spectrum.
 
     The likelihood ratio and the Wald interval rest on the noise model; a model that
-    misses part of the record (a friction law of another form, a support mode) leaves a
-    coloured residual, and a nested effect then gains likelihood by absorbing part of
-    it. With the sandwich covariance of :mod:`.sandwich` (the noise spectrum measured in
-    the candidate's own residual) each tested parameter's ``z = (value - null) / se``
-    must reach the normal quantile of :data:`ALPHA`: one-sided for a level whose null is
-    its bound, two-sided otherwise.
+    misses part of the record (a friction law of another form, a line of pick-up the AR
+    model absorbs) leaves a residual whose spectrum differs from it, and a nested effect
+    then gains likelihood it would not under the measured spectrum. With the sandwich
+    covariance of :mod:`.sandwich` (the noise spectrum measured in the candidate's own
+    residual) each tested parameter's ``z = (value - null) / se`` must reach the normal
+    quantile of :data:`ALPHA` (one-sided for a level whose null is its bound, two-sided
+    otherwise).
+
+    Returns
+    -------
+    bool
+        The test passed (True where the sandwich is not available).
+    dict
+        ``z`` per tested parameter.
+    float
+        The sandwich Wald statistic of the tested parameters together, ``d^T C^-1 d``
+        (``d`` the distances from the nulls): the robust counterpart of the likelihood
+        ratio, which the caller holds to the same BIC margin.
     """
     f2, info = residual_spectrum_covariance(P, fit)
     if not info:
-        return True, {}
-    out, ok = {}, False
+        return True, {}, np.inf
+    out, ok, names, dist = {}, False, [], []
     for q in EFFECTS[effect].params:
         if not q.tested or q.name not in f2.names:
             continue
         se = f2.se(q.name)
-        z = (f2.value(q.name) - null_value(q, P.eta)) / se if se > 0 else np.inf
+        d = f2.value(q.name) - null_value(q, P.eta)
+        z = d / se if se > 0 else np.inf
         out[q.name] = float(z)
         ok |= bool(z >= _Z1) if q.null_on_bound else bool(abs(z) >= _Z2)
-    return ok or not out, out
+        names.append(q.name)
+        dist.append(d)
+    if not out:
+        return True, {}, np.inf
+    idx = [f2.names.index(n) for n in names]
+    C = f2.cov[np.ix_(idx, idx)]
+    d = np.asarray(dist)
+    wald = float(d @ np.linalg.pinv(C, rcond=1e-12) @ d)
+    return ok, out, wald
 
 
 def form_robust(
@@ -318,6 +339,24 @@ def form_robust(
             if small is None or big is None:
                 continue
             rec.append({"form": form.name, "delta_bic": evidence(small, big)["delta_bic"]})
+    held = {
+        n: v
+        for n, v in current.held.items()
+        if n not in {q.name for e in new for q in EFFECTS[e].params}
+    }
+    if held and groups:
+        # the kept effects' held shapes free: the law with the peak the data could not fix
+        # is another form of it too
+        free = {"held": {}}
+        small = _safe_fit(P, current.effects, {**current.start(), **free}, notes, say)
+        big = _safe_fit(P, cand.effects, {**cand.start(), **free}, notes, say)
+        if small is not None and big is not None:
+            rec.append(
+                {
+                    "form": "shapes free: " + ", ".join(sorted(held)),
+                    "delta_bic": evidence(small, big)["delta_bic"],
+                }
+            )
     return all(r["delta_bic"] < -margin for r in rec), rec
 
 
@@ -325,22 +364,23 @@ def hold_shapes(P: Problem, fit: Fit, effect: str, notes: list, say) -> Fit:
     """``fit`` refitted with the shape parameters of ``effect`` the data cannot fix held.
 
     A shape parameter (``tested=False``: a friction peak's height and velocity scale)
-    at a bound of its range, or without a finite standard error, is held at its default
-    (:attr:`.effects.Param.held_value`) and the model refitted; a shape held at its null
-    (a peak of height 0) voids the others, which are then held too. The effect stays a
-    candidate: holding a shape is never a reason to drop it.
+    the data cannot fix (no finite standard error, or a 95 % interval wider than half its
+    range) is held at its default (:attr:`.effects.Param.held_value`) and the model
+    refitted; a shape held at its null (a peak of height 0) voids the others, which are
+    then held too. A shape the data fix at a bound of its range stays there. The effect
+    stays a candidate either way: a shape is never a reason to drop it.
     """
     shapes = [q for q in EFFECTS[effect].params if q.shape]
     held = dict(fit.held)
+
+    def unfixed(q) -> bool:
+        # no finite standard error, or a 95 % interval wider than half the range
+        se = fit.se(q.name)
+        lo, hi = q.bounds
+        return not np.isfinite(se) or 2 * _Z2 * se > 0.5 * (hi - lo)
+
     for _ in shapes:
-        pinned = at_bounds(P, fit)
-        new = [
-            q
-            for q in shapes
-            if q.name not in held
-            and q.name in fit.names
-            and (q.name in pinned or not np.isfinite(fit.se(q.name)))
-        ]
+        new = [q for q in shapes if q.name not in held and q.name in fit.names and unfixed(q)]
         if not new:
             break
         held.update({q.name: q.held_value for q in new})
@@ -524,9 +564,11 @@ def select(
                 ok = False
                 ev["at_bounds"] = bent
             if ok and ev["delta_bic"] < -margin:
-                robust, rz = robust_test(P, f, e)
+                robust, rz, wald = robust_test(P, f, e)
                 ev["sandwich_z"] = rz
-                if not robust:
+                k = ev["added_parameters"]
+                ev["delta_bic_sandwich"] = float(-wald + k * np.log(f.n))
+                if not robust or not ev["delta_bic_sandwich"] < -margin:
                     ok = False
                     ev["rejected_by"] = "sandwich"
             trials.append(
