@@ -7,7 +7,7 @@ column ``declared fit s`` is the cheapest step alone (the declared model's
 fit), for scale. Target: < 30 s per campaign.
 
 Usage: ``python benchmarks/bench_calibrate.py [--cases clean,friction,...]``;
-``--normal-equations friction:coulomb_friction`` times one nonlinear fit with the block
+``--normal-equations friction:friction_z`` times one nonlinear fit with the block
 normal equations against ``J.T @ J`` (alternated in one process);
 ``--linear-jacobian both`` calibrates each campaign with the linear fits' exact Jacobian
 and with forward differences (``uq.calibrate.vpfit.LINEAR_JACOBIAN``), alternated in one
