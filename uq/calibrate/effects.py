@@ -44,6 +44,7 @@ __all__ = [
     "FIT_V_EPS",
     "parameter_owner",
     "FAMILIES",
+    "load_channels",
     "BIAS_PARAMS",
     "BIAS_UNITS",
     "bias_params",
@@ -285,3 +286,13 @@ def bias_params(effects) -> tuple[str, ...]:
     """The bias-load parameters the effects ``effects`` carry, in :data:`BIAS_PARAMS` order."""
     names = {q.name for e in effects for q in EFFECTS[e].params}
     return tuple(n for n in BIAS_PARAMS if n in names)
+
+
+def load_channels(name: str) -> tuple[str, ...]:
+    """The load channels an effect acts on: F_z for the axial ones, T_y for the tilt ones,
+    both for the others."""
+    if name in ("bias_F_z", "hardening_z", "friction_z"):
+        return ("F_z",)
+    if name in ("bias_T_y", "hardening_theta", "friction_theta"):
+        return ("T_y",)
+    return ("F_z", "T_y")

@@ -244,6 +244,16 @@ def adequacy(
     """
     hop_, state = _hopper(P, say, clock)
     final = hop_(sel["final"])
+    if sel["valley"]:
+        # the restarts the selection made after each kept nonlinear effect, and this one
+        gains = [v["chi2_gain"] for v in sel["valley"]]
+        last = state["valley"] or {}
+        state["valley"] = {
+            **sel["valley"][-1],
+            **last,
+            "during_selection": sel["valley"],
+            "chi2_gain": float(sum(gains) + last.get("chi2_gain", 0.0)),
+        }
     chosen = list(sel["chosen"])
     steps, confounded = list(sel["steps"]), list(sel["confounded"])
     notes, decisions = list(sel["notes"]), list(sel["decisions"])

@@ -40,7 +40,8 @@ import numpy as np
 
 from ..progress import step
 from . import profile
-from .effects import EFFECTS, null_value
+from .diagnostics import nrms
+from .effects import EFFECTS, load_channels, null_value
 from .engine import Problem
 from .fitresult import Fit
 from .sandwich import residual_spectrum_covariance
@@ -279,35 +280,30 @@ def robust_test(P: Problem, fit: Fit, effect: str) -> tuple[bool, dict, float]:
     Returns
     -------
     bool
-        The test passed (True where the sandwich is not available).
+        The z test passed (True where the sandwich is not available).
     dict
         ``z`` per tested parameter.
     float
-        The sandwich Wald statistic of the tested parameters together, ``d^T C^-1 d``
-        (``d`` the distances from the nulls): the robust counterpart of the likelihood
-        ratio, which the caller holds to the same BIC margin.
+        The largest ratio of a tested parameter's sandwich variance to the model's (not
+        below 1): the caller divides the likelihood ratio by it (the quasi-likelihood
+        adjustment of a likelihood ratio under a misspecified variance) and holds the
+        result to the same BIC margin.
     """
     f2, info = residual_spectrum_covariance(P, fit)
     if not info:
-        return True, {}, np.inf
-    out, ok, names, dist = {}, False, [], []
+        return True, {}, 1.0
+    out, ok, ratio = {}, False, 1.0
     for q in EFFECTS[effect].params:
         if not q.tested or q.name not in f2.names:
             continue
         se = f2.se(q.name)
-        d = f2.value(q.name) - null_value(q, P.eta)
-        z = d / se if se > 0 else np.inf
+        z = (f2.value(q.name) - null_value(q, P.eta)) / se if se > 0 else np.inf
         out[q.name] = float(z)
         ok |= bool(z >= _Z1) if q.null_on_bound else bool(abs(z) >= _Z2)
-        names.append(q.name)
-        dist.append(d)
-    if not out:
-        return True, {}, np.inf
-    idx = [f2.names.index(n) for n in names]
-    C = f2.cov[np.ix_(idx, idx)]
-    d = np.asarray(dist)
-    wald = float(d @ np.linalg.pinv(C, rcond=1e-12) @ d)
-    return ok, out, wald
+        vr = (info["parameters"].get(q.name) or {}).get("variance_ratio")
+        if vr is not None and np.isfinite(vr):
+            ratio = max(ratio, float(vr))
+    return ok or not out, out, ratio
 
 
 def form_robust(
@@ -454,6 +450,7 @@ def select(
                 }
             )
     steps: list[list[dict]] = []
+    valley: list[dict] = []  # restarts along the lateral-tilt valley after each nonlinear
     stopped = None
     while cands:
         if deadline is not None and time.perf_counter() > deadline:
@@ -564,13 +561,29 @@ def select(
                 ok = False
                 ev["at_bounds"] = bent
             if ok and ev["delta_bic"] < -margin:
-                robust, rz, wald = robust_test(P, f, e)
-                ev["sandwich_z"] = rz
+                robust, rz, vr = robust_test(P, f, e)
                 k = ev["added_parameters"]
-                ev["delta_bic_sandwich"] = float(-wald + k * np.log(f.n))
-                if not robust or not ev["delta_bic_sandwich"] < -margin:
+                ev["sandwich_z"] = rz
+                ev["sandwich_variance_ratio"] = vr
+                ev["delta_bic_sandwich"] = float(-ev["likelihood_ratio"] / vr + k * np.log(f.n))
+                need = -margin - (_STRONG if ev.get("null_rejected_by") else 0.0)
+                # an effect identified by its likelihood ratio alone (far from quadratic)
+                # is not held to the sandwich's Wald z, only to its adjusted ratio
+                if not (robust or ev.get("null_rejected_by")) or not (
+                    ev["delta_bic_sandwich"] < need
+                ):
                     ok = False
                     ev["rejected_by"] = "sandwich"
+            if ok:
+                # a claimed effect lowers the raw misfit of the load it acts on: a gain
+                # of the whitened likelihood alone (the high-frequency content of a
+                # friction step) that leaves that load's error higher is not one
+                ea, eb = nrms(P, f), nrms(P, current)
+                chans = load_channels(e)
+                ev["error_change"] = {c: ea[c] - eb[c] for c in chans}
+                if not sum(ea[c] for c in chans) < sum(eb[c] for c in chans):
+                    ok = False
+                    ev["rejected_by"] = "load error"
             trials.append(
                 {
                     "effect": e,
@@ -602,7 +615,11 @@ def select(
                             else (
                                 " (not identified under the residual's spectrum)"
                                 if t.get("rejected_by") == "sandwich"
-                                else " (not identified)"
+                                else (
+                                    " (does not lower the error of its load)"
+                                    if t.get("rejected_by") == "load error"
+                                    else " (not identified)"
+                                )
                             )
                         )
                         + (f" (held {', '.join(t['held'])})" if t.get("held") else "")
@@ -662,6 +679,8 @@ def select(
             # or they gain likelihood by moving the model out of the well (a CM shift of
             # 3 700 BIC units beside friction that has none)
             hopped, rec = hop(P, current, say, deadline)
+            if rec is not None:
+                valley.append({"after": best["effect"], **rec})
             if rec is not None and hopped.chi2 < current.chi2:
                 current = hopped
     # backward check: each kept effect must carry its own evidence in the final model
@@ -717,6 +736,7 @@ def select(
         "stopped": stopped,
         "own_evidence": own,
         "decisions": decisions,
+        "valley": valley,
     }
 
 
