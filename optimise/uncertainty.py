@@ -164,7 +164,7 @@ class SurrogateCfg(Strict):
 class SensitivityCfg(Strict):
     base_samples: int = Field(4096, ge=64, le=1 << 22)
     # the design-space analysis computes the expensive parts on a surrogate fitted on
-    # computed designs and checked on held-out ones (optimise.steps.sensitivity)
+    # computed designs and checked on held-out ones (optimise.app.uq_steps.sensitivity)
     capture_surrogate: SurrogateCfg = SurrogateCfg(train=64, test=32)
     contact_surrogate: SurrogateCfg = SurrogateCfg(train=128, test=32)
     bootstrap: int = Field(200, ge=10, le=100_000)

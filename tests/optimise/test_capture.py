@@ -8,8 +8,9 @@ import pytest
 import yaml
 
 import model
-from optimise import StudyError, parse_study, steps
+from optimise import StudyError, parse_study
 from optimise import families as fam
+from optimise.app import uq_steps as steps
 from optimise.problem import STATIC_CONSTRAINTS, Problem
 from optimise.screen import Screen
 from tests.conftest import run_cli, study_dict

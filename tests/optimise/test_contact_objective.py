@@ -8,8 +8,9 @@ from scipy import stats
 
 import model
 import uq
-from optimise import StudyError, parse_study, steps
+from optimise import StudyError, parse_study
 from optimise import families as fam
+from optimise.app import uq_steps as steps
 from optimise.problem import CONTACT_CASES, Problem
 from optimise.screen import Screen
 from tests.conftest import run_cli, study_dict

@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from optimise import cli
+from optimise.app import cli
 from tests.conftest import ROOT, run_cli, study_dict
 
 LAB = ROOT / "studies" / "lab.yaml"

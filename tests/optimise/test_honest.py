@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from optimise import families as fam
-from optimise import parse_study, steps
+from optimise import parse_study
+from optimise.app import uq_steps as steps
 from optimise.optimality import OUTCOMES, optimality_check
 from optimise.problem import Problem
 from optimise.screen import SEARCH_MARGIN, Screen
@@ -172,7 +173,7 @@ def test_the_certificate_evaluates_every_candidate_or_says_it_is_partial(sroc):
 
 
 def test_the_check_verdict_and_sentence_say_partial_when_partial():
-    from optimise.stages import check_sentence
+    from optimise.app.stages import check_sentence
 
     base = {
         "samples": 8,

@@ -18,7 +18,7 @@ import pytest
 import yaml
 
 from optimise import parse_study
-from optimise.app import run_study
+from optimise.app.run import run_study
 from tests.conftest import ROOT, run_cli, study_dict
 
 FAST = ["--trials", "48", "--check-samples", "32768", "--quiet", "--no-uq", "--no-reports"]

@@ -20,7 +20,7 @@ import yaml
 
 from model.design import BOUNDS, PARAMETERS
 from optimise import parse_study
-from optimise.app import seeds, versions
+from optimise.app.run import seeds, versions
 from optimise.errors import StudyError
 from optimise.problem import CONSTRAINT_VALUES, Problem
 from optimise.search import (
@@ -170,7 +170,7 @@ def test_summary_records_versions_and_seeds(lab_run, sroc_dict):
 
 
 def test_the_robust_search_uses_the_seed_it_reports(sroc_dict, tmp_path):
-    from optimise import steps
+    from optimise.app import uq_steps as steps
 
     sroc_dict["uncertainty"]["robust"] |= {"seed": 5, "samples": 32, "trials": 8}
     sroc_dict["uncertainty"]["robust"]["check_samples"] = 0

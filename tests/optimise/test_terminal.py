@@ -101,7 +101,7 @@ def test_verbose_shows_optunas_log_and_plain_progress_lines(lab_run):
 
 
 def test_robust_column_when_computed():
-    from optimise.app import design_summary
+    from optimise.app.run import design_summary
     from optimise.problem import Problem
 
     problem = Problem(parse_study(study_dict("lab"), "lab.yaml"))
@@ -123,7 +123,7 @@ def test_quiet_prints_nothing_but_the_result(tmp_path):
 def test_importing_the_package_leaves_optunas_log_level_alone():
     code = (
         "import optuna; a = optuna.logging.get_verbosity(); "
-        "import optimise, optimise.cli, optimise.app, uq, model, reports; "
+        "import optimise, optimise.app.cli, optimise.app.run, uq, model, reports; "
         "print(a, optuna.logging.get_verbosity())"
     )
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
@@ -153,7 +153,7 @@ def _in_a_terminal(code: str) -> str:
 
 BARS = """
 import numpy as np
-from optimise import terminal
+from optimise.app import terminal
 from uq.parallel import map_chunks
 rep = terminal.configure(0)
 print(type(rep).__name__)

@@ -146,8 +146,8 @@ def test_reports_render_offline_in_chromium(run_dir):
 
 
 def test_calibration_report_renders(tmp_path):
+    from optimise.app.calibrate_job import run_calibration
     from optimise.bench import generate
-    from optimise.calibration import run_calibration
 
     generate(tmp_path / "c", ["bias_load", "cm_offset_coupling"], n_runs=3, duration=1.5, seed=2)
     run_calibration(tmp_path / "c", tmp_path / "out", progress=None)

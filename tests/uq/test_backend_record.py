@@ -49,7 +49,8 @@ def test_a_backend_not_offered_is_refused(name):
 @pytest.mark.parametrize("samples,used", [(1000, "sequential"), (5000, "loky")])
 def test_the_robustness_record_names_the_backend_really_used(samples, used):
     """Requested loky: one chunk (1000 samples, chunk 4096) runs in process and says so."""
-    from optimise import Problem, steps
+    from optimise import Problem
+    from optimise.app import uq_steps as steps
     from tests.uq.test_robustness import uq_study
 
     s = uq_study(mass={"dist": "normal", "std": "1 kg"})

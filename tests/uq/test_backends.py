@@ -5,7 +5,8 @@ loky with 2 worker processes, and Dask on a LocalCluster of 2 worker processes."
 import numpy as np
 import pytest
 
-from optimise import Problem, parse_study, steps
+from optimise import Problem, parse_study
+from optimise.app import uq_steps as steps
 from tests.conftest import study_dict
 
 BACKENDS = [("loky", 2), ("dask", 2)]

@@ -12,7 +12,8 @@ import time
 
 import pytest
 
-from optimise import Problem, parse_study, steps
+from optimise import Problem, parse_study
+from optimise.app import uq_steps as steps
 from tests.conftest import ROOT, study_dict
 from tests.uq.test_backends import _strip
 

@@ -27,13 +27,11 @@ import model
 from reports import write_reports
 from uq.warmup import start as start_warmup
 
-from . import steps, terminal
-from .errors import InputFileError, StudyError
-from .output import write_atomic, write_json
-from .problem import Problem
-from .search import SearchResult, StorageMismatchError, optimise
-from .stages import check_sentence, stage_lines, stage_table
-from .storage import (
+from ..errors import InputFileError, StudyError
+from ..output import write_atomic, write_json
+from ..problem import Problem
+from ..search import SearchResult, StorageMismatchError, optimise
+from ..storage import (
     FRESH_JOIN,
     GRACE_PERIOD,
     is_shared,
@@ -41,7 +39,9 @@ from .storage import (
     start_fresh,
     trials_in_flight,
 )
-from .study import Study
+from ..study import Study
+from . import terminal, uq_steps
+from .stages import check_sentence, stage_lines, stage_table
 
 __all__ = [
     "run_study",
@@ -484,7 +484,7 @@ def _run_problem(
         summary["uq"] = _run_uq(problem, study, storage, out, designs, backend, progress)
     if uq:
         rob = summary.get("uq", {}).get("robust_optimum")
-        cap = steps.capture(
+        cap = uq_steps.capture(
             problem,
             designs,
             out,
@@ -606,14 +606,14 @@ def _run_uq(problem, study, storage, out, designs, backend, progress) -> dict:
     det = dict(designs)
     if u.robust.enabled:
         t1 = time.perf_counter()
-        r = steps.robust_optimum(problem, storage, progress=progress, backend=backend)
+        r = uq_steps.robust_optimum(problem, storage, progress=progress, backend=backend)
         designs["robust"] = np.asarray(r.x)
         result["robust_optimum"] = r.to_dict() | {"seconds": time.perf_counter() - t1}
     if u.sensitivity is not None:
         if progress:
             progress(f"Sobol sensitivity: base N = {u.sensitivity.base_samples} (and 2N)")
         t1 = time.perf_counter()
-        sens = steps.sensitivity(problem, det, out, backend, progress)
+        sens = uq_steps.sensitivity(problem, det, out, backend, progress)
         t_sens = time.perf_counter() - t1
         result["sensitivity"] = {
             "file": "sensitivity.json",
@@ -635,7 +635,7 @@ def _run_uq(problem, study, storage, out, designs, backend, progress) -> dict:
         if progress:
             progress(f"Monte-Carlo robustness: {u.robustness.samples} paired samples")
         t1 = time.perf_counter()
-        rob = steps.robustness(problem, designs, out, backend, progress)
+        rob = uq_steps.robustness(problem, designs, out, backend, progress)
         t_rob = time.perf_counter() - t1
         result["robustness"] = {
             "file": "robustness.json",

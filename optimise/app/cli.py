@@ -28,17 +28,18 @@ from uq.errors import UQError
 from uq.progress import step
 from uq.warmup import compile_all
 
-from . import interrupt, steps, terminal
-from .app import run_study
-from .bench import LIBRARY, OUTSIDE, generate
-from .calibration import run_calibration
-from .errors import InputFileError
-from .fields import DESIGN_UNITS, PINT_UNITS, SI_UNITS
-from .output import write_atomic
-from .problem import Problem
-from .schema import json_schema
-from .study import load_study
-from .units import QuantityError, display, display_label, to_si
+from .. import interrupt
+from ..bench import LIBRARY, OUTSIDE, generate
+from ..errors import InputFileError
+from ..fields import DESIGN_UNITS, PINT_UNITS, SI_UNITS
+from ..output import write_atomic
+from ..problem import Problem
+from ..schema import json_schema
+from ..study import load_study
+from ..units import QuantityError, display, display_label, to_si
+from . import terminal, uq_steps
+from .calibrate_job import run_calibration
+from .run import run_study
 
 __all__ = ["main"]
 
@@ -663,7 +664,7 @@ def _dispatch(args, progress) -> int:
             )
         out = Path(args.out) if args.out else Path("results") / s.name
         label = args.design.split(",")[0].split("=")[0]
-        step = steps.sensitivity if args.cmd == "sensitivity" else steps.robustness
+        step = uq_steps.sensitivity if args.cmd == "sensitivity" else uq_steps.robustness
         step(Problem(s), {label: _design_arg(s, args.design)}, out, args.backend, progress)
         terminal.LOGGER.info(f"{args.cmd}: {out / (args.cmd + '.json')}")
         return 0

@@ -25,11 +25,11 @@ from uq import evaluate as E
 from uq.parallel import record_backends
 from uq.surrogate import Surrogate
 
-from .families import SurrogatePart
-from .output import write_atomic, write_json
-from .outputs import OUTPUT_UNITS, SOBOL_OUTPUTS
-from .problem import Problem
-from .search import optimise
+from ..families import SurrogatePart
+from ..output import write_atomic, write_json
+from ..outputs import OUTPUT_UNITS, SOBOL_OUTPUTS
+from ..problem import Problem
+from ..search import optimise
 
 __all__ = ["sensitivity", "robustness", "robust_optimum", "capture", "FIG10_CASES"]
 

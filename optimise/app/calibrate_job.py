@@ -14,9 +14,9 @@ import numpy as np
 from reports.calibration import write_calibration_report
 from uq.calibrate import EFFECTS, FAMILIES, CalibrationSettings, calibrate
 
-from .campaign import load_campaign
-from .errors import InputFileError
-from .output import write_json
+from ..campaign import load_campaign
+from ..errors import InputFileError
+from ..output import write_json
 from .terminal import calibration_tables
 
 __all__ = ["run_calibration"]

@@ -21,12 +21,12 @@ import numpy as np
 from model.design import BOUNDS, PARAMETERS
 from uq.calibrate.record import CalibrationResult
 
-from . import interrupt
-from .fields import DESIGN_UNITS, field_unit, unit_label
-from .outputs import design_display
-from .study import Study, nominal_input
-from .uncertainty import APPROACH_UNITS, UNCERTAIN_INPUTS
-from .units import display, display_label, from_si, to_si
+from .. import interrupt
+from ..fields import DESIGN_UNITS, field_unit, unit_label
+from ..outputs import design_display
+from ..study import Study, nominal_input
+from ..uncertainty import APPROACH_UNITS, UNCERTAIN_INPUTS
+from ..units import display, display_label, from_si, to_si
 
 __all__ = [
     "LOGGER",
