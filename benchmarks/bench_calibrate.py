@@ -32,10 +32,10 @@ import uq.calibrate.nlfit as nlfit  # noqa: E402
 import uq.calibrate.solver as solver  # noqa: E402
 import uq.calibrate.vpfit as vpfit  # noqa: E402
 from optimise.bench import generate as bench_generate  # noqa: E402
-from optimise.campaign import load_campaign  # noqa: E402
+from optimise.campaign_files import load_campaign  # noqa: E402
 from tests.generators import independent_bench as gen  # noqa: E402
 from uq.calibrate import calibrate  # noqa: E402
-from uq.calibrate.engine import Problem  # noqa: E402
+from uq.calibrate.engine import FitProblem  # noqa: E402
 
 CASES = [
     "clean",
@@ -106,7 +106,7 @@ def main(argv=None) -> None:
                 for mode in modes:
                     vpfit.LINEAR_JACOBIAN = mode
                     t0 = time.perf_counter()
-                    Problem(camp).fit((), update=False)
+                    FitProblem(camp).fit((), update=False)
                     t_base = time.perf_counter() - t0
                     load = open("/proc/loadavg").read().split()[0]
                     c0, t0 = time.process_time(), time.perf_counter()
@@ -135,7 +135,7 @@ def normal_equations(case: str, effect: str, repeats: int = 3) -> None:
     nlfit.levenberg_marquardt = patched
     with tempfile.TemporaryDirectory() as tmp:
         gen.CASES[case](tmp, seed=1, runs=6, duration=3.0)
-        P = Problem(load_campaign(tmp))
+        P = FitProblem(load_campaign(tmp))
         up = P.fit(())
         start = {**up.p, "ics": up.ics}
         P.fit((effect,), start=start, max_nfev=1)  # compile
@@ -167,8 +167,8 @@ def long_records(durations: list[float]) -> None:
     """Calibrate time against the record length; the refusal of a 20-minute record."""
     import numpy as np
 
-    from optimise.campaign import HEADER, MAX_POST_LATCH
-    from optimise.errors import InputFileError
+    from optimise.campaign_files import HEADER, MAX_POST_LATCH
+    from optimise.input_errors import InputFileError
 
     with tempfile.TemporaryDirectory() as tmp:
         warm = Path(tmp) / "warm"

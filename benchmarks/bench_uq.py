@@ -34,7 +34,7 @@ from uq.analyze import robustness as rob  # noqa: E402
 from uq.analyze import sobol as sob  # noqa: E402
 from uq.parallel import map_chunks  # noqa: E402
 from uq.sample import montecarlo  # noqa: E402
-from uq.sample import sobol as sobol_sample  # noqa: E402
+from uq.sample import saltelli as sobol_sample  # noqa: E402
 
 
 def main() -> None:

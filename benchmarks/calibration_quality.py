@@ -36,7 +36,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from optimise.campaign import load_campaign  # noqa: E402
+from optimise.campaign_files import load_campaign  # noqa: E402
 from tests.generators import independent_bench as gen  # noqa: E402
 from uq.calibrate import calibrate  # noqa: E402
 

@@ -5,8 +5,8 @@ Plain floats and arrays in SI inside (H in Shore A, eps_r a fraction); this
 package imports nothing from ``optimise``, ``uq`` or ``reports``.
 """
 
-from . import _cache  # noqa: F401  (first: drops stale numba caches, model/_cache.py)
-from ._cache import refresh as refresh_kernel_cache
+from . import _numba_cache  # noqa: F401  (first: drops stale numba caches, model/_numba_cache.py)
+from ._numba_cache import refresh as refresh_kernel_cache
 from ._version import package_version
 from .capture_envelope import (
     CaptureMap,

@@ -3,7 +3,7 @@
 ``python -m optimise run studies/sroc.yaml`` is the workbench's main job.
 """
 
-from .errors import InputFileError, StudyError
+from .input_errors import InputFileError, StudyError
 from .problem import CONSTRAINTS, Evaluation, Problem
 from .study import Study, load_study, parse_study
 

@@ -1,6 +1,6 @@
 """Virtual test bench: the paper's air-bearing set-up (Sec. 5.1) in software.
 
-It writes campaigns in the :mod:`optimise.campaign` format with
+It writes campaigns in the :mod:`optimise.campaign_files` format with
 any combination of the library's effects switched on, and, on purpose, not
 declared in ``campaign.yaml``; the truth is returned to the caller only.
 Deterministic by seed.
@@ -29,7 +29,7 @@ import numpy as np
 import model
 from uq.calibrate.forward import integrate
 
-from .campaign import write_campaign
+from .campaign_files import write_campaign
 
 __all__ = ["LIBRARY", "OUTSIDE", "DEFAULT_SIZES", "generate"]
 

@@ -5,7 +5,7 @@ valid name suggested) and booleans given for numbers; after it,
 :func:`check_study` requires every number finite, every quantity inside
 :data:`RANGES` (docs/studies.md's table) and the cross-field rules (bounds may
 only narrow Table 1, envelopes above budgets, a contact velocity, ...). Each
-raises :class:`optimise.errors.StudyError` naming the key path.
+raises :class:`optimise.input_errors.StudyError` naming the key path.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from pydantic import BaseModel
 import model
 from model.design import BOUNDS, PARAMETERS
 
-from .calfile import load_calibration
-from .errors import StudyError
+from .calibration_file import load_calibration
 from .fields import DESIGN_UNITS
+from .input_errors import StudyError
 from .interface import check_interface
 from .uncertainty import UNCERTAIN_INPUTS
 from .units import display, display_factor, to_si

@@ -6,8 +6,8 @@ import numpy as np
 
 import model
 
-from .errors import StudyError
 from .fields import Angle, Force, Inertia, LengthMM, Mass, Strict
+from .input_errors import StudyError
 
 __all__ = ["InterfaceCfg", "check_interface"]
 

@@ -64,11 +64,11 @@ from model.design import PARAMETERS, in_bounds
 from uq.inputs import Overrides
 
 from . import families as fam
-from .calfile import load_calibration
-from .errors import StudyError
+from .calibration_file import load_calibration
 from .evaluation import Evaluation
 from .families import CONTACT_CASES, CaptureTolerance, ContactLoads
 from .fields import DESIGN_UNITS
+from .input_errors import StudyError
 from .outputs import (
     CONSTRAINT_VALUES,
     CONSTRAINTS,

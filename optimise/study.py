@@ -4,7 +4,7 @@ A study (YAML) describes one mission's docking case and optimisation
 problem. Every quantity accepts a unit string (``"80 mm"``, ``"0.25 %"``,
 ``"23 deg/s"``) or a bare number in the field's default unit, listed in
 ``docs/studies.md`` (the field types: :mod:`optimise.fields`). Bad input
-raises :class:`optimise.errors.StudyError` naming the file, the key path, the
+raises :class:`optimise.input_errors.StudyError` naming the file, the key path, the
 value and what is allowed; unknown keys are refused with the closest valid
 name suggested (the checks: :mod:`optimise.checks`). The ``interface`` and
 ``uncertainty`` sections have modules of their own (:mod:`optimise.interface`,
@@ -25,7 +25,6 @@ import uq
 from model.design import BOUNDS, PARAMETERS
 
 from .checks import check_keys, check_study
-from .errors import InputFileError, StudyError
 from .fields import (
     MAX_SEED,
     Angle,
@@ -45,6 +44,7 @@ from .fields import (
     Vec3Velocity,
     design_value,
 )
+from .input_errors import InputFileError, StudyError
 from .interface import InterfaceCfg
 from .uncertainty import BackendCfg, UncertaintyCfg
 from .yamlload import load_yaml

@@ -16,9 +16,9 @@ from scipy import stats
 
 import uq
 
-from .calfile import calibration_lognormal
-from .errors import StudyError
+from .calibration_file import calibration_lognormal
 from .fields import MAX_SEED, Strict
+from .input_errors import StudyError
 from .units import QuantityError, to_si
 
 __all__ = [

@@ -19,7 +19,7 @@ from functools import lru_cache
 import numpy as np
 import pint
 
-from .errors import plain
+from .input_errors import plain
 
 __all__ = [
     "DISPLAY_UNITS",

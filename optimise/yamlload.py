@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import yaml
 
-from .errors import InputFileError
+from .input_errors import InputFileError
 
 __all__ = ["load_yaml", "MAX_BYTES", "MAX_DEPTH", "MAX_NODES"]
 

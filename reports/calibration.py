@@ -18,7 +18,7 @@ from optimise.output import write_atomic
 from optimise.units import from_si
 from uq.calibrate import EFFECTS
 
-from ._version import package_version
+from ._package_version import package_version
 
 __all__ = ["write_calibration_report"]
 

@@ -14,7 +14,7 @@ from jinja2 import Environment, PackageLoader, select_autoescape
 from optimise.output import write_atomic
 
 from . import figures as F
-from ._version import package_version
+from ._package_version import package_version
 
 __all__ = ["write_reports", "main"]
 

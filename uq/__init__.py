@@ -1,7 +1,7 @@
 """Uncertainty quantification of the joint design, forward and inverse.
 
 Laid out like SALib: samplers in :mod:`uq.sample` and their analyses in
-:mod:`uq.analyze`, one method per module (``sample.sobol`` with
+:mod:`uq.analyze`, one method per module (``sample.saltelli`` with
 ``analyze.sobol``; ``sample.montecarlo`` with ``analyze.robustness``).
 :mod:`uq.inputs` defines the uncertain inputs and maps unit-cube samples to
 per-sample model inputs, :mod:`uq.evaluate` evaluates a model function on

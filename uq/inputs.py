@@ -3,7 +3,7 @@ the per-sample model inputs they give.
 
 An :class:`UncertainInputs` pairs named input distributions (scipy frozen
 distributions, SI) with the :class:`Nominal` model inputs they perturb. Samples
-are drawn in the unit hypercube (by :mod:`uq.sample.sobol` or
+are drawn in the unit hypercube (by :mod:`uq.sample.saltelli` or
 :mod:`uq.sample.montecarlo`) and mapped through each distribution's inverse
 CDF, so the same machinery serves Sobol and Monte-Carlo; :meth:`overrides`
 turns them into the per-sample model inputs (:class:`Overrides`) of N
@@ -20,7 +20,7 @@ import numpy as np
 
 import model
 
-from .errors import UncertainInputError
+from .uq_errors import UncertainInputError
 
 __all__ = ["INPUTS", "InputSpec", "UncertainInput", "Nominal", "Overrides", "UncertainInputs"]
 

@@ -15,8 +15,8 @@ from contextlib import contextmanager
 import numpy as np
 from joblib import Parallel, delayed, parallel_config
 
-from .errors import UQError
 from .progress import step
+from .uq_errors import UQError
 
 __all__ = ["map_chunks", "backend", "record_backends", "BackendRecord", "BackendUnavailableError"]
 

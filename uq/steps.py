@@ -1,6 +1,6 @@
 """The two forward-UQ steps on a model function, with their chunked evaluation.
 
-* :func:`sobol` -- Saltelli sampling (:mod:`uq.sample.sobol`) and Sobol indices
+* :func:`sobol` -- Saltelli sampling (:mod:`uq.sample.saltelli`) and Sobol indices
   (:mod:`uq.analyze.sobol`) at base sizes N and 2N, the change between them as
   the convergence check; returns a :class:`SensitivityResult`.
 * :func:`montecarlo` -- one Monte-Carlo sample (:mod:`uq.sample.montecarlo`)
@@ -26,7 +26,7 @@ from .analyze import sobol as sob
 from .inputs import UncertainInputs
 from .parallel import map_chunks, record_backends
 from .sample import montecarlo as mc_sample
-from .sample import sobol as sobol_sample
+from .sample import saltelli as sobol_sample
 
 __all__ = ["SensitivityResult", "Backend", "sobol", "montecarlo"]
 

@@ -1,6 +1,6 @@
 """The application layer: the ``calibrate`` job, end to end.
 
-Reads a campaign folder (:mod:`optimise.campaign`), calibrates
+Reads a campaign folder (:mod:`optimise.campaign_files`), calibrates
 (:mod:`uq.calibrate`), writes ``calibration.json`` and renders
 ``calibration.html`` (:mod:`reports.calibration`).
 """
@@ -14,8 +14,8 @@ import numpy as np
 from reports.calibration import write_calibration_report
 from uq.calibrate import EFFECTS, FAMILIES, CalibrationSettings, calibrate
 
-from ..campaign import load_campaign
-from ..errors import InputFileError
+from ..campaign_files import load_campaign
+from ..input_errors import InputFileError
 from ..output import write_json
 from .terminal import calibration_tables
 
@@ -35,7 +35,7 @@ def run_calibration(
 
     ``time_budget`` (seconds) ends the effect selection early with what it
     has; the output says so. ``decimate`` averages blocks of that many load
-    samples (:func:`optimise.campaign.load_campaign`). Nothing is written
+    samples (:func:`optimise.campaign_files.load_campaign`). Nothing is written
     before the fit ends (an interrupted calibration leaves no partial file).
     The default output folder ``results/<campaign name>/`` stays inside
     ``results/`` (the loader refuses names with separators or ``..``).

@@ -24,14 +24,14 @@ import sqlalchemy
 import model
 from model import ModelError
 from model.design import BOUNDS
-from uq.errors import UQError
 from uq.progress import step
+from uq.uq_errors import UQError
 from uq.warmup import compile_all
 
 from .. import interrupt
 from ..bench import LIBRARY, OUTSIDE, generate
-from ..errors import InputFileError
 from ..fields import DESIGN_UNITS, PINT_UNITS, SI_UNITS
+from ..input_errors import InputFileError
 from ..output import write_atomic
 from ..problem import Problem
 from ..schema import json_schema

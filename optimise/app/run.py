@@ -27,7 +27,7 @@ import model
 from reports import write_reports
 from uq.warmup import start as start_warmup
 
-from ..errors import InputFileError, StudyError
+from ..input_errors import InputFileError, StudyError
 from ..output import write_atomic, write_json
 from ..problem import Problem
 from ..search import SearchResult, StorageMismatchError, optimise

@@ -78,7 +78,7 @@ def test_calibration_kernel_sources_cover_what_the_kernels_read():
     import re
     from pathlib import Path
 
-    from uq.calibrate import _cache
+    from uq.calibrate import _kernel_cache as _cache
 
     folder = Path(_cache.__file__).parent
     kernels = {f.name for f in folder.glob("*.py") if "@njit" in f.read_text()}

@@ -8,7 +8,7 @@ import re
 import pytest
 
 import model
-import reports._version
+import reports._package_version
 from model import _version
 from tests.conftest import ROOT
 
@@ -20,10 +20,10 @@ def _pyproject_version() -> str:
 
 def test_the_version_is_the_installed_distributions():
     want = importlib.metadata.version("compliant-joint-workbench")
-    assert model.__version__ == want == reports._version.package_version()
+    assert model.__version__ == want == reports._package_version.package_version()
 
 
-@pytest.mark.parametrize("mod", [_version, reports._version])
+@pytest.mark.parametrize("mod", [_version, reports._package_version])
 def test_an_uninstalled_checkout_reads_pyproject(mod, monkeypatch):
     def missing(name):
         raise importlib.metadata.PackageNotFoundError(name)

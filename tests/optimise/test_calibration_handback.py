@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from optimise.errors import StudyError
+from optimise.input_errors import StudyError
 from optimise.problem import Problem
 from optimise.study import parse_study
 

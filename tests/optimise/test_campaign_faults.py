@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from optimise.bench import generate
-from optimise.campaign import HEADER, MAX_POST_LATCH, load_campaign
-from optimise.errors import InputFileError
+from optimise.campaign_files import HEADER, MAX_POST_LATCH, load_campaign
+from optimise.input_errors import InputFileError
 from tests.conftest import run_cli
 
 

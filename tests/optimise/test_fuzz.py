@@ -2,7 +2,7 @@
 
 Property: a mutated study either loads and gives a finite, non-zero baseline evaluation
 (the reference of the objective), or is refused with the project's input error
-(:class:`optimise.errors.StudyError`, exit 2 on the command line) whose key path or
+(:class:`optimise.input_errors.StudyError`, exit 2 on the command line) whose key path or
 message names the mutated key; never another exception. In process for speed (the one
 loader, :func:`optimise.study.load_study` / ``parse_study``), a few through the
 ``validate`` subcommand. Budget: ``max_examples`` below keep the file under ~60 s on the
@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import model
-from optimise.errors import StudyError
+from optimise.input_errors import StudyError
 from optimise.problem import Problem
 from optimise.study import load_study, parse_study
 from tests.conftest import STUDIES, run_cli, study_dict

@@ -21,7 +21,7 @@ import yaml
 from model.design import BOUNDS, PARAMETERS
 from optimise import parse_study
 from optimise.app.run import seeds, versions
-from optimise.errors import StudyError
+from optimise.input_errors import StudyError
 from optimise.problem import CONSTRAINT_VALUES, Problem
 from optimise.search import (
     SearchSettings,

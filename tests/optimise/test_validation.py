@@ -8,8 +8,8 @@ import copy
 import pytest
 
 from optimise.checks import RANGES
-from optimise.errors import StudyError
 from optimise.fields import MAX_SEED
+from optimise.input_errors import StudyError
 from optimise.study import parse_study
 from tests.conftest import ROOT, run_cli, study_dict
 
@@ -229,7 +229,7 @@ def test_numbers_in_messages_are_shown_plainly():
     """numpy 2's repr (np.float64(nan)) never reaches a message; strings keep quotes."""
     import numpy as np
 
-    from optimise.errors import InputFileError, plain
+    from optimise.input_errors import InputFileError, plain
 
     e = InputFileError("f.csv", "row 1", np.float64("nan"), "a finite number")
     assert str(e) == "f.csv: row 1 = nan: a finite number"

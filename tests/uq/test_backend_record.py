@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from uq.errors import UQError
 from uq.parallel import BackendUnavailableError, backend, map_chunks, record_backends
+from uq.uq_errors import UQError
 
 
 def _double(a):

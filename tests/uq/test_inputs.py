@@ -8,7 +8,7 @@ import model
 from optimise import StudyError, parse_study
 from tests.conftest import study_dict
 from uq import INPUTS, Nominal, UncertainInput, UncertainInputs
-from uq.errors import UncertainInputError
+from uq.uq_errors import UncertainInputError
 
 NOMINAL = Nominal(model.MassProperties.bench_mockup(), model.Conditions.eq18(), 0.15)
 

@@ -8,7 +8,7 @@ from tests.uq.test_robustness import uq_study
 from uq import evaluate as E
 from uq.analyze import sobol as sob
 from uq.parallel import backend, map_chunks
-from uq.sample import sobol as sobol_sample
+from uq.sample import saltelli as sobol_sample
 
 
 def _sobol_with(name, workers=2):

@@ -1,10 +1,10 @@
-"""uq.sample.sobol with its partner uq.analyze.sobol: Sobol indices on a known answer."""
+"""uq.sample.saltelli with its partner uq.analyze.sobol: Sobol indices on a known answer."""
 
 import numpy as np
 import pytest
 
 from uq.analyze import sobol as sob
-from uq.sample import sobol as sobol_sample
+from uq.sample import saltelli as sobol_sample
 
 PROBLEM = {"num_vars": 3, "names": ["x1", "x2", "x3"], "bounds": [[0, 1]] * 3}
 

@@ -1,4 +1,4 @@
-"""Sobol first-order and total indices (SALib). Samples from :mod:`uq.sample.sobol`."""
+"""Sobol first-order and total indices (SALib). Samples from :mod:`uq.sample.saltelli`."""
 
 from __future__ import annotations
 

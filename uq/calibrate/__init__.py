@@ -26,7 +26,7 @@ each where a stage has an algorithm of its own:
 Files are read and written by the application (``python -m optimise calibrate``).
 """
 
-from . import _cache  # noqa: F401  (first: drops stale numba caches, uq/calibrate/_cache.py)
+from . import _kernel_cache  # noqa: F401  (first: drops stale numba caches, uq/calibrate/_kernel_cache.py)
 from .apply import APPLIED, NOT_APPLIED, CalibratedModel
 from .campaign import Campaign, Run
 from .effects import EFFECTS, FAMILIES, SCALES

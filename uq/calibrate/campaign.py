@@ -1,6 +1,6 @@
 """A measured test campaign as plain data (SI arrays), the input of calibration.
 
-Files are read and written by the edge (:mod:`optimise.campaign`); this module
+Files are read and written by the edge (:mod:`optimise.campaign_files`); this module
 only holds what the fit needs: per run the post-processing inputs (design,
 mass properties, latch instant) and the record (time, the two load-cell
 channels of Eq. 20, the camera pose).

@@ -1,7 +1,7 @@
 """Residual diagnostics: whiteness against the noise model, spectra, lines.
 
 Everything here works on fitted :class:`~.fitresult.Fit` objects of a
-:class:`~.engine.Problem` and returns plain data (floats, lists), so the
+:class:`~.engine.FitProblem` and returns plain data (floats, lists), so the
 report only renders.
 
 * :func:`residual_diagnostics`: per channel the whitened residual's variance
@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal, stats
 
-from .engine import Problem
+from .engine import FitProblem
 from .fitresult import Fit
 
 __all__ = [
@@ -45,7 +45,7 @@ _LOADS = ("F_ch0", "F_ch1")
 _POSE = ("x", "z", "theta")
 
 
-def nrms(P: Problem, fit: Fit) -> dict:
+def nrms(P: FitProblem, fit: Fit) -> dict:
     """Normalised RMS of the F_z and T_y residuals, runs pooled."""
     out = {}
     for ch in ("F_z", "T_y"):
@@ -60,7 +60,7 @@ def _welch(x: np.ndarray, fs: float, nperseg: int = 512):
     return signal.welch(x, fs=fs, nperseg=min(nperseg, len(x)))
 
 
-def residual_diagnostics(P: Problem, fit: Fit) -> dict:
+def residual_diagnostics(P: FitProblem, fit: Fit) -> dict:
     """Diagnostics of ``fit``'s residual (plain data)."""
     fs = float(P.camp.load_rate)
     out: dict = {}
@@ -120,13 +120,13 @@ def is_white(d: dict, chi2_tol: float = CHI2_TOL, peak_ratio: float = PEAK_RATIO
 TREND_P = 1e-3
 
 
-def _ramp_cols(P: Problem, rd, a):
+def _ramp_cols(P: FitProblem, rd, a):
     T = len(rd.t)
     tt = (rd.t - rd.t.mean()) / max(rd.t[-1], 1e-9)
     return a.whiten(np.column_stack([np.ones(T), tt]), axis=0)
 
 
-def trend_test(P: Problem, fit: Fit) -> dict:
+def trend_test(P: FitProblem, fit: Fit) -> dict:
     """Per load channel: chi^2 of the per-run linear trends of the whitened residual.
 
     For each run, the whitened residual is regressed on the whitened
@@ -148,7 +148,7 @@ def trend_test(P: Problem, fit: Fit) -> dict:
     return out
 
 
-def set_drift_nuisance(P: Problem, extra: list | None = None) -> dict:
+def set_drift_nuisance(P: FitProblem, extra: list | None = None) -> dict:
     """Per run and load channel, a post-latch offset and ramp as nuisance columns.
 
     A slow drift of the load-cell zeros (outside the library) then is not
@@ -183,7 +183,7 @@ def signature(d: dict) -> dict:
     }
 
 
-def noise_record_lines(P: Problem, ratio: float = 25.0) -> list[dict]:
+def noise_record_lines(P: FitProblem, ratio: float = 25.0) -> list[dict]:
     """Narrow spectral lines in the pre-latch noise records (periodogram, runs averaged).
 
     A line is a bin ``ratio`` times the median of its neighbourhood (+-15
@@ -218,7 +218,7 @@ def noise_record_lines(P: Problem, ratio: float = 25.0) -> list[dict]:
     return out
 
 
-def fit_line_nuisance(P: Problem, fit: Fit, f0: float, span: float = 1.5) -> dict:
+def fit_line_nuisance(P: FitProblem, fit: Fit, f0: float, span: float = 1.5) -> dict:
     """Damped oscillation near ``f0`` in the load channels, as a nuisance component.
 
     Frequency and damping by grid search on the whitened residual (pooled
@@ -261,7 +261,7 @@ def fit_line_nuisance(P: Problem, fit: Fit, f0: float, span: float = 1.5) -> dic
     return {"frequency_Hz": float(f), "damping_ratio": float(zeta)}
 
 
-def spectra(P: Problem, fits: dict[str, Fit], nperseg: int = 512) -> dict:
+def spectra(P: FitProblem, fits: dict[str, Fit], nperseg: int = 512) -> dict:
     """Residual Welch spectra of F_z and T_y per fit (mean over runs) and the noise floor."""
     fs = float(P.camp.load_rate)
     out: dict = {}

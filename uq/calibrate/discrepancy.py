@@ -36,7 +36,7 @@ import dataclasses
 
 import numpy as np
 
-from .engine import Problem
+from .engine import FitProblem
 from .fitresult import Fit
 
 __all__ = ["segment_labels", "heterogeneity", "inflate"]
@@ -47,10 +47,10 @@ PERIODS = 2.0
 MIN_SEGMENTS = 4
 
 
-def segment_labels(P: Problem, periods: float = PERIODS) -> np.ndarray:
+def segment_labels(P: FitProblem, periods: float = PERIODS) -> np.ndarray:
     """Segment label of every residual row of ``P`` (-1: pre-latch noise rows).
 
-    Rows are laid out per run as :meth:`.engine.Problem._to_space` stacks
+    Rows are laid out per run as :meth:`.engine.FitProblem._to_space` stacks
     them: the two whitened load channels, the three camera channels at their
     frames, the two pre-latch noise segments.
     """
@@ -141,7 +141,7 @@ def heterogeneity(fit: Fit, residual: np.ndarray, labels: np.ndarray, cols: list
 
 
 def inflate(
-    P: Problem, fit: Fit, residual: np.ndarray, base_ratio: np.ndarray | None = None
+    P: FitProblem, fit: Fit, residual: np.ndarray, base_ratio: np.ndarray | None = None
 ) -> tuple[Fit, dict]:
     """``fit`` with its covariance widened by the segment heterogeneity.
 

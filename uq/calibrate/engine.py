@@ -1,6 +1,6 @@
 """The fitting problem: a campaign's data, the residual space and the parameter space.
 
-:class:`Problem` holds a campaign prepared for fitting: per run the
+:class:`FitProblem` holds a campaign prepared for fitting: per run the
 post-latch load-cell channels (tared by the pre-latch mean), the camera
 frames after latch, the chi-estimate of k, the rigid-body mass matrix and
 the design group; the noise model of :mod:`.noise`.
@@ -9,7 +9,7 @@ The residual of a hypothesis stacks, per run, the whitened residuals of the
 two load-cell channels (innovations of the AR noise model, unit variance)
 and the camera residuals of x, z, theta divided by their noise levels (NaN
 frames skipped, a constant pose offset per run and channel profiled out).
-Its squared norm is -2 log L up to a constant; :meth:`Problem.fit`
+Its squared norm is -2 log L up to a constant; :meth:`FitProblem.fit`
 minimises it with a bounded Levenberg-Marquardt (:mod:`.solver`), by one of
 two algorithms, one module each:
 
@@ -22,11 +22,11 @@ two algorithms, one module each:
   substeps from a measured error bound.
 
 This module keeps what both share: the data of each run, the residual space
-(:meth:`Problem.rows`, :meth:`Problem.project`), the parameters' names,
+(:meth:`FitProblem.rows`, :meth:`FitProblem.project`), the parameters' names,
 bounds, units and priors, the physics of a parameter point
-(:meth:`Problem.physics`), the nonlinear forward model, the covariance, the
-per-run predictions (:meth:`Problem.fill`) and the score test of a candidate
-effect (:meth:`Problem.score`). The fitted result is :class:`.fitresult.Fit`.
+(:meth:`FitProblem.physics`), the nonlinear forward model, the covariance, the
+per-run predictions (:meth:`FitProblem.fill`) and the score test of a candidate
+effect (:meth:`FitProblem.score`). The fitted result is :class:`.fitresult.Fit`.
 
 The parameter update is a log-scale factor on each of k_x, k_z, k_theta,
 c_x, c_z, c_theta per design group (runs with the same joint design share
@@ -44,7 +44,7 @@ import numpy as np
 
 import model
 
-from ..errors import CalibrationDataError
+from ..uq_errors import CalibrationDataError
 from . import nlfit, vpfit
 from .campaign import Campaign
 from .effects import BIAS_PARAMS, BIAS_UNITS, EFFECTS, FIT_V_EPS, SCALES, bias_params, null_value
@@ -57,7 +57,7 @@ from .sensitivity import (
     assemble_rows,
 )
 
-__all__ = ["Problem", "RunData"]
+__all__ = ["FitProblem", "RunData"]
 
 _POSE_FLOOR = (1e-6, 1e-6, 1e-5)
 _LOG_BOUND = np.log(2.0)  # scales within [0.5, 2] of the estimate
@@ -113,7 +113,7 @@ def _design_groups(designs: list[np.ndarray]) -> list[int]:
     return out
 
 
-class Problem:
+class FitProblem:
     """A campaign prepared for fitting, and the fit of hypotheses to it.
 
     Parameters

@@ -59,7 +59,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .effects import Param
-from .engine import Problem
+from .engine import FitProblem
 from .fitresult import Fit
 from .sandwich import MAX_LAG, row_blocks
 from .selection import at_bounds
@@ -78,9 +78,9 @@ class LawForm:
     name : str
         Short description, reported.
     fixed : dict
-        Constants of the law the engine reads (:attr:`.engine.Problem.law_form`).
+        Constants of the law the engine reads (:attr:`.engine.FitProblem.law_form`).
     params : tuple of Param
-        Free parameters the form adds (:attr:`.engine.Problem.form_params`).
+        Free parameters the form adds (:attr:`.engine.FitProblem.form_params`).
     """
 
     name: str
@@ -116,7 +116,7 @@ FORMS: dict[str, tuple[LawForm, ...]] = {
 REJECT_Z = 1.959963984540054
 
 
-def vuong_z(P: Problem, r_form: np.ndarray, r_best: np.ndarray, max_lag: int = MAX_LAG) -> float:
+def vuong_z(P: FitProblem, r_form: np.ndarray, r_best: np.ndarray, max_lag: int = MAX_LAG) -> float:
     """Vuong's statistic of ``r_form`` against ``r_best`` (whitened residuals of ``P``).
 
     ``sum d / sqrt(V)``, ``d`` the difference of the squared residuals per data row and
@@ -143,7 +143,7 @@ def vuong_z(P: Problem, r_form: np.ndarray, r_best: np.ndarray, max_lag: int = M
     return total / float(np.sqrt(var))
 
 
-def _at_bound(P: Problem, fit: Fit) -> list[str]:
+def _at_bound(P: FitProblem, fit: Fit) -> list[str]:
     """Parameters of ``fit`` at a bound (:func:`.selection.at_bounds`), but the lateral
     scales, which sit under their prior as nuisance (as in the selection)."""
     pinned = at_bounds(P, fit)
@@ -151,7 +151,7 @@ def _at_bound(P: Problem, fit: Fit) -> list[str]:
 
 
 def fit_forms(
-    P: Problem,
+    P: FitProblem,
     fit: Fit,
     chosen: list[str],
     z_reject: float = REJECT_Z,
@@ -162,7 +162,7 @@ def fit_forms(
 
     Parameters
     ----------
-    P : Problem
+    P : FitProblem
     fit : Fit
         The primary (final) fit, with the library's forms.
     chosen : list of str
@@ -248,7 +248,7 @@ def fit_forms(
     return out
 
 
-def apply_forms(P: Problem, raw: Fit, final: Fit, forms: dict) -> dict:
+def apply_forms(P: FitProblem, raw: Fit, final: Fit, forms: dict) -> dict:
     """Set ``P.model_form_scales`` from ``forms``; the record for ``calibration.json``.
 
     ``raw`` is the primary fit before the noise (:mod:`.sandwich`) and discrepancy

@@ -7,7 +7,7 @@ measured error bound (:func:`.forward.choose_substeps`), refined by step
 doubling where the friction switches. The initial conditions of every run
 become outer parameters beside the k and c log-scales and the effect
 parameters, started from the linear fit of the hypothesis' linear part
-(:func:`.vpfit.fit_linear`, through :meth:`.engine.Problem.fit`). The
+(:func:`.vpfit.fit_linear`, through :meth:`.engine.FitProblem.fit`). The
 minimiser is the bounded Levenberg-Marquardt of :mod:`.solver` with forward
 differences (the initial conditions of all runs perturbed at once, each run's
 rows taking its own column) and the block Gram matrix; the substeps are
@@ -28,7 +28,7 @@ from .forward import choose_substeps
 from .solver import levenberg_marquardt
 
 if TYPE_CHECKING:  # annotations only: the problem calls this module
-    from .engine import Problem
+    from .engine import FitProblem
 
 __all__ = ["FRICTION_ITER", "FRICTION_SHAPE_STARTS", "fit_nonlinear", "friction_start"]
 
@@ -41,7 +41,7 @@ FRICTION_ITER = 30
 FRICTION_SHAPE_STARTS = ({"v_s": 5e-3, "w_s": 5e-2},)
 
 
-def fit_nonlinear(P: Problem, effects, start, update, max_nfev, tol, hold=None) -> Fit:
+def fit_nonlinear(P: FitProblem, effects, start, update, max_nfev, tol, hold=None) -> Fit:
     hold = dict(hold or {})
     lin = tuple(e for e in effects if EFFECTS[e].linear)
     if "ics" in start:
@@ -207,7 +207,7 @@ def fit_nonlinear(P: Problem, effects, start, update, max_nfev, tol, hold=None) 
     return fit
 
 
-def friction_start(P: Problem, names, xf, u, ng, st, ic0):
+def friction_start(P: FitProblem, names, xf, u, ng, st, ic0):
     """Start of a new dry friction from the damping the current model holds in excess.
 
     The current (friction-free) model carries the friction's decay as viscous damping

@@ -52,7 +52,7 @@ from .diagnostics import (
 )
 from .discrepancy import inflate
 from .effects import EFFECTS, FAMILIES
-from .engine import Problem
+from .engine import FitProblem as Problem
 from .fitresult import Fit
 from .modelform import apply_forms, fit_forms
 from .record import CalibrationResult, _plain, scale_entries

@@ -31,7 +31,7 @@ import time
 import numpy as np
 
 from .effects import EFFECTS
-from .engine import Problem
+from .engine import FitProblem
 from .fitresult import Fit
 
 __all__ = ["MAX_STEPS", "MIN_GAIN", "conditional_se", "trace"]
@@ -66,7 +66,7 @@ def conditional_se(fit: Fit, held: str) -> dict[str, float]:
     return out
 
 
-def _refit(P: Problem, fit: Fit, start: Fit, *, held=None, bounds=None) -> Fit | None:
+def _refit(P: FitProblem, fit: Fit, start: Fit, *, held=None, bounds=None) -> Fit | None:
     """``fit``'s model refitted from ``start``: with ``held`` (``{name: value}``) out of the
     fitted parameters (its covariance is then conditional), or within ``bounds``
     (``{name: (lo, hi)}``); None when the fit fails."""
@@ -120,7 +120,7 @@ def _side(P, fit, name, sgn, bounds, threshold, s2, deadline):
 
 
 def trace(
-    P: Problem,
+    P: FitProblem,
     fit: Fit,
     effect: str,
     threshold: float,
@@ -132,7 +132,7 @@ def trace(
 
     Parameters
     ----------
-    P : Problem
+    P : FitProblem
     fit : Fit
         A converged fit holding ``effect``.
     effect : str

@@ -44,7 +44,7 @@ import dataclasses
 
 import numpy as np
 
-from .engine import Problem
+from .engine import FitProblem
 from .fitresult import Fit
 
 __all__ = ["MAX_LAG", "row_blocks", "residual_spectrum_covariance"]
@@ -53,7 +53,7 @@ __all__ = ["MAX_LAG", "row_blocks", "residual_spectrum_covariance"]
 MAX_LAG = 64
 
 
-def row_blocks(P: Problem) -> dict[str, list[np.ndarray]]:
+def row_blocks(P: FitProblem) -> dict[str, list[np.ndarray]]:
     """Row indices of the residual per channel and block, in the layout of the fit.
 
     Returns ``{"F_ch0": [...], "F_ch1": [...], "x": [...], "z": [...],
@@ -97,12 +97,14 @@ def _lag_sums(a: np.ndarray, b: np.ndarray, max_lag: int, L: int) -> np.ndarray:
     return c[: max_lag + 1]
 
 
-def residual_spectrum_covariance(P: Problem, fit: Fit, max_lag: int = MAX_LAG) -> tuple[Fit, dict]:
+def residual_spectrum_covariance(
+    P: FitProblem, fit: Fit, max_lag: int = MAX_LAG
+) -> tuple[Fit, dict]:
     """``fit`` with its covariance from the noise spectrum measured in its residual.
 
     Parameters
     ----------
-    P : Problem
+    P : FitProblem
         The problem ``fit`` was fitted on (its nuisance columns as at the fit).
     fit : Fit
         With ``jac``, ``jac_cols`` and ``resid`` (residual rows of ``jac``).

@@ -15,13 +15,13 @@ import cvxpy as cp
 import numpy as np
 
 from .effects import EFFECTS, null_value, parameter_owner
-from .engine import Problem
+from .engine import FitProblem
 from .fitresult import Fit
 
 __all__ = ["screen"]
 
 
-def screen(P: Problem, fit: Fit) -> dict:
+def screen(P: FitProblem, fit: Fit) -> dict:
     """Lasso screening of the library terms at ``fit`` (plain data)."""
     nulls, steps = {}, {}
     for e in EFFECTS.values():

@@ -41,7 +41,7 @@ import numpy as np
 from ..progress import step
 from . import profile
 from .effects import EFFECTS, null_value
-from .engine import Problem
+from .engine import FitProblem as Problem
 from .fitresult import Fit
 from .sandwich import residual_spectrum_covariance
 from .valley import hop

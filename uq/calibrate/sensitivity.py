@@ -201,7 +201,7 @@ def _whiten_into(out, row, ch, a, s):
 
 @njit(cache=True)
 def assemble_rows(ch0, ch1, q, a0, s0, a1, s1, fx, fz, fth, psig, npre0, npre1):
-    """The residual-space rows of predictions (what ``Problem._to_space`` stacks).
+    """The residual-space rows of predictions (what ``FitProblem._to_space`` stacks).
 
     The whitened load-cell channels (the AR filters ``a0``, ``a1``, first ``p`` samples
     dropped, over the innovations' sigma), the camera channels at their frames (``fx``,

@@ -37,7 +37,7 @@ import numpy as np
 
 from .diagnostics import CHI2_TOL
 from .effects import EFFECTS
-from .engine import Problem
+from .engine import FitProblem
 from .fitresult import Fit
 
 __all__ = ["STEPS", "ROUNDS", "MIN_GAIN", "load_variance", "valley_slope", "hop"]
@@ -76,12 +76,14 @@ def valley_slope(fit: Fit, x_name: str, t_name: str) -> float:
     return float(v[1] / v[0]) if abs(v[0]) > 1e-12 else 0.0
 
 
-def hop(P: Problem, fit: Fit, say=None, deadline: float | None = None) -> tuple[Fit, dict | None]:
+def hop(
+    P: FitProblem, fit: Fit, say=None, deadline: float | None = None
+) -> tuple[Fit, dict | None]:
     """The best of ``fit`` and its refits from starts along the lateral-tilt valley.
 
     Parameters
     ----------
-    P : Problem
+    P : FitProblem
     fit : Fit
         A converged fit; nothing is done unless it holds a nonlinear effect, fits
         ``log k_x`` and ``log k_theta`` and leaves a load channel's residual above the

@@ -13,7 +13,7 @@ bounded Levenberg-Marquardt of :mod:`.solver`; the covariance of the outer and
 linear parameters together comes from the block Gram matrix.
 
 The residual space (whitened load cells, scaled camera frames, pre-latch
-noise) and the parameter space are the problem's (:class:`.engine.Problem`).
+noise) and the parameter space are the problem's (:class:`.engine.FitProblem`).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from .sensitivity import (
 from .solver import levenberg_marquardt
 
 if TYPE_CHECKING:  # annotations only: the problem calls this module
-    from .engine import Problem, RunData
+    from .engine import FitProblem, RunData
 
 __all__ = [
     "LINEAR_JACOBIAN",
@@ -68,7 +68,7 @@ class VPSolve:
     d: np.ndarray  # its scaling
 
 
-def linear_basis(P: Problem, rd: RunData, p: dict, bias: tuple[str, ...]):
+def linear_basis(P: FitProblem, rd: RunData, p: dict, bias: tuple[str, ...]):
     """Responses (T, ...) to unit initial conditions (and unit bias loads ``bias``, names
     of :data:`.effects.BIAS_PARAMS`).
 
@@ -93,7 +93,7 @@ def linear_basis(P: Problem, rd: RunData, p: dict, bias: tuple[str, ...]):
     return ch0, ch1, q, (M, k, c, Phi)
 
 
-def solve_vp(P: Problem, p: dict, effects: tuple[str, ...]) -> VPSolve:
+def solve_vp(P: FitProblem, p: dict, effects: tuple[str, ...]) -> VPSolve:
     """Variable projection at ``p``: the linear parameters solved, and what the
     Jacobian needs (:meth:`linear_jacobian`)."""
     bias = bias_params(effects)
@@ -121,7 +121,7 @@ def solve_vp(P: Problem, p: dict, effects: tuple[str, ...]) -> VPSolve:
     return VPSolve(dict(p), tuple(effects), r, coef, blocks, raw, phys, Gs, d)
 
 
-def linear_jacobian(P: Problem, vp: VPSolve, names: list[str]) -> np.ndarray:
+def linear_jacobian(P: FitProblem, vp: VPSolve, names: list[str]) -> np.ndarray:
     """Jacobian (rows of the data residual, one column per name) of the variable
     projection at ``vp`` (:meth:`_solve_vp`), exact.
 
@@ -193,7 +193,7 @@ def linear_jacobian(P: Problem, vp: VPSolve, names: list[str]) -> np.ndarray:
     )
 
 
-def fit_linear(P: Problem, effects, start, update, max_nfev, tol) -> Fit:
+def fit_linear(P: FitProblem, effects, start, update, max_nfev, tol) -> Fit:
     names = P.outer_names(effects, True, update)
     x0, lo, hi, u = P.start_vector(names, start)
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from optimise.campaign import load_campaign
+from optimise.campaign_files import load_campaign
 from tests.conftest import run_cli
 from tests.generators import independent_bench as gen
 from uq.calibrate import CalibrationSettings, calibrate

@@ -12,10 +12,10 @@ the issue. Only the assertions read the generator's truth.
 import numpy as np
 import pytest
 
-from optimise.campaign import load_campaign
+from optimise.campaign_files import load_campaign
 from tests.generators import independent_bench as gen
 from uq.calibrate import SCALES, calibrate
-from uq.calibrate.engine import Problem
+from uq.calibrate.engine import FitProblem
 
 SMALL = {"runs": 4, "duration": 2.0}
 TINY = {"runs": 3, "duration": 1.5}
@@ -244,15 +244,15 @@ def test_result_object_and_lognormal_inputs(clean):
 
 def test_a_candidate_that_fails_numerically_is_dropped_with_a_note(tmp_path, monkeypatch):
     gen.CASES["bias_load"](tmp_path, seed=5, **TINY)
-    orig = Problem.fit
+    orig = FitProblem.fit
 
     def fit(self, effects, *a, **k):
         if "hardening_z" in effects:
             raise np.linalg.LinAlgError("SVD did not converge")
         return orig(self, effects, *a, **k)
 
-    monkeypatch.setattr(Problem, "fit", fit)
-    monkeypatch.setattr(Problem, "score", lambda self, fit, e: 1e9)  # fit every candidate
+    monkeypatch.setattr(FitProblem, "fit", fit)
+    monkeypatch.setattr(FitProblem, "score", lambda self, fit, e: 1e9)  # fit every candidate
     r = calibrate(load_campaign(tmp_path), progress=None).to_dict()
     assert any("hardening_z" in n and "dropped" in n for n in r["notes"])
     assert "bias_F_z" in {e["name"] for e in r["effects"]}

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import uq.calibrate.vpfit as vpfit
-from optimise.campaign import load_campaign
+from optimise.campaign_files import load_campaign
 from tests.generators import independent_bench as gen
-from uq.calibrate.engine import Problem
+from uq.calibrate.engine import FitProblem
 from uq.calibrate.solver import levenberg_marquardt
 from uq.calibrate.vpfit import linear_jacobian, solve_vp
 
@@ -30,7 +30,7 @@ def problem(tmp_path_factory):
     folder = tmp_path_factory.mktemp("fdl")
     # two designs x several masses: two design groups, so a scale moves only its own runs
     gen.CASES["frequency_dependent_loss"](folder, seed=1, runs=4, duration=0.6)
-    return Problem(load_campaign(folder))
+    return FitProblem(load_campaign(folder))
 
 
 def _point(P, names):
@@ -83,7 +83,7 @@ def test_exact_and_forward_difference_fits_agree(problem, monkeypatch):
     The exact fit must stop on the solver's chi2 or step test: then its chi2 exceeds the
     local minimum by at most ``thr = max(ftol * chi2, atol)`` (the chi2 test asks both the
     last decrease and the Gauss-Newton decrement, the linearised model's remaining
-    decrease, to be below ``thr``; ``ftol`` is ``Problem.fit``'s ``tol``, ``atol`` the
+    decrease, to be below ``thr``; ``ftol`` is ``FitProblem.fit``'s ``tol``, ``atol`` the
     solver's). So no other point, the forward-difference fit's included, may lie lower by
     more than ``thr``. The forward-difference fit need not converge (its gradient carries
     the finite-difference noise of the residual at a relative step of 1e-6: it stalls a
@@ -111,7 +111,7 @@ def test_exact_and_forward_difference_fits_agree(problem, monkeypatch):
     assert np.allclose(np.sqrt(np.diag(exact.cov)), np.sqrt(np.diag(ref)), rtol=1e-4)
     monkeypatch.setattr(vpfit, "LINEAR_JACOBIAN", "forward")
     fwd = P.fit(eff)
-    thr = max(_default(Problem.fit, "tol") * exact.chi2, _default(levenberg_marquardt, "atol"))
+    thr = max(_default(FitProblem.fit, "tol") * exact.chi2, _default(levenberg_marquardt, "atol"))
     gap = fwd.chi2 - exact.chi2
     assert gap >= -thr, (gap, thr, fwd.stop)
     if fwd.converged:  # then it too is within thr of the minimum

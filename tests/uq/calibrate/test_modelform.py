@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from optimise.campaign import load_campaign
+from optimise.campaign_files import load_campaign
 from tests.generators import independent_bench as gen
 from tests.uq.calibrate.conftest import bench_system
 from uq.calibrate import calibrate
 from uq.calibrate.effects import FIT_V_EPS, Q_REF
-from uq.calibrate.engine import Problem
+from uq.calibrate.engine import FitProblem
 from uq.calibrate.forward import choose_substeps, integrate_many_form, integrate_many_stribeck
 from uq.calibrate.modelform import vuong_z
 
@@ -70,7 +70,7 @@ def test_alternative_laws_against_solve_ivp():
 def problem(tmp_path_factory):
     folder = tmp_path_factory.mktemp("clean")
     gen.CASES["clean"](folder, seed=3, runs=2, duration=1.0)
-    return Problem(load_campaign(folder))
+    return FitProblem(load_campaign(folder))
 
 
 def test_vuong_statistic(problem):

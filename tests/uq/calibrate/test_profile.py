@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from optimise.campaign import load_campaign
+from optimise.campaign_files import load_campaign
 from tests.generators import independent_bench as gen
 from uq.calibrate import calibrate
 from uq.calibrate.fitresult import Fit

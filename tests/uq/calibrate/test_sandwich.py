@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from scipy.linalg import toeplitz
 
-from optimise.campaign import load_campaign
+from optimise.campaign_files import load_campaign
 from tests.generators import independent_bench as gen
-from uq.calibrate.engine import Problem
+from uq.calibrate.engine import FitProblem
 from uq.calibrate.sandwich import _lag_sums, _parzen, residual_spectrum_covariance, row_blocks
 
 
@@ -45,7 +45,7 @@ def _fits(seeds, max_ar_order, **kw):
     for seed in seeds:
         with tempfile.TemporaryDirectory() as tmp:
             gen.generate(tmp, {"bias_load": {"force": 0.05}}, seed=seed, runs=3, duration=2.0, **kw)
-            P = Problem(load_campaign(tmp), max_ar_order=max_ar_order)
+            P = FitProblem(load_campaign(tmp), max_ar_order=max_ar_order)
         fit = P.fit(("bias_F_z",))
         sw, info = residual_spectrum_covariance(P, fit)
         out.append((P, fit, sw, info))

@@ -5,10 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from optimise.campaign import load_campaign
+from optimise.campaign_files import load_campaign
 from tests.generators import independent_bench as gen
 from uq.calibrate import calibrate
-from uq.calibrate.engine import Problem
+from uq.calibrate.engine import FitProblem
 from uq.calibrate.valley import hop, load_variance, valley_slope
 
 from .test_independent import _covers, _not_worse, _scale_truth
@@ -30,7 +30,7 @@ def test_valley_slope_is_the_major_axis_of_the_covariance():
 
 def test_a_linear_fit_is_left_as_it_is(tmp_path):
     gen.generate(tmp_path, {}, seed=3, runs=2, duration=1.5)
-    P = Problem(load_campaign(tmp_path))
+    P = FitProblem(load_campaign(tmp_path))
     fit = P.fit(())
     out, rec = hop(P, fit)
     assert out is fit and rec is None

@@ -33,8 +33,8 @@ import model
 from model.design import PARAMETERS
 from uq.calibrate.campaign import Campaign, Run
 
-from .errors import InputFileError
 from .fields import DESIGN_UNITS, PINT_UNITS, SI_UNITS
+from .input_errors import InputFileError
 from .output import write_atomic
 from .units import QuantityError, display, to_si
 from .yamlload import load_yaml

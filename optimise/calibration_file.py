@@ -17,7 +17,7 @@ from scipy import stats
 
 from uq.calibrate.apply import CalibratedModel
 
-from .errors import StudyError
+from .input_errors import StudyError
 
 __all__ = ["FROM_CALIBRATION", "calibration_lognormal", "load_calibration"]
 
