@@ -42,7 +42,7 @@ from ..progress import step
 from . import profile
 from .diagnostics import nrms
 from .effects import EFFECTS, load_channels, null_value
-from .engine import Problem
+from .engine import FitProblem as Problem
 from .fitresult import Fit
 from .sandwich import residual_spectrum_covariance
 from .valley import hop
