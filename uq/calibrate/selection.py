@@ -360,7 +360,7 @@ def hold_shapes(P: Problem, fit: Fit, effect: str, notes: list, say) -> Fit:
     """``fit`` refitted with the shape parameters of ``effect`` the data cannot fix held.
 
     A shape parameter (``tested=False``: a friction peak's height and velocity scale)
-    the data cannot fix (no finite standard error, or a 95 % interval wider than half its
+    the data cannot fix (no finite standard error, or a 95 % interval as wide as its whole
     range) is held at its default (:attr:`.effects.Param.held_value`) and the model
     refitted; a shape held at its null (a peak of height 0) voids the others, which are
     then held too. A shape the data fix at a bound of its range stays there. The effect
@@ -370,10 +370,10 @@ def hold_shapes(P: Problem, fit: Fit, effect: str, notes: list, say) -> Fit:
     held = dict(fit.held)
 
     def unfixed(q) -> bool:
-        # no finite standard error, or a 95 % interval wider than half the range
+        # no finite standard error, or a 95 % interval as wide as the whole range
         se = fit.se(q.name)
         lo, hi = q.bounds
-        return not np.isfinite(se) or 2 * _Z2 * se > 0.5 * (hi - lo)
+        return not np.isfinite(se) or 2 * _Z2 * se > hi - lo
 
     for _ in shapes:
         new = [q for q in shapes if q.name not in held and q.name in fit.names and unfixed(q)]

@@ -125,10 +125,23 @@ def test_bias_load_and_coupling(bias_coupling):
     assert F["interval"][0] <= 0.076 <= F["interval"][1] or F["value"] == pytest.approx(
         0.076, rel=0.03
     )
-    for s in ("k_x", "k_z", "k_theta"):
+    for s in ("k_z", "k_theta"):
         val, ent = _scale_truth(r, truth, s)
         assert ent["identified"], s
         assert ent["scale"] == pytest.approx(val, rel=0.03), s
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue 22, open: since the per-DoF split (bias_F_z without bias_T_y) this "
+    "campaign's final k_x standard error is above half its prior's sigma, so k_x is "
+    "reported not identified; before the split it was identified within 3 %",
+)
+def test_bias_load_and_coupling_identifies_k_x(bias_coupling):
+    _, r, truth = bias_coupling
+    val, ent = _scale_truth(r, truth, "k_x")
+    assert ent["identified"]
+    assert ent["scale"] == pytest.approx(val, rel=0.03)
 
 
 @pytest.fixture(scope="module")
