@@ -11,7 +11,8 @@ each where a stage has an algorithm of its own:
    :mod:`.nlfit` (nonlinear hypotheses, compiled RK4), :mod:`.solver`
    (bounded Levenberg-Marquardt), :mod:`.fitresult` (a fit);
 3. selection: :mod:`.effects` (the library, one table), :mod:`.selection`
-   (forward selection, boundary-aware tests, held shapes, backward check);
+   (forward selection, held shapes, backward check), :mod:`.significance` (the
+   boundary-aware and residual-spectrum tests of a level);
 4. adequacy: :mod:`.diagnostics` (residual tests, spectra, nuisance lines and
    drifts), :mod:`.valley` (restarts along the lateral-tilt valley);
 5. guard: rules on a residual far from the noise (in :mod:`.pipeline`);

@@ -44,7 +44,7 @@ from .diagnostics import nrms
 from .effects import EFFECTS, load_channels, null_value
 from .engine import FitProblem as Problem
 from .fitresult import Fit
-from .sandwich import residual_spectrum_covariance
+from .significance import ALPHA, chibar_p, robust_test
 from .valley import hop
 
 __all__ = [
@@ -63,27 +63,6 @@ __all__ = [
 _Z = 1.959963984540054
 #: delta BIC beyond the margin at which the likelihood ratio alone rejects the null
 _STRONG = 40.0
-
-
-#: Level of the tests that decide whether an effect's parameter excludes its null.
-ALPHA = 0.05
-
-
-def chibar_p(lr: float, k: int = 1) -> float:
-    """p-value of a likelihood ratio whose ``k`` parameters' nulls lie on their bounds.
-
-    Under the null the statistic follows the chi-bar-squared mixture
-    ``sum_i C(k, i) 2^-k chi2_i`` (Self and Liang 1987, case 5, for parameters with
-    uncorrelated estimates; ``chi2_0`` a point mass at 0), not ``chi2_k``: a level that
-    cannot be negative sits at its bound in half the null data sets.
-    """
-    from math import comb
-
-    from scipy.stats import chi2
-
-    lr = max(0.0, float(lr))
-    p = sum(comb(k, i) * 2.0**-k * chi2.sf(lr, i) for i in range(1, k + 1))
-    return float(p + (2.0**-k if lr <= 0.0 else 0.0))
 
 
 def identified(
@@ -261,51 +240,6 @@ def _safe_fit(P, effects, start, notes, say, hold=None):
         return None
 
 
-#: One-sided and two-sided normal quantiles of :data:`ALPHA`.
-_Z1, _Z2 = 1.6448536269514722, 1.959963984540054
-
-
-def robust_test(P: Problem, fit: Fit, effect: str) -> tuple[bool, dict, float]:
-    """Whether ``effect``'s level still excludes its null under the residual's own spectrum.
-
-    The likelihood ratio and the Wald interval rest on the noise model; a model that
-    misses part of the record (a friction law of another form, a line of pick-up the AR
-    model absorbs) leaves a residual whose spectrum differs from it, and a nested effect
-    then gains likelihood it would not under the measured spectrum. With the sandwich
-    covariance of :mod:`.sandwich` (the noise spectrum measured in the candidate's own
-    residual) each tested parameter's ``z = (value - null) / se`` must reach the normal
-    quantile of :data:`ALPHA` (one-sided for a level whose null is its bound, two-sided
-    otherwise).
-
-    Returns
-    -------
-    bool
-        The z test passed (True where the sandwich is not available).
-    dict
-        ``z`` per tested parameter.
-    float
-        The largest ratio of a tested parameter's sandwich variance to the model's (not
-        below 1): the caller divides the likelihood ratio by it (the quasi-likelihood
-        adjustment of a likelihood ratio under a misspecified variance) and holds the
-        result to the same BIC margin.
-    """
-    f2, info = residual_spectrum_covariance(P, fit)
-    if not info:
-        return True, {}, 1.0
-    out, ok, ratio = {}, False, 1.0
-    for q in EFFECTS[effect].params:
-        if not q.tested or q.name not in f2.names:
-            continue
-        se = f2.se(q.name)
-        z = (f2.value(q.name) - null_value(q, P.eta)) / se if se > 0 else np.inf
-        out[q.name] = float(z)
-        ok |= bool(z >= _Z1) if q.null_on_bound else bool(abs(z) >= _Z2)
-        vr = (info["parameters"].get(q.name) or {}).get("variance_ratio")
-        if vr is not None and np.isfinite(vr):
-            ratio = max(ratio, float(vr))
-    return ok or not out, out, ratio
-
-
 def form_robust(
     P: Problem, current: Fit, cand: Fit, margin: float, notes: list, say
 ) -> tuple[bool, list[dict]]:
@@ -373,7 +307,7 @@ def hold_shapes(P: Problem, fit: Fit, effect: str, notes: list, say) -> Fit:
         # no finite standard error, or a 95 % interval as wide as the whole range
         se = fit.se(q.name)
         lo, hi = q.bounds
-        return not np.isfinite(se) or 2 * _Z2 * se > hi - lo
+        return not np.isfinite(se) or 2 * _Z * se > hi - lo
 
     for _ in shapes:
         new = [q for q in shapes if q.name not in held and q.name in fit.names and unfixed(q)]

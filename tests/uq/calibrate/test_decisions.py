@@ -19,7 +19,7 @@ from tests.generators import independent_bench as gen
 from uq.calibrate import CalibrationSettings, calibrate
 from uq.calibrate.effects import EFFECTS
 from uq.calibrate.pipeline import expand_effects
-from uq.calibrate.selection import chibar_p
+from uq.calibrate.significance import chibar_p
 
 CAMPAIGN = {"runs": 3, "duration": 2.0}
 
